@@ -1,0 +1,52 @@
+"""Layer 0: the paper's mathematics as pure, vectorised functions.
+
+Every function takes NumPy arrays of positions ``[n, 2]`` (or anything that broadcasts to
+it), keeps no state and does no I/O. Equation numbers ``(n)`` are those of Barnes, Fields &
+Valavanis (2009); where the printed equation is wrong the docstring says so and names the
+erratum in ``docs/errata.md``.
+"""
+
+from swarmband.fields.alphas import alpha_avoid, alpha_in, alpha_out, alpha_perp
+from swarmband.fields.avoid import pairwise_avoidance, s_avoid
+from swarmband.fields.combined import combined_field, formation_field, line_field
+from swarmband.fields.frame import (
+    elliptic_distance,
+    outward_normal,
+    surface,
+    surface_gradient,
+    tangent,
+    to_formation_frame,
+    to_world_frame,
+)
+from swarmband.fields.limiting import n_perp, s_in, s_out, sgn, sigmoid, weight
+from swarmband.fields.params import FieldParams
+from swarmband.fields.perimeter import avoid_bound, ellipse_perimeter, ellipse_perimeter_exact
+
+__all__ = [
+    "FieldParams",
+    "alpha_avoid",
+    "alpha_in",
+    "alpha_out",
+    "alpha_perp",
+    "avoid_bound",
+    "combined_field",
+    "ellipse_perimeter",
+    "ellipse_perimeter_exact",
+    "elliptic_distance",
+    "formation_field",
+    "line_field",
+    "n_perp",
+    "outward_normal",
+    "pairwise_avoidance",
+    "s_avoid",
+    "s_in",
+    "s_out",
+    "sgn",
+    "sigmoid",
+    "surface",
+    "surface_gradient",
+    "tangent",
+    "to_formation_frame",
+    "to_world_frame",
+    "weight",
+]

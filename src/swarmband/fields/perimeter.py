@@ -1,0 +1,38 @@
+"""The ellipse perimeter and the dispersion bound of (29), corrected."""
+
+from __future__ import annotations
+
+import math
+
+from scipy.special import ellipe
+
+
+def ellipse_perimeter(a: float, b: float) -> float:
+    """The perimeter approximation ``pi sqrt(2 (a^2 + b^2) - (a - b)^2 / 2)``, the intent of (29).
+
+    As printed, (29) is ``pi sqrt(2 (R*^2 + gamma R*^2) - (R*^2 - gamma R*^2)^2 / 2)``, which
+    mixes areas with lengths and is the square root of a negative number for Table II's
+    ellipse (erratum E9). With ``a = R*`` and ``b = gamma R*`` it is within 0.1 % of the exact
+    perimeter for b/a >= 0.5, 1 % for b/a >= 0.2 and 3 % for b/a >= 0.05 (it errs low).
+
+    Args:
+        a, b: semi-axes in metres.
+    """
+    return math.pi * math.sqrt(2.0 * (a * a + b * b) - (a - b) ** 2 / 2.0)
+
+
+def ellipse_perimeter_exact(a: float, b: float) -> float:
+    """The exact perimeter ``4 a E(1 - b^2 / a^2)`` (complete elliptic integral, a >= b)."""
+    a, b = max(a, b), min(a, b)
+    return float(4.0 * a * ellipe(1.0 - (b / a) ** 2))
+
+
+def avoid_bound(R_star: float, gamma: float, n_robots: int) -> float:
+    """The upper bound (29) on dR_avoid for even dispersion: perimeter / N.
+
+    Args:
+        R_star: semi-axis A along the formation's x-axis.
+        gamma: B / A.
+        n_robots: N, the number of members sharing the ellipse.
+    """
+    return ellipse_perimeter(R_star, gamma * R_star) / n_robots

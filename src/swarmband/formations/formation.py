@@ -1,0 +1,206 @@
+"""The formation: its parameters, their validation and what follows from them."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, field_validator, model_validator
+
+from swarmband.fields import (
+    FieldParams,
+    alpha_avoid,
+    alpha_in,
+    alpha_out,
+    alpha_perp,
+    ellipse_perimeter,
+    elliptic_distance,
+    to_formation_frame,
+)
+from swarmband.fields._types import ArrayLike, FloatArray
+
+Shape = Literal["ellipse", "circle", "arc", "line", "leader_follower_line"]
+SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_line")
+
+# Allowed range of each scalar parameter, as (test, text for the error message).
+_RANGES: dict[str, tuple[Any, str]] = {
+    "R_star": (lambda v: v > 0.0, "> 0 (metres)"),
+    "gamma": (lambda v: v > 0.0, "> 0 (B / A)"),
+    "dR_in": (lambda v: v > 0.0, "> 0 (metres)"),
+    "dR_out": (lambda v: v > 0.0, "> 0 (metres)"),
+    "dR_avoid": (lambda v: v > 0.0, "> 0 (metres)"),
+    "kappa": (lambda v: v > 0.0, "> 0"),
+    "epsilon": (lambda v: 0.0 < v < 0.5, "in (0, 0.5)"),
+    "heading": (lambda v: True, "any finite angle (radians)"),
+}
+
+
+class Formation(BaseModel):
+    """Parameters of one elliptical formation (Table I), immutable and validated.
+
+    The R* ellipse has semi-axes ``A = R_star`` along the formation's x-axis, which points
+    along ``heading`` (radians, world frame), and ``B = gamma * R_star`` along its y-axis,
+    around ``center`` (world metres). Robots are held in the band ``R_in <= r <= R_out`` and
+    repel each other with half strength at ``dR_avoid``.
+
+    Raises:
+        pydantic.ValidationError (a ValueError): a parameter out of range, naming it, its
+            value and the allowed range.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    shape: Shape = "ellipse"
+    R_star: float
+    gamma: float = 1.0
+    dR_in: float
+    dR_out: float
+    dR_avoid: float
+    kappa: float = 1.0
+    epsilon: float = 1e-3
+    center: tuple[float, float] = (0.0, 0.0)
+    heading: float = 0.0
+
+    @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading")
+    @classmethod
+    def _in_range(cls, v: float, info: Any) -> float:
+        ok, allowed = _RANGES[info.field_name]
+        if not math.isfinite(v) or not ok(v):
+            raise ValueError(f"{info.field_name} = {v!r} is not allowed: must be {allowed}")
+        return v
+
+    @field_validator("center")
+    @classmethod
+    def _finite_center(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not all(math.isfinite(c) for c in v):
+            raise ValueError(f"center = {list(v)!r} is not allowed: must be two finite numbers (metres)")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Formation:
+        if self.dR_in >= self.R_star:
+            raise ValueError(
+                f"dR_in = {self.dR_in!r} is not allowed: must be < R_star = {self.R_star!r} "
+                "(R_in = R_star - dR_in must stay positive)"
+            )
+        if self.kappa <= 2.0 * self.epsilon:
+            raise ValueError(
+                f"kappa = {self.kappa!r} is not allowed: must be > 2 * epsilon = {2 * self.epsilon!r} "
+                "(else alpha_avoid of (27) is not positive)"
+            )
+        if self.shape == "circle" and self.gamma != 1.0:
+            raise ValueError(f"gamma = {self.gamma!r} is not allowed for a circle: must be 1")
+        return self
+
+    # --- derived parameters -------------------------------------------------------------
+
+    @property
+    def R_in(self) -> float:
+        """Inner edge of the band, (6)."""
+        return self.R_star - self.dR_in
+
+    @property
+    def R_out(self) -> float:
+        """Outer edge of the band, (7)."""
+        return self.R_star + self.dR_out
+
+    @property
+    def alpha_in(self) -> float:
+        """(18)."""
+        return alpha_in(self.dR_in, self.epsilon)
+
+    @property
+    def alpha_out(self) -> float:
+        """(19)."""
+        return alpha_out(self.dR_out, self.epsilon)
+
+    @property
+    def alpha_perp_in(self) -> float:
+        """(22) for the inner side of the band."""
+        return alpha_perp(self.dR_in, self.epsilon)
+
+    @property
+    def alpha_perp_out(self) -> float:
+        """(22) for the outer side of the band (also the slope of SGN (21))."""
+        return alpha_perp(self.dR_out, self.epsilon)
+
+    @property
+    def alpha_avoid(self) -> float:
+        """(27)."""
+        return alpha_avoid(self.dR_avoid, self.kappa, self.epsilon)
+
+    @property
+    def semi_axes(self) -> tuple[float, float]:
+        """(A, B) = (R*, gamma R*) in metres."""
+        return self.R_star, self.gamma * self.R_star
+
+    @property
+    def perimeter(self) -> float:
+        """Perimeter of the R* ellipse, the corrected (29)."""
+        return ellipse_perimeter(*self.semi_axes)
+
+    @property
+    def is_line(self) -> bool:
+        """Whether the line field (30) replaces (23)."""
+        return self.shape == "line"
+
+    def dR_avoid_max(self, n_robots: int) -> float:
+        """The corrected bound (29): perimeter / N."""
+        if n_robots < 1:
+            raise ValueError(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
+        return self.perimeter / n_robots
+
+    def field_params(self) -> FieldParams:
+        """The plain constants the layer-0 field functions take."""
+        return FieldParams(
+            R_star=self.R_star,
+            gamma=self.gamma,
+            dR_in=self.dR_in,
+            dR_out=self.dR_out,
+            alpha_in=self.alpha_in,
+            alpha_out=self.alpha_out,
+            alpha_perp_in=self.alpha_perp_in,
+            alpha_perp_out=self.alpha_perp_out,
+            dR_avoid=self.dR_avoid,
+            alpha_avoid=self.alpha_avoid,
+            kappa=self.kappa,
+        )
+
+    def replace(self, **changes: Any) -> Formation:
+        """A validated copy with some parameters changed."""
+        return Formation.model_validate({**self.model_dump(), **changes})
+
+    # --- geometry -----------------------------------------------------------------------
+
+    def to_frame(self, p: ArrayLike) -> FloatArray:
+        """World positions ``[n, 2]`` -> formation-frame positions ``[n, 2]`` (corrected (3))."""
+        return to_formation_frame(p, self.center, self.heading)
+
+    def r(self, p: ArrayLike) -> FloatArray:
+        """Elliptic distance (16) of world positions ``[n, 2]`` -> ``[n]``."""
+        return elliptic_distance(self.to_frame(p), self.gamma)
+
+    def in_band(self, p: ArrayLike) -> np.ndarray[Any, np.dtype[np.bool_]]:
+        """Whether each world position ``[n, 2]`` lies in the band ``R_in <= r <= R_out`` (11)."""
+        r = self.r(p)
+        return (r >= self.R_in) & (r <= self.R_out)
+
+    def derived(self, n_robots: int | None = None) -> dict[str, float]:
+        """The derived parameters by name (what ``swarmband params`` prints)."""
+        out = {
+            "R_in": self.R_in,
+            "R_out": self.R_out,
+            "alpha_in": self.alpha_in,
+            "alpha_out": self.alpha_out,
+            "alpha_perp": self.alpha_perp_out,
+            "alpha_perp_in": self.alpha_perp_in,
+            "alpha_perp_out": self.alpha_perp_out,
+            "alpha_avoid": self.alpha_avoid,
+            "semi_axis_A": self.semi_axes[0],
+            "semi_axis_B": self.semi_axes[1],
+            "perimeter": self.perimeter,
+        }
+        if n_robots is not None:
+            out["dR_avoid_max"] = self.dR_avoid_max(n_robots)
+        return out
