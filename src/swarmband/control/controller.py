@@ -56,8 +56,16 @@ def robot_velocity(
     q = within(p[0], neighbours, sensing_radius)
     if obstacles is not None:
         q = np.concatenate([q, np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)])
-    v = combined_field(p, formation.center, formation.heading, formation.field_params(), q,
-                       perp=float(perp), flow=flow_sign(flow), line=formation.is_line)
+    v = combined_field(
+        p,
+        formation.center,
+        formation.heading,
+        formation.field_params(),
+        q,
+        perp=float(perp),
+        flow=flow_sign(flow),
+        line=formation.is_line,
+    )
     return v[0]
 
 
@@ -93,8 +101,17 @@ def swarm_velocity(
         q = np.concatenate([p, obs])
         mask = np.concatenate([mask, np.ones((p.shape[0], obs.shape[0]), dtype=bool)], axis=1)
     perp_w = np.asarray(perp, dtype=np.float64)
-    v = combined_field(p, formation.center, formation.heading, formation.field_params(), q, mask,
-                       perp=perp_w, flow=flow_sign(flow), line=formation.is_line)
+    v = combined_field(
+        p,
+        formation.center,
+        formation.heading,
+        formation.field_params(),
+        q,
+        mask,
+        perp=perp_w,
+        flow=flow_sign(flow),
+        line=formation.is_line,
+    )
     if active is not None:
         v = np.where(np.asarray(active, dtype=bool)[:, None], v, 0.0)
     return v

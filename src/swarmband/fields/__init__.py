@@ -7,8 +7,8 @@ erratum in ``docs/errata.md``.
 """
 
 from swarmband.fields.alphas import alpha_avoid, alpha_in, alpha_out, alpha_perp
-from swarmband.fields.avoid import pairwise_avoidance, s_avoid
-from swarmband.fields.combined import combined_field, formation_field, line_field
+from swarmband.fields.avoid import pairwise_avoidance, s_avoid, sparse_avoidance
+from swarmband.fields.combined import combined_field, field_by_shape, formation_field, line_field
 from swarmband.fields.frame import (
     elliptic_distance,
     outward_normal,
@@ -33,6 +33,7 @@ __all__ = [
     "ellipse_perimeter",
     "ellipse_perimeter_exact",
     "elliptic_distance",
+    "field_by_shape",
     "formation_field",
     "line_field",
     "n_perp",
@@ -43,6 +44,7 @@ __all__ = [
     "s_out",
     "sgn",
     "sigmoid",
+    "sparse_avoidance",
     "surface",
     "surface_gradient",
     "tangent",

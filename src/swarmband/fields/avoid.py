@@ -15,7 +15,9 @@ from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.limiting import sigmoid
 
 
-def s_avoid(r: ArrayLike, alpha_avoid: ArrayLike, dR_avoid: ArrayLike, kappa: ArrayLike) -> FloatArray:
+def s_avoid(
+    r: ArrayLike, alpha_avoid: ArrayLike, dR_avoid: ArrayLike, kappa: ArrayLike
+) -> FloatArray:
     """S_avoid of (25), corrected: ``kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``.
 
     Args:
@@ -31,6 +33,12 @@ def s_avoid(r: ArrayLike, alpha_avoid: ArrayLike, dR_avoid: ArrayLike, kappa: Ar
         np.asarray(r, dtype=np.float64) - np.asarray(dR_avoid, dtype=np.float64)
     )
     return np.asarray(kappa, dtype=np.float64) * sigmoid(-z)
+
+
+def _per_robot(x: ArrayLike) -> FloatArray:
+    """A per-robot ``[n]`` parameter as a column ``[n, 1]``; scalars pass through."""
+    a = np.asarray(x, dtype=np.float64)
+    return a[:, None] if a.ndim == 1 else a
 
 
 def pairwise_avoidance(
@@ -49,20 +57,64 @@ def pairwise_avoidance(
 
     Args:
         p: the robots, ``[n, 2]``.
-        q: what they avoid (neighbours, obstacles), ``[m, 2]``.
+        q: what they avoid (neighbours, obstacles), ``[m, 2]`` shared by all robots, or
+            ``[n, m, 2]`` when each robot has its own picture (what it last heard).
         mask: ``[n, m]`` booleans, True where robot i senses q_j; None for all pairs.
-        alpha_avoid, dR_avoid, kappa: scalars or ``[n, 1]`` (one per robot).
+        alpha_avoid, dR_avoid, kappa: scalars or ``[n]`` (one per robot).
 
     Returns:
         ``[n, 2]`` repulsion vectors.
     """
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
-    d = p[:, None, :] - q[None, :, :]
+    d = p[:, None, :] - (q[None, :, :] if q.ndim == 2 else q)
     dist = np.hypot(d[..., 0], d[..., 1])
-    w = s_avoid(dist, alpha_avoid, dR_avoid, kappa)
+    w = s_avoid(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa))
     live = dist > 0.0
     if mask is not None:
         live &= np.asarray(mask, dtype=bool)
     coef = np.where(live, w / np.where(live, dist, 1.0), 0.0)
     return np.einsum("nm,nmk->nk", coef, d)
+
+
+def sparse_avoidance(
+    p: ArrayLike,
+    i: ArrayLike,
+    j: ArrayLike,
+    alpha_avoid: ArrayLike,
+    dR_avoid: ArrayLike,
+    kappa: ArrayLike,
+) -> FloatArray:
+    """The same repulsion as :func:`pairwise_avoidance` over a list of sensing pairs.
+
+    For large swarms, where a neighbour search (e.g. a k-d tree) lists the pairs within the
+    sensing radius and an ``[n, n]`` mask would not fit.
+
+    Args:
+        p: the robots, ``[n, 2]``.
+        i, j: ``[P]`` indices: robot i[k] senses robot j[k] (list both directions).
+        alpha_avoid, dR_avoid, kappa: scalars or ``[n]`` (the sensing robot's values).
+
+    Returns:
+        ``[n, 2]`` repulsion vectors.
+    """
+    p = np.asarray(p, dtype=np.float64)
+    ii = np.asarray(i, dtype=np.intp)
+    jj = np.asarray(j, dtype=np.intp)
+    d = p[ii] - p[jj]
+    dist = np.hypot(d[:, 0], d[:, 1])
+
+    def pick(x: ArrayLike) -> FloatArray:
+        a = np.asarray(x, dtype=np.float64)
+        return a[ii] if a.ndim == 1 else a
+
+    w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa))
+    coef = np.where(dist > 0.0, w / np.where(dist > 0.0, dist, 1.0), 0.0)
+    n = p.shape[0]
+    return np.stack(
+        [
+            np.bincount(ii, coef * d[:, 0], minlength=n),
+            np.bincount(ii, coef * d[:, 1], minlength=n),
+        ],
+        axis=-1,
+    )

@@ -86,7 +86,7 @@ def combined_field(
     mask: ArrayLike | None = None,
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
-    line: bool = False,
+    line: ArrayLike = False,
 ) -> FloatArray:
     """The full field of (28), or of (30) with ``line=True``, corrected.
 
@@ -96,18 +96,42 @@ def combined_field(
     Args:
         p: the robots, ``[n, 2]``.
         center, heading, fp, perp, flow: as in :func:`formation_field`.
-        q: the positions they avoid, ``[m, 2]`` (neighbours and obstacles).
+        q: the positions they avoid, ``[m, 2]`` (neighbours and obstacles), or ``[n, m, 2]``
+            when each robot has its own picture of them.
         mask: ``[n, m]``, True where robot i senses q_j; None for all.
-        line: use the line field (30) instead of (23).
+        line: use the line field (30) instead of (23), for all or ``[n]`` per robot.
 
     Returns:
         ``[n, 2]`` world-frame vectors.
     """
-    if line:
-        v = line_field(p, center, heading, fp)
-    else:
-        v = formation_field(p, center, heading, fp, perp=perp, flow=flow)
-    q = np.asarray(q, dtype=np.float64).reshape(-1, 2)
-    if q.shape[0]:
+    v = field_by_shape(p, center, heading, fp, perp=perp, flow=flow, line=line)
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim < 2:
+        q = q.reshape(-1, 2)
+    if q.shape[-2]:
         v = v + pairwise_avoidance(p, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     return v
+
+
+def field_by_shape(
+    p: ArrayLike,
+    center: ArrayLike,
+    heading: ArrayLike,
+    fp: FieldParams,
+    perp: ArrayLike = 1.0,
+    flow: ArrayLike = 1.0,
+    line: ArrayLike = False,
+) -> FloatArray:
+    """(23) or, where ``line`` is True (scalar or ``[n]``), the line field (30).
+
+    Returns:
+        ``[n, 2]`` world-frame vectors without repulsion.
+    """
+    ln = np.asarray(line, dtype=bool)
+    if not ln.any():
+        return formation_field(p, center, heading, fp, perp=perp, flow=flow)
+    lf = line_field(p, center, heading, fp)
+    if ln.all():
+        return lf
+    ff = formation_field(p, center, heading, fp, perp=perp, flow=flow)
+    return np.where(ln[..., None], lf, ff)

@@ -1,4 +1,4 @@
-"""The surface, the formation frame and the elliptic distance: equations (1)-(3), (8)-(10), (15)-(16).
+"""The surface, the formation frame and the elliptic distance: (1)-(3), (8)-(10), (15)-(16).
 
 Convention (errata E1, E2, E11 in docs/errata.md): the formation's x-axis points along its
 heading phi; a point's formation-frame coordinates are ``R(-phi) (p - c)``; the R* ellipse has
@@ -126,7 +126,9 @@ def outward_normal(pf: ArrayLike, gamma: ArrayLike) -> FloatArray:
     # Scale by the larger component first so the norm neither overflows nor underflows.
     norm = np.hypot(gx, gy)
     safe = np.where(norm > 0.0, norm, 1.0)
-    return np.stack([np.where(norm > 0.0, gx / safe, 0.0), np.where(norm > 0.0, gy / safe, 0.0)], axis=-1)
+    return np.stack(
+        [np.where(norm > 0.0, gx / safe, 0.0), np.where(norm > 0.0, gy / safe, 0.0)], axis=-1
+    )
 
 
 def tangent(n: ArrayLike) -> FloatArray:

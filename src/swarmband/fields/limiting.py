@@ -33,7 +33,9 @@ def s_in(r: ArrayLike, alpha_in: ArrayLike, R_star: ArrayLike, dR_in: ArrayLike)
         ``[...]`` weights in (0, 1).
     """
     r_in = np.asarray(R_star, dtype=np.float64) - np.asarray(dR_in, dtype=np.float64)
-    return sigmoid(-np.asarray(alpha_in, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_in))
+    return sigmoid(
+        -np.asarray(alpha_in, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_in)
+    )
 
 
 def s_out(r: ArrayLike, alpha_out: ArrayLike, R_star: ArrayLike, dR_out: ArrayLike) -> FloatArray:
@@ -49,7 +51,9 @@ def s_out(r: ArrayLike, alpha_out: ArrayLike, R_star: ArrayLike, dR_out: ArrayLi
         ``[...]`` weights in (0, 1).
     """
     r_out = np.asarray(R_star, dtype=np.float64) + np.asarray(dR_out, dtype=np.float64)
-    return sigmoid(np.asarray(alpha_out, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_out))
+    return sigmoid(
+        np.asarray(alpha_out, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_out)
+    )
 
 
 def weight(

@@ -2,24 +2,31 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, TypeAlias
+
+import numpy as np
+import numpy.typing as npt
+
+# A constant, or one per robot (``[n]``) when robots steer to different formations.
+Value: TypeAlias = float | npt.NDArray[np.float64]
 
 
 class FieldParams(NamedTuple):
     """Derived constants of one formation, in the formation's own frame.
 
-    Built by ``swarmband.formations.Formation.field_params()``; kept as plain floats so that
-    layer 0 depends on nothing above it.
+    Built by ``swarmband.formations.Formation.field_params()``; kept as plain numbers so that
+    layer 0 depends on nothing above it. Each is a float, or an ``[n]`` array when every
+    robot has its own formation (members that know different swarm sizes, leader-follower).
     """
 
-    R_star: float
-    gamma: float
-    dR_in: float
-    dR_out: float
-    alpha_in: float
-    alpha_out: float
-    alpha_perp_in: float
-    alpha_perp_out: float
-    dR_avoid: float
-    alpha_avoid: float
-    kappa: float
+    R_star: Value
+    gamma: Value
+    dR_in: Value
+    dR_out: Value
+    alpha_in: Value
+    alpha_out: Value
+    alpha_perp_in: Value
+    alpha_perp_out: Value
+    dR_avoid: Value
+    alpha_avoid: Value
+    kappa: Value

@@ -62,19 +62,28 @@ class Formation(BaseModel):
     center: tuple[float, float] = (0.0, 0.0)
     heading: float = 0.0
 
-    @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading")
+    @staticmethod
+    def check_parameter(name: str, value: float) -> None:
+        """Raise ValueError naming the parameter, its value and the allowed range."""
+        ok, allowed = _RANGES[name]
+        if not math.isfinite(value) or not ok(value):
+            raise ValueError(f"{name} = {value!r} is not allowed: must be {allowed}")
+
+    @field_validator(
+        "R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading"
+    )
     @classmethod
     def _in_range(cls, v: float, info: Any) -> float:
-        ok, allowed = _RANGES[info.field_name]
-        if not math.isfinite(v) or not ok(v):
-            raise ValueError(f"{info.field_name} = {v!r} is not allowed: must be {allowed}")
+        cls.check_parameter(info.field_name, v)
         return v
 
     @field_validator("center")
     @classmethod
     def _finite_center(cls, v: tuple[float, float]) -> tuple[float, float]:
         if not all(math.isfinite(c) for c in v):
-            raise ValueError(f"center = {list(v)!r} is not allowed: must be two finite numbers (metres)")
+            raise ValueError(
+                f"center = {list(v)!r} is not allowed: must be two finite numbers (metres)"
+            )
         return v
 
     @model_validator(mode="after")
@@ -86,7 +95,8 @@ class Formation(BaseModel):
             )
         if self.kappa <= 2.0 * self.epsilon:
             raise ValueError(
-                f"kappa = {self.kappa!r} is not allowed: must be > 2 * epsilon = {2 * self.epsilon!r} "
+                f"kappa = {self.kappa!r} is not allowed: "
+                f"must be > 2 * epsilon = {2 * self.epsilon!r} "
                 "(else alpha_avoid of (27) is not positive)"
             )
         if self.shape == "circle" and self.gamma != 1.0:

@@ -20,28 +20,70 @@ class Preset:
     n_robots_after: int | None = None
 
 
-def _f(shape: str, R: float, kappa: float, gamma: float, dRi: float, dRo: float, dRa: float,
-       eps: float) -> Formation:
-    return Formation.model_validate(dict(shape=shape, R_star=R, kappa=kappa, gamma=gamma, dR_in=dRi,
-                                         dR_out=dRo, dR_avoid=dRa, epsilon=eps))
+def _f(
+    shape: str, R: float, kappa: float, gamma: float, dRi: float, dRo: float, dRa: float, eps: float
+) -> Formation:
+    return Formation.model_validate(
+        dict(
+            shape=shape,
+            R_star=R,
+            kappa=kappa,
+            gamma=gamma,
+            dR_in=dRi,
+            dR_out=dRo,
+            dR_avoid=dRa,
+            epsilon=eps,
+        )
+    )
 
 
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
-        Preset("paper-ellipse", "Table II ellipse: 10 robots, R* = 24 m, gamma = 0.5",
-               _f("ellipse", 24, 1, 0.5, 2, 2, 4.4, 0.001), 10, "Table II"),
-        Preset("paper-circle", "Table II circle: 10 robots, R* = 12 m",
-               _f("circle", 12, 1, 1.0, 2, 2, 3, 0.001), 10, "Table II"),
-        Preset("paper-arc", "Table II arc: 10 robots on the front of a circle of R* = 100 m",
-               _f("arc", 100, 1, 1.0, 2, 2, 6, 0.001), 10, "Table II"),
-        Preset("paper-influx", "Table III: 5 robots at R* = 12 m, 10 after the influx at R* = 24 m",
-               _f("ellipse", 12, 1, 0.5, 2, 2, 4.4, 0.001), 5, "Table III",
-               after=_f("ellipse", 24, 1, 0.5, 2, 2, 4.4, 0.001), n_robots_after=10),
-        Preset("field-ellipse", "Table IV ellipse: 4 Ackermann UGVs, R* = 7 m",
-               _f("ellipse", 7, 1, 1.0, 4, 4, 5, 0.001), 4, "Table IV"),
-        Preset("field-line", "Table IV line: 3 UGVs, leader-follower, alpha robot at R* = 3 m",
-               _f("leader_follower_line", 3, 1, 1.0, 1, 1, 5, 0.001), 3, "Table IV"),
+        Preset(
+            "paper-ellipse",
+            "Table II ellipse: 10 robots, R* = 24 m, gamma = 0.5",
+            _f("ellipse", 24, 1, 0.5, 2, 2, 4.4, 0.001),
+            10,
+            "Table II",
+        ),
+        Preset(
+            "paper-circle",
+            "Table II circle: 10 robots, R* = 12 m",
+            _f("circle", 12, 1, 1.0, 2, 2, 3, 0.001),
+            10,
+            "Table II",
+        ),
+        Preset(
+            "paper-arc",
+            "Table II arc: 10 robots on the front of a circle of R* = 100 m",
+            _f("arc", 100, 1, 1.0, 2, 2, 6, 0.001),
+            10,
+            "Table II",
+        ),
+        Preset(
+            "paper-influx",
+            "Table III: 5 robots at R* = 12 m, 10 after the influx at R* = 24 m",
+            _f("ellipse", 12, 1, 0.5, 2, 2, 4.4, 0.001),
+            5,
+            "Table III",
+            after=_f("ellipse", 24, 1, 0.5, 2, 2, 4.4, 0.001),
+            n_robots_after=10,
+        ),
+        Preset(
+            "field-ellipse",
+            "Table IV ellipse: 4 Ackermann UGVs, R* = 7 m",
+            _f("ellipse", 7, 1, 1.0, 4, 4, 5, 0.001),
+            4,
+            "Table IV",
+        ),
+        Preset(
+            "field-line",
+            "Table IV line: 3 UGVs, leader-follower, alpha robot at R* = 3 m",
+            _f("leader_follower_line", 3, 1, 1.0, 1, 1, 5, 0.001),
+            3,
+            "Table IV",
+        ),
     )
 }
 

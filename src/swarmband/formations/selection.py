@@ -73,12 +73,19 @@ def propose(
     if n_robots < 1:
         raise ValueError(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
     if not (math.isfinite(vehicle_radius) and vehicle_radius > 0):
-        raise ValueError(f"vehicle_radius = {vehicle_radius!r} is not allowed: must be > 0 (metres)")
+        raise ValueError(
+            f"vehicle_radius = {vehicle_radius!r} is not allowed: must be > 0 (metres)"
+        )
     spacing = 8.0 * vehicle_radius
     if shape == "line":
         length = 1.25 * n_robots * spacing if R_star is None else 2.0 * R_star
-        return line(length=length, width=8.0 * vehicle_radius, dR_avoid=_FILL * length / n_robots,
-                    epsilon=epsilon, kappa=kappa)
+        return line(
+            length=length,
+            width=8.0 * vehicle_radius,
+            dR_avoid=_FILL * length / n_robots,
+            epsilon=epsilon,
+            kappa=kappa,
+        )
     g = 1.0 if shape == "circle" else gamma
     share = 2.0 if shape == "arc" else 1.0  # an arc fills about half of the perimeter
     unit = ellipse_perimeter(1.0, g)  # perimeter of the ellipse with A = 1
@@ -88,7 +95,8 @@ def propose(
     if dR_avoid < spacing:
         need = share * n_robots * spacing / (_FILL * unit)
         raise ValueError(
-            f"R_star = {R_star:g} m is too small for {n_robots} robots of radius {vehicle_radius:g} m "
+            f"R_star = {R_star:g} m is too small for {n_robots} robots "
+            f"of radius {vehicle_radius:g} m "
             f"in a {shape}: must be >= {need:.3g} m"
         )
     band = min(max(0.1 * R_star, 4.0 * vehicle_radius), 0.5 * R_star)

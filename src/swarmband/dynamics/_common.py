@@ -1,0 +1,234 @@
+"""What every vehicle model shares: the state layout, the desired-velocity mapping, parameters.
+
+The state of ``n`` robots is one ``[n, 4]`` array of columns ``(x, y, theta, v)``: world
+position in metres, heading in radians (counter-clockwise from the world x-axis) and forward
+speed in m/s. Every model reads and writes this layout, so that a fleet of mixed vehicles is
+one array.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar, Self
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.fields._types import ArrayLike, FloatArray
+
+X, Y, THETA, V = 0, 1, 2, 3
+"""Column indices of the state array."""
+
+STATE_COLUMNS: tuple[str, ...] = ("x", "y", "theta", "v")
+"""Names of the state columns, in order."""
+
+STATE_DIM = 4
+
+STOP_SPEED = 1e-6
+"""m/s. Below this desired speed the direction of u is meaningless: the heading is kept."""
+
+ParamValue = float | FloatArray
+"""A parameter: one float for every robot, or one value per robot, ``[n]``."""
+
+
+def wrap_angle(angle: ArrayLike) -> FloatArray:
+    """Angles wrapped into ``[-pi, pi)``, same shape as the input; angles already there are
+    returned unchanged (bit for bit)."""
+    a = np.asarray(angle, dtype=np.float64)
+    wrapped = (a + np.pi) % (2.0 * np.pi) - np.pi
+    wrapped = np.where(wrapped >= np.pi, wrapped - 2.0 * np.pi, wrapped)  # rounding to pi
+    inside = (a >= -np.pi) & (a < np.pi)
+    return np.asarray(np.where(inside, a, wrapped), dtype=np.float64)
+
+
+def make_state(
+    positions: ArrayLike, heading: ArrayLike = 0.0, speed: ArrayLike = 0.0
+) -> FloatArray:
+    """A state array from positions, headings and speeds.
+
+    Args:
+        positions: ``[n, 2]`` world positions in metres.
+        heading: radians, a scalar or ``[n]``.
+        speed: m/s, a scalar or ``[n]``; must be >= 0.
+
+    Returns:
+        ``[n, 4]`` state ``(x, y, theta, v)`` with theta wrapped into ``[-pi, pi)``.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"positions must have shape [n, 2], got {p.shape}")
+    n = p.shape[0]
+    state = np.empty((n, STATE_DIM), dtype=np.float64)
+    state[:, X:Y + 1] = p
+    state[:, THETA] = wrap_angle(np.broadcast_to(np.asarray(heading, dtype=np.float64), (n,)))
+    v = np.broadcast_to(np.asarray(speed, dtype=np.float64), (n,))
+    if np.any(v < 0.0) or not np.all(np.isfinite(v)):
+        raise ValueError(f"speed = {speed!r} is not allowed: must be finite and >= 0")
+    state[:, V] = v
+    return state
+
+
+def check_inputs(state: ArrayLike, u_desired: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """``state`` as ``[n, 4]`` and ``u_desired`` as ``[n, 2]`` float arrays, shapes checked."""
+    s = np.asarray(state, dtype=np.float64)
+    u = np.asarray(u_desired, dtype=np.float64)
+    check_state(s)
+    if u.shape != (s.shape[0], 2):
+        raise ValueError(
+            f"u_desired must have shape [n, 2] = {(s.shape[0], 2)} to match the state, "
+            f"got {u.shape}"
+        )
+    return s, u
+
+
+def check_state(state: FloatArray) -> None:
+    """Raise ValueError unless ``state`` has shape ``[n, 4]``."""
+    if state.ndim != 2 or state.shape[1] != STATE_DIM:
+        raise ValueError(f"state must have shape [n, 4] = (x, y, theta, v), got {state.shape}")
+
+
+def check_command(command: ArrayLike, n: int, k: int, what: str) -> FloatArray:
+    """``command`` as an ``[n, k]`` float array; ``what`` names its columns in the message."""
+    c = np.asarray(command, dtype=np.float64)
+    if c.shape != (n, k):
+        raise ValueError(f"command must have shape [n, {k}] = {(n, k)} ({what}), got {c.shape}")
+    return c
+
+
+def check_dt(dt: float) -> float:
+    """``dt`` as a float; ValueError unless finite and > 0."""
+    d = float(dt)
+    if not (math.isfinite(d) and d > 0.0):
+        raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+    return d
+
+
+def desired_speed_heading(
+    state: ArrayLike, u_desired: ArrayLike, gain: ArrayLike, max_speed: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """The speed and heading a robot is asked for by its field vector.
+
+    ``speed = min(gain * |u|, max_speed)``, ``heading = atan2(u_y, u_x)``; where the speed is
+    below :data:`STOP_SPEED` the direction of u carries no information and the robot's own
+    heading is returned instead (so a stopped robot does not spin to a noise direction).
+
+    Args:
+        state: ``[n, 4]`` states ``(x, y, theta, v)``.
+        u_desired: ``[n, 2]`` desired velocity vectors in the world frame (the controller's
+            field vector).
+        gain: scalar or ``[n]``, m/s per unit of |u|.
+        max_speed: scalar or ``[n]``, m/s.
+
+    Returns:
+        ``(speed [n], heading [n])``, speed in ``[0, max_speed]``, heading in ``[-pi, pi)``.
+    """
+    s, u = check_inputs(state, u_desired)
+    norm = np.hypot(u[:, 0], u[:, 1])
+    speed = np.minimum(np.asarray(gain, dtype=np.float64) * norm,
+                       np.asarray(max_speed, dtype=np.float64))
+    moving = speed >= STOP_SPEED
+    heading = np.where(moving, np.arctan2(u[:, 1], u[:, 0]), s[:, THETA])
+    return np.asarray(speed, dtype=np.float64), wrap_angle(heading)
+
+
+@dataclass(frozen=True)
+class Interval:
+    """The allowed values of one parameter: ``low < value <= high`` (or ``< high``)."""
+
+    low: float = 0.0
+    high: float = math.inf
+    high_closed: bool = False
+    """Whether ``high`` itself is allowed (``math.inf`` with this set means "no limit")."""
+
+    def contains(self, value: npt.NDArray[np.float64]) -> bool:
+        finite_ok = np.isfinite(value) | (self.high_closed & (value == self.high))
+        upper_ok = value <= self.high if self.high_closed else value < self.high
+        return bool(np.all(finite_ok & (value > self.low) & upper_ok))
+
+    def describe(self) -> str:
+        def fmt(x: float) -> str:
+            return "inf" if math.isinf(x) else f"{x:g}"
+
+        right = "]" if self.high_closed else ")"
+        finite = "" if self.high_closed and math.isinf(self.high) else "finite and "
+        return f"{finite}in ({fmt(self.low)}, {fmt(self.high)}{right}"
+
+
+POSITIVE = Interval()
+POSITIVE_OR_INF = Interval(high_closed=True)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelParams:
+    """Base of the models' frozen parameter dataclasses.
+
+    Each field is one float shared by all robots or a 1-D array with one value per robot;
+    ``__post_init__`` validates every field against the class's ``LIMITS`` and stores scalars
+    as ``float`` and arrays as read-only ``float64`` copies. Two params compare equal when
+    every field holds the same values.
+    """
+
+    LIMITS: ClassVar[dict[str, Interval]] = {}
+
+    def __post_init__(self) -> None:
+        cls = type(self).__name__
+        for f in fields(self):
+            raw = getattr(self, f.name)
+            value = np.array(raw, dtype=np.float64)
+            if value.ndim > 1:
+                raise ValueError(
+                    f"{cls}.{f.name} must be a scalar or a 1-D per-robot array, "
+                    f"got shape {value.shape}"
+                )
+            limit = self.LIMITS.get(f.name, POSITIVE)
+            if not limit.contains(value):
+                raise ValueError(
+                    f"{cls}.{f.name} = {raw!r} is not allowed: must be {limit.describe()}"
+                )
+            if value.ndim == 0:
+                object.__setattr__(self, f.name, float(value))
+            else:
+                value.setflags(write=False)
+                object.__setattr__(self, f.name, value)
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self)
+        )
+
+    def check_n(self, n: int) -> None:
+        """Raise ValueError if a per-robot field does not have ``n`` values."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.shape != (n,):
+                raise ValueError(
+                    f"{type(self).__name__}.{f.name} has {value.shape[0]} per-robot values "
+                    f"but there are {n} robots"
+                )
+
+    def per_robot(self, name: str, n: int) -> FloatArray:
+        """Field ``name`` as an ``[n]`` array (a scalar is repeated)."""
+        self.check_n(n)
+        return np.array(np.broadcast_to(getattr(self, name), (n,)), dtype=np.float64)
+
+    def take(self, index: ArrayLike) -> Self:
+        """The params of a subset of robots: per-robot arrays indexed, scalars kept."""
+        idx = np.asarray(index)
+        changes: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            changes[f.name] = value[idx] if isinstance(value, np.ndarray) else value
+        return type(self)(**changes)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The names of the parameters, in declaration order."""
+        return tuple(f.name for f in fields(cls))
+
+
+def col(value: ParamValue) -> FloatArray:
+    """A parameter as a float64 array (0-d or ``[n]``) for broadcasting against ``[n]``."""
+    return np.asarray(value, dtype=np.float64)

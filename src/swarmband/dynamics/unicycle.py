@@ -1,0 +1,175 @@
+"""The unicycle (differential-drive) robot: forward speed and turn rate.
+
+Kinematics::
+
+    dx/dt = v cos(theta),  dy/dt = v sin(theta),  dtheta/dt = omega
+
+with the command ``(v_c, omega)``, ``0 <= v_c <= max_speed``, ``|omega| <= max_turn_rate``.
+With ``max_accel = inf`` (the default) the speed is the command itself, as in the classic
+kinematic unicycle; with a finite ``max_accel`` the speed state ramps towards ``v_c`` at no more
+than ``max_accel`` (the motor controller's rate limit).
+
+A desired velocity becomes a command by heading control: ``err = wrap(theta_des - theta)``,
+``omega = clip(k_heading * err, +-max_turn_rate)``, and ``v_c = v_des * max(cos(err), 0)`` so
+that the robot slows while it turns and turns on the spot when the goal is behind it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from swarmband.dynamics._common import (
+    POSITIVE,
+    POSITIVE_OR_INF,
+    THETA,
+    Interval,
+    ModelParams,
+    ParamValue,
+    V,
+    check_command,
+    check_dt,
+    check_inputs,
+    check_state,
+    col,
+    desired_speed_heading,
+    wrap_angle,
+)
+from swarmband.fields._types import ArrayLike, FloatArray
+
+__all__ = ["UnicycleParams", "command", "derivative", "step"]
+
+
+@dataclass(frozen=True, eq=False)
+class UnicycleParams(ModelParams):
+    """Parameters of the unicycle; each a float or an ``[n]`` per-robot array.
+
+    Attributes:
+        gain: m/s per unit of the field vector; desired speed ``min(gain |u|, max_speed)``.
+        max_speed: m/s.
+        max_turn_rate: rad/s, the limit of ``|omega|``.
+        k_heading: 1/s, proportional gain from heading error to turn rate.
+        max_accel: m/s^2, the limit of ``|dv/dt|``; ``inf`` (default) for none.
+    """
+
+    LIMITS: ClassVar[dict[str, Interval]] = {
+        "gain": POSITIVE,
+        "max_speed": POSITIVE,
+        "max_turn_rate": POSITIVE,
+        "k_heading": POSITIVE,
+        "max_accel": POSITIVE_OR_INF,
+    }
+
+    gain: ParamValue = 1.0
+    max_speed: ParamValue = 2.0
+    max_turn_rate: ParamValue = 2.0
+    k_heading: ParamValue = 2.0
+    max_accel: ParamValue = float("inf")
+
+
+def _clip_command(cmd: FloatArray, params: UnicycleParams) -> tuple[FloatArray, FloatArray]:
+    """``(v_c [n], omega [n])`` clipped to the robot's limits."""
+    v_c = np.clip(cmd[:, 0], 0.0, col(params.max_speed))
+    w_max = col(params.max_turn_rate)
+    omega = np.clip(cmd[:, 1], -w_max, w_max)
+    return np.asarray(v_c, dtype=np.float64), np.asarray(omega, dtype=np.float64)
+
+
+def _ramp(v: FloatArray, target: FloatArray, max_accel: ParamValue, dt: float) -> FloatArray:
+    """The speed after ``dt`` s moving from ``v`` towards ``target`` at most ``max_accel``."""
+    dv_max = col(max_accel) * dt  # inf * dt = inf: the speed jumps to the target
+    return np.asarray(v + np.clip(target - v, -dv_max, dv_max), dtype=np.float64)
+
+
+def command(state: ArrayLike, u_desired: ArrayLike, params: UnicycleParams) -> FloatArray:
+    """The ``(v_c, omega)`` command for a desired velocity (see the module docstring).
+
+    Args:
+        state: ``[n, 4]`` states ``(x, y, theta, v)``.
+        u_desired: ``[n, 2]`` field vectors, world frame.
+        params: the robots' parameters.
+
+    Returns:
+        ``[n, 2]`` columns ``(v_c, omega)``: speed in ``[0, max_speed]`` m/s and turn rate in
+        ``[-max_turn_rate, max_turn_rate]`` rad/s.
+    """
+    s, u = check_inputs(state, u_desired)
+    params.check_n(s.shape[0])
+    v_des, theta_des = desired_speed_heading(s, u, params.gain, params.max_speed)
+    err = wrap_angle(theta_des - s[:, THETA])
+    cmd = np.empty((s.shape[0], 2), dtype=np.float64)
+    cmd[:, 0] = v_des * np.maximum(np.cos(err), 0.0)
+    cmd[:, 1] = col(params.k_heading) * err
+    v_c, omega = _clip_command(cmd, params)
+    cmd[:, 0] = v_c
+    cmd[:, 1] = omega
+    return cmd
+
+
+def derivative(
+    t: float, state: ArrayLike, command: ArrayLike, params: UnicycleParams
+) -> FloatArray:
+    """The right-hand side ``d state / dt`` for a held command ``(v_c, omega)``.
+
+    The command is clipped to the limits first. With a finite ``max_accel`` the speed is a
+    state: ``dv/dt = max_accel * sign(v_c - v)`` and the robot moves at ``v``. With
+    ``max_accel = inf`` the speed is algebraic (``v = v_c``): the robot moves at ``v_c`` and
+    ``dv/dt`` is reported as 0 (:func:`step` sets ``v = v_c``).
+
+    Args:
+        t: seconds (unused: the model is time-invariant).
+        state: ``[n, 4]``.
+        command: ``[n, 2]`` ``(v_c, omega)``.
+        params: the robots' parameters.
+
+    Returns:
+        ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
+    """
+    s = np.asarray(state, dtype=np.float64)
+    check_state(s)
+    n = s.shape[0]
+    params.check_n(n)
+    v_c, omega = _clip_command(check_command(command, n, 2, "v, omega"), params)
+    accel = np.broadcast_to(col(params.max_accel), (n,))
+    instant = np.isinf(accel)
+    speed = np.where(instant, v_c, s[:, V])
+    out = np.empty_like(s)
+    out[:, 0] = speed * np.cos(s[:, THETA])
+    out[:, 1] = speed * np.sin(s[:, THETA])
+    out[:, 2] = omega
+    out[:, 3] = np.where(instant, 0.0, accel) * np.sign(v_c - s[:, V])  # no inf * 0
+    return out
+
+
+def step(
+    state: ArrayLike, u_desired: ArrayLike, dt: float, params: UnicycleParams
+) -> FloatArray:
+    """Advance ``dt`` seconds with the command of :func:`command` held over the step.
+
+    Integration: explicit midpoint (RK2) for the pose, ``p += dt * v_mid (cos, sin)(theta_mid)``
+    with ``theta_mid = theta + omega dt / 2``, which follows the arc of a turning robot to
+    second order (Euler cuts every corner by the full turn of a step); the speed ramp is
+    piecewise linear in time and is integrated exactly (no overshoot of ``v_c``).
+
+    Args:
+        state: ``[n, 4]`` states ``(x, y, theta, v)``.
+        u_desired: ``[n, 2]`` field vectors, world frame.
+        dt: seconds, > 0.
+        params: the robots' parameters.
+
+    Returns:
+        ``[n, 4]`` new states (a new array), heading wrapped into ``[-pi, pi)``.
+    """
+    d = check_dt(dt)
+    s, u = check_inputs(state, u_desired)
+    v_c, omega = _clip_command(command(s, u, params), params)
+    v_mid = _ramp(s[:, V], v_c, params.max_accel, 0.5 * d)
+    theta_mid = s[:, THETA] + 0.5 * d * omega
+    new = s.copy()
+    new[:, 0] += d * v_mid * np.cos(theta_mid)
+    new[:, 1] += d * v_mid * np.sin(theta_mid)
+    new[:, THETA] = wrap_angle(s[:, THETA] + d * omega)
+    new[:, V] = _ramp(s[:, V], v_c, params.max_accel, d)
+    return new

@@ -1,0 +1,67 @@
+"""Layer 3: metrics, plain functions of a :class:`~swarmband.sim.trajectory.Trajectory`.
+
+The stable metric names of DESIGN.md (``band_fraction_final``, ``time_to_band``,
+``min_separation``, ``min_separation_all``, ``collisions``, ``spacing_cv``,
+``front_fraction``, ``center_lag``) are functions of the same name; :func:`all_metrics`
+returns them all. Each function's docstring is its exact definition. Only robots active at
+a step take part in that step's metrics.
+"""
+
+from swarmband.metrics.band import (
+    DEFAULT_THRESHOLD,
+    band_fraction,
+    band_fraction_final,
+    in_band,
+    settle_index,
+    settled_steps,
+    time_to_band,
+)
+from swarmband.metrics.center import center_lag, center_offset, centroid
+from swarmband.metrics.separation import (
+    Contact,
+    collisions,
+    contact_events,
+    member_distances,
+    min_separation,
+    min_separation_all,
+    separation_per_step,
+)
+from swarmband.metrics.spacing import (
+    arc_positions,
+    arc_spacing,
+    ellipse_arc_length,
+    final_arc_spacing,
+    front_fraction,
+    gap_stats,
+    spacing_cv,
+)
+from swarmband.metrics.summary import METRIC_NAMES, all_metrics
+
+__all__ = [
+    "DEFAULT_THRESHOLD",
+    "METRIC_NAMES",
+    "Contact",
+    "all_metrics",
+    "arc_positions",
+    "arc_spacing",
+    "band_fraction",
+    "band_fraction_final",
+    "center_lag",
+    "center_offset",
+    "centroid",
+    "collisions",
+    "contact_events",
+    "ellipse_arc_length",
+    "final_arc_spacing",
+    "front_fraction",
+    "gap_stats",
+    "in_band",
+    "member_distances",
+    "min_separation",
+    "min_separation_all",
+    "separation_per_step",
+    "settle_index",
+    "settled_steps",
+    "spacing_cv",
+    "time_to_band",
+]

@@ -1,0 +1,132 @@
+"""Where the robots sit on the formation: arc-length spacing and front fraction.
+
+Each robot is projected onto the R* ellipse of the step's formation by its elliptic angle
+``theta = atan2(y / gamma, x)`` in the formation frame (the point ``(A cos theta,
+B sin theta)``, ``A = R*``, ``B = gamma R*``, is where the ray of constant theta in the
+scaled coordinates ``(x, y / gamma)`` meets the ellipse). Its arc-length parameter s is the
+length of the ellipse from the front point ``(A, 0)`` counter-clockwise to that point,
+``0 <= s < P`` with P the perimeter, computed exactly with the incomplete elliptic integral
+of the second kind.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import ellipe, ellipeinc
+
+from swarmband.fields import ellipse_perimeter_exact
+from swarmband.metrics._common import NAN, FloatArray, frame_at, step_index
+from swarmband.sim.trajectory import Trajectory
+
+
+def ellipse_arc_length(theta: FloatArray, a: float, b: float) -> FloatArray:
+    """Arc length of the ellipse ``(a cos t, b sin t)`` from ``t = 0`` to ``t = theta``.
+
+    ``s(theta) = integral_0^theta sqrt(a^2 sin^2 t + b^2 cos^2 t) dt``, for any real theta
+    (increasing, ``s(theta + 2 pi) = s(theta) + P``). With ``m = 1 - (min/max)^2`` it is
+    ``b E(theta | m)`` when ``b >= a`` and ``a [E(theta - pi/2 | m) + E(m)]`` when ``a > b``.
+
+    Args:
+        theta: elliptic angles in radians, any shape.
+        a: semi-axis along x (metres, > 0).
+        b: semi-axis along y (metres, > 0).
+    """
+    th = np.asarray(theta, dtype=np.float64)
+    if b >= a:
+        m = 1.0 - (a / b) ** 2
+        return np.asarray(b * ellipeinc(th, m), dtype=np.float64)
+    m = 1.0 - (b / a) ** 2
+    return np.asarray(a * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m)), dtype=np.float64)
+
+
+def arc_positions(traj: Trajectory, step: int = -1) -> tuple[FloatArray, float]:
+    """``(s, P)``: the arc-length parameters ``s`` (``[m]``, metres, in ``[0, P)``, unsorted,
+    in robot order) of the robots active at ``step`` projected on that step's R* ellipse,
+    and the ellipse's perimeter P. Robots with non-finite positions are left out."""
+    k = step_index(traj, step)
+    f = traj.formation
+    R, g = float(f["R_star"][k]), float(f["gamma"][k])
+    pf = frame_at(traj, k)
+    keep = np.asarray(traj.active[k], dtype=np.bool_) & np.isfinite(pf).all(axis=-1)
+    pf = pf[keep]
+    theta = np.mod(np.arctan2(pf[:, 1] / g, pf[:, 0]), 2.0 * np.pi)
+    a, b = R, g * R
+    P = ellipse_perimeter_exact(a, b) if R > 0.0 else 0.0
+    s = ellipse_arc_length(theta, a, b)
+    return np.clip(s, 0.0, np.nextafter(P, 0.0)) if P > 0 else s, P
+
+
+def arc_spacing(traj: Trajectory, step: int = -1) -> FloatArray:
+    """``[m]`` arc-length gaps (metres) between consecutive active robots along the R*
+    ellipse at ``step``, in order around the ellipse.
+
+    With ``s_(1) <= ... <= s_(m)`` the sorted arc-length parameters (:func:`arc_positions`),
+    the gaps are ``s_(2) - s_(1), ..., s_(m) - s_(m-1)`` and the wrap-around gap
+    ``P - s_(m) + s_(1)``; they sum to P. Empty for fewer than two robots.
+    """
+    s, P = arc_positions(traj, step)
+    if s.size < 2:
+        return np.zeros(0)
+    s = np.sort(s)
+    return np.asarray(np.append(np.diff(s), P - s[-1] + s[0]), dtype=np.float64)
+
+
+def final_arc_spacing(traj: Trajectory) -> FloatArray:
+    """:func:`arc_spacing` at the last recorded step."""
+    return arc_spacing(traj, -1)
+
+
+def spacing_cv(traj: Trajectory, step: int = -1) -> float:
+    """``spacing_cv``: coefficient of variation of the arc-length gaps at ``step`` (default:
+    the end), ``std(gaps) / mean(gaps)`` with the population standard deviation (ddof = 0)
+    of :func:`arc_spacing`.
+
+    0 means perfectly even spacing; m robots at one point give ``sqrt(m - 1)``. NaN with
+    fewer than two active robots, a zero perimeter or an empty trajectory.
+    """
+    if traj.n_steps == 0:
+        return NAN
+    gaps = arc_spacing(traj, step)
+    if gaps.size < 2:
+        return NAN
+    mean = float(gaps.mean())
+    return float(gaps.std() / mean) if mean > 0.0 else NAN
+
+
+def gap_stats(traj: Trajectory, step: int = -1) -> dict[str, float]:
+    """Summary of :func:`arc_spacing` at ``step``: ``n`` (robots), ``perimeter``,
+    ``ideal`` (= perimeter / n, the even gap, compare with dR_avoid and the bound (29)),
+    ``mean``, ``std``, ``min``, ``max`` (metres) and ``cv`` (= :func:`spacing_cv`).
+    NaN entries where there are fewer than two robots."""
+    s, P = arc_positions(traj, step)
+    gaps = arc_spacing(traj, step)
+    n = int(s.size)
+    out = {"n": float(n), "perimeter": P, "ideal": P / n if n else NAN}
+    if gaps.size < 2:
+        out.update(mean=NAN, std=NAN, min=NAN, max=NAN, cv=NAN)
+        return out
+    mean = float(gaps.mean())
+    std = float(gaps.std())
+    out.update(
+        mean=mean,
+        std=std,
+        min=float(gaps.min()),
+        max=float(gaps.max()),
+        cv=std / mean if mean > 0.0 else NAN,
+    )
+    return out
+
+
+def front_fraction(traj: Trajectory, step: int = -1) -> float:
+    """``front_fraction``: fraction of the robots active at ``step`` (default: the end) with
+    ``x > 0`` (strictly) in that step's formation frame ``R(-phi) (p - c)``, i.e. ahead of
+    the centre along the formation's heading. Arcs aim for 1, an even ellipse gives about
+    1/2. NaN when no robot is active or the trajectory is empty."""
+    if traj.n_steps == 0:
+        return NAN
+    k = step_index(traj, step)
+    act = np.asarray(traj.active[k], dtype=np.bool_)
+    if not act.any():
+        return NAN
+    x = frame_at(traj, k)[:, 0]
+    return float(np.count_nonzero(act & (x > 0.0)) / np.count_nonzero(act))

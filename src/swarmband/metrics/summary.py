@@ -1,0 +1,45 @@
+"""All the stable metrics of a run at once (DESIGN.md section 2, "Metrics")."""
+
+from __future__ import annotations
+
+from swarmband.metrics._common import NAN
+from swarmband.metrics.band import DEFAULT_THRESHOLD, band_fraction_final, settle_index
+from swarmband.metrics.center import center_lag
+from swarmband.metrics.separation import _nanmin, _scan
+from swarmband.metrics.spacing import front_fraction, spacing_cv
+from swarmband.sim.trajectory import Trajectory
+
+#: The stable metric names, in the order :func:`all_metrics` returns them.
+METRIC_NAMES: tuple[str, ...] = (
+    "band_fraction_final",
+    "time_to_band",
+    "min_separation",
+    "min_separation_all",
+    "collisions",
+    "spacing_cv",
+    "front_fraction",
+    "center_lag",
+)
+
+
+def all_metrics(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> dict[str, float]:
+    """Every metric of :data:`METRIC_NAMES`, keyed by its stable name, each as defined by the
+    function of that name in :mod:`swarmband.metrics`.
+
+    Values are Python floats (NaN where a metric is undefined: turning NaN into JSON ``null``
+    is the caller's business), except ``collisions``, a Python int. ``threshold`` is the
+    band fraction of ``time_to_band``, which ``min_separation`` and ``center_lag`` use too.
+    The pairwise distances are computed in a single pass over the steps.
+    """
+    k = settle_index(traj, threshold)
+    sep, n_contacts = _scan(traj)
+    return {
+        "band_fraction_final": band_fraction_final(traj),
+        "time_to_band": NAN if k is None else float(traj.t[k]),
+        "min_separation": NAN if k is None else _nanmin(sep[k:]),
+        "min_separation_all": _nanmin(sep),
+        "collisions": n_contacts,
+        "spacing_cv": spacing_cv(traj),
+        "front_fraction": front_fraction(traj),
+        "center_lag": center_lag(traj, threshold),
+    }

@@ -1,0 +1,201 @@
+"""From a validated scenario to the engine's RunSpec: fleets, paths, events, initial positions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmband.dynamics import Fleet
+from swarmband.scenarios.errors import ScenarioError
+from swarmband.scenarios.schema import Scenario
+from swarmband.sim import (
+    CenterPath,
+    CommsModel,
+    Convoy,
+    FormationPlan,
+    GPXError,
+    LeaderFollower,
+    Membership,
+    ParameterChange,
+    RunSpec,
+    Swarm,
+    fixed,
+    gpx_path,
+    waypoints,
+)
+
+
+def _fleet(sc: Scenario, source: str) -> Fleet:
+    sw = sc.swarm
+    try:
+        if not sw.groups:
+            return Fleet.uniform(
+                sw.n_robots, sw.vehicle, max_speed=sw.max_speed, gain=sw.gain, **sw.params
+            )
+        specs: list[dict[str, Any]] = []
+        for g in sw.groups:
+            spec = {
+                "model": g.vehicle,
+                "max_speed": g.max_speed or sw.max_speed,
+                "gain": sw.gain,
+                **sw.params,
+                **g.params,
+            }
+            specs += [spec] * g.count
+        return Fleet.from_specs(specs)
+    except ValueError as e:
+        raise ScenarioError(source, "swarm", str(e)) from None
+
+
+def _center(sc: Scenario, source: str, base: Path) -> tuple[CenterPath, dict[str, str]]:
+    c = sc.center
+    if c.path == "fixed":
+        return fixed(c.position, 0.0 if c.heading is None else c.heading), {}
+    if c.path == "waypoints":
+        assert c.waypoints is not None and c.speed is not None
+        return waypoints(c.waypoints, c.speed, heading=c.heading, start_time=c.start_time), {}
+    assert c.file is not None
+    try:
+        path, frame = gpx_path(
+            base / c.file,
+            time_scale=c.time_scale,
+            max_speed=c.max_speed,
+            heading=c.heading,
+            start=c.start,
+        )
+    except GPXError as e:
+        raise ScenarioError(source, "center.file", str(e)) from None
+    return path, frame.as_metadata()
+
+
+def _convoy(sc: Scenario, source: str, base: Path) -> tuple[Convoy | None, dict[str, str]]:
+    cv = sc.convoy
+    if cv is None:
+        return None, {}
+    meta: dict[str, str] = {}
+    timing = None
+    if cv.gpx is not None:
+        try:
+            path, frame = gpx_path(base / cv.gpx, time_scale=cv.time_scale)
+        except GPXError as e:
+            raise ScenarioError(source, "convoy.gpx", str(e)) from None
+        road = path.xy
+        s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(road, axis=0).T))]
+        timing = (path.t, s)
+        meta = frame.as_metadata()
+    else:
+        road = np.asarray(cv.road, dtype=np.float64)
+    try:
+        return Convoy(
+            road=road,
+            n_vehicles=cv.n_vehicles,
+            speed=cv.speed,
+            turn_speed=cv.turn_speed,
+            time_gap=cv.time_gap,
+            turn_zone=cv.turn_zone,
+            vehicle_radius=cv.vehicle_radius,
+            timing=timing,
+        ), meta
+    except ValueError as e:
+        raise ScenarioError(source, "convoy", str(e)) from None
+
+
+def build(
+    sc: Scenario, source: str = "scenario", base_dir: Path | None = None, seed: int | None = None
+) -> RunSpec:
+    """The RunSpec of a scenario; ``seed`` overrides ``sim.seed``.
+
+    Initial positions: uniform in the square of half-width ``init.spread`` around the
+    centre's position at the time each robot joins (its own seed stream, so the same seed
+    gives the same start whatever else changes).
+
+    Raises:
+        ScenarioError: a file the scenario names cannot be used, or the parts do not fit.
+    """
+    base = base_dir or Path.cwd()
+    seed = sc.sim.seed if seed is None else seed
+    n = sc.swarm.n_robots
+    center, frame_meta = _center(sc, source, base)
+    convoy, convoy_meta = _convoy(sc, source, base)
+    join = np.zeros(n)
+    fail = np.full(n, np.inf)
+    changes: list[ParameterChange] = []
+    for e in sc.events:
+        if e.kind == "join":
+            join[e.robots] = e.time
+        elif e.kind == "fail":
+            fail[e.robots] = e.time
+        else:
+            changes.append(ParameterChange(e.time, dict(e.values)))
+    if np.any(fail <= join):
+        bad = int(np.nonzero(fail <= join)[0][0])
+        raise ScenarioError(source, "events", f"robot {bad} fails before it joins")
+    rng_init = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+    if sc.init.positions is not None:
+        init = np.asarray(sc.init.positions, dtype=np.float64)
+    else:
+        offs = rng_init.uniform(-sc.init.spread, sc.init.spread, (n, 2))
+        if convoy is not None:
+            v0, _ = convoy.positions(join)
+            anchor = v0.mean(axis=1)
+        else:
+            anchor = np.array([center.position(float(tj)) for tj in join])
+        init = anchor + offs
+    init_heading = rng_init.uniform(-np.pi, np.pi, n)
+    f = sc.formation
+    plan = FormationPlan(
+        base=f.formation(),
+        stages={s.n_robots: s.overrides() for s in f.stages},
+        changes=tuple(changes),
+        perp=f.perp,
+        perp_until=f.perp_until,
+        flow=1.0 if f.flow == "front" else -1.0,
+        dR_avoid_fill=f.dR_avoid_fill,
+    )
+    swarm = Swarm(
+        fleet=_fleet(sc, source),
+        vehicle_radius=np.full(n, sc.swarm.vehicle_radius),
+        sensing_radius=sc.swarm.sensing_radius,
+        init_pos=init,
+        init_heading=init_heading,
+        membership=Membership(join, fail),
+        gain=np.full(n, sc.swarm.gain),
+    )
+    cm = sc.comms
+    comms = (
+        CommsModel()
+        if cm is None
+        else CommsModel(cm.period, cm.latency, cm.loss, cm.gps_sigma, cm.timeout)
+    )
+    lf = None
+    if sc.leader_follower is not None:
+        lf = LeaderFollower(
+            order=tuple(range(n)), spacing=sc.leader_follower.spacing, dR=sc.leader_follower.dR
+        )
+    meta: dict[str, Any] = {
+        "scenario": sc.name or source,
+        "source": source,
+        **frame_meta,
+        **convoy_meta,
+    }
+    try:
+        return RunSpec(
+            swarm=swarm,
+            plan=plan,
+            center=center,
+            duration=sc.sim.duration,
+            dt=sc.sim.dt,
+            seed=seed,
+            record_every=sc.sim.record_every,
+            comms=comms,
+            convoy=convoy,
+            convoy_margin=sc.convoy.margin if sc.convoy else 10.0,
+            leader_follower=lf,
+            search=sc.sim.search,
+            feedforward=sc.center.feedforward,
+            meta=meta,
+        )
+    except ValueError as e:
+        raise ScenarioError(source, "sim", str(e)) from None

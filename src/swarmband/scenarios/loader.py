@@ -1,0 +1,111 @@
+"""Loading scenarios: built-in names or TOML files, with ``--set section.key=value`` overrides."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from swarmband.scenarios.errors import ScenarioError, allowed_keys, from_validation, model_at
+from swarmband.scenarios.schema import Scenario
+
+_BUILTIN = "swarmband.scenarios.builtin"
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """A validated scenario and where it came from."""
+
+    scenario: Scenario
+    source: str  # the file path, or "builtin:NAME"
+    base_dir: Path  # where relative file names in it are resolved
+
+
+def builtin_names() -> list[str]:
+    """The built-in scenario names, sorted."""
+    files = resources.files(_BUILTIN).iterdir()
+    return sorted(f.name[:-5] for f in files if f.name.endswith(".toml"))
+
+
+def builtin_text(name: str) -> str:
+    return resources.files(_BUILTIN).joinpath(f"{name}.toml").read_text(encoding="utf-8")
+
+
+def _read(name_or_file: str) -> tuple[dict[str, Any], str, Path]:
+    p = Path(name_or_file)
+    if name_or_file in builtin_names():
+        text, source, base = builtin_text(name_or_file), f"builtin:{name_or_file}", Path.cwd()
+    elif p.suffix == ".toml" or p.exists():
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ScenarioError(str(p), "", "no such scenario file") from None
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(str(p), "", f"cannot read it ({e.__class__.__name__})") from None
+        source, base = str(p), p.resolve().parent
+    else:
+        raise ScenarioError(
+            name_or_file,
+            "",
+            f"unknown scenario; built-in: {', '.join(builtin_names())}, or a .toml file",
+        )
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(source, "", f"malformed TOML ({e})") from None
+    return data, source, base
+
+
+def parse_override(item: str) -> tuple[tuple[str, ...], Any]:
+    """``"section.key=value"`` -> (("section", "key"), value); the value is read as TOML
+    (numbers, booleans, arrays, quoted strings) or else taken as a bare string."""
+    if "=" not in item:
+        raise ScenarioError("--set", item, "expected section.key=value")
+    key, raw = item.split("=", 1)
+    path = tuple(k.strip() for k in key.strip().split("."))
+    if len(path) < 2 or any(not k for k in path):
+        raise ScenarioError("--set", key, "expected section.key=value, e.g. swarm.n_robots=20")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Set each override's key in the raw scenario data; a key the schema lacks is an error."""
+    for item in overrides:
+        path, value = parse_override(item)
+        model = model_at(Scenario, path[:-1])
+        if model is None or path[-1] not in model.model_fields:
+            allowed = allowed_keys(Scenario, path[:-1])
+            where = ".".join(path)
+            what = f"no such key; allowed: {', '.join(allowed)}" if allowed else "no such section"
+            raise ScenarioError("--set", where, what)
+        node = data
+        for k in path[:-1]:
+            nxt = node.setdefault(k, {})
+            if not isinstance(nxt, dict):
+                raise ScenarioError("--set", ".".join(path), f"{k} is not a section")
+            node = nxt
+        node[path[-1]] = value
+    return data
+
+
+def load(name_or_file: str, overrides: list[str] | None = None) -> Loaded:
+    """Load and validate a built-in scenario or a TOML file.
+
+    Raises:
+        ScenarioError: one line naming the file, the key path and what is allowed.
+    """
+    data, source, base = _read(name_or_file)
+    data = apply_overrides(data, list(overrides or []))
+    try:
+        sc = Scenario.model_validate(data)
+    except ValidationError as e:
+        raise from_validation(source, e, Scenario) from None
+    return Loaded(sc, source, base)

@@ -1,0 +1,428 @@
+"""The synchronous fixed-step engine.
+
+Every step, all robots compute their vectors from the same snapshot (what each of them
+measured and heard), then all move. The per-step computation is :func:`desired_velocities`,
+a function of arrays only, so a faster kernel can replace it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from swarmband.control import sense
+from swarmband.dynamics import Fleet
+from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
+from swarmband.formations import Formation
+from swarmband.sim.centers import CenterPath
+from swarmband.sim.comms import CommsModel, Network
+from swarmband.sim.convoy import Convoy, enclosing_ellipse
+from swarmband.sim.events import FormationPlan, Membership, stack_params
+from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory
+
+Array = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+Search = Literal["auto", "dense", "kdtree"]
+
+# Above this many robots the neighbour search uses a k-d tree instead of an [n, n] mask.
+DENSE_LIMIT = 400
+
+
+@dataclass(frozen=True)
+class Swarm:
+    """The robots: vehicles, sizes, sensing, where they start and when they take part."""
+
+    fleet: Fleet
+    vehicle_radius: Array
+    sensing_radius: float
+    init_pos: Array
+    init_heading: Array
+    membership: Membership
+    gain: Array | float = 1.0  # [n]: vehicle gain, to turn the centre's velocity into field units
+
+    @property
+    def n(self) -> int:
+        return int(self.init_pos.shape[0])
+
+
+@dataclass(frozen=True)
+class LeaderFollower:
+    """Section VI-B: robot ``order[0]`` (alpha) steers to the formation; each following robot
+    is pulled towards its predecessor by the line field (30) of a circle of radius
+    ``spacing`` around it (no push outwards, so it trails at about that distance)."""
+
+    order: tuple[int, ...]
+    spacing: float = 10.0
+    dR: float = 1.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a run needs; built from a scenario by ``swarmband.scenarios``."""
+
+    swarm: Swarm
+    plan: FormationPlan
+    center: CenterPath
+    duration: float
+    dt: float
+    seed: int = 0
+    record_every: int = 1
+    comms: CommsModel = field(default_factory=CommsModel)
+    convoy: Convoy | None = None
+    convoy_margin: float = 10.0
+    leader_follower: LeaderFollower | None = None
+    search: Search = "auto"
+    feedforward: bool = True
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"sim.dt = {self.dt!r} is not allowed: must be > 0 (seconds)")
+        if not (math.isfinite(self.duration) and self.duration >= self.dt):
+            raise ValueError(f"sim.duration = {self.duration!r} is not allowed: must be >= dt")
+        if self.record_every < 1:
+            raise ValueError(
+                f"sim.record_every = {self.record_every!r} is not allowed: must be >= 1"
+            )
+
+
+@dataclass
+class Targets:
+    """What each robot steers to this step."""
+
+    center: Array  # [n, 2]
+    heading: Array  # [n]
+    fp: FieldParams  # floats or [n] arrays
+    line: BoolArray  # [n]
+    record: Formation  # the formation most robots steer to, for formation.parquet
+    center_velocity: Array  # [n, 2] how fast each robot's centre moves (m/s)
+
+
+def desired_velocities(
+    own: Array,
+    targets: Targets,
+    perp: float,
+    flow: float,
+    active: BoolArray,
+    neighbours: tuple[Array, BoolArray] | tuple[Array, Array, Array],
+    obstacles: Array,
+    sensing_radius: float,
+) -> Array:
+    """Every robot's field vector of (28)/(30) from one snapshot.
+
+    Args:
+        own: ``[n, 2]`` each robot's own position as it measures it.
+        targets: the formation terms per robot.
+        perp, flow: N_perp on (1) or off (0); flow direction.
+        active: ``[n]``; inactive robots get zero vectors.
+        neighbours: either ``(q [n, m, 2] or [m, 2], mask [n, m])`` or sparse pairs
+            ``(positions [n, 2], i [P], j [P])``.
+        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
+        sensing_radius: metres.
+
+    Returns:
+        ``[n, 2]``.
+    """
+    fp = targets.fp
+    v = field_by_shape(
+        own, targets.center, targets.heading, fp, perp=perp, flow=flow, line=targets.line
+    )
+    if len(neighbours) == 2:
+        q, mask = neighbours
+        v = v + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    else:
+        q, i, j = neighbours
+        v = v + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    if obstacles.shape[0]:
+        d = own[:, None, :] - obstacles[None, :, :]
+        seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
+        v = v + pairwise_avoidance(own, obstacles, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    return np.where(active[:, None], v, 0.0)
+
+
+def _kdtree_pairs(pos: Array, active: BoolArray, radius: float) -> tuple[Array, Array, Array]:
+    idx = np.nonzero(active)[0]
+    if idx.size < 2 or not math.isfinite(radius):
+        m = sense(pos, radius, active)
+        i, j = np.nonzero(m)
+        return pos, i, j
+    pairs = cKDTree(pos[idx]).query_pairs(radius, output_type="ndarray")
+    a, b = idx[pairs[:, 0]], idx[pairs[:, 1]]
+    return pos, np.r_[a, b], np.r_[b, a]
+
+
+class Engine:
+    """Runs a :class:`RunSpec` step by step and records a :class:`Trajectory`."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        self.spec = spec
+        n = spec.swarm.n
+        ss = np.random.SeedSequence(spec.seed)
+        self.rng_net, self.rng_spare = (np.random.default_rng(s) for s in ss.spawn(2))
+        self.net = Network(spec.comms, n, self.rng_net)
+        self.state = np.zeros((n, 4))
+        self.state[:, :2] = spec.swarm.init_pos
+        self.state[:, 2] = spec.swarm.init_heading
+        self.log: list[str] = list(spec.center.log)
+        self._cache: dict[tuple[Any, ...], Formation] = {}
+        self._last_record: tuple[float, ...] | None = None
+        self._was_active = np.zeros(n, dtype=bool)
+        self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
+        self._prev_center: Array | None = None
+        lf = spec.leader_follower
+        if lf is not None:
+            if sorted(lf.order) != list(range(n)):
+                raise ValueError("leader_follower.order must list every robot once")
+            self._beta = spec.plan.base.replace(
+                shape="line",
+                R_star=lf.spacing,
+                gamma=1.0,
+                dR_in=lf.dR,
+                dR_out=lf.dR,
+                center=(0.0, 0.0),
+                heading=0.0,
+            )
+
+    # -- the formation each robot steers to --------------------------------------------
+
+    def _formation(
+        self,
+        t: float,
+        n_known: int,
+        center: tuple[float, float],
+        heading: float,
+        shape: dict[str, Any] | None,
+    ) -> Formation:
+        key = (
+            round(t, 9) if self.spec.plan.changes else None,
+            n_known,
+            center,
+            heading,
+            tuple(sorted(shape.items())) if shape else None,
+        )
+        f = self._cache.get(key)
+        if f is None:
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            f = self.spec.plan.formation(t, n_known, center, heading, shape)
+            self._cache[key] = f
+        return f
+
+    def targets(
+        self,
+        t: float,
+        own: Array,
+        active: BoolArray,
+        known: npt.NDArray[np.int64],
+        vehicles: Array | None,
+        lead_heading: float = 0.0,
+    ) -> Targets:
+        """The formation terms of every robot at time t (see :class:`Targets`)."""
+        spec = self.spec
+        n = spec.swarm.n
+        shape: dict[str, Any] | None = None
+        if vehicles is not None:
+            # The convoy's axis runs from its last vehicle to its lead; bunched up, the lead's
+            # heading on the road stands in for it.
+            tail_to_lead = vehicles[0] - vehicles[-1]
+            hdg = (
+                math.atan2(tail_to_lead[1], tail_to_lead[0])
+                if math.hypot(*tail_to_lead) > 1.0
+                else lead_heading
+            )
+            c, hdg, A, B = enclosing_ellipse(vehicles, hdg, spec.convoy_margin)
+            center = (float(c[0]), float(c[1]))
+            shape = {"R_star": A, "gamma": B / A}
+            prev = self._prev_center
+            vel = np.zeros(2) if prev is None else (np.asarray(center) - prev) / spec.dt
+            self._prev_center = np.asarray(center)
+        else:
+            p = spec.center.position(t)
+            center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
+            vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
+        counts = np.where(active, known, 0)
+        uniq, inv = np.unique(np.maximum(counts, 1), return_inverse=True)
+        forms = [self._formation(t, int(k), center, hdg, shape) for k in uniq]
+        major = int(np.argmax(np.bincount(inv, weights=active.astype(float), minlength=len(uniq))))
+        centers = np.broadcast_to(np.asarray(center), (n, 2)).copy()
+        cvel = np.broadcast_to(vel, (n, 2)).copy()
+        headings = np.full(n, hdg)
+        line = np.full(n, forms[0].is_line)
+        if len(forms) == 1:
+            fp: FieldParams = forms[0].field_params()
+        else:
+            fp = stack_params(forms, inv.astype(np.intp))
+        lf = spec.leader_follower
+        if lf is not None:
+            alpha = lf.order[0]
+            idx = np.asarray(lf.order[1:], dtype=np.intp)
+            pred = np.asarray(lf.order[:-1], dtype=np.intp)
+            allf = [forms[inv[alpha]], self._beta]
+            which = np.ones(n, dtype=np.intp)
+            which[alpha] = 0
+            fp = stack_params(allf, which)
+            centers[idx] = own[pred] if self._heard is None else self._heard[idx, pred]
+            headings[idx] = 0.0
+            cvel[idx] = 0.0
+            line = np.ones(n, dtype=bool)
+            line[alpha] = allf[0].is_line
+            major = int(inv[alpha])
+        return Targets(centers, headings, fp, line, forms[major], cvel)
+
+    # -- the run ------------------------------------------------------------------------
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        spec = self.spec
+        sw = spec.swarm
+        n = sw.n
+        steps = round(spec.duration / spec.dt)
+        n_rec = steps // spec.record_every + 1
+        t_rec = np.zeros(n_rec)
+        pos = np.zeros((n_rec, n, 2))
+        hdg = np.zeros((n_rec, n))
+        spd = np.zeros((n_rec, n))
+        act = np.zeros((n_rec, n), dtype=bool)
+        form = {k: np.zeros(n_rec) for k in FORMATION_COLUMNS}
+        k_obs = spec.convoy.n_vehicles if spec.convoy is not None else 0
+        obs_rec = np.zeros((n_rec, k_obs, 2))
+        veh_all = veh_hdg = None
+        if spec.convoy is not None:
+            veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
+        perp_state = None
+        rec = 0
+        interrupted = False
+        try:
+            for k in range(steps + 1):
+                t = k * spec.dt
+                active = sw.membership.active(t)
+                self._events(t, active)
+                fixes = self.net.gps(self.state[:, :2])
+                self.net.exchange(t, fixes, active)
+                known = self.net.members_known(t, active)
+                vehicles = veh_all[k] if veh_all is not None else None
+                lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
+                if spec.comms.perfect_links:
+                    self._heard = None
+                    if spec.search == "dense" or (spec.search == "auto" and n <= DENSE_LIMIT):
+                        nb: Any = (fixes, sense(fixes, sw.sensing_radius, active))
+                    else:
+                        nb = _kdtree_pairs(fixes, active, sw.sensing_radius)
+                else:
+                    heard, fresh = self.net.view(t)
+                    self._heard = heard
+                    d = fixes[:, None, :] - heard
+                    mask = (
+                        fresh
+                        & (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius)
+                        & active[:, None]
+                    )
+                    np.fill_diagonal(mask, False)
+                    nb = (heard, mask)
+                tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
+                perp = 1.0 if spec.plan.perp_on(t) else 0.0
+                if perp_state is not None and perp != perp_state:
+                    self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
+                perp_state = perp
+                if k % spec.record_every == 0:
+                    self._record(rec, t, tg.record, active, t_rec, pos, hdg, spd, act, form)
+                    if vehicles is not None:
+                        obs_rec[rec] = vehicles
+                    rec += 1
+                if k == steps:
+                    break
+                obstacles = vehicles if vehicles is not None else np.zeros((0, 2))
+                u = desired_velocities(
+                    fixes, tg, perp, spec.plan.flow, active, nb, obstacles, sw.sensing_radius
+                )
+                if spec.feedforward:
+                    # The paper's remedy for lag (Section VI-C): supply the formation's own motion.
+                    u = u + np.where(
+                        active[:, None], tg.center_velocity / np.reshape(sw.gain, (-1, 1)), 0.0
+                    )
+                new = sw.fleet.step(self.state, u, spec.dt)
+                self.state = np.where(active[:, None], new, self.state)
+                self.state[~active, 3] = 0.0
+                if progress is not None:
+                    progress(k + 1, steps)
+        except KeyboardInterrupt:
+            interrupted = True
+            self.log.append(f"interrupted at t = {k * spec.dt:.2f} s; kept {rec} recorded steps")
+        meta = dict(spec.meta)
+        meta.update(
+            seed=spec.seed,
+            dt=spec.dt,
+            record_every=spec.record_every,
+            log=self.log,
+            interrupted=interrupted,
+            steps_done=rec,
+        )
+        return Trajectory(
+            t=t_rec[:rec],
+            pos=pos[:rec],
+            heading=hdg[:rec],
+            speed=spd[:rec],
+            active=act[:rec],
+            formation={kk: vv[:rec] for kk, vv in form.items()},
+            vehicle_radius=np.asarray(sw.vehicle_radius, dtype=np.float64),
+            obstacles=obs_rec[:rec],
+            meta=meta,
+        )
+
+    def _events(self, t: float, active: BoolArray) -> None:
+        joined = active & ~self._was_active
+        left = ~active & self._was_active
+        if t > 0 and joined.any():
+            self.log.append(f"t = {t:.2f} s: robots {np.nonzero(joined)[0].tolist()} joined")
+        if left.any():
+            self.log.append(f"t = {t:.2f} s: robots {np.nonzero(left)[0].tolist()} failed")
+        self._was_active = active
+
+    def _record(
+        self,
+        rec: int,
+        t: float,
+        f: Formation,
+        active: BoolArray,
+        t_rec: Array,
+        pos: Array,
+        hdg: Array,
+        spd: Array,
+        act: npt.NDArray[np.bool_],
+        form: dict[str, Array],
+    ) -> None:
+        t_rec[rec] = t
+        pos[rec] = self.state[:, :2]
+        hdg[rec] = self.state[:, 2]
+        spd[rec] = self.state[:, 3]
+        act[rec] = active
+        vals = (
+            f.center[0],
+            f.center[1],
+            f.heading,
+            f.R_star,
+            f.gamma,
+            f.dR_in,
+            f.dR_out,
+            f.dR_avoid,
+            float(active.sum()),
+        )
+        for name, v in zip(FORMATION_COLUMNS, vals, strict=True):
+            form[name][rec] = v
+        key = (f.R_star, f.gamma, f.dR_avoid)
+        if self._last_record is not None and self._last_record != key and self.spec.convoy is None:
+            self.log.append(
+                f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, gamma = {f.gamma:g}, "
+                f"dR_avoid = {f.dR_avoid:.3g}"
+            )
+        self._last_record = key
+
+
+def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+    """Run a simulation and return its trajectory (a truncated one, marked, on Ctrl-C)."""
+    return Engine(spec).run(progress)

@@ -1,0 +1,123 @@
+"""Events of a run: members joining and failing, and formation changes at run time.
+
+Section V-B: five robots join a swarm of five and the formation grows (Table III); the same
+five fail later and the survivors, once they have heard nothing from them for a timeout,
+return to the original parameters. Formation changes are also scheduled by time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.fields import FieldParams
+from swarmband.formations import Formation
+
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Membership:
+    """When each robot takes part: ``join_time <= t < fail_time``.
+
+    Attributes:
+        join_time: ``[n]`` seconds (0: from the start).
+        fail_time: ``[n]`` seconds (inf: never). A failed robot stops and stops broadcasting.
+    """
+
+    join_time: npt.NDArray[np.float64]
+    fail_time: npt.NDArray[np.float64]
+
+    @staticmethod
+    def always(n: int) -> Membership:
+        return Membership(np.zeros(n), np.full(n, np.inf))
+
+    def active(self, t: float) -> BoolArray:
+        return (self.join_time <= t + 1e-9) & (t + 1e-9 < self.fail_time)
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    """At ``time`` seconds, set some formation parameters (by their schema names)."""
+
+    time: float
+    changes: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class FormationPlan:
+    """Which formation a robot steers to, given the time and how many members it knows of.
+
+    Attributes:
+        base: the formation at the start (its centre and heading are replaced by the path's).
+        stages: member count -> parameter overrides, used while a robot believes the swarm
+            has at least that many members (the largest such count wins): Table III's
+            ``{10: {"R_star": 24}}`` over a base of R* = 12.
+        changes: scheduled parameter changes, applied in time order on top of ``base``.
+        perp: whether the N_perp band flow is on at the start.
+        perp_until: seconds after which N_perp is switched off (Section V-A); None: never.
+        flow: +1 towards the front of the formation, -1 towards its back.
+        dR_avoid_fill: when set, dR_avoid is re-chosen every step as this fraction of the
+            corrected bound (29) for the members known (re-choosing parameters as the swarm
+            or the ellipse changes); None keeps the given dR_avoid.
+    """
+
+    base: Formation
+    stages: dict[int, dict[str, Any]] = field(default_factory=dict)
+    changes: tuple[ParameterChange, ...] = ()
+    perp: bool = True
+    perp_until: float | None = None
+    flow: float = 1.0
+    dR_avoid_fill: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.dR_avoid_fill is not None and not (0 < self.dR_avoid_fill <= 1.5):
+            raise ValueError(
+                f"dR_avoid_fill = {self.dR_avoid_fill!r} is not allowed: must be in (0, 1.5]"
+            )
+        object.__setattr__(self, "changes", tuple(sorted(self.changes, key=lambda c: c.time)))
+
+    def overrides(self, t: float, n_known: int) -> dict[str, Any]:
+        """The parameter overrides in force at time t for a robot that knows n members."""
+        out: dict[str, Any] = {}
+        for c in self.changes:
+            if c.time <= t + 1e-9:
+                out.update(c.changes)
+        eligible = [k for k in self.stages if k <= n_known]
+        if eligible:
+            out.update(self.stages[max(eligible)])
+        return out
+
+    def formation(
+        self,
+        t: float,
+        n_known: int,
+        center: tuple[float, float],
+        heading: float,
+        shape_override: dict[str, Any] | None = None,
+    ) -> Formation:
+        """The formation at time t for a robot that knows n members, around the centre."""
+        ov = self.overrides(t, n_known)
+        if shape_override:
+            ov = {**ov, **shape_override}
+        f = (
+            self.base.replace(center=center, heading=heading, **ov)
+            if ov
+            else self.base.replace(center=center, heading=heading)
+        )
+        if self.dR_avoid_fill is not None and n_known >= 1:
+            f = f.replace(dR_avoid=self.dR_avoid_fill * f.dR_avoid_max(max(n_known, 1)))
+        return f
+
+    def perp_on(self, t: float) -> bool:
+        return self.perp and (self.perp_until is None or t < self.perp_until - 1e-9)
+
+
+def stack_params(formations: list[Formation], index: npt.NDArray[np.intp]) -> FieldParams:
+    """Per-robot field constants: ``formations[index[i]]`` for robot i, as ``[n]`` arrays."""
+    cols = list(zip(*(f.field_params() for f in formations), strict=True))
+    arrs = [np.asarray(c, dtype=np.float64)[index] for c in cols]
+    return FieldParams(*arrs)
