@@ -45,7 +45,8 @@ from swarmband.formations import Formation, get_preset
 pytestmark = pytest.mark.filterwarnings("error")
 
 EPS = 0.001
-# Table II ellipse: R* = 24, kappa = 1, gamma = 0.5, dR_in = dR_out = 2, dR_avoid = 4.4, eps = 0.001.
+# Table II ellipse: R* = 24, kappa = 1, gamma = 0.5, dR_in = dR_out = 2, dR_avoid = 4.4,
+# eps = 0.001.
 LN999 = math.log(999.0)  # ln((1 - eps) / eps) for eps = 0.001, = 6.906754778648554
 TABLE2_ALPHA_IO = LN999 / 2.0  # (18), (19): 3.453377389324277
 TABLE2_ALPHA_PERP = -math.log(EPS) / 4.0  # (22): 1.7269388197455342
@@ -220,9 +221,9 @@ def test_outward_normal_is_unit_and_along_grad_r():
     g = 0.5
     n = outward_normal(pf, g)
     np.testing.assert_allclose(np.hypot(n[:, 0], n[:, 1]), 1.0, rtol=1e-14)
-    h = 1e-6
-    gx = (elliptic_distance(pf + [h, 0], g) - elliptic_distance(pf - [h, 0], g)) / (2 * h)
-    gy = (elliptic_distance(pf + [0, h], g) - elliptic_distance(pf - [0, h], g)) / (2 * h)
+    hx, hy = np.array([1e-6, 0.0]), np.array([0.0, 1e-6])
+    gx = (elliptic_distance(pf + hx, g) - elliptic_distance(pf - hx, g)) / 2e-6
+    gy = (elliptic_distance(pf + hy, g) - elliptic_distance(pf - hy, g)) / 2e-6
     grad = np.stack([gx, gy], axis=-1)
     grad /= np.hypot(grad[:, 0], grad[:, 1])[:, None]
     np.testing.assert_allclose(n, grad, atol=1e-7)
@@ -444,7 +445,7 @@ def test_combined_field_adds_repulsion_once():
     v = combined_field(p, [0.0, 0.0], 0.0, fp, q)
     base = formation_field(p, [0.0, 0.0], 0.0, fp)
     push = logistic(-TABLE2_ALPHA_AVOID * (2.0 - 4.4))
-    np.testing.assert_allclose(v, base + [[-push, 0.0]], rtol=1e-13)
+    np.testing.assert_allclose(v, base + np.array([[-push, 0.0]]), rtol=1e-13)
 
 
 def test_combined_field_line_switch_uses_30():
@@ -496,9 +497,6 @@ def test_two_robots_at_the_same_point_stay_finite():
     assert np.array_equal(rep, np.zeros((2, 2)))
 
 
-@pytest.mark.xfail(strict=True, reason="pairwise_avoidance computes S_avoid / dist before "
-                   "multiplying by the offset; for a subnormal separation w / dist overflows and "
-                   "the repulsion is inf / NaN (e.g. p=(5e-324, 0), q=(0, 0) gives [inf, nan])")
 @pytest.mark.parametrize("sep", [5e-324, 1e-310])
 def test_subnormal_separation_gives_finite_repulsion(sep):
     """(26) corrected: two members a subnormal distance apart repel with |v| = S_avoid(0)."""
@@ -543,8 +541,6 @@ def test_huge_coordinates_give_finite_inward_vectors(scale):
     assert np.all(np.sum(v * p, axis=1) < 0)
 
 
-@pytest.mark.xfail(strict=True, reason="n_perp computes -a * dr * dr, which overflows (warning) "
-                   "for |r - R*| > ~1e154; the output is still finite")
 @pytest.mark.parametrize("scale", [1e200, 1e300])
 def test_astronomical_coordinates_give_no_warnings(scale):
     """(20): N_perp far beyond the band should underflow to 0 quietly, not overflow."""
@@ -575,9 +571,6 @@ def test_subnormal_offset_from_centre_is_finite_and_outward():
     assert np.all(np.sum(np.sign(v) * np.sign(p), axis=1) > 0)
 
 
-@pytest.mark.xfail(strict=True, reason="outward_normal takes hypot of the subnormal components "
-                   "without rescaling (despite its comment), so at (5e-324, 5e-324), gamma = 0.5 "
-                   "it returns (0.25, 1.0), of length 1.03, instead of (1, 4)/sqrt(17)")
 def test_outward_normal_unit_for_subnormal_offset():
     """(8): n is a unit vector along (x, y/gamma^2) even a subnormal distance off the centre."""
     n = outward_normal(np.array([[5e-324, 5e-324]]), 0.5)
@@ -610,9 +603,6 @@ def test_extreme_but_valid_parameters_give_finite_fields(kw):
     assert np.all(np.isfinite(all_fields(pts, c, 0.2, fp)))
 
 
-@pytest.mark.xfail(strict=True, reason="alpha_perp divides by dR*dR, which underflows to 0 for "
-                   "dR < ~1e-162 (ZeroDivisionError) or overflows to inf for dR < ~1e-154 (NaN "
-                   "fields); Formation accepts such dR_in")
 def test_tiny_band_width_is_rejected_or_handled():
     """(22): a positive dR that Formation accepts must give finite field parameters."""
     try:
@@ -624,8 +614,6 @@ def test_tiny_band_width_is_rejected_or_handled():
     assert np.all(np.isfinite(v))
 
 
-@pytest.mark.xfail(strict=True, reason="epsilon = 1e-320 (subnormal) is accepted, but "
-                   "(1 - eps)/eps overflows, alpha_in = inf, and the field at R_in is NaN")
 def test_subnormal_epsilon_is_rejected_or_handled():
     """(18): an epsilon that Formation accepts must give finite alphas and fields."""
     try:

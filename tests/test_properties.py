@@ -32,7 +32,7 @@ pytestmark = pytest.mark.filterwarnings("error")
 
 PROFILE = settings(max_examples=150, deadline=None,
                    suppress_health_check=[HealthCheck.too_slow])
-SLOW_PROFILE = settings(max_examples=60, deadline=None,
+SLOW_PROFILE = settings(max_examples=100, deadline=None,
                         suppress_health_check=[HealthCheck.too_slow])
 
 

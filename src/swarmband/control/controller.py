@@ -66,7 +66,8 @@ def robot_velocity(
         flow=flow_sign(flow),
         line=formation.is_line,
     )
-    return v[0]
+    out: FloatArray = v[0]
+    return out
 
 
 def swarm_velocity(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.frame import unit
 from swarmband.fields.limiting import sigmoid
 
 
@@ -73,8 +74,9 @@ def pairwise_avoidance(
     live = dist > 0.0
     if mask is not None:
         live &= np.asarray(mask, dtype=bool)
-    coef = np.where(live, w / np.where(live, dist, 1.0), 0.0)
-    return np.einsum("nm,nmk->nk", coef, d)
+    # Unit vectors first, then the weight: w / dist would overflow for subnormal distances.
+    v: FloatArray = np.einsum("nm,nmk->nk", np.where(live, w, 0.0), unit(d))
+    return v
 
 
 def sparse_avoidance(
@@ -109,12 +111,12 @@ def sparse_avoidance(
         return a[ii] if a.ndim == 1 else a
 
     w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa))
-    coef = np.where(dist > 0.0, w / np.where(dist > 0.0, dist, 1.0), 0.0)
+    u = unit(d)
     n = p.shape[0]
     return np.stack(
         [
-            np.bincount(ii, coef * d[:, 0], minlength=n),
-            np.bincount(ii, coef * d[:, 1], minlength=n),
+            np.bincount(ii, w * u[:, 0], minlength=n),
+            np.bincount(ii, w * u[:, 1], minlength=n),
         ],
         axis=-1,
     )

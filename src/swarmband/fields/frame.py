@@ -66,7 +66,8 @@ def elliptic_distance(pf: ArrayLike, gamma: ArrayLike) -> FloatArray:
         ``[...]`` elliptic distances, ``r = R*`` on the R* ellipse (4), (10).
     """
     pf = np.asarray(pf, dtype=np.float64)
-    return np.hypot(pf[..., 0], pf[..., 1] / np.asarray(gamma, dtype=np.float64))
+    r: FloatArray = np.hypot(pf[..., 0], pf[..., 1] / np.asarray(gamma, dtype=np.float64))
+    return r
 
 
 def surface(pf: ArrayLike, alpha: ArrayLike, gamma: ArrayLike) -> FloatArray:
@@ -121,14 +122,21 @@ def outward_normal(pf: ArrayLike, gamma: ArrayLike) -> FloatArray:
     """
     pf = np.asarray(pf, dtype=np.float64)
     g = np.asarray(gamma, dtype=np.float64)
-    gx = pf[..., 0]
-    gy = pf[..., 1] / (g * g)
-    # Scale by the larger component first so the norm neither overflows nor underflows.
-    norm = np.hypot(gx, gy)
-    safe = np.where(norm > 0.0, norm, 1.0)
-    return np.stack(
-        [np.where(norm > 0.0, gx / safe, 0.0), np.where(norm > 0.0, gy / safe, 0.0)], axis=-1
-    )
+    return unit(np.stack([pf[..., 0], pf[..., 1] / (g * g)], axis=-1))
+
+
+def unit(v: ArrayLike) -> FloatArray:
+    """Vectors ``[..., 2]`` scaled to length one; the zero vector stays zero.
+
+    Divides by the larger component first, so that the length neither overflows nor loses
+    precision for subnormal components.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    m = np.maximum(np.abs(v[..., 0]), np.abs(v[..., 1]))
+    ok = m > 0.0
+    s = v / np.where(ok, m, 1.0)[..., None]
+    norm = np.where(ok, np.hypot(s[..., 0], s[..., 1]), 1.0)
+    return np.where(ok[..., None], s / norm[..., None], 0.0)
 
 
 def tangent(n: ArrayLike) -> FloatArray:

@@ -91,7 +91,8 @@ def n_perp(
     r = np.asarray(r, dtype=np.float64)
     dr = r - np.asarray(R_star, dtype=np.float64)
     a = np.where(dr < 0.0, np.asarray(alpha_perp_in, dtype=np.float64), alpha_perp_out)
-    return np.asarray(np.exp(-a * dr * dr), dtype=np.float64)
+    with np.errstate(over="ignore"):  # far from the band a * dr^2 -> inf, and exp(-inf) = 0
+        return np.asarray(np.exp(-a * dr * dr), dtype=np.float64)
 
 
 def sgn(y_rot: ArrayLike, alpha_perp: ArrayLike) -> FloatArray:

@@ -24,14 +24,16 @@ Shape = Literal["ellipse", "circle", "arc", "line", "leader_follower_line"]
 SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_line")
 
 # Allowed range of each scalar parameter, as (test, text for the error message).
+# Lengths below 1e-9 m would overflow (22)'s 1 / dR^2; epsilon below 1e-15 overflows (18).
+_MIN_LENGTH = 1e-9
 _RANGES: dict[str, tuple[Any, str]] = {
-    "R_star": (lambda v: v > 0.0, "> 0 (metres)"),
+    "R_star": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
     "gamma": (lambda v: v > 0.0, "> 0 (B / A)"),
-    "dR_in": (lambda v: v > 0.0, "> 0 (metres)"),
-    "dR_out": (lambda v: v > 0.0, "> 0 (metres)"),
-    "dR_avoid": (lambda v: v > 0.0, "> 0 (metres)"),
+    "dR_in": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
+    "dR_out": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
+    "dR_avoid": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
     "kappa": (lambda v: v > 0.0, "> 0"),
-    "epsilon": (lambda v: 0.0 < v < 0.5, "in (0, 0.5)"),
+    "epsilon": (lambda v: 1e-15 <= v < 0.5, "in (0, 0.5), at least 1e-15"),
     "heading": (lambda v: True, "any finite angle (radians)"),
 }
 
@@ -61,6 +63,16 @@ class Formation(BaseModel):
     epsilon: float = 1e-3
     center: tuple[float, float] = (0.0, 0.0)
     heading: float = 0.0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            unknown = sorted(set(data) - set(cls.model_fields))
+            if unknown:
+                allowed = ", ".join(cls.model_fields)
+                raise ValueError(f"{unknown[0]} is not a formation parameter; allowed: {allowed}")
+        return data
 
     @staticmethod
     def check_parameter(name: str, value: float) -> None:

@@ -76,9 +76,19 @@ def propose(
         raise ValueError(
             f"vehicle_radius = {vehicle_radius!r} is not allowed: must be > 0 (metres)"
         )
+    if shape not in ("ellipse", "circle", "arc", "line"):
+        raise ValueError(
+            f"shape = {shape!r} is not allowed: must be 'ellipse', 'circle', 'arc' or 'line'"
+        )
     spacing = 8.0 * vehicle_radius
     if shape == "line":
         length = 1.25 * n_robots * spacing if R_star is None else 2.0 * R_star
+        need = n_robots * spacing / _FILL
+        if length < need * (1.0 - 1e-9):
+            raise ValueError(
+                f"R_star = {length / 2:g} m is too small for {n_robots} robots "
+                f"of radius {vehicle_radius:g} m in a line: must be >= {need / 2:.3g} m"
+            )
         return line(
             length=length,
             width=8.0 * vehicle_radius,
@@ -92,7 +102,7 @@ def propose(
     if R_star is None:
         R_star = share * n_robots * spacing / (_FILL * unit)
     dR_avoid = _FILL * unit * R_star / (share * n_robots)
-    if dR_avoid < spacing:
+    if dR_avoid < spacing * (1.0 - 1e-9):  # (round-off when R* was derived from the spacing)
         need = share * n_robots * spacing / (_FILL * unit)
         raise ValueError(
             f"R_star = {R_star:g} m is too small for {n_robots} robots "
