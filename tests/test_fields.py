@@ -627,6 +627,18 @@ def test_subnormal_epsilon_is_rejected_or_handled():
     assert np.all(np.isfinite(v))
 
 
+@pytest.mark.parametrize("gamma", [1e-160, 1e-200, 1e200])
+def test_extreme_gamma_is_rejected_or_handled(gamma):
+    """(16), (8): a gamma that Formation accepts gives finite vectors without warnings."""
+    try:
+        f = Formation(R_star=10.0, gamma=gamma, dR_in=1.0, dR_out=1.0, dR_avoid=1.0)
+    except ValueError:
+        return  # rejected at validation: acceptable
+    p = np.array([[1.0, 1.0], [12.0, 0.0], [0.0, 5.0]])
+    v = all_fields(p, [0.0, 0.0], 0.0, f.field_params())
+    assert np.all(np.isfinite(v))
+
+
 def test_preset_fields_are_finite_on_a_grid():
     """(23), (28), (30) for every paper preset: finite on a grid including the centre."""
     for name in ("paper-ellipse", "paper-circle", "paper-arc", "paper-influx", "field-ellipse",

@@ -87,8 +87,15 @@ def test_unknown_keyword_is_an_error_naming_it():
     """DESIGN.md: unknown configuration keys are errors, never silently ignored."""
     with pytest.raises(ValueError) as excinfo:
         make(R_Star=30.0)
-    msg = str(excinfo.value)
-    assert "R_Star" in msg and "30.0" in msg
+    assert "R_Star" in str(excinfo.value)
+
+
+def test_unknown_keyword_message_shows_its_value():
+    """An unknown key's message names its value too, wherever the key sits among the others."""
+    with pytest.raises(ValueError) as excinfo:
+        Formation(R_star=24.0, Foo=123.456, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=4.4,
+                  kappa=1.0, epsilon=0.001)
+    assert "Foo" in str(excinfo.value) and "123.456" in str(excinfo.value)
 
 
 def test_unknown_keyword_message_lists_the_known_parameters():

@@ -28,7 +28,7 @@ SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_
 _MIN_LENGTH = 1e-9
 _RANGES: dict[str, tuple[Any, str]] = {
     "R_star": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
-    "gamma": (lambda v: v > 0.0, "> 0 (B / A)"),
+    "gamma": (lambda v: 1e-6 <= v <= 1e6, "> 0 (B / A, between 1e-6 and 1e6)"),
     "dR_in": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
     "dR_out": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
     "dR_avoid": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
@@ -71,7 +71,10 @@ class Formation(BaseModel):
             unknown = sorted(set(data) - set(cls.model_fields))
             if unknown:
                 allowed = ", ".join(cls.model_fields)
-                raise ValueError(f"{unknown[0]} is not a formation parameter; allowed: {allowed}")
+                key = unknown[0]
+                raise ValueError(
+                    f"{key} = {data[key]!r} is not a formation parameter; allowed: {allowed}"
+                )
         return data
 
     @staticmethod
