@@ -20,13 +20,15 @@ import typer
 from typer.core import TyperGroup
 
 import swarmband
-from swarmband.cli import errors, list_cmd, params, run
+from swarmband.cli import errors, field, list_cmd, params, plot, run
 
 #: The commands, each a ``register(app)`` function of its own module.
 COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
     list_cmd.register,
     run.register,
     params.register,
+    plot.register,
+    field.register,
 )
 
 

@@ -14,9 +14,9 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 import swarmband
-from swarmband.cli.errors import EXIT_INTERRUPTED
+from swarmband.cli.errors import EXIT_INTERRUPTED, PROG
 from swarmband.formations import DispersionWarning, check_dispersion
-from swarmband.io import write_run
+from swarmband.io import FIGURES, write_run
 from swarmband.metrics import all_metrics
 from swarmband.scenarios import build, load, resolved_toml
 from swarmband.sim import Engine, RunSpec, Trajectory
@@ -71,11 +71,10 @@ def run(
     spec = build(sc, loaded.source, loaded.base_dir, seed=seed)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DispersionWarning)
-        check_dispersion(sc.formation.formation(), sc.swarm.n_robots)
+        if sc.formation.dR_avoid_fill is None:  # else dR_avoid is re-chosen within the bound
+            check_dispersion(sc.formation.formation(), sc.swarm.n_robots)
     for w in caught:
-        err.print(
-            f"[yellow]warning:[/] {loaded.source}: formation.dR_avoid: {w.message}", highlight=False
-        )
+        typer.echo(f"{PROG}: warning: {loaded.source}: formation.dR_avoid: {w.message}", err=True)
     traj = _simulate(spec, show_progress=err.is_terminal and not quiet, console=err)
     metrics = all_metrics(traj) if traj.n_steps else {}
     write_run(out, traj, resolved_toml(sc, seed=spec.seed), metrics, swarmband.__version__)
@@ -83,16 +82,14 @@ def run(
     if figures and traj.n_steps:
         from swarmband.plot import draw_all  # Matplotlib only when figures are wanted
 
-        drawn = draw_all(traj, out / "figures")
+        drawn = draw_all(traj, out / FIGURES, formation=sc.formation.formation())
     interrupted = bool(traj.meta.get("interrupted"))
     if quiet:
         typer.echo(str(out))
     else:
         _summary(sc.name or loaded.source, out, metrics, traj, drawn)
     if interrupted:
-        err.print(
-            f"interrupted: the run folder {out} holds the {traj.n_steps} steps recorded so far"
-        )
+        typer.echo(f"{PROG}: interrupted: {out} holds the {traj.n_steps} recorded steps", err=True)
         raise typer.Exit(EXIT_INTERRUPTED)
 
 

@@ -135,13 +135,12 @@ def read_run(folder: str | Path) -> Trajectory:
     d = Path(folder)
     if not d.is_dir():
         raise RunFolderError(f"{d}: no such run folder")
+    missing = [f for f in (TRAJECTORY_FILE, FORMATION_FILE) if not (d / f).is_file()]
+    if missing:
+        raise RunFolderError(f"{d}: not a run folder (no {missing[0]})")
     try:
         tt = pq.read_table(d / TRAJECTORY_FILE)
         ft = pq.read_table(d / FORMATION_FILE)
-    except FileNotFoundError as e:
-        raise RunFolderError(
-            f"{d}: not a run folder (missing {Path(str(e.filename or '')).name or 'a file'})"
-        ) from None
     except (pa.ArrowInvalid, OSError) as e:
         raise RunFolderError(f"{d}: unreadable Parquet ({e})") from None
     t = ft.column("t").to_numpy()

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from swarmband.dynamics import Fleet
 from swarmband.scenarios.errors import ScenarioError
@@ -102,6 +103,35 @@ def _convoy(sc: Scenario, source: str, base: Path) -> tuple[Convoy | None, dict[
         raise ScenarioError(source, "convoy", str(e)) from None
 
 
+def _spread_out(
+    rng: np.random.Generator,
+    anchor: np.ndarray[Any, np.dtype[np.float64]],
+    spread: float,
+    min_gap: float,
+    keep_off: np.ndarray[Any, np.dtype[np.float64]],
+    clearance: float,
+) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """Uniform starting points in the square of half-width ``spread`` around each anchor,
+    redrawn where two robots would start closer than ``min_gap`` (or a robot within
+    ``clearance`` of an obstacle), so that nobody starts in a collision. Vectorised
+    rejection with a k-d tree, a few rounds at most."""
+    n = anchor.shape[0]
+    pos = anchor + rng.uniform(-spread, spread, (n, 2))
+    if spread == 0.0:
+        return pos
+    for _ in range(50):
+        bad = np.zeros(n, dtype=bool)
+        pairs = cKDTree(pos).query_pairs(min_gap, output_type="ndarray")
+        bad[pairs[:, 1]] = True  # move the later robot of each close pair
+        if keep_off.shape[0]:
+            near = cKDTree(keep_off).query_ball_point(pos, clearance)
+            bad |= np.array([len(x) > 0 for x in near], dtype=bool)
+        if not bad.any():
+            break
+        pos[bad] = anchor[bad] + rng.uniform(-spread, spread, (int(bad.sum()), 2))
+    return pos
+
+
 def build(
     sc: Scenario, source: str = "scenario", base_dir: Path | None = None, seed: int | None = None
 ) -> RunSpec:
@@ -136,13 +166,16 @@ def build(
     if sc.init.positions is not None:
         init = np.asarray(sc.init.positions, dtype=np.float64)
     else:
-        offs = rng_init.uniform(-sc.init.spread, sc.init.spread, (n, 2))
         if convoy is not None:
             v0, _ = convoy.positions(join)
             anchor = v0.mean(axis=1)
+            keep_off = v0[0]  # the convoy's vehicles at the start
+            clearance = convoy.vehicle_radius + 2.0 * sc.swarm.vehicle_radius
         else:
             anchor = np.array([center.position(float(tj)) for tj in join])
-        init = anchor + offs
+            keep_off, clearance = np.zeros((0, 2)), 0.0
+        init = _spread_out(rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius,
+                           keep_off, clearance)
     init_heading = rng_init.uniform(-np.pi, np.pi, n)
     f = sc.formation
     plan = FormationPlan(

@@ -50,7 +50,9 @@ def allowed_keys(root: type[BaseModel], path: tuple[str | int, ...]) -> list[str
 
 def from_validation(source: str, err: ValidationError, root: type[BaseModel]) -> ScenarioError:
     """The first problem of a pydantic ValidationError, as a ScenarioError."""
-    e = err.errors()[0]
+    errs = err.errors()
+    # A misspelt key shows up twice: as unknown and as its correct name missing; name it.
+    e = next((x for x in errs if x["type"] == "extra_forbidden"), errs[0])
     loc: tuple[str | int, ...] = tuple(e["loc"])
     key = ".".join(str(p) for p in loc)
     kind = e["type"]

@@ -84,7 +84,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
         if model is None or path[-1] not in model.model_fields:
             allowed = allowed_keys(Scenario, path[:-1])
             where = ".".join(path)
-            what = f"no such key; allowed: {', '.join(allowed)}" if allowed else "no such section"
+            if allowed:
+                what = f"no such key; allowed: {', '.join(allowed)}"
+            else:
+                sections = [k for k in Scenario.model_fields if model_at(Scenario, (k,))]
+                what = f"no such section; allowed: {', '.join(sections)}"
             raise ScenarioError("--set", where, what)
         node = data
         for k in path[:-1]:

@@ -123,7 +123,8 @@ def clean(
 
     1. Sort by time; drop repeated timestamps (keeping the first).
     2. Drop points that would need a speed above ``max_speed`` from the last kept point
-       (default: 4x the median speed of the track, and at least 3 m/s above it).
+       (default: 4x the median speed of the track, and at least 3 m/s above it: a centre
+       the robots can follow; ``max_speed`` keeps faster stretches of real travel).
     3. Report gaps longer than ``gap`` seconds (default: 10x the median interval, >= 30 s);
        the centre moves straight and at constant speed across them.
     4. Resample at 1 s and smooth with a moving average of ``smooth`` seconds.

@@ -1,0 +1,79 @@
+"""``swarmband field NAME_OR_FILE --out FILE``: a formation's vector field (Figs. 4-8)."""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from swarmband import scenarios
+from swarmband.cli.errors import InputError
+from swarmband.formations import PRESETS, Formation
+from swarmband.plot import field_figure
+
+HELP = (
+    "Draw the vector field of a formation with its weighting functions S_in, S_out, N_perp "
+    "and W (the paper's Figs. 4-8) into FILE (PNG, or PDF / SVG by its suffix).\n\n"
+    "NAME_OR_FILE is a built-in scenario, a scenario file (.toml) or a formation preset; "
+    "for a scenario with stages (paper-influx) the first formation is drawn."
+)
+
+
+def known_names() -> list[str]:
+    """The built-in scenario names, then the presets that are not also scenarios."""
+    names = scenarios.builtin_names()
+    return names + [p for p in PRESETS if p not in names]
+
+
+def resolve(name_or_file: str) -> tuple[Formation, str]:
+    """The formation NAME_OR_FILE stands for, and the name to title it by.
+
+    The scenario loader is tried first (built-in names and ``.toml`` files); a name that is
+    not a scenario may be a formation preset.
+
+    Raises:
+        ScenarioError: a scenario file that cannot be used (one line naming it).
+        InputError: an unknown name (the message lists the known ones).
+    """
+    path = Path(name_or_file)
+    if name_or_file in scenarios.builtin_names() or path.suffix == ".toml" or path.exists():
+        loaded = scenarios.load(name_or_file)
+        label = loaded.scenario.name or path.stem or name_or_file
+        return loaded.scenario.formation.formation(), label
+    if name_or_file in PRESETS:
+        return PRESETS[name_or_file].formation, name_or_file
+    close = difflib.get_close_matches(name_or_file, known_names(), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise InputError(
+        f"unknown name{hint}; not a built-in scenario, a formation preset or a .toml file; "
+        f"known names: {', '.join(known_names())}",
+        source=name_or_file,
+    )
+
+
+def field_command(
+    name_or_file: Annotated[
+        str,
+        typer.Argument(metavar="NAME_OR_FILE", help="A built-in name or a scenario file.",
+                       show_default=False),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", metavar="FILE", help="The image file to write.",
+                     show_default=False),
+    ],
+) -> None:
+    """Draw a formation's field (the help text is :data:`HELP`)."""
+    formation, label = resolve(name_or_file)
+    fig = field_figure(formation, name=label)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fmt = None if out.suffix else "png"
+    fig.savefig(out, dpi=120, format=fmt)
+    typer.echo(str(out))
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``swarmband field`` to the app."""
+    app.command("field", help=HELP)(field_command)

@@ -1,0 +1,117 @@
+"""One step of a run drawn on an axes: band, R* ellipse, centre and its path, robots, convoy.
+
+The artists are made once and updated per step, so the animation redraws quickly and the
+snapshot panels look exactly like its frames.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MplPath
+from matplotlib.patheffects import withStroke
+
+from swarmband.plot._common import (
+    BAND,
+    BAND_FILL,
+    CENTER,
+    INACTIVE,
+    OBSTACLE,
+    ROBOT,
+    FloatArray,
+    center_path,
+    obstacles_at,
+    robots_at,
+    step_formation,
+)
+from swarmband.sim.trajectory import Trajectory
+
+_EMPTY = np.zeros((0, 2))
+
+
+def _band_path(outer: FloatArray, inner: FloatArray) -> MplPath:
+    """The ring between two closed outlines (the inner one reversed, so it is a hole)."""
+    if not len(outer):
+        return MplPath(np.zeros((1, 2)), [MplPath.MOVETO])
+    verts = np.concatenate([outer, inner[::-1]])
+    codes = np.full(len(verts), MplPath.LINETO, dtype=np.uint8)
+    codes[0] = MplPath.MOVETO
+    if len(inner):
+        codes[len(outer)] = MplPath.MOVETO
+    return MplPath(verts, codes)
+
+
+class Scene:
+    """The artists of one step on ``ax``; :meth:`update` moves them to another step.
+
+    Args:
+        ax: the axes to draw on.
+        traj: the run.
+        markersize: robot marker size in points.
+    """
+
+    def __init__(self, ax: Any, traj: Trajectory, markersize: float = 6.0) -> None:
+        self.ax = ax
+        self.traj = traj
+        self._center = center_path(traj)
+        self.band = PathPatch(_band_path(_EMPTY, _EMPTY), facecolor=BAND_FILL, edgecolor="none",
+                              alpha=0.45, zorder=1, label=r"band $R_{in} \leq r \leq R_{out}$")
+        ax.add_patch(self.band)
+        (self.edges,) = ax.plot([], [], ls="--", lw=0.9, color=BAND, zorder=2,
+                                label=r"band edges $R_{in}$, $R_{out}$")
+        (self.rstar,) = ax.plot([], [], ls="-", lw=1.6, color=BAND, zorder=3,
+                                label=r"$R^*$ ellipse (target)")
+        (self.path,) = ax.plot([], [], ls="-", lw=0.9, color=CENTER, alpha=0.55, zorder=2,
+                               label="centre path so far")
+        (self.center,) = ax.plot([], [], ls="none", marker="+", ms=11, mew=2.0, color=CENTER,
+                                 zorder=6, label="formation centre",
+                                 path_effects=[withStroke(linewidth=4.0, foreground="white")])
+        (self.obstacles,) = ax.plot([], [], ls="none", marker="s", ms=markersize * 1.5,
+                                    color=OBSTACLE, mec="black", zorder=4,
+                                    label="convoy vehicle")
+        (self.inactive,) = ax.plot([], [], ls="none", marker="o", ms=markersize, mfc="none",
+                                   mec=INACTIVE, mew=1.3, zorder=4,
+                                   label="robot, inactive (not joined / failed)")
+        (self.robots,) = ax.plot([], [], ls="none", marker="o", ms=markersize, color=ROBOT,
+                                 mec="black", mew=0.5, zorder=5, label="robot")
+
+    def update(self, k: int) -> list[Any]:
+        """Show step ``k``; returns the changed artists."""
+        sf = step_formation(self.traj, k)
+        if sf.ok:
+            outer = sf.ellipse(sf.R_out)
+            inner = sf.ellipse(max(sf.R_in, 0.0))
+            self.band.set_path(_band_path(outer, inner))
+            edges = np.concatenate([outer, [[np.nan, np.nan]], inner])
+            self.edges.set_data(edges[:, 0], edges[:, 1])
+            rs = sf.ellipse(sf.R_star)
+            self.rstar.set_data(rs[:, 0], rs[:, 1])
+            self.center.set_data([sf.xc], [sf.yc])
+        else:
+            self.band.set_path(_band_path(_EMPTY, _EMPTY))
+            for line in (self.edges, self.rstar, self.center):
+                line.set_data([], [])
+        c = self._center[: k + 1]
+        self.path.set_data(c[:, 0], c[:, 1])
+        act, ina = robots_at(self.traj, k)
+        self.robots.set_data(act[:, 0], act[:, 1])
+        self.inactive.set_data(ina[:, 0], ina[:, 1])
+        obs = obstacles_at(self.traj, k)
+        self.obstacles.set_data(obs[:, 0], obs[:, 1])
+        return [self.band, self.edges, self.rstar, self.path, self.center, self.obstacles,
+                self.inactive, self.robots]
+
+    def legend_handles(self, *, inactive: bool, obstacles: bool, path: bool) -> list[Any]:
+        """The handles worth a legend entry (marks that appear somewhere in the figure)."""
+        handles: list[Any] = [self.robots]
+        if inactive:
+            handles.append(self.inactive)
+        if obstacles:
+            handles.append(self.obstacles)
+        handles += [self.rstar, self.band, self.edges, self.center]
+        if path:
+            handles.append(self.path)
+        return handles
+
