@@ -151,7 +151,11 @@ NOTES = """
   so robots stay where they landed once N_perp is switched off. An even ring needs dR_avoid
   close to the bound (29) itself; `paper-ellipse` and `paper-circle` use 90 % of it (10.5 m,
   6.8 m) and the N_perp switch-off of Section V-A at t = 20 s, and the spread becomes even
-  (spacing_cv about 0.02).
+  (spacing_cv about 0.02). The price: the stronger repulsion slows the last robot to arrive
+  when it must squeeze in between robots already in the band; over seeds 0-39, 36 runs have
+  every robot in the band by t = 45 s and the other four by t = 56 s
+  (`tests/test_scenarios.py::test_table2_ellipse_in_band_by_45_s_on_the_slow_seeds`, an
+  expected failure that documents it).
 - **Arc (Table II).** With R* = 100 m, N = 10 and dR_avoid = 6 m the robots do gather at the
   front, about dR_avoid apart, but they cover only about a tenth of the perimeter, not half
   (Section IV-B's rule would need dR_avoid near 31 m; `swarmband.formations.propose(10, "arc")`
@@ -164,6 +168,11 @@ NOTES = """
 - **Influx and failure (Table III).** The switch back to R* = 12 m happens one communication
   timeout after the failure, counted from the last broadcast heard (broadcast period 0.5 s,
   timeout 3 s: about 2.6 s after the failure).
+- **Field ellipse (Table IV).** The band flow N_perp is off: four robots on a 44 m circle
+  spread by repulsion alone, while with N_perp on they bunch at the front of the moving
+  formation and, switched off as the centre starts to move, two of them pass within 0.8
+  dR_avoid (seed 5). With it off, over seeds 0-9 the robots are in the band by 34 s and never
+  closer than 0.92 dR_avoid afterwards, despite 1 m GPS noise and 5 % packet loss.
 - **Convoy (Section V-C).** The paper gives no parameter table for the convoy; the enclosing
   ellipse is the convoy's extent along and across its direction of travel plus a 15 m margin,
   and dR_avoid is re-chosen every step as 90 % of the bound (29) for the current ellipse.

@@ -292,14 +292,6 @@ def test_table4_field_ellipse_holds_band_and_spacing(seed: int) -> None:
     assert M.center_lag(tr) < 0.5 * float(f["R_star"][-1])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "field-ellipse seed 5: two robots come within 4.16 m = 0.83 dR_avoid of each other at "
-        "t = 28.4-32.4 s (N_perp switches off and the centre starts moving at 30 s), after "
-        "time_to_band = 21.2 s"
-    ),
-)
 def test_table4_field_ellipse_spacing_through_the_start_of_motion() -> None:
     tr = run("field-ellipse", 5, ("sim.duration=100",))
     assert M.min_separation(tr) >= 0.9 * float(tr.formation["dR_avoid"][-1])
