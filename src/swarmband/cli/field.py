@@ -56,13 +56,15 @@ def resolve(name_or_file: str) -> tuple[Formation, str]:
 def field_command(
     name_or_file: Annotated[
         str,
-        typer.Argument(metavar="NAME_OR_FILE", help="A built-in name or a scenario file.",
-                       show_default=False),
+        typer.Argument(
+            metavar="NAME_OR_FILE", help="A built-in name or a scenario file.", show_default=False
+        ),
     ],
     out: Annotated[
         Path,
-        typer.Option("--out", "-o", metavar="FILE", help="The image file to write.",
-                     show_default=False),
+        typer.Option(
+            "--out", "-o", metavar="FILE", help="The image file to write.", show_default=False
+        ),
     ],
 ) -> None:
     """Draw a formation's field (the help text is :data:`HELP`)."""

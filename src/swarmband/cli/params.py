@@ -96,7 +96,7 @@ def _table(title: str, record: dict[str, Any]) -> Table:
 HELP = (
     "Show a formation's input and derived parameters: R_in, R_out, the alphas, the perimeter "
     "and the bound (29) on dR_avoid for the robot count.\n\n"
-    "The second stage of a two-stage formation (paper-influx) comes as \"after\"; --n-robots "
+    'The second stage of a two-stage formation (paper-influx) comes as "after"; --n-robots '
     "sets the robot count of the first stage only. A warning goes to stderr when dR_avoid is "
     "above the bound."
 )

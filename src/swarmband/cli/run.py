@@ -97,9 +97,8 @@ def _summary(
     name: str, out: Path, metrics: dict[str, float], traj: Trajectory, drawn: list[Path]
 ) -> None:
     con = Console(file=sys.stdout, highlight=False)
-    table = Table(
-        title=f"{name}: {traj.n_robots} robots, {traj.t[-1] if traj.n_steps else 0:.1f} s simulated"
-    )
+    simulated = traj.t[-1] if traj.n_steps else 0.0
+    table = Table(title=name, caption=f"{traj.n_robots} robots, {simulated:.1f} s simulated")
     table.add_column("metric")
     table.add_column("value", justify="right")
     for k, v in metrics.items():

@@ -24,6 +24,7 @@ from swarmband.sim import (
     Swarm,
     fixed,
     gpx_path,
+    track,
     waypoints,
 )
 
@@ -57,6 +58,10 @@ def _center(sc: Scenario, source: str, base: Path) -> tuple[CenterPath, dict[str
     if c.path == "waypoints":
         assert c.waypoints is not None and c.speed is not None
         return waypoints(c.waypoints, c.speed, heading=c.heading, start_time=c.start_time), {}
+    if c.path == "track":
+        assert c.track is not None
+        arr = np.asarray(c.track, dtype=np.float64)
+        return track(arr[:, 0], arr[:, 1:], heading=c.heading), {}
     assert c.file is not None
     try:
         path, frame = gpx_path(
@@ -174,8 +179,9 @@ def build(
         else:
             anchor = np.array([center.position(float(tj)) for tj in join])
             keep_off, clearance = np.zeros((0, 2)), 0.0
-        init = _spread_out(rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius,
-                           keep_off, clearance)
+        init = _spread_out(
+            rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius, keep_off, clearance
+        )
     init_heading = rng_init.uniform(-np.pi, np.pi, n)
     f = sc.formation
     plan = FormationPlan(

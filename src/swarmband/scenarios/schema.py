@@ -6,6 +6,7 @@ lists the keys that must exist; the rest are documented on each field.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any, Literal
 
@@ -127,11 +128,12 @@ class FormationSection(_Section):
 
 
 class CenterSection(_Section):
-    path: Literal["fixed", "waypoints", "gpx"] = "fixed"
+    path: Literal["fixed", "waypoints", "track", "gpx"] = "fixed"
     position: Point = (0.0, 0.0)
     heading: float | None = None  # radians; None: 0 for fixed, direction of travel otherwise
     waypoints: list[Point] | None = None
     speed: float | None = Field(default=None, gt=0, allow_inf_nan=False)  # m/s along waypoints
+    track: list[tuple[float, float, float]] | None = None  # [[t, x, y], ...] for "track"
     start_time: float = Field(default=0.0, ge=0)  # s the centre waits before moving
     file: str | None = None  # GPX file, relative to the scenario file
     time_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
@@ -143,6 +145,14 @@ class CenterSection(_Section):
     def _path_keys(self) -> CenterSection:
         if self.path == "waypoints" and (not self.waypoints or self.speed is None):
             raise ValueError("path = 'waypoints' needs waypoints = [[x, y], ...] and speed (m/s)")
+        if self.path == "track":
+            if not self.track or len(self.track) < 2:
+                raise ValueError(
+                    "path = 'track' needs track = [[t, x, y], ...], two points or more"
+                )
+            times = [p[0] for p in self.track]
+            if any(b <= a for a, b in itertools.pairwise(times)):
+                raise ValueError("track: the times must increase strictly")
         if self.path == "gpx" and not self.file:
             raise ValueError("path = 'gpx' needs file = 'track.gpx'")
         return self
