@@ -24,7 +24,8 @@ from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, stack_params
-from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory
+from swarmband.sim.recorder import Recorder
+from swarmband.sim.trajectory import Trajectory
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -102,6 +103,8 @@ class Targets:
     line: BoolArray  # [n]
     record: Formation  # the formation most robots steer to, for formation.parquet
     center_velocity: Array  # [n, 2] how fast each robot's centre moves (m/s)
+    record_center: tuple[float, float] = (0.0, 0.0)  # the centre and heading of that formation
+    record_heading: float = 0.0
 
 
 def desired_velocities(
@@ -164,14 +167,12 @@ class Engine:
         self.spec = spec
         n = spec.swarm.n
         ss = np.random.SeedSequence(spec.seed)
-        self.rng_net, self.rng_spare = (np.random.default_rng(s) for s in ss.spawn(2))
-        self.net = Network(spec.comms, n, self.rng_net)
+        self.net = Network(spec.comms, n, np.random.default_rng(ss.spawn(1)[0]))
         self.state = np.zeros((n, 4))
         self.state[:, :2] = spec.swarm.init_pos
         self.state[:, 2] = spec.swarm.init_heading
         self.log: list[str] = list(spec.center.log)
         self._cache: dict[tuple[Any, ...], Formation] = {}
-        self._last_record: tuple[float, ...] | None = None
         self._was_active = np.zeros(n, dtype=bool)
         self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
         self._prev_center: Array | None = None
@@ -191,26 +192,18 @@ class Engine:
 
     # -- the formation each robot steers to --------------------------------------------
 
-    def _formation(
-        self,
-        t: float,
-        n_known: int,
-        center: tuple[float, float],
-        heading: float,
-        shape: dict[str, Any] | None,
-    ) -> Formation:
-        key = (
-            round(t, 9) if self.spec.plan.changes else None,
-            n_known,
-            center,
-            heading,
-            tuple(sorted(shape.items())) if shape else None,
-        )
+    def _formation(self, t: float, n_known: int, shape: dict[str, Any] | None) -> Formation:
+        """The formation's shape and size (centre and heading are the step's, kept apart),
+        cached: it changes only with the scheduled changes applied, the members known and the
+        convoy's ellipse."""
+        plan = self.spec.plan
+        applied = sum(1 for c in plan.changes if c.time <= t + 1e-9)
+        key = (applied, n_known, tuple(sorted(shape.items())) if shape else None)
         f = self._cache.get(key)
         if f is None:
             if len(self._cache) > 4096:
                 self._cache.clear()
-            f = self.spec.plan.formation(t, n_known, center, heading, shape)
+            f = plan.formation(t, n_known, (0.0, 0.0), 0.0, shape)
             self._cache[key] = f
         return f
 
@@ -248,7 +241,7 @@ class Engine:
             vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
         counts = np.where(active, known, 0)
         uniq, inv = np.unique(np.maximum(counts, 1), return_inverse=True)
-        forms = [self._formation(t, int(k), center, hdg, shape) for k in uniq]
+        forms = [self._formation(t, int(k), shape) for k in uniq]
         major = int(np.argmax(np.bincount(inv, weights=active.astype(float), minlength=len(uniq))))
         centers = np.broadcast_to(np.asarray(center), (n, 2)).copy()
         cvel = np.broadcast_to(vel, (n, 2)).copy()
@@ -273,30 +266,45 @@ class Engine:
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
             major = int(inv[alpha])
-        return Targets(centers, headings, fp, line, forms[major], cvel)
+        return Targets(centers, headings, fp, line, forms[major], cvel, center, hdg)
 
     # -- the run ------------------------------------------------------------------------
 
+    def neighbours(self, t: float, fixes: Array, active: BoolArray) -> Any:
+        """Who each robot senses, and where it believes they are: ``(q, mask)`` or, for a
+        large swarm with perfect links, sparse pairs ``(positions, i, j)``."""
+        sw, spec = self.spec.swarm, self.spec
+        if spec.comms.perfect_links:
+            self._heard = None
+            if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
+                return fixes, sense(fixes, sw.sensing_radius, active)
+            return _kdtree_pairs(fixes, active, sw.sensing_radius)
+        heard, fresh = self.net.view(t)
+        self._heard = heard
+        d = fixes[:, None, :] - heard
+        mask = fresh & (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius) & active[:, None]
+        np.fill_diagonal(mask, False)
+        return heard, mask
+
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        """Simulate the whole run (or until Ctrl-C) and return what was recorded."""
         spec = self.spec
         sw = spec.swarm
-        n = sw.n
         steps = round(spec.duration / spec.dt)
-        n_rec = steps // spec.record_every + 1
-        t_rec = np.zeros(n_rec)
-        pos = np.zeros((n_rec, n, 2))
-        hdg = np.zeros((n_rec, n))
-        spd = np.zeros((n_rec, n))
-        act = np.zeros((n_rec, n), dtype=bool)
-        form = {k: np.zeros(n_rec) for k in FORMATION_COLUMNS}
-        k_obs = spec.convoy.n_vehicles if spec.convoy is not None else 0
-        obs_rec = np.zeros((n_rec, k_obs, 2))
+        rec = Recorder(
+            steps // spec.record_every + 1,
+            sw.n,
+            spec.convoy.n_vehicles if spec.convoy is not None else 0,
+        )
         veh_all = veh_hdg = None
         if spec.convoy is not None:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
-        perp_state = None
-        rec = 0
+        no_obstacles = np.zeros((0, 2))
+        gain = np.reshape(sw.gain, (-1, 1))
+        perp_state: float | None = None
+        last_shape: tuple[float, float, float] | None = None
         interrupted = False
+        k = 0
         try:
             for k in range(steps + 1):
                 t = k * spec.dt
@@ -307,44 +315,31 @@ class Engine:
                 known = self.net.members_known(t, active)
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
-                if spec.comms.perfect_links:
-                    self._heard = None
-                    if spec.search == "dense" or (spec.search == "auto" and n <= DENSE_LIMIT):
-                        nb: Any = (fixes, sense(fixes, sw.sensing_radius, active))
-                    else:
-                        nb = _kdtree_pairs(fixes, active, sw.sensing_radius)
-                else:
-                    heard, fresh = self.net.view(t)
-                    self._heard = heard
-                    d = fixes[:, None, :] - heard
-                    mask = (
-                        fresh
-                        & (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius)
-                        & active[:, None]
-                    )
-                    np.fill_diagonal(mask, False)
-                    nb = (heard, mask)
+                nb = self.neighbours(t, fixes, active)
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
                 perp = 1.0 if spec.plan.perp_on(t) else 0.0
                 if perp_state is not None and perp != perp_state:
                     self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
                 perp_state = perp
+                f = tg.record
+                shape = (f.R_star, f.gamma, f.dR_avoid)
+                if last_shape is not None and shape != last_shape and spec.convoy is None:
+                    self.log.append(
+                        f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, "
+                        f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
+                    )
+                last_shape = shape
                 if k % spec.record_every == 0:
-                    self._record(rec, t, tg.record, active, t_rec, pos, hdg, spd, act, form)
-                    if vehicles is not None:
-                        obs_rec[rec] = vehicles
-                    rec += 1
+                    rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
                 if k == steps:
                     break
-                obstacles = vehicles if vehicles is not None else np.zeros((0, 2))
+                obstacles = vehicles if vehicles is not None else no_obstacles
                 u = desired_velocities(
                     fixes, tg, perp, spec.plan.flow, active, nb, obstacles, sw.sensing_radius
                 )
                 if spec.feedforward:
                     # The paper's remedy for lag (Section VI-C): supply the formation's own motion.
-                    u = u + np.where(
-                        active[:, None], tg.center_velocity / np.reshape(sw.gain, (-1, 1)), 0.0
-                    )
+                    u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
                 new = sw.fleet.step(self.state, u, spec.dt)
                 self.state = np.where(active[:, None], new, self.state)
                 self.state[~active, 3] = 0.0
@@ -352,7 +347,9 @@ class Engine:
                     progress(k + 1, steps)
         except KeyboardInterrupt:
             interrupted = True
-            self.log.append(f"interrupted at t = {k * spec.dt:.2f} s; kept {rec} recorded steps")
+            self.log.append(
+                f"interrupted at t = {k * spec.dt:.2f} s; kept {rec.count} recorded steps"
+            )
         meta = dict(spec.meta)
         meta.update(
             seed=spec.seed,
@@ -360,19 +357,9 @@ class Engine:
             record_every=spec.record_every,
             log=self.log,
             interrupted=interrupted,
-            steps_done=rec,
+            steps_done=rec.count,
         )
-        return Trajectory(
-            t=t_rec[:rec],
-            pos=pos[:rec],
-            heading=hdg[:rec],
-            speed=spd[:rec],
-            active=act[:rec],
-            formation={kk: vv[:rec] for kk, vv in form.items()},
-            vehicle_radius=np.asarray(sw.vehicle_radius, dtype=np.float64),
-            obstacles=obs_rec[:rec],
-            meta=meta,
-        )
+        return rec.trajectory(sw.vehicle_radius, meta)
 
     def _events(self, t: float, active: BoolArray) -> None:
         joined = active & ~self._was_active
@@ -382,45 +369,6 @@ class Engine:
         if left.any():
             self.log.append(f"t = {t:.2f} s: robots {np.nonzero(left)[0].tolist()} failed")
         self._was_active = active
-
-    def _record(
-        self,
-        rec: int,
-        t: float,
-        f: Formation,
-        active: BoolArray,
-        t_rec: Array,
-        pos: Array,
-        hdg: Array,
-        spd: Array,
-        act: npt.NDArray[np.bool_],
-        form: dict[str, Array],
-    ) -> None:
-        t_rec[rec] = t
-        pos[rec] = self.state[:, :2]
-        hdg[rec] = self.state[:, 2]
-        spd[rec] = self.state[:, 3]
-        act[rec] = active
-        vals = (
-            f.center[0],
-            f.center[1],
-            f.heading,
-            f.R_star,
-            f.gamma,
-            f.dR_in,
-            f.dR_out,
-            f.dR_avoid,
-            float(active.sum()),
-        )
-        for name, v in zip(FORMATION_COLUMNS, vals, strict=True):
-            form[name][rec] = v
-        key = (f.R_star, f.gamma, f.dR_avoid)
-        if self._last_record is not None and self._last_record != key and self.spec.convoy is None:
-            self.log.append(
-                f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, gamma = {f.gamma:g}, "
-                f"dR_avoid = {f.dR_avoid:.3g}"
-            )
-        self._last_record = key
 
 
 def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Trajectory:

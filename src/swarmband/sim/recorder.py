@@ -1,0 +1,80 @@
+"""Collects the recorded steps of a run into the arrays of a Trajectory."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.formations import Formation
+from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory
+
+Array = npt.NDArray[np.float64]
+
+
+class Recorder:
+    """Preallocated ``[T, n, ...]`` arrays for up to ``n_rec`` recorded steps.
+
+    Memory is ``n_rec * n * 49`` bytes for the robots, so a long run of a large swarm should
+    record every k-th step (``sim.record_every``).
+    """
+
+    def __init__(self, n_rec: int, n: int, k_obs: int) -> None:
+        self.count = 0
+        self.t = np.zeros(n_rec)
+        self.pos = np.zeros((n_rec, n, 2))
+        self.heading = np.zeros((n_rec, n))
+        self.speed = np.zeros((n_rec, n))
+        self.active = np.zeros((n_rec, n), dtype=bool)
+        self.form = {k: np.zeros(n_rec) for k in FORMATION_COLUMNS}
+        self.obstacles = np.zeros((n_rec, k_obs, 2))
+
+    def add(
+        self,
+        t: float,
+        state: Array,
+        active: npt.NDArray[np.bool_],
+        f: Formation,
+        center: tuple[float, float],
+        heading: float,
+        obstacles: Array | None,
+    ) -> None:
+        """Record one step: the robots' state ``[n, 4]`` and the formation in force."""
+        k = self.count
+        self.t[k] = t
+        self.pos[k] = state[:, :2]
+        self.heading[k] = state[:, 2]
+        self.speed[k] = state[:, 3]
+        self.active[k] = active
+        vals = (
+            center[0],
+            center[1],
+            heading,
+            f.R_star,
+            f.gamma,
+            f.dR_in,
+            f.dR_out,
+            f.dR_avoid,
+            float(active.sum()),
+        )
+        for name, v in zip(FORMATION_COLUMNS, vals, strict=True):
+            self.form[name][k] = v
+        if obstacles is not None:
+            self.obstacles[k] = obstacles
+        self.count += 1
+
+    def trajectory(self, vehicle_radius: Array, meta: dict[str, Any]) -> Trajectory:
+        """The steps recorded so far (all of them, or fewer after an interruption)."""
+        k = self.count
+        return Trajectory(
+            t=self.t[:k],
+            pos=self.pos[:k],
+            heading=self.heading[:k],
+            speed=self.speed[:k],
+            active=self.active[:k],
+            formation={name: v[:k] for name, v in self.form.items()},
+            vehicle_radius=np.asarray(vehicle_radius, dtype=np.float64),
+            obstacles=self.obstacles[:k],
+            meta=meta,
+        )
