@@ -149,7 +149,8 @@ def read_run(folder: str | Path) -> Trajectory:
     n = int(robot.max()) + 1 if robot.size else 0
 
     def grid(name: str) -> np.ndarray[Any, Any]:
-        return tt.column(name).to_numpy(zero_copy_only=False).reshape(T, n)
+        g: np.ndarray[Any, Any] = tt.column(name).to_numpy(zero_copy_only=False).reshape(T, n)
+        return g
 
     raw_meta = {k.decode(): v.decode() for k, v in (tt.schema.metadata or {}).items()}
     meta: dict[str, Any] = {k.removeprefix("swarmband."): v for k, v in raw_meta.items()}

@@ -49,7 +49,8 @@ class CenterPath:
     def position(self, t: float) -> Array:
         """``[2]`` the centre at time t (seconds from the start of the path)."""
         if self.t.shape[0] == 1:
-            return self.xy[0].copy()
+            first: Array = self.xy[0].copy()
+            return first
         return np.array([np.interp(t, self.t, self.xy[:, 0]), np.interp(t, self.t, self.xy[:, 1])])
 
     def heading(self, t: float) -> float:

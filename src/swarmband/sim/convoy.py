@@ -59,7 +59,8 @@ class Convoy:
 
     # The road as arc length s -> point, and the lead vehicle's s(t).
     def _arc(self) -> Array:
-        return np.r_[0.0, np.cumsum(np.hypot(*np.diff(self.road, axis=0).T))]
+        arc: Array = np.r_[0.0, np.cumsum(np.hypot(*np.diff(self.road, axis=0).T))]
+        return arc
 
     def _speed_at(self, s: Array) -> Array:
         arc = self._arc()

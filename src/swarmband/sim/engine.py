@@ -149,7 +149,9 @@ def desired_velocities(
     return np.where(active[:, None], v, 0.0)
 
 
-def _kdtree_pairs(pos: Array, active: BoolArray, radius: float) -> tuple[Array, Array, Array]:
+def _kdtree_pairs(
+    pos: Array, active: BoolArray, radius: float
+) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
     idx = np.nonzero(active)[0]
     if idx.size < 2 or not math.isfinite(radius):
         m = sense(pos, radius, active)
