@@ -1,9 +1,9 @@
 """Distances between robots: separation, collisions, member distances.
 
-Pairwise quantities are computed one recorded step at a time with
-:func:`scipy.spatial.distance.pdist` on that step's active robots, so memory stays at one
-step's ``n (n - 1) / 2`` pairs whatever T is (n = 300 robots, T = 10^4 steps: a few
-seconds, a few MB).
+Pairwise quantities are computed one recorded step at a time with a k-d tree of that step's
+active robots (:class:`scipy.spatial.cKDTree`): the nearest-neighbour distances give the
+separation, and only the pairs within contact reach are listed, so time is O(n log n) and
+memory O(n) per step whatever T is (a million robots included).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
 import numpy as np
-from scipy.spatial.distance import pdist
+from scipy.spatial import cKDTree
 
 from swarmband.metrics._common import NAN, FloatArray, IntArray
 from swarmband.metrics.band import DEFAULT_THRESHOLD, settle_index
@@ -21,30 +21,35 @@ from swarmband.sim.trajectory import Trajectory
 
 class _Step(NamedTuple):
     k: int  # step index
-    idx: IntArray  # [m] robots taking part (active, finite position)
-    a: IntArray  # [P] first robot of each pair, index into idx (pdist's condensed order)
-    b: IntArray  # [P] second robot of each pair
-    d2: FloatArray  # [P] squared distances
+    idx: IntArray  # [m] robots taking part (active, finite position), ascending
+    a: IntArray  # [P] first robot of each close pair, index into idx (a < b)
+    b: IntArray  # [P] second robot of each close pair
+    d2: FloatArray  # [P] squared distances of the close pairs
+    sep: float  # the smallest distance between two of the robots (NaN for fewer than two)
 
 
-def _steps(traj: Trajectory, start: int = 0) -> Iterator[_Step]:
-    """Yield every recorded step from ``start`` on with its active pairs' squared distances."""
+def _steps(traj: Trajectory, start: int = 0, reach: float = 0.0) -> Iterator[_Step]:
+    """Yield every recorded step from ``start`` on: its separation and the pairs of active
+    robots within ``reach`` metres of each other (none for ``reach = 0``)."""
     pos = np.asarray(traj.pos, dtype=np.float64)
     usable = np.asarray(traj.active, dtype=np.bool_) & np.isfinite(pos).all(axis=-1)
-    triu: dict[int, tuple[IntArray, IntArray]] = {}
+    none = np.zeros(0, dtype=np.intp)
     for k in range(start, traj.n_steps):
         idx = np.flatnonzero(usable[k])
-        m = int(idx.size)
-        if m not in triu:
-            ia, ib = np.triu_indices(m, 1)
-            triu[m] = (np.asarray(ia, dtype=np.intp), np.asarray(ib, dtype=np.intp))
-        a, b = triu[m]
-        d2 = (
-            np.asarray(pdist(pos[k, idx], "sqeuclidean"), dtype=np.float64)
-            if m > 1
-            else (np.zeros(0))
-        )
-        yield _Step(k, idx, a, b, d2)
+        if idx.size < 2:
+            yield _Step(k, idx, none, none, np.zeros(0), NAN)
+            continue
+        pts = pos[k, idx]
+        tree = cKDTree(pts)
+        nearest, _ = tree.query(pts, k=2)
+        a, b = none, none
+        if reach > 0.0:
+            pairs = tree.query_pairs(reach, output_type="ndarray")
+            a = np.asarray(pairs[:, 0], dtype=np.intp)
+            b = np.asarray(pairs[:, 1], dtype=np.intp)
+        d = pts[a] - pts[b]
+        d2 = np.asarray(d[:, 0] ** 2 + d[:, 1] ** 2, dtype=np.float64)
+        yield _Step(k, idx, a, b, d2, float(np.min(nearest[:, 1])))
 
 
 def _radii(traj: Trajectory) -> FloatArray:
@@ -79,9 +84,9 @@ def _scan(traj: Trajectory, start: int = 0, *, contacts: bool = True) -> tuple[F
     uniform = bool(rho.size == 0 or np.all(rho == rho[0]))
     prev = np.zeros(0, dtype=np.intp)
     count = 0
-    for s in _steps(traj, start):
-        if s.d2.size:
-            sep[s.k] = float(np.sqrt(s.d2.min()))
+    reach = 2.0 * float(rho.max()) if (contacts and rho.size) else 0.0
+    for s in _steps(traj, start, reach):
+        sep[s.k] = s.sep
         if contacts:
             ids = _pair_ids(traj, s, _contacts(s, rho, uniform))
             if ids.size:
@@ -155,7 +160,7 @@ def contact_events(traj: Trajectory) -> list[Contact]:
     uniform = bool(rho.size == 0 or np.all(rho == rho[0]))
     open_: dict[int, tuple[int, float]] = {}
     done: list[Contact] = []
-    for s in _steps(traj):
+    for s in _steps(traj, reach=2.0 * float(rho.max()) if rho.size else 0.0):
         hits = _contacts(s, rho, uniform)
         ids = _pair_ids(traj, s, hits)
         dist = np.sqrt(s.d2[hits])
