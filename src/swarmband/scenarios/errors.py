@@ -64,10 +64,14 @@ def from_validation(source: str, err: ValidationError, root: type[BaseModel]) ->
     msg = str(e["msg"])
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
-        # A cross-field check names its key first ("dR_in = 5 is not allowed ..."): point at it.
-        first = msg.split(" ", 1)[0]
-        if first in allowed_keys(root, loc) and (not loc or loc[-1] != first):
-            key = f"{key}.{first}" if key else first
+        # A cross-field check names its key first: "dR_in = 5 is not allowed ..." or, with a
+        # colon, "events.0.values: R_star = -5 ...": point at it.
+        first, _, rest = msg.partition(" ")
+        name = first.removesuffix(":")
+        if name.split(".")[0] in allowed_keys(root, loc) and (not loc or loc[-1] != name):
+            key = f"{key}.{name}" if key else name
+            if first.endswith(":"):
+                msg = rest
         return ScenarioError(source, key, msg)
     got = e.get("input")
     shown = "" if isinstance(got, dict | list) else f"{got!r}: "

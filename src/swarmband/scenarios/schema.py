@@ -10,7 +10,14 @@ import itertools
 import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from swarmband.formations import Formation
 
@@ -188,10 +195,10 @@ class Event(_Section):
     @model_validator(mode="after")
     def _kind_keys(self) -> Event:
         if self.kind in ("join", "fail") and not self.robots:
-            raise ValueError(f"kind = {self.kind!r} needs robots = [indices]")
+            raise ValueError(f"robots: kind = {self.kind!r} needs robots = [indices]")
         if self.kind == "set":
             if not self.values:
-                raise ValueError("kind = 'set' needs values = {R_star = ..., ...}")
+                raise ValueError("values: kind = 'set' needs values = {R_star = ..., ...}")
             allowed = {
                 "shape",
                 "R_star",
@@ -236,6 +243,10 @@ class LeaderFollowerSection(_Section):
     dR: float = Field(default=1.0, gt=0, allow_inf_nan=False)
 
 
+def _first_message(err: ValidationError) -> str:
+    return str(err.errors()[0]["msg"]).removeprefix("Value error, ")
+
+
 class Scenario(_Section):
     name: str = ""
     description: str = ""
@@ -260,6 +271,21 @@ class Scenario(_Section):
             raise ValueError(
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
+        self._check_set_events()
         if self.formation.shape == "leader_follower_line" and self.leader_follower is None:
             object.__setattr__(self, "leader_follower", LeaderFollowerSection())
         return self
+
+    def _check_set_events(self) -> None:
+        """Every formation a 'set' event leads to (with each stage on top) must be valid, so
+        that a bad value is reported now, naming its event, not when the run gets there."""
+        base = self.formation.formation()
+        applied: dict[str, Any] = {}
+        sets = sorted((e.time, i) for i, e in enumerate(self.events) if e.kind == "set")
+        for _, i in sets:
+            applied.update(self.events[i].values)
+            for stage in [{}, *(s.overrides() for s in self.formation.stages)]:
+                try:
+                    base.replace(**{**applied, **stage})
+                except ValidationError as err:
+                    raise ValueError(f"events.{i}.values: {_first_message(err)}") from None

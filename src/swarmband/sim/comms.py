@@ -64,6 +64,7 @@ class Network:
         self.n = n
         self.rng = rng
         self.last_sent = np.full(n, -np.inf)
+        self.last_pos = np.zeros((n, 2))  # each robot's last broadcast fix
         self.next_broadcast = 0.0
         if not model.perfect_links:
             self.heard_pos = np.zeros((n, n, 2))
@@ -82,6 +83,7 @@ class Network:
         if due:
             self.next_broadcast = t + self.model.period if self.model.period > 0 else t
             self.last_sent = np.where(broadcasting, t, self.last_sent)
+            self.last_pos[broadcasting] = fixes[broadcasting]
         if self.model.perfect_links:
             return
         if due and broadcasting.any():

@@ -116,8 +116,11 @@ def enclosing_ellipse(
 ) -> tuple[Array, float, float, float]:
     """The ellipse around the convoy (Section II-B, Figs. 1-2): centre, orientation, axes.
 
-    Centre: the midpoint of the vehicles' extent along and across the direction of travel;
-    orientation: that direction; semi-axes: half the extent plus ``margin`` each.
+    Orientation: the direction of travel. Centre: the middle of the vehicles' extent along
+    and across it. Axes: the smallest ellipse of the extent's aspect ratio that contains
+    every vehicle (half the extent when the vehicles are in a line, up to sqrt(2) times it
+    for an L-shaped convoy in a turn), plus ``margin`` on both semi-axes, so every vehicle is
+    at least ``margin`` inside the R* ellipse along each axis.
 
     Args:
         vehicles: ``[k, 2]`` positions.
@@ -128,14 +131,17 @@ def enclosing_ellipse(
         ``(center [2], heading, A, B)``.
     """
     c, s = math.cos(heading), math.sin(heading)
-    rel = vehicles - vehicles.mean(axis=0)
-    along = rel @ np.array([c, s])
-    across = rel @ np.array([-s, c])
-    mid = (
-        vehicles.mean(axis=0)
-        + 0.5 * (along.max() + along.min()) * np.array([c, s])
-        + 0.5 * (across.max() + across.min()) * np.array([-s, c])
-    )
-    A = 0.5 * float(along.max() - along.min()) + margin
-    B = 0.5 * float(across.max() - across.min()) + margin
-    return mid, heading, A, B
+    u, w = np.array([c, s]), np.array([-s, c])
+    along, across = vehicles @ u, vehicles @ w
+    a0 = 0.5 * float(along.max() - along.min())
+    b0 = 0.5 * float(across.max() - across.min())
+    mid_along, mid_across = 0.5 * (along.max() + along.min()), 0.5 * (across.max() + across.min())
+    mid = mid_along * u + mid_across * w
+    # Scale of the extent's ellipse that reaches the farthest vehicle (1 for a line).
+    q = np.zeros(vehicles.shape[0])
+    if a0 > 1e-9:
+        q += ((along - mid_along) / a0) ** 2
+    if b0 > 1e-9:
+        q += ((across - mid_across) / b0) ** 2
+    scale = max(1.0, math.sqrt(float(q.max())))
+    return mid, heading, scale * a0 + margin, scale * b0 + margin

@@ -277,10 +277,16 @@ class Engine:
         large swarm with perfect links, sparse pairs ``(positions, i, j)``."""
         sw, spec = self.spec.swarm, self.spec
         if spec.comms.perfect_links:
+            # Everyone hears every broadcast at once; a member that has gone silent is still
+            # avoided, where it last was, until the timeout (as with per-receiver tables).
             self._heard = None
+            seen = self.net.alive(t)
+            q = np.where(active[:, None], fixes, self.net.last_pos)
             if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
-                return fixes, sense(fixes, sw.sensing_radius, active)
-            return _kdtree_pairs(fixes, active, sw.sensing_radius)
+                return q, sense(q, sw.sensing_radius, seen) & active[:, None]
+            pos, i, j = _kdtree_pairs(q, seen, sw.sensing_radius)
+            keep = active[i]
+            return pos, i[keep], j[keep]
         heard, fresh = self.net.view(t)
         self._heard = heard
         d = fixes[:, None, :] - heard
@@ -311,6 +317,7 @@ class Engine:
             for k in range(steps + 1):
                 t = k * spec.dt
                 active = sw.membership.active(t)
+                self.state[~active, 3] = 0.0  # a failed (or not yet joined) robot stands still
                 self._events(t, active)
                 fixes = self.net.gps(self.state[:, :2])
                 self.net.exchange(t, fixes, active)
@@ -344,7 +351,6 @@ class Engine:
                     u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
                 new = sw.fleet.step(self.state, u, spec.dt)
                 self.state = np.where(active[:, None], new, self.state)
-                self.state[~active, 3] = 0.0
                 if progress is not None:
                     progress(k + 1, steps)
         except KeyboardInterrupt:
