@@ -1,0 +1,535 @@
+"""swarmband's performance benchmark (not a test): agent-steps per second, side by side.
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench.py            # full run, ~10 minutes on 2 cores
+    .venv/bin/python benchmarks/bench.py --quick    # small sizes, ~2 minutes
+
+It prints a table, saves every number to ``benchmarks/results.json`` and rewrites the table
+section of ``docs/performance.md`` (between the ``bench:begin`` / ``bench:end`` markers).
+
+Workloads (all holonomic robots, dt = 0.05 s, max speed 2 m/s):
+
+- one swarm of N robots spread uniformly over a square whose side is chosen from N and the
+  sensing radius (20 m) so that each robot has about 8 neighbours; the formation is an
+  ellipse of R* = side / 4, gamma = 0.5, dR_in = dR_out = side / 20 (at least 2 m),
+  dR_avoid = 4.4 m, kappa = 1, epsilon = 1e-3 around the square's centre;
+- B swarms of 10 robots, each in a 30 m square around its own formation (R* = 10 m);
+- one robot's controller call with 10 neighbours.
+
+Each number is the best of several repeats (the development machines are shared: the best
+is the least disturbed). Peers on the same workload: a naive per-robot Python loop (the
+paper's computation as a straight port, small N), the NumPy + scipy cKDTree vectorised step
+(swarmband's reference path, what ``swarmband.sim`` runs), VMAS's ``dispersion`` scenario
+with 10 agents (if ``vmas`` is installed: ``pip install .[bench]``), and the machine's memory
+bandwidth measured here, turned into an agent-step roof.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numba  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+from swarmband.control import robot_velocity  # noqa: E402
+from swarmband.dynamics import HolonomicParams, holonomic  # noqa: E402
+from swarmband.fields import field_by_shape, sparse_avoidance  # noqa: E402
+from swarmband.formations import Formation  # noqa: E402
+from swarmband.kernels import (  # noqa: E402
+    BatchedSwarms,
+    FastSwarm,
+    pack_formations,
+    pack_robot,
+    robot_velocity_fast,
+)
+from swarmband.kernels._jit import prefer_workqueue  # noqa: E402
+
+RADIUS = 20.0
+DT = 0.05
+VEHICLE = HolonomicParams(gain=1.0, max_speed=2.0)
+
+
+# --- workloads ---------------------------------------------------------------------------------
+
+
+def side_for(n: int) -> float:
+    """Square side giving ~8 neighbours within RADIUS: n pi R^2 / side^2 = 8."""
+    return math.sqrt(n * math.pi * RADIUS * RADIUS / 8.0)
+
+
+def one_swarm(n: int, seed: int = 0) -> tuple[np.ndarray, Formation]:
+    L = side_for(n)
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-L / 2, L / 2, (n, 2))
+    d = max(2.0, L / 20.0)
+    f = Formation(R_star=L / 4.0, gamma=0.5, dR_in=d, dR_out=d, dR_avoid=4.4, kappa=1.0,
+                  epsilon=1e-3)
+    return pos, f
+
+
+def best_of(fn: Callable[[], Any], repeats: int) -> float:
+    """The smallest wall time of ``repeats`` calls, seconds."""
+    best = math.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+# --- the compiled paths ------------------------------------------------------------------------
+
+
+def bench_fast(n: int, dtype: Any, repeats: int) -> dict[str, Any]:
+    pos, f = one_swarm(n)
+    fs = FastSwarm(pos, f, vehicle=VEHICLE, sensing_radius=RADIUS, dtype=dtype)
+    fs.step(DT)
+    steps = max(1, min(50, int(2e6 // n)))
+    t = best_of(lambda: fs.run(steps, DT), repeats) / steps
+    return {"n": n, "dtype": np.dtype(dtype).name, "path": fs.search, "s_per_step": t,
+            "agent_steps_per_s": n / t}
+
+
+def bench_batched(B: int, dtype: Any, repeats: int) -> dict[str, Any]:
+    n = 10
+    rng = np.random.default_rng(1)
+    f = Formation(R_star=10.0, gamma=0.6, dR_in=1.0, dR_out=2.0, dR_avoid=3.0)
+    pk = pack_formations([f], sensing_radius=RADIUS)[:, [0] * B]
+    pos = rng.uniform(-15.0, 15.0, (B, n, 2))
+    bs = BatchedSwarms(pos, pk, vehicle=VEHICLE, dtype=dtype)
+    bs.step(DT)
+    steps = max(1, min(50, int(2e6 // (B * n))))
+    t = best_of(lambda: bs.run(steps, DT), repeats) / steps
+    return {"B": B, "n": n, "dtype": np.dtype(dtype).name, "s_per_step": t,
+            "agent_steps_per_s": B * n / t}
+
+
+def bench_robot_call(repeats: int) -> dict[str, Any]:
+    rng = np.random.default_rng(2)
+    f = Formation(R_star=24.0, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=4.4)
+    pk = pack_robot(f, sensing_radius=RADIUS)
+    p = np.array([20.0, 3.0])
+    nb = p + rng.uniform(-10.0, 10.0, (10, 2))
+    robot_velocity_fast(p, nb, pk)
+    loops = 20000
+
+    def fast() -> None:
+        for _ in range(loops):
+            robot_velocity_fast(p, nb, pk)
+
+    def ref() -> None:
+        for _ in range(loops // 20):
+            robot_velocity(p, nb, f, sensing_radius=RADIUS)
+
+    t_fast = best_of(fast, repeats) / loops
+    t_ref = best_of(ref, repeats) / (loops // 20)
+    return {"neighbours": 10, "fast_us": t_fast * 1e6, "numpy_reference_us": t_ref * 1e6}
+
+
+# --- peers -------------------------------------------------------------------------------------
+
+
+def numpy_step(state: np.ndarray, f: Formation, fp: Any) -> np.ndarray:
+    """The reference path: the engine's large-swarm step (k-d tree pairs, NumPy fields)."""
+    pos = state[:, :2]
+    pairs = cKDTree(pos).query_pairs(RADIUS, output_type="ndarray")
+    i = np.r_[pairs[:, 0], pairs[:, 1]]
+    j = np.r_[pairs[:, 1], pairs[:, 0]]
+    u = field_by_shape(pos, f.center, f.heading, fp)
+    u = u + sparse_avoidance(pos, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    return holonomic.step(state, u, DT, VEHICLE)
+
+
+def bench_numpy(n: int, repeats: int) -> dict[str, Any]:
+    pos, f = one_swarm(n)
+    fp = f.field_params()
+    state = np.zeros((n, 4))
+    state[:, :2] = pos
+    numpy_step(state, f, fp)
+    t = best_of(lambda: numpy_step(state, f, fp), repeats)
+    return {"n": n, "s_per_step": t, "agent_steps_per_s": n / t}
+
+
+def naive_step(state: list[list[float]], f: Formation) -> list[list[float]]:
+    """The paper's per-robot computation, a straight port: one robot at a time, plain floats,
+    every other robot checked against the sensing radius."""
+    cx, cy = f.center
+    c, s = math.cos(f.heading), math.sin(f.heading)
+    g = f.gamma
+    a_in, a_out = f.alpha_in, f.alpha_out
+    ap_in, ap_out = f.alpha_perp_in, f.alpha_perp_out
+    a_av, dra, kappa = f.alpha_avoid, f.dR_avoid, f.kappa
+    out = []
+    for xi, yi, th, _v in state:
+        dx, dy = xi - cx, yi - cy
+        x = c * dx + s * dy
+        y = -s * dx + c * dy
+        r = math.hypot(x, y / g)
+        nx, ny = x, y / (g * g)
+        m = math.hypot(nx, ny)
+        nx, ny = (nx / m, ny / m) if m > 0 else (0.0, 0.0)
+        s_in = 1.0 / (1.0 + math.exp(min(a_in * (r - f.R_in), 700.0)))
+        s_out = 1.0 / (1.0 + math.exp(min(-a_out * (r - f.R_out), 700.0)))
+        w = s_in - s_out
+        dr = r - f.R_star
+        npp = math.exp(-(ap_in if dr < 0 else ap_out) * dr * dr)
+        sgn = -math.tanh(0.5 * ap_out * y)
+        vx = w * nx - sgn * npp * ny
+        vy = w * ny + sgn * npp * nx
+        ux, uy = c * vx - s * vy, s * vx + c * vy
+        for xj, yj, _t, _w in state:
+            ex, ey = xi - xj, yi - yj
+            d = math.hypot(ex, ey)
+            if 0.0 < d <= RADIUS:
+                k = kappa / (1.0 + math.exp(min(a_av * (d - dra), 700.0)))
+                ux += k * ex / d
+                uy += k * ey / d
+        speed = math.hypot(ux, uy)
+        if speed > VEHICLE.max_speed:
+            ux, uy = ux * VEHICLE.max_speed / speed, uy * VEHICLE.max_speed / speed
+            speed = VEHICLE.max_speed
+        th2 = math.atan2(uy, ux) if speed >= 1e-6 else th
+        out.append([xi + DT * ux, yi + DT * uy, th2, speed])
+    return out
+
+
+def bench_naive(n: int, repeats: int) -> dict[str, Any]:
+    pos, f = one_swarm(n)
+    state = [[float(x), float(y), 0.0, 0.0] for x, y in pos]
+    t = best_of(lambda: naive_step(state, f), repeats)
+    return {"n": n, "s_per_step": t, "agent_steps_per_s": n / t}
+
+
+def bench_vmas(num_envs: int, repeats: int) -> dict[str, Any] | str:
+    """VMAS ``dispersion`` with 10 agents, random continuous actions, CPU."""
+    try:
+        import torch
+        import vmas
+    except ImportError as e:
+        return f"skipped: vmas is not installed ({e.name}); pip install .[bench]"
+    torch.set_num_threads(max(1, os.cpu_count() or 1))
+    env = vmas.make_env(scenario="dispersion", num_envs=num_envs, device="cpu",
+                        continuous_actions=True, seed=0, n_agents=10)
+    env.reset()
+    actions = [env.get_random_action(a) for a in env.agents]
+
+    def run() -> None:
+        for _ in range(5):
+            env.step(actions)
+
+    run()
+    t = best_of(run, repeats) / 5
+    return {"num_envs": num_envs, "agents": 10, "s_per_step": t,
+            "agent_steps_per_s": num_envs * 10 / t, "vmas": getattr(vmas, "__version__", "?"),
+            "torch": torch.__version__}
+
+
+# --- the machine's memory-bandwidth roof -----------------------------------------------------
+
+
+@numba.njit(parallel=True, cache=True)
+def _triad(a: np.ndarray, b: np.ndarray, c: np.ndarray, s: float) -> None:
+    for i in numba.prange(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def bench_bandwidth(repeats: int, n: int = 1 << 25) -> dict[str, Any]:
+    """STREAM-like triad (2 reads + 1 write of float64) with Numba on all threads, and a plain
+    NumPy copy: bytes per second actually moved (write-allocate not counted)."""
+    a = np.zeros(n)
+    b = np.ones(n)
+    c = np.full(n, 2.0)
+    _triad(a, b, c, 3.0)
+    t = best_of(lambda: _triad(a, b, c, 3.0), repeats)
+    t_copy = best_of(lambda: np.copyto(a, b), repeats)
+    return {"triad_bytes_per_s": 3 * 8 * n / t, "numpy_copy_bytes_per_s": 2 * 8 * n / t_copy,
+            "array_mib": 8 * n / 2**20}
+
+
+def bytes_per_agent_step(dtype: Any) -> float:
+    """The memory traffic of one cell-list step per robot, from the arrays each pass reads
+    and writes (band scan reads counted once; counters as int32; 2 threads)."""
+    it = np.dtype(dtype).itemsize
+    keys_per_robot = 1.6  # 4 bins per cell, 0.4 cells per robot (8 neighbours)
+    counts = 2 * keys_per_robot * 4  # per-thread int32 counters
+    hist = 4 + 3 * counts  # read keys; zero, read, write counters
+    offsets = 3 * counts + keys_per_robot * 4
+    bands = 4 + 2 * it + 3 * 2 * it  # read key and x, y; write 3 band copies
+    step = 4 * it + 4 + 3 * 2 * it + 2 * keys_per_robot * 4 + 4 * it + 4
+    resort = (4 * it + 8) * 2 / 16
+    return hist + offsets + bands + step + resort
+
+
+# --- peak memory ---------------------------------------------------------------------------
+
+
+_MEMORY_PROBE = r"""
+import json, resource, sys, tracemalloc
+import numpy as np
+sys.path.insert(0, sys.argv[3])
+from swarmband.kernels import FastSwarm
+from swarmband.dynamics import HolonomicParams
+sys.path.insert(0, sys.argv[4])
+import bench
+n = int(sys.argv[1]); dtype = np.dtype(sys.argv[2])
+def status(field):
+    for line in open("/proc/self/status"):
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) * 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+warm_pos, warm_f = bench.one_swarm(40000)  # compiles (or loads) the thread-pool kernels
+FastSwarm(warm_pos, warm_f, sensing_radius=bench.RADIUS, dtype=dtype).run(2, bench.DT)
+del warm_pos
+try:  # reset the peak resident set (Linux), so that compilation does not count
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")
+except OSError:
+    pass
+base_rss = status("VmRSS")
+tracemalloc.start()
+pos, f = bench.one_swarm(n)
+fs = FastSwarm(pos, f, vehicle=HolonomicParams(), sensing_radius=bench.RADIUS, dtype=dtype)
+del pos
+fs.run(20, bench.DT)
+cur, peak = tracemalloc.get_traced_memory()
+rss = status("VmHWM")
+print(json.dumps({"n": n, "dtype": dtype.name, "tracemalloc_peak_bytes": peak,
+                  "tracemalloc_bytes_per_robot": peak / n,
+                  "peak_rss_bytes": rss, "rss_increase_bytes_per_robot": (rss - base_rss) / n,
+                  "baseline_rss_bytes": base_rss}))
+"""
+
+
+def bench_memory(n: int, dtype: Any) -> dict[str, Any] | str:
+    """Peak memory of a run of n robots (20 steps, no trajectory kept), in a fresh process:
+    tracemalloc's peak of the allocations made for the run (NumPy arrays are traced), and
+    the growth of the peak resident set over the process after imports and compilation."""
+    out = subprocess.run(
+        [sys.executable, "-c", _MEMORY_PROBE, str(n), np.dtype(dtype).name, str(ROOT / "src"),
+         str(ROOT / "benchmarks")],
+        capture_output=True, text=True, check=False, timeout=1200,
+    )
+    if out.returncode != 0:
+        return f"failed: {out.stderr.strip().splitlines()[-1] if out.stderr else out.returncode}"
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    return result
+
+
+# --- report ------------------------------------------------------------------------------------
+
+
+def fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def table(res: dict[str, Any]) -> str:
+    lines = []
+    add = lines.append
+    m = res["machine"]
+    add(f"Measured {res['date']} on {m['cpus']} CPU cores ({m['cpu']}), Numba {m['numba']} "
+        f"({m['threading_layer']} threads: {m['threads']}), NumPy {m['numpy']}"
+        f"{', quick run' if res['quick'] else ''}. Best of {res['repeats']} repeats.")
+    add("")
+    add("### One swarm (holonomic, ~8 neighbours each)")
+    add("")
+    add("| N | path | float64 agent-steps/s | float32 agent-steps/s | NumPy+cKDTree | "
+        "float64 / NumPy | naive Python loop | float64 / naive |")
+    add("|---|---|---|---|---|---|---|---|")
+    naive = res["naive_python"]
+    naive_rate = naive[-1]["agent_steps_per_s"] if naive else float("nan")
+    numpy_by_n = {r["n"]: r for r in res["numpy_ckdtree"]}
+    f32_by_n = {r["n"]: r for r in res["one_swarm"] if r["dtype"] == "float32"}
+    for r in res["one_swarm"]:
+        if r["dtype"] != "float64":
+            continue
+        n = r["n"]
+        npy = numpy_by_n.get(n)
+        f32 = f32_by_n.get(n)
+        add(f"| {n:.0e} | {r['path']} | {fmt(r['agent_steps_per_s'])} | "
+            f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | "
+            f"{fmt(npy['agent_steps_per_s']) if npy else '-'} | "
+            f"{fmt(r['agent_steps_per_s'] / npy['agent_steps_per_s']) if npy else '-'} | "
+            f"{fmt(naive_rate)} | {fmt(r['agent_steps_per_s'] / naive_rate)} |")
+    add("")
+    add(f"Naive per-robot Python loop: measured at N = "
+        f"{', '.join(str(r['n']) for r in naive)} (O(N^2) all-pairs check, reported per "
+        "agent-step at the largest).")
+    add("")
+    add("### Batched swarms of 10 robots")
+    add("")
+    vm = res["vmas_dispersion"]
+    vm_rate = None
+    if isinstance(vm, list) and vm:
+        vm_rate = max(v["agent_steps_per_s"] for v in vm)
+    add("| B | float64 agent-steps/s | float32 agent-steps/s | float64 / VMAS best |")
+    add("|---|---|---|---|")
+    b32 = {r["B"]: r for r in res["batched"] if r["dtype"] == "float32"}
+    for r in res["batched"]:
+        if r["dtype"] != "float64":
+            continue
+        f32 = b32.get(r["B"])
+        ratio = fmt(r["agent_steps_per_s"] / vm_rate) if vm_rate else "-"
+        add(f"| {r['B']:.0e} | {fmt(r['agent_steps_per_s'])} | "
+            f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | {ratio} |")
+    add("")
+    if isinstance(vm, list):
+        for v in vm:
+            add(f"VMAS dispersion, 10 agents, {v['num_envs']} envs: "
+                f"{fmt(v['agent_steps_per_s'])} agent-steps/s (vmas {v['vmas']}, "
+                f"torch {v['torch']}).")
+    else:
+        add(f"VMAS dispersion: {vm}")
+    add("")
+    rc = res["robot_call"]
+    add("### One robot's controller call, 10 neighbours")
+    add("")
+    add(f"`robot_velocity_fast`: {rc['fast_us']:.2f} us per call from Python; "
+        f"`control.robot_velocity` (NumPy): {rc['numpy_reference_us']:.1f} us "
+        f"({rc['numpy_reference_us'] / rc['fast_us']:.0f}x).")
+    add("")
+    bw = res["bandwidth"]
+    add("### Memory-bandwidth roof")
+    add("")
+    add(f"Triad (Numba, all threads): {bw['triad_bytes_per_s'] / 1e9:.1f} GB/s; NumPy copy: "
+        f"{bw['numpy_copy_bytes_per_s'] / 1e9:.1f} GB/s.")
+    for name, roof in res["roof"].items():
+        big = [r for r in res["one_swarm"] if r["dtype"] == name and r["n"] >= 1e5]
+        got = max((r["agent_steps_per_s"] for r in big), default=float("nan"))
+        add(f"- {name}: ~{roof['bytes_per_agent_step']:.0f} bytes per agent-step -> roof "
+            f"{fmt(roof['agent_steps_per_s'])} agent-steps/s; reached {fmt(got)} "
+            f"({got / roof['agent_steps_per_s']:.0%} of it).")
+    add("")
+    add("### Peak memory, no trajectory kept")
+    add("")
+    for mem in res["memory"]:
+        if isinstance(mem, str):
+            add(f"- {mem}")
+            continue
+        add(f"- N = {mem['n']:.0e}, {mem['dtype']}: tracemalloc peak "
+            f"{mem['tracemalloc_bytes_per_robot']:.0f} bytes/robot; peak resident set "
+            f"{mem['rss_increase_bytes_per_robot']:.0f} bytes/robot above the process before "
+            f"the run (peak {mem['peak_rss_bytes'] / 2**20:.0f} MiB in all, of which "
+            f"{mem['baseline_rss_bytes'] / 2**20:.0f} MiB were there before it: interpreter, "
+            "NumPy, SciPy, Numba, LLVM and the compiled kernels).")
+    return "\n".join(lines)
+
+
+def write_doc(text: str, path: Path) -> None:
+    begin, end = "<!-- bench:begin -->", "<!-- bench:end -->"
+    doc = path.read_text() if path.exists() else f"# Performance\n\n{begin}\n{end}\n"
+    if begin not in doc or end not in doc:
+        doc = doc.rstrip() + f"\n\n## Measured\n\n{begin}\n{end}\n"
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, few repeats")
+    ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results.json")
+    ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md")
+    ap.add_argument("--no-doc", action="store_true", help="do not touch docs/performance.md")
+    args = ap.parse_args(argv)
+    quick = args.quick
+    repeats = args.repeats or (3 if quick else 7)
+    prefer_workqueue()
+    sizes = [100, 1000, 10_000, 100_000] + ([] if quick else [1_000_000])
+    batches = [100, 1000, 10_000] + ([] if quick else [100_000])
+    res: dict[str, Any] = {
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "quick": quick,
+        "repeats": repeats,
+    }
+
+    def say(msg: str) -> None:
+        print(msg, flush=True)
+
+    say("one swarm ...")
+    res["one_swarm"] = []
+    for dtype in (np.float64, np.float32):
+        for n in sizes:
+            r = bench_fast(n, dtype, repeats)
+            res["one_swarm"].append(r)
+            say(f"  N={n:>8} {r['dtype']} {r['path']:5s} {fmt(r['agent_steps_per_s'])} /s")
+    nthreads = numba.get_num_threads()
+    res["machine"] = {
+        "cpus": os.cpu_count(), "cpu": platform.processor() or platform.machine(),
+        "numba": numba.__version__, "numpy": np.__version__,
+        "threading_layer": numba.threading_layer(), "threads": nthreads,
+        "python": platform.python_version(),
+    }
+    say("NumPy + cKDTree reference ...")
+    res["numpy_ckdtree"] = []
+    for n in sizes[:4] if quick else sizes:
+        r = bench_numpy(n, max(1, repeats // (3 if n >= 1e6 else 1)))
+        res["numpy_ckdtree"].append(r)
+        say(f"  N={n:>8} {fmt(r['agent_steps_per_s'])} /s")
+    say("naive Python loop ...")
+    res["naive_python"] = [bench_naive(n, 1 if n > 100 else repeats)
+                           for n in ([100] if quick else [100, 300])]
+    say(f"  {fmt(res['naive_python'][-1]['agent_steps_per_s'])} /s")
+    say("batched ...")
+    res["batched"] = []
+    for dtype in (np.float64, np.float32):
+        for B in batches:
+            r = bench_batched(B, dtype, repeats)
+            res["batched"].append(r)
+            say(f"  B={B:>7} x 10 {r['dtype']} {fmt(r['agent_steps_per_s'])} /s")
+    say("VMAS dispersion ...")
+    vm: list[dict[str, Any]] | str = []
+    for envs in ([100, 1000] if quick else [100, 1000, 10_000]):
+        r2 = bench_vmas(envs, max(1, repeats // 2))
+        if isinstance(r2, str):
+            vm = r2
+            break
+        assert isinstance(vm, list)
+        vm.append(r2)
+        say(f"  envs={envs} {fmt(r2['agent_steps_per_s'])} /s")
+    if isinstance(vm, str):
+        say(f"  {vm}")
+    res["vmas_dispersion"] = vm
+    say("robot call ...")
+    res["robot_call"] = bench_robot_call(repeats)
+    say(f"  {res['robot_call']['fast_us']:.2f} us")
+    say("memory bandwidth ...")
+    res["bandwidth"] = bench_bandwidth(repeats, n=(1 << 23) if quick else (1 << 25))
+    bw = res["bandwidth"]["triad_bytes_per_s"]
+    res["roof"] = {
+        np.dtype(d).name: {"bytes_per_agent_step": bytes_per_agent_step(d),
+                           "agent_steps_per_s": bw / bytes_per_agent_step(d)}
+        for d in (np.float64, np.float32)
+    }
+    say(f"  triad {bw / 1e9:.1f} GB/s")
+    say("peak memory ...")
+    n_mem = 100_000 if quick else 1_000_000
+    res["memory"] = [bench_memory(n_mem, d) for d in (np.float64, np.float32)]
+    text = table(res)
+    print()
+    print(text)
+    args.out.write_text(json.dumps(res, indent=2))
+    if not args.no_doc:
+        write_doc(text, args.doc)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

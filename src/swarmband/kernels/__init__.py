@@ -1,0 +1,60 @@
+"""Layer 2: compiled (Numba) kernels for large swarms, many swarms, and one robot's call.
+
+The same mathematics as ``swarmband.fields`` + ``swarmband.control`` + ``swarmband.dynamics``
+(float64: equal to 1e-9 relative; float32: see docs/performance.md), fused into one compiled
+pass per step:
+
+- :class:`FastSwarm`: one swarm, all pairs up to :data:`DENSE_LIMIT` robots and a uniform-grid
+  cell list above (robots kept sorted by cell), holonomic or unicycle robots;
+- :class:`BatchedSwarms` / :func:`step_batched`: B independent swarms of n robots, each with
+  its own formation, parallel over swarms;
+- :func:`robot_velocity_fast`: one robot's controller call (about a microsecond);
+- :func:`engine_step`: one iteration of ``swarmband.sim.engine`` for perfect communication,
+  to be swapped in for large runs; :func:`field`: ``control.swarm_velocity``.
+
+Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pack_formations`,
+:func:`pack_arrays`).
+"""
+
+from swarmband.kernels._pack import (
+    N_PARAMS,
+    pack_arrays,
+    pack_field_params,
+    pack_formation,
+    pack_formations,
+    pack_vehicle,
+)
+from swarmband.kernels.batch import BatchedSwarms, step_batched
+from swarmband.kernels.robot import pack_robot, robot_kernel, robot_velocity_fast
+from swarmband.kernels.swarm import (
+    DENSE_LIMIT,
+    EngineWorkspace,
+    FastSwarm,
+    choose_search,
+    engine_step,
+    fast_path_supported,
+    field,
+    integrate,
+)
+
+__all__ = [
+    "DENSE_LIMIT",
+    "N_PARAMS",
+    "BatchedSwarms",
+    "EngineWorkspace",
+    "FastSwarm",
+    "choose_search",
+    "engine_step",
+    "fast_path_supported",
+    "field",
+    "integrate",
+    "pack_arrays",
+    "pack_field_params",
+    "pack_formation",
+    "pack_formations",
+    "pack_robot",
+    "pack_vehicle",
+    "robot_kernel",
+    "robot_velocity_fast",
+    "step_batched",
+]

@@ -1,0 +1,576 @@
+"""The uniform-grid cell list and the fused step of a large swarm.
+
+Grid: rows of height ``cs`` (the sensing radius, slightly enlarged so that two robots exactly
+one radius apart can never fall two rows apart through rounding), and within a row the
+cells of width ``cs`` split into ``k`` bins of width ``cs / k`` along x; one border row and
+one border cell (k bins) on every side. A robot's key is ``row * nfx + bin``. A position is
+clamped into the interior, which keeps "two robots within ``cs`` are at most one row and k
+bins apart" (clamping is 1-Lipschitz), so a grid stays correct however far robots wander; it
+is only rebuilt when that makes it slow.
+
+Bands: every step each robot's position is also written into the *bands* of its own row and
+of the rows above and below it (a counting sort of 3n entries by (band, bin)). The robots a
+robot can sense all lie in its own row's band within k bins of its own, which is then ONE
+contiguous range of the band array: the step reads it straight, with no gathering, copying
+or short loops over cells. (Measured alternatives: a compacted pair list, and a per-cell tile
+copied from the 3 x 3 cells, both spent more in scalar setup than in the pair work itself.)
+
+The step works on blocks of consecutive robots, one block per task of the thread pool: (a)
+the formation terms, vectorised; (b) for each robot its band range, every candidate weighed
+in a vectorised loop and kept by a 0/1 mask (``small < d^2 <= cut``, and inside the range),
+the few pairs at the sensing radius redone exactly; (c) integration, the new keys and the
+block's bounding box.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import prange
+
+from swarmband.kernels._core import (
+    formation_params,
+    formation_velocity,
+    holonomic,
+    pair_factor,
+    unicycle,
+    vehicle_params,
+)
+from swarmband.kernels._dense import exact_term, is_rare, sense_params, small_d2
+from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
+from swarmband.kernels._pack import MODEL_HOLONOMIC
+
+Arr = Any
+
+BLOCK = 256  # robots per task
+SLACK = 8  # readable elements past the end of the band arrays (the scan rounds up to 8)
+
+
+@inline
+def key_of(x: Any, y: Any, x0: float, y0: float, inv_h: float, inv_w: float, ncy: int,
+           nfx: int, k: int) -> int:
+    """The (clamped, interior) key ``row * nfx + bin`` of a position, computed in float64.
+
+    Any input, NaN included, lands in the interior (no index can leave the grid's arrays).
+    """
+    fr = np.floor((np.float64(y) - y0) * inv_h)
+    fb = np.floor((np.float64(x) - x0) * inv_w)
+    fr = fr if fr >= 1.0 else 1.0
+    fb = fb if fb >= k else np.float64(k)
+    fr = fr if fr <= ncy - 2 else np.float64(ncy - 2)
+    fb = fb if fb <= nfx - k - 1 else np.float64(nfx - k - 1)
+    return int(fr) * nfx + int(fb)
+
+
+@inline
+def _compute_keys(x: Arr, y: Arr, x0: float, y0: float, inv_h: float, inv_w: float, ncy: int,
+                 nfx: int, k: int, key: Arr) -> None:
+    """``key[i]`` = the grid key of robot i."""
+    for i in prange(x.shape[0]):
+        key[i] = key_of(x[i], y[i], x0, y0, inv_h, inv_w, ncy, nfx, k)
+
+
+@inline
+def _bounding_box(x: Arr, y: Arr) -> tuple[float, float, float, float]:
+    """``(xmin, xmax, ymin, ymax)`` of the positions, in float64."""
+    xmin = np.inf
+    xmax = -np.inf
+    ymin = np.inf
+    ymax = -np.inf
+    for i in prange(x.shape[0]):
+        xi = np.float64(x[i])
+        yi = np.float64(y[i])
+        xmin = min(xmin, xi)
+        xmax = max(xmax, xi)
+        ymin = min(ymin, yi)
+        ymax = max(ymax, yi)
+    return xmin, xmax, ymin, ymax
+
+
+@inline
+def _histogram(key: Arr, nfx: int, bands: bool, counts: Arr) -> None:
+    """``counts[t, q]``: entries of chunk t (of ``counts.shape[0]``) with key q.
+
+    With ``bands`` every robot counts in its own row's band and in the bands of the rows
+    above and below (keys ``key - nfx, key, key + nfx``), else once at its key.
+    """
+    n = key.shape[0]
+    nchunk = counts.shape[0]
+    for t in prange(nchunk):
+        counts[t, :] = 0
+        for i in range(t * n // nchunk, (t + 1) * n // nchunk):
+            q = key[i]
+            if bands:
+                counts[t, q - nfx] += 1
+                counts[t, q] += 1
+                counts[t, q + nfx] += 1
+            else:
+                counts[t, q] += 1
+
+
+@inline
+def _offsets(counts: Arr, start: Arr) -> None:
+    """Counts -> each chunk's first slot for each key (in place); ``start[q]`` = first slot
+    of key q, ``start[-1]`` = the total. Chunk-major within a key, so the sort is stable.
+
+    Two passes over key segments (one per thread), then a scan of the segment totals.
+    """
+    nchunk = counts.shape[0]
+    nkey = counts.shape[1]
+    nseg = nchunk
+    totals = np.zeros(nseg + 1, dtype=np.int64)
+    for g in prange(nseg):
+        s = 0
+        for q in range(g * nkey // nseg, (g + 1) * nkey // nseg):
+            for t in range(nchunk):
+                s += counts[t, q]
+        totals[g + 1] = s
+    for g in range(nseg):
+        totals[g + 1] += totals[g]
+    for g in prange(nseg):
+        total = totals[g]
+        for q in range(g * nkey // nseg, (g + 1) * nkey // nseg):
+            start[q] = total
+            for t in range(nchunk):
+                cnt = counts[t, q]
+                counts[t, q] = total
+                total += cnt
+    start[nkey] = totals[nseg]
+
+
+@inline
+def _scatter_bands(key: Arr, nfx: int, slots: Arr, x: Arr, y: Arr, bx: Arr, by: Arr) -> None:
+    """Write every robot's position into the 3 bands it belongs to (``slots`` consumed)."""
+    n = key.shape[0]
+    nchunk = slots.shape[0]
+    for t in prange(nchunk):
+        for i in range(t * n // nchunk, (t + 1) * n // nchunk):
+            q = key[i]
+            xi = x[i]
+            yi = y[i]
+            for r in range(3):
+                qq = q + (r - 1) * nfx
+                d = slots[t, qq]
+                slots[t, qq] = d + 1
+                bx[d] = xi
+                by[d] = yi
+
+
+@inline
+def _scatter_state(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr,
+                  sx: Arr, sy: Arr, sth: Arr, sv: Arr, sids: Arr, skey: Arr) -> None:
+    """Move every robot to its slot in key order (``slots`` from :func:`offsets`)."""
+    n = key.shape[0]
+    nchunk = slots.shape[0]
+    for t in prange(nchunk):
+        for i in range(t * n // nchunk, (t + 1) * n // nchunk):
+            q = key[i]
+            d = slots[t, q]
+            slots[t, q] = d + 1
+            sx[d] = x[i]
+            sy[d] = y[i]
+            sth[d] = th[i]
+            sv[d] = v[i]
+            sids[d] = ids[i]
+            skey[d] = q
+
+
+@inline
+def _band_sum(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
+              small: Any, ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any]:
+    """The repulsion on one robot from the band entries ``a .. a + cnt``, masked.
+
+    The loop runs to a multiple of 8 (reading up to 7 entries past the range, masked out):
+    a vector loop with no scalar remainder. Every entry is weighed and kept by a 0/1 factor;
+    returns the sum and how many entries need :func:`exact_term` (as a float). The masks
+    and counters are of the position's float type (an int64 index compare in a float32
+    loop costs a third of its speed).
+    """
+    zero = c(0.0, xi)
+    one = c(1.0, xi)
+    ax = zero
+    ay = zero
+    rare = zero
+    cf = c(cnt, xi)
+    qf = zero
+    for q in range((cnt + 7) // 8 * 8):
+        dx = xi - bx[a + q]
+        dy = yi - by[a + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < cf
+        ok = (d2 <= lo) & (d2 > small) & inside
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (one if ok else zero)
+        ax += f * dx
+        ay += f * dy
+        qf += one
+    return ax, ay, rare
+
+
+@inline
+def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1: int,
+               bx: Arr, by: Arr, lo: Any, hi: Any, small: Any,
+               ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
+    the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
+    zero = c(0.0, x0)
+    one = c(1.0, x0)
+    ax0 = zero
+    ay0 = zero
+    ax1 = zero
+    ay1 = zero
+    rare = zero
+    c0f = c(c0, x0)
+    c1f = c(c1, x0)
+    qf = zero
+    for q in range((max(c0, c1) + 7) // 8 * 8):
+        dx = x0 - bx[a0 + q]
+        dy = y0 - by[a0 + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < c0f
+        ok = (d2 <= lo) & (d2 > small) & inside
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (one if ok else zero)
+        ax0 += f * dx
+        ay0 += f * dy
+        ex = x1 - bx[a1 + q]
+        ey = y1 - by[a1 + q]
+        e2 = ex * ex + ey * ey
+        inside1 = qf < c1f
+        ok1 = (e2 <= lo) & (e2 > small) & inside1
+        rare += one if is_rare(e2, ex, ey, lo, hi, small) & inside1 else zero
+        g = pair_factor(max(e2, small), ap) * (one if ok1 else zero)
+        ax1 += g * ex
+        ay1 += g * ey
+        qf += one
+    return ax0, ay0, ax1, ay1, rare
+
+
+@inline
+def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1: int,
+               x2: Any, y2: Any, a2: int, c2: int, x3: Any, y3: Any, a3: int, c3: int,
+               bx: Arr, by: Arr, lo: Any, hi: Any, small: Any,
+               ap: tuple[Any, Any, Any]) -> tuple[Any, ...]:
+    """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
+    leave registers for four chains; float64 spills with four)."""
+    zero = c(0.0, x0)
+    one = c(1.0, x0)
+    ax0 = ay0 = ax1 = ay1 = ax2 = ay2 = ax3 = ay3 = zero
+    rare = zero
+    c0f = c(c0, x0)
+    c1f = c(c1, x0)
+    c2f = c(c2, x0)
+    c3f = c(c3, x0)
+    qf = zero
+    for q in range((max(max(c0, c1), max(c2, c3)) + 7) // 8 * 8):
+        dx = x0 - bx[a0 + q]
+        dy = y0 - by[a0 + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < c0f
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (
+            one if (d2 <= lo) & (d2 > small) & inside else zero)
+        ax0 += f * dx
+        ay0 += f * dy
+        dx = x1 - bx[a1 + q]
+        dy = y1 - by[a1 + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < c1f
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (
+            one if (d2 <= lo) & (d2 > small) & inside else zero)
+        ax1 += f * dx
+        ay1 += f * dy
+        dx = x2 - bx[a2 + q]
+        dy = y2 - by[a2 + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < c2f
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (
+            one if (d2 <= lo) & (d2 > small) & inside else zero)
+        ax2 += f * dx
+        ay2 += f * dy
+        dx = x3 - bx[a3 + q]
+        dy = y3 - by[a3 + q]
+        d2 = dx * dx + dy * dy
+        inside = qf < c3f
+        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        f = pair_factor(max(d2, small), ap) * (
+            one if (d2 <= lo) & (d2 > small) & inside else zero)
+        ax3 += f * dx
+        ay3 += f * dy
+        qf += one
+    return ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare
+
+
+@inline
+def _rare_terms(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
+                small: Any, sp: tuple[Any, ...]) -> tuple[Any, Any]:
+    """The exact terms of the pairs of one robot's range that :func:`is_rare` flags."""
+    zero = c(0.0, xi)
+    ax = zero
+    ay = zero
+    for j in range(a, a + cnt):
+        dx = xi - bx[j]
+        dy = yi - by[j]
+        if is_rare(dx * dx + dy * dy, dx, dy, lo, hi, small):
+            ex, ey = exact_term(xi, yi, bx[j], by[j], sp)
+            ax += c(ex, zero)
+            ay += c(ey, zero)
+    return ax, ay
+
+
+@inline
+def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+               grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
+               model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
+               bbox: Arr) -> None:
+    """One synchronous step of a swarm through its bands (see the module docstring).
+
+    Args:
+        x, y, th, v: ``[n]`` the state (float64 or float32), any order (cell order is faster).
+        key: ``[n]`` each robot's grid key; overwritten with the key of its new position.
+        boff: ``[nkeys + 1]`` first band slot of each key; bx, by: the band positions.
+        grid: ``(x0, y0, inv_h, inv_w, ncy, nfx, k)``.
+        pk: ``[N_PARAMS, 1]`` packed formation; veh: ``[N_VEHICLE]``.
+        model: -1 field only (``ox, oy`` = field vectors, keys unchanged), 0 holonomic,
+            1 unicycle.
+        dt: seconds; ffx, ffy: velocity added to every field vector (feedforward).
+        ox, oy, oth, ov: ``[n]`` the new state, same order.
+        bbox: ``[nblocks, 4]`` each block's (xmin, xmax, ymin, ymax) of the new positions.
+    """
+    n = x.shape[0]
+    x0, y0, inv_h, inv_w, ncy, nfx, k = grid
+    nblk = (n + BLOCK - 1) // BLOCK
+    fp = formation_params(pk, 0)
+    sp = sense_params(pk, 0)
+    ap = (sp[3], sp[4], sp[5])
+    lo = sp[0]
+    hi = sp[1]
+    vp = vehicle_params(veh)
+    for blk in prange(nblk):
+        s0 = blk * BLOCK
+        m = min(n, s0 + BLOCK) - s0
+        zero = c(0.0, x[s0])
+        small = small_d2(zero)
+        ux = np.empty(m, dtype=x.dtype)
+        uy = np.empty(m, dtype=x.dtype)
+        # (a) formation terms
+        for t in range(m):
+            ux[t], uy[t] = formation_velocity(x[s0 + t], y[s0 + t], fp)
+        # (b) repulsion over each robot's band range, four (float32) or two robots at a time
+        t4 = 0
+        if c(1e-300, zero) == zero:  # float32 (a constant: LLVM drops the dead branch)
+            t4 = m // 4 * 4
+            for t in range(0, t4, 4):
+                s = s0 + t
+                qa = key[s]
+                qb = key[s + 1]
+                qc = key[s + 2]
+                qd = key[s + 3]
+                a0 = boff[qa - k]
+                a1 = boff[qb - k]
+                a2 = boff[qc - k]
+                a3 = boff[qd - k]
+                c0 = boff[qa + k + 1] - a0
+                c1 = boff[qb + k + 1] - a1
+                c2 = boff[qc + k + 1] - a2
+                c3 = boff[qd + k + 1] - a3
+                r4 = _band_sum4(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1,
+                                x[s + 2], y[s + 2], a2, c2, x[s + 3], y[s + 3], a3, c3,
+                                bx, by, lo, hi, small, ap)
+                if r4[8] > 0:
+                    for u in range(4):
+                        qq = key[s + u]
+                        aa = boff[qq - k]
+                        rx, ry = _rare_terms(x[s + u], y[s + u], bx, by, aa,
+                                             boff[qq + k + 1] - aa, lo, hi, small, sp)
+                        ux[t + u] += rx
+                        uy[t + u] += ry
+                ux[t] += r4[0]
+                uy[t] += r4[1]
+                ux[t + 1] += r4[2]
+                uy[t + 1] += r4[3]
+                ux[t + 2] += r4[4]
+                uy[t + 2] += r4[5]
+                ux[t + 3] += r4[6]
+                uy[t + 3] += r4[7]
+        for t in range(t4, m - 1, 2):
+            s = s0 + t
+            q0 = key[s]
+            a0 = boff[q0 - k]
+            c0 = boff[q0 + k + 1] - a0
+            q1 = key[s + 1]
+            a1 = boff[q1 - k]
+            c1 = boff[q1 + k + 1] - a1
+            ax0, ay0, ax1, ay1, rare = _band_sum2(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1,
+                                                  c1, bx, by, lo, hi, small, ap)
+            if rare > 0:  # pairs at the sensing radius or with underflowing d^2: exactly
+                rx, ry = _rare_terms(x[s], y[s], bx, by, a0, c0, lo, hi, small, sp)
+                ax0 += rx
+                ay0 += ry
+                rx, ry = _rare_terms(x[s + 1], y[s + 1], bx, by, a1, c1, lo, hi, small, sp)
+                ax1 += rx
+                ay1 += ry
+            ux[t] += ax0
+            uy[t] += ay0
+            ux[t + 1] += ax1
+            uy[t + 1] += ay1
+        if (m - t4) % 2:
+            t = m - 1
+            s = s0 + t
+            q = key[s]
+            a = boff[q - k]
+            cnt = boff[q + k + 1] - a
+            ax, ay, rare = _band_sum(x[s], y[s], bx, by, a, cnt, lo, hi, small, ap)
+            if rare > 0:
+                rx, ry = _rare_terms(x[s], y[s], bx, by, a, cnt, lo, hi, small, sp)
+                ax += rx
+                ay += ry
+            ux[t] += ax
+            uy[t] += ay
+        # (c) integration (one loop per model: vectorisable), new keys, bounding box
+        if model < 0:
+            for t in range(m):
+                ox[s0 + t] = ux[t] + ffx
+                oy[s0 + t] = uy[t] + ffy
+            bbox[blk, 0] = np.inf
+            bbox[blk, 1] = -np.inf
+            bbox[blk, 2] = np.inf
+            bbox[blk, 3] = -np.inf
+            continue
+        if model == MODEL_HOLONOMIC:
+            for t in range(m):
+                s = s0 + t
+                ox[s], oy[s], oth[s], ov[s] = holonomic(x[s], y[s], th[s], ux[t] + ffx,
+                                                        uy[t] + ffy, vp, dt)
+        else:
+            for t in range(m):
+                s = s0 + t
+                ox[s], oy[s], oth[s], ov[s] = unicycle(x[s], y[s], th[s], v[s], ux[t] + ffx,
+                                                       uy[t] + ffy, vp, dt)
+        bx0 = np.inf
+        bx1 = -np.inf
+        by0 = np.inf
+        by1 = -np.inf
+        for t in range(m):
+            nx = ox[s0 + t]
+            ny = oy[s0 + t]
+            key[s0 + t] = key_of(nx, ny, x0, y0, inv_h, inv_w, ncy, nfx, k)
+            bx0 = min(bx0, np.float64(nx))
+            bx1 = max(bx1, np.float64(nx))
+            by0 = min(by0, np.float64(ny))
+            by1 = max(by1, np.float64(ny))
+        bbox[blk, 0] = bx0
+        bbox[blk, 1] = bx1
+        bbox[blk, 2] = by0
+        bbox[blk, 3] = by1
+
+
+@parallel_kernel
+def compute_keys(x: Arr, y: Arr, x0: float, y0: float, inv_h: float, inv_w: float, ncy: int,
+                 nfx: int, k: int, key: Arr) -> None:
+    """:func:`_compute_keys` on Numba's thread pool (``prange`` loops in parallel)."""
+    _compute_keys(x, y, x0, y0, inv_h, inv_w, ncy, nfx, k, key)
+
+
+@kernel
+def compute_keys_serial(x: Arr, y: Arr, x0: float, y0: float, inv_h: float, inv_w: float, ncy: int,
+                        nfx: int, k: int, key: Arr) -> None:
+    """:func:`_compute_keys` on the calling thread (no thread-pool launch: small problems)."""
+    _compute_keys(x, y, x0, y0, inv_h, inv_w, ncy, nfx, k, key)
+
+@parallel_kernel
+def bounding_box(x: Arr, y: Arr) -> tuple[float, float, float, float]:
+    """:func:`_bounding_box` on Numba's thread pool (``prange`` loops in parallel)."""
+    return _bounding_box(x, y)
+
+
+@kernel
+def bounding_box_serial(x: Arr, y: Arr) -> tuple[float, float, float, float]:
+    """:func:`_bounding_box` on the calling thread (no thread-pool launch: small problems)."""
+    return _bounding_box(x, y)
+
+@parallel_kernel
+def histogram(key: Arr, nfx: int, bands: bool, counts: Arr) -> None:
+    """:func:`_histogram` on Numba's thread pool (``prange`` loops in parallel)."""
+    _histogram(key, nfx, bands, counts)
+
+
+@kernel
+def histogram_serial(key: Arr, nfx: int, bands: bool, counts: Arr) -> None:
+    """:func:`_histogram` on the calling thread (no thread-pool launch: small problems)."""
+    _histogram(key, nfx, bands, counts)
+
+@parallel_kernel
+def offsets(counts: Arr, start: Arr) -> None:
+    """:func:`_offsets` on Numba's thread pool (``prange`` loops in parallel)."""
+    _offsets(counts, start)
+
+
+@kernel
+def offsets_serial(counts: Arr, start: Arr) -> None:
+    """:func:`_offsets` on the calling thread (no thread-pool launch: small problems)."""
+    _offsets(counts, start)
+
+@parallel_kernel
+def scatter_bands(key: Arr, nfx: int, slots: Arr, x: Arr, y: Arr, bx: Arr, by: Arr) -> None:
+    """:func:`_scatter_bands` on Numba's thread pool (``prange`` loops in parallel)."""
+    _scatter_bands(key, nfx, slots, x, y, bx, by)
+
+
+@kernel
+def scatter_bands_serial(key: Arr, nfx: int, slots: Arr, x: Arr, y: Arr, bx: Arr, by: Arr) -> None:
+    """:func:`_scatter_bands` on the calling thread (no thread-pool launch: small problems)."""
+    _scatter_bands(key, nfx, slots, x, y, bx, by)
+
+@parallel_kernel
+def scatter_state(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr,
+                  sx: Arr, sy: Arr, sth: Arr, sv: Arr, sids: Arr, skey: Arr) -> None:
+    """:func:`_scatter_state` on Numba's thread pool (``prange`` loops in parallel)."""
+    _scatter_state(key, slots, x, y, th, v, ids, sx, sy, sth, sv, sids, skey)
+
+
+@kernel
+def scatter_state_serial(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr,
+                         sx: Arr, sy: Arr, sth: Arr, sv: Arr, sids: Arr, skey: Arr) -> None:
+    """:func:`_scatter_state` on the calling thread (no thread-pool launch: small problems)."""
+    _scatter_state(key, slots, x, y, th, v, ids, sx, sy, sth, sv, sids, skey)
+
+@parallel_kernel
+def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+               grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
+               model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
+               bbox: Arr) -> None:
+    """:func:`_cells_step` on Numba's thread pool (``prange`` loops in parallel)."""
+    _cells_step(x, y, th, v, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox, oy, oth,
+                ov, bbox)
+
+
+@kernel
+def cells_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+                      grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
+                      model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
+                      bbox: Arr) -> None:
+    """:func:`_cells_step` on the calling thread (no thread-pool launch: small problems)."""
+    _cells_step(x, y, th, v, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox, oy, oth,
+                ov, bbox)
+
+
+class Kernels:
+    """The cell-list kernels of one kind: on the thread pool, or on the calling thread."""
+
+    def __init__(self, parallel: bool) -> None:
+        self.parallel = parallel
+        self.compute_keys = compute_keys if parallel else compute_keys_serial
+        self.bounding_box = bounding_box if parallel else bounding_box_serial
+        self.histogram = histogram if parallel else histogram_serial
+        self.offsets = offsets if parallel else offsets_serial
+        self.scatter_bands = scatter_bands if parallel else scatter_bands_serial
+        self.scatter_state = scatter_state if parallel else scatter_state_serial
+        self.cells_step = cells_step if parallel else cells_step_serial
+
+
+PARALLEL = Kernels(True)
+SERIAL = Kernels(False)

@@ -1,0 +1,299 @@
+"""The per-robot mathematics of the kernels, inlined into every loop that uses it.
+
+Each function here is the scalar form of the NumPy reference it names, written branch-free
+(selects instead of ``if``) so that LLVM vectorises the loops over robots or pairs:
+
+- :func:`formation_velocity`: ``swarmband.fields.formation_field`` (23) and ``line_field``
+  (30), world frame;
+- :func:`pair_factor`: ``swarmband.fields.s_avoid`` divided by the distance, so that
+  ``pair_factor * (dx, dy)`` is one term of ``pairwise_avoidance``;
+- :func:`exact_pair`: the same term through ``hypot`` and the scaled unit vector, for the rare
+  pairs the fast form cannot decide or represent (at the sensing radius, subnormal offsets);
+- :func:`holonomic` and :func:`unicycle`: ``swarmband.dynamics.holonomic.step`` and
+  ``unicycle.step`` for one robot.
+
+Parameters come as a packed ``[N_PARAMS, B]`` array and a column ``b`` (see ``_pack``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from swarmband.dynamics import STOP_SPEED
+from swarmband.kernels._jit import c, fexp, inline
+from swarmband.kernels._pack import (
+    A_AVOID,
+    A_IN,
+    A_OUT,
+    AP_IN,
+    AP_OUT,
+    COS,
+    CX,
+    CY,
+    DR_AVOID,
+    FLOW_PERP,
+    INV_G,
+    INV_G2,
+    KAPPA,
+    LINE,
+    R_IN,
+    R_OUT,
+    R_STAR,
+    SIN,
+    V_GAIN,
+    V_K_HEADING,
+    V_MAX_ACCEL,
+    V_MAX_SPEED,
+    V_MAX_TURN,
+)
+
+Arr = Any  # a Numba array inside the kernels
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+_TINY64 = float(np.finfo(np.float64).tiny)
+
+
+@inline
+def blend(cond: Any, a: Any, b: Any) -> Any:
+    """``a if cond else b`` as arithmetic (exact for finite a, b).
+
+    A Python conditional expression becomes a branch in Numba's IR; where its arms hold real
+    work LLVM keeps the branch and the loop around it is not vectorised. Blending with a 0/1
+    weight is branch-free.
+    """
+    one = c(1.0, a)
+    m = one if cond else c(0.0, a)
+    return m * a + (one - m) * b
+
+
+@inline
+def norm_floor(like: Any) -> Any:
+    """A tiny normal number of ``like``'s type (1e-300, float32: 1e-37): dividing by it
+    stays finite, and no unit vector's scaled length is below it."""
+    t = c(1e-300, like)
+    return t if t > c(0.0, like) else c(1e-37, like)
+
+
+@inline
+def formation_params(pk: Arr, b: int) -> tuple[Any, ...]:
+    """Column b of a packed formation as the tuple :func:`formation_velocity` takes.
+
+    Kernels load it once, outside their loops over robots: loads from the parameter array
+    inside a loop that stores to other arrays cannot be hoisted (the arrays might alias),
+    and they stop LLVM from vectorising the loop.
+    """
+    return (pk[CX, b], pk[CY, b], pk[COS, b], pk[SIN, b], pk[INV_G, b], pk[INV_G2, b],
+            pk[A_OUT, b], pk[R_OUT, b], pk[A_IN, b], pk[R_IN, b], pk[R_STAR, b],
+            pk[AP_IN, b], pk[AP_OUT, b], pk[FLOW_PERP, b], pk[LINE, b])
+
+
+@inline
+def avoid_params(pk: Arr, b: int) -> tuple[Any, Any, Any]:
+    """``(kappa, alpha_avoid, dR_avoid)`` of column b, for :func:`pair_factor`."""
+    return pk[KAPPA, b], pk[A_AVOID, b], pk[DR_AVOID, b]
+
+
+@inline
+def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]:
+    """The formation field at world position (px, py): (23), or (30) where ``LINE`` is 1.
+
+    Exactly the operations of ``swarmband.fields.formation_field``: formation frame
+    ``R(-phi)(p - c)``, ``r = hypot(x, y / gamma)``, outward normal ``unit(x, y / gamma^2)``
+    (scaled by its larger component, as ``fields.frame.unit``), ``W = S_in - S_out``,
+    N_perp per side, ``SGN = -tanh(alpha_perp_out y / 2)`` (through exp), tangent = normal
+    turned by +90 degrees; the line field is ``-S_out(r) n``. Branch-free.
+    """
+    cx, cy, cs, sn, inv_g, inv_g2, a_out, r_out, a_in, r_in, r_star, ap_in, ap_out, fpp, lf = fp
+    one = c(1.0, px)
+    zero = c(0.0, px)
+    half = c(0.5, px)
+    dx = px - cx
+    dy = py - cy
+    x = cs * dx + sn * dy
+    y = -sn * dx + cs * dy
+    yg = y * inv_g
+    r = math.sqrt(x * x + yg * yg)
+    # Outward normal unit(x, y / gamma^2), scaled by the larger component first (no
+    # underflow for tiny offsets); the zero vector at the centre stays zero.
+    n1 = y * inv_g2
+    floor = norm_floor(px)
+    inv_m = one / max(max(abs(x), abs(n1)), floor)
+    a1 = x * inv_m
+    b1 = n1 * inv_m
+    inv_n = one / math.sqrt(max(a1 * a1 + b1 * b1, floor))
+    nx = a1 * inv_n
+    ny = b1 * inv_n
+    s_out = one / (one + fexp(-a_out * (r - r_out)))
+    s_in = one / (one + fexp(a_in * (r - r_in)))
+    w = s_in - s_out
+    dr = r - r_star
+    n_perp = fexp(-blend(dr < zero, ap_in, ap_out) * dr * dr)
+    h = half * ap_out * y
+    e = fexp(-abs(h + h))
+    th = (one - e) / (one + e)  # tanh(|h|)
+    sgn = -th if h >= zero else th
+    along = fpp * sgn * n_perp
+    # (30) where LINE = 1, (23) where 0: a blend, exact for 0/1.
+    keep = one - lf
+    vfx = keep * (w * nx - along * ny) - lf * (s_out * nx)
+    vfy = keep * (w * ny + along * nx) - lf * (s_out * ny)
+    return cs * vfx - sn * vfy, sn * vfx + cs * vfy
+
+
+@inline
+def pair_factor(d2: Any, ap: tuple[Any, Any, Any]) -> Any:
+    """``S_avoid(d) / d`` for squared distance ``d2``: ``(dx, dy) * factor`` is the repulsion.
+
+    ``ap`` from :func:`avoid_params`.
+    """
+    kappa, alpha, dR_avoid = ap
+    one = c(1.0, d2)
+    dist = math.sqrt(d2)
+    return kappa / ((one + fexp(alpha * (dist - dR_avoid))) * dist)
+
+
+@inline
+def exact_pair(xi: float, yi: float, xj: float, yj: float, radius: float,
+               alpha: float, dR_avoid: float, kappa: float) -> tuple[float, float]:
+    """One repulsion term as ``fields.avoid.pairwise_avoidance`` computes it, in float64.
+
+    Used where the fast form is not exact enough: squared distances within a few ulp of the
+    sensing radius (``hypot(d) <= radius`` decides, as ``control.sense``), and offsets so
+    small that ``d^2`` underflows. Returns (0, 0) for a pair that is not sensed.
+    """
+    dx = xi - xj
+    dy = yi - yj
+    dist = math.hypot(dx, dy)
+    if not (dist <= radius) or dist == 0.0:
+        return 0.0, 0.0
+    w = kappa / (1.0 + math.exp(alpha * (dist - dR_avoid)))
+    m = max(abs(dx), abs(dy))
+    sx = dx / m
+    sy = dy / m
+    nrm = math.hypot(sx, sy)
+    return w * (sx / nrm), w * (sy / nrm)
+
+
+_ATAN_C1 = 0.41421356237309503  # tan(pi / 8)
+_ATAN_OFF1 = math.atan(_ATAN_C1)
+_ATAN_T1 = 0.19891236737965800  # tan(pi / 16): bounds of the three reduction intervals
+_ATAN_T2 = 0.66817863791929890  # tan(3 pi / 16)
+# atan(t) = t (1 - z/3 + z^2/5 - ...), z = t^2, |t| <= tan(pi/16): 12 terms reach 1e-17.
+_ATAN_P = tuple((-1.0) ** k / (2 * k + 1) for k in range(12))
+
+
+@inline
+def fatan2(y: Any, x: Any) -> Any:
+    """atan2(y, x) in ``x``'s float type, branch-free (vectorisable), for (x, y) != (0, 0).
+
+    Octant reduction to t = min / max in [0, 1], then to |t'| <= tan(pi/16) by
+    atan(t) = atan(c) + atan((t - c) / (1 + t c)) with c = 0 or tan(pi/8) or 1, and a Taylor
+    polynomial: error below 2e-16 rad (float64). Returns a value in [-pi, pi]; y = -0 gives
+    +0 or +pi (wrapped to -pi by :func:`wrap`, as the reference's wrap of atan2).
+    """
+    one = c(1.0, x)
+    zero = c(0.0, x)
+    ax = abs(x)
+    ay = abs(y)
+    num = min(ax, ay)
+    den = max(max(ax, ay), norm_floor(x))
+    t = num / den
+    hi_ = t > c(_ATAN_T2, x)
+    mid = (t > c(_ATAN_T1, x)) & (t <= c(_ATAN_T2, x))
+    ca = c(_ATAN_C1, x)
+    t_hi = (t - one) / (t + one)
+    t_mid = (t - ca) / (one + t * ca)
+    tr = blend(hi_, t_hi, blend(mid, t_mid, t))
+    off = blend(hi_, c(math.pi / 4.0, x), blend(mid, c(_ATAN_OFF1, x), zero))
+    z = tr * tr
+    p = c(_ATAN_P[11], x)
+    p = p * z + c(_ATAN_P[10], x)
+    p = p * z + c(_ATAN_P[9], x)
+    p = p * z + c(_ATAN_P[8], x)
+    p = p * z + c(_ATAN_P[7], x)
+    p = p * z + c(_ATAN_P[6], x)
+    p = p * z + c(_ATAN_P[5], x)
+    p = p * z + c(_ATAN_P[4], x)
+    p = p * z + c(_ATAN_P[3], x)
+    p = p * z + c(_ATAN_P[2], x)
+    p = p * z + c(_ATAN_P[1], x)
+    p = p * z + one
+    r = off + tr * p
+    r = blend(ay > ax, c(math.pi / 2.0, x) - r, r)
+    r = blend(x < zero, c(math.pi, x) - r, r)
+    return -r if y < zero else r
+
+
+@inline
+def wrap(a: Any) -> Any:
+    """``swarmband.dynamics.wrap_angle`` for one angle: into [-pi, pi), unchanged if there.
+
+    Branch-free: ``a - 2 pi floor((a + pi) / 2 pi)`` (then one correction for rounding) in
+    place of the reference's floating remainder; equal to it to a few ulp of ``a``.
+    """
+    pi = c(_PI, a)
+    two_pi = c(_TWO_PI, a)
+    w = a - two_pi * np.floor((a + pi) * c(1.0 / _TWO_PI, a))
+    w = blend(w >= pi, w - two_pi, w)
+    w = blend(w < -pi, w + two_pi, w)
+    return blend((a >= -pi) & (a < pi), a, w)
+
+
+@inline
+def vehicle_params(veh: Arr) -> tuple[Any, Any, Any, Any, Any]:
+    """``(gain, max_speed, max_turn_rate, k_heading, max_accel)`` (load outside loops)."""
+    return veh[V_GAIN], veh[V_MAX_SPEED], veh[V_MAX_TURN], veh[V_K_HEADING], veh[V_MAX_ACCEL]
+
+
+@inline
+def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: tuple[Any, ...],
+              dt: Any) -> tuple[Any, Any, Any, Any]:
+    """``dynamics.holonomic.step`` for one robot: ``(x, y, theta, v)`` after dt.
+
+    velocity = gain u saturated at max_speed (direction kept); p += dt velocity; heading =
+    direction of travel (kept below STOP_SPEED), speed = |velocity|. ``vp`` from
+    :func:`vehicle_params`. Branch-free.
+    """
+    one = c(1.0, px)
+    gain = vp[0]
+    vmax = vp[1]
+    vx = gain * ux
+    vy = gain * uy
+    norm = math.sqrt(vx * vx + vy * vy)
+    # where(norm > vmax, vmax / norm, 1), as a min (equal for every norm)
+    scale = min(one, vmax / max(norm, norm_floor(px)))
+    vx = vx * scale
+    vy = vy * scale
+    speed = math.sqrt(vx * vx + vy * vy)
+    heading = blend(speed >= c(STOP_SPEED, px), fatan2(vy, vx), th)
+    return px + dt * vx, py + dt * vy, wrap(heading), speed
+
+
+@inline
+def _ramp(v: Any, target: Any, dv_max: Any) -> Any:
+    """``unicycle._ramp``: ``v + clip(target - v, -dv_max, dv_max)`` (inf: the target)."""
+    return v + min(max(target - v, -dv_max), dv_max)
+
+
+@inline
+def unicycle(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: tuple[Any, ...],
+             dt: Any) -> tuple[Any, Any, Any, Any]:
+    """``dynamics.unicycle.step`` for one robot (heading control, midpoint pose update)."""
+    gain, vmax, wmax, k_heading, max_accel = vp
+    zero = c(0.0, px)
+    half = c(0.5, px)
+    norm = math.sqrt(ux * ux + uy * uy)
+    v_des = min(gain * norm, vmax)
+    th_des = wrap(blend(v_des >= c(STOP_SPEED, px), fatan2(uy, ux), th))
+    err = wrap(th_des - th)
+    v_c = min(max(v_des * max(math.cos(err), zero), zero), vmax)
+    omega = min(max(k_heading * err, -wmax), wmax)
+    v_mid = _ramp(v, v_c, max_accel * (half * dt))
+    th_mid = th + half * dt * omega
+    step = dt * v_mid
+    return (px + step * math.cos(th_mid), py + step * math.sin(th_mid), wrap(th + dt * omega),
+            _ramp(v, v_c, max_accel * dt))

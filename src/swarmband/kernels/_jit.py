@@ -1,0 +1,220 @@
+"""Numba plumbing shared by the kernels: typed decorators, dtype-generic constants, a SIMD exp.
+
+Every kernel is compiled with ``cache=True`` (the compiled code lands in ``__pycache__``, so a
+process pays the compile time once per machine), ``error_model="numpy"`` (a division by zero
+gives inf instead of raising, which keeps loops vectorisable) and the fast-math flags
+``contract`` (fused multiply-adds), ``reassoc`` and ``nsz`` (which let LLVM vectorise sums
+over neighbours; the order of a sum changes its last bits, nothing more). The exp below is
+compiled separately with ``contract`` only: LLVM keeps fast-math flags per instruction when
+it inlines it, and its ``(x + 1.5 * 2^52) - 1.5 * 2^52`` rounding and Cody-Waite reduction must
+not be re-associated.
+
+The kernels are written once and compiled for float64 and float32 arrays. A bare literal
+such as ``0.5`` is a float64 in Numba and would promote float32 arithmetic to float64, so
+constants go through :func:`c`, which takes the type of its second argument.
+
+``fexp`` is the one transcendental that dominates the step: glibc's ``exp`` is an opaque call
+that stops LLVM from vectorising the loop it sits in (4.6 ns per sigmoid here), while the
+polynomial below vectorises (1.0 ns) at the same accuracy (measured 3.2e-16 relative, float64).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+import numpy as np
+from numba import types
+from numba.extending import intrinsic, overload
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+FASTMATH = {"contract", "reassoc", "nsz"}
+
+PARALLEL_MIN = 16_384
+"""From this many robots (agents, for batched swarms) a step runs on Numba's thread pool;
+below it on the calling thread: a pool launch costs 20-150 us on the development VMs, 5 of
+them per cell-list step, which is more than the work a second core saves for small swarms."""
+_EXACT = {"contract"}
+
+
+def kernel(fn: F) -> F:
+    """A cached, serial, nopython kernel (typed for mypy as the function itself)."""
+    return cast(F, numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn))
+
+
+def parallel_kernel(fn: F) -> F:
+    """A cached kernel whose ``prange`` loops run on Numba's thread pool."""
+    return cast(
+        F, numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)(fn)
+    )
+
+
+def inline(fn: F) -> F:
+    """A helper inlined into the kernels that call it (Numba IR inlining)."""
+    return cast(F, numba.njit(inline="always", error_model="numpy", fastmath=FASTMATH)(fn))
+
+
+# --- the thread pool -------------------------------------------------------------------
+
+
+def prefer_workqueue() -> None:
+    """Use Numba's ``workqueue`` threading layer unless the user chose one.
+
+    Called before the first parallel kernel runs. On the 2-core development VMs the OpenMP
+    layer that Numba picks by default when it is installed parks its workers so deeply that
+    every parallel launch costs 4-8 ms (measured: median 8 ms for an empty ``prange`` loop,
+    against 22 us with ``workqueue``), which dwarfs a step of 10^5 robots. A choice made by
+    the user (``NUMBA_THREADING_LAYER`` or ``numba.config.THREADING_LAYER``) is kept, and
+    nothing changes once Numba's pool has started.
+    """
+    from numba.np.ufunc import parallel
+
+    config: Any = numba.config
+    if parallel._is_initialized or os.environ.get("NUMBA_THREADING_LAYER"):
+        return
+    if str(config.THREADING_LAYER).lower() == "default":
+        config.THREADING_LAYER = "workqueue"
+
+
+# --- dtype-generic constants ---------------------------------------------------------------
+
+
+def c(value: float, like: Any) -> Any:
+    """``value`` as a scalar of ``like``'s float type (float32 or float64), inside kernels."""
+    return type(like)(value)
+
+
+@overload(c, inline="always")
+def _c_impl(value: Any, like: Any) -> Any:
+    # (the implementations' parameters must match this function's, annotations included)
+    if isinstance(like, types.Float) and like.bitwidth == 32:
+
+        def as32(value: Any, like: Any) -> Any:
+            return np.float32(value)
+
+        return as32
+
+    def as64(value: Any, like: Any) -> Any:
+        return np.float64(value)
+
+    return as64
+
+
+# --- bit casts for 2**k ------------------------------------------------------------------
+
+
+@intrinsic
+def _i64_as_f64(typingctx: Any, x: Any) -> Any:
+    sig = types.float64(types.int64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i32_as_f32(typingctx: Any, x: Any) -> Any:
+    sig = types.float32(types.int32)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.bitcast(args[0], context.get_value_type(types.float32))
+
+    return sig, codegen
+
+
+# (typed for mypy as plain callables: inside kernels an intrinsic takes only its operand)
+_AS_F64: Any = _i64_as_f64
+_AS_F32: Any = _i32_as_f32
+
+# --- exp -----------------------------------------------------------------------------------
+
+_LOG2E = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_SHIFT64 = 6755399441055744.0  # 1.5 * 2^52: adding and subtracting it rounds to an integer
+_SHIFT32 = 12582912.0  # 1.5 * 2^23
+
+
+@numba.njit(error_model="numpy", fastmath=_EXACT)
+def fexp64(x: float) -> float:
+    """exp(x) for float64: Cody-Waite reduction by ln 2 and a degree-12 Taylor polynomial.
+
+    |error| <= 4e-16 relative (measured 3.3e-16 over [-460, 460]). The argument is clamped
+    to [-460, 460]: exp(-460) = 1e-200 stands in for anything smaller, which never matters
+    in the sigmoids and weights it feeds (they are summed with terms of order one), and it
+    keeps every product of the field far from the subnormal range, where x86 arithmetic is
+    a hundred times slower (a step of robots far from the band was 10x slower without it).
+    """
+    x = min(max(x, -460.0), 460.0)
+    kf = (x * _LOG2E + _SHIFT64) - _SHIFT64
+    r = (x - kf * _LN2_HI) - kf * _LN2_LO
+    p = 2.08767569878681e-09
+    p = p * r + 2.505210838544172e-08
+    p = p * r + 2.755731922398589e-07
+    p = p * r + 2.7557319223985893e-06
+    p = p * r + 2.48015873015873e-05
+    p = p * r + 0.0001984126984126984
+    p = p * r + 0.001388888888888889
+    p = p * r + 0.008333333333333333
+    p = p * r + 0.041666666666666664
+    p = p * r + 0.16666666666666666
+    p = p * r + 0.5
+    p = p * r + 1.0
+    p = p * r + 1.0
+    k = np.int64(kf)
+    return p * _AS_F64((k + 1023) << 52)  # type: ignore[no-any-return]
+
+
+@numba.njit(error_model="numpy", fastmath=_EXACT)
+def fexp32(x: np.float32) -> np.float32:
+    """exp(x) for float32: the same scheme with a degree-7 polynomial (<= 2 ulp).
+
+    The argument is clamped to [-50, 50] (exp(-50) = 2e-22, far below what float32 resolves
+    in a sum of order one, and far from float32's subnormals).
+    """
+    x = min(max(x, np.float32(-50.0)), np.float32(50.0))
+    kf = (x * np.float32(_LOG2E) + np.float32(_SHIFT32)) - np.float32(_SHIFT32)
+    r = (x - kf * np.float32(0.693145751953125)) - kf * np.float32(1.428606765330187e-06)
+    p = np.float32(1.9841270e-04)
+    p = p * r + np.float32(1.3888889e-03)
+    p = p * r + np.float32(8.3333333e-03)
+    p = p * r + np.float32(4.1666667e-02)
+    p = p * r + np.float32(1.6666667e-01)
+    p = p * r + np.float32(0.5)
+    p = p * r + np.float32(1.0)
+    p = p * r + np.float32(1.0)
+    k = np.int32(kf)
+    return p * _AS_F32((k + np.int32(127)) << np.int32(23))  # type: ignore[no-any-return]
+
+
+def fexp(x: Any) -> Any:
+    """exp(x) in ``x``'s own float type, vectorisable (:func:`fexp64`, :func:`fexp32`)."""
+    return np.exp(x)
+
+
+@overload(fexp, inline="always")
+def _fexp_impl(x: Any) -> Any:
+    if isinstance(x, types.Float) and x.bitwidth == 32:
+
+        def exp32(x: Any) -> Any:
+            return fexp32(x)
+
+        return exp32
+
+    def exp64(x: Any) -> Any:
+        return fexp64(x)
+
+    return exp64
+
+
+def tiny_for(dtype: Any) -> float:
+    """The weight below which a repulsion term is dropped: far below the rounding of the sum.
+
+    float64: 1e-17 (the field vectors are O(1); 1e-17 is a tenth of their last bit);
+    float32: 1e-9 (a hundredth of float32's).
+    """
+    return 1e-9 if np.dtype(dtype) == np.float32 else 1e-17

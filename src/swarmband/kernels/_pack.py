@@ -1,0 +1,258 @@
+"""Formation and vehicle parameters packed into flat arrays for the compiled kernels.
+
+A packed formation is one float array of :data:`N_PARAMS` entries (or ``[N_PARAMS, B]`` for
+B swarms, one column each) holding the inputs of (23), (28), (30) and what the kernels derive
+from them once instead of once per robot: cos and sin of the heading, 1 / gamma, 1 / gamma^2,
+R_in, R_out, the product flow * perp, and the squared cut radius of the repulsion (the sensing
+radius, or the distance beyond which S_avoid is negligible if that is shorter).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.control import flow_sign
+from swarmband.control.controller import Flow
+from swarmband.dynamics import HolonomicParams, UnicycleParams
+from swarmband.fields import FieldParams
+from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.formations import Formation
+from swarmband.kernels._jit import tiny_for
+
+# Row indices of a packed formation.
+CX, CY, COS, SIN = 0, 1, 2, 3
+R_STAR, INV_G, INV_G2, R_IN, R_OUT = 4, 5, 6, 7, 8
+A_IN, A_OUT, AP_IN, AP_OUT = 9, 10, 11, 12
+DR_AVOID, A_AVOID, KAPPA = 13, 14, 15
+RADIUS, FLOW_PERP, LINE = 16, 17, 18
+CUT2_LO, CUT2_HI = 19, 20
+HEADING = 21
+N_PARAMS = 22
+
+# Vehicle parameters: holonomic uses the first two.
+V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL = 0, 1, 2, 3, 4
+N_VEHICLE = 5
+
+MODEL_HOLONOMIC, MODEL_UNICYCLE = 0, 1
+MODELS = {"holonomic": MODEL_HOLONOMIC, "unicycle": MODEL_UNICYCLE}
+
+# The squared distance of two robots is exact to a few ulp; within this relative band around
+# the sensing radius the kernels decide ``hypot(dx, dy) <= radius`` exactly, as the reference.
+_BAND = {np.dtype(np.float64): 16 * 2.0**-53, np.dtype(np.float32): 16 * 2.0**-24}
+
+
+def _as_dtype(dtype: Any) -> np.dtype[Any]:
+    d: np.dtype[Any] = np.dtype(dtype)
+    if d not in _BAND:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: must be float64 or float32")
+    return d
+
+
+def pack_arrays(
+    *,
+    R_star: ArrayLike,
+    gamma: ArrayLike,
+    dR_in: ArrayLike,
+    dR_out: ArrayLike,
+    alpha_in: ArrayLike,
+    alpha_out: ArrayLike,
+    alpha_perp_in: ArrayLike,
+    alpha_perp_out: ArrayLike,
+    dR_avoid: ArrayLike,
+    alpha_avoid: ArrayLike,
+    kappa: ArrayLike,
+    center: ArrayLike = (0.0, 0.0),
+    heading: ArrayLike = 0.0,
+    sensing_radius: ArrayLike = math.inf,
+    perp: ArrayLike = 1.0,
+    flow: ArrayLike = 1.0,
+    line: ArrayLike = False,
+    dtype: Any = np.float64,
+) -> npt.NDArray[Any]:
+    """Pack field constants (scalars, or ``[B]`` arrays for B swarms) into ``[N_PARAMS(, B)]``.
+
+    Args:
+        R_star ... kappa: the constants of :class:`swarmband.fields.FieldParams`.
+        center: ``[2]`` or ``[B, 2]``; heading: scalar or ``[B]`` (radians).
+        sensing_radius: metres (``inf``: every member is sensed).
+        perp: multiplier of the N_perp term (1 on, 0 off); flow: +1 front, -1 back.
+        line: use the line field (30) instead of (23).
+        dtype: float64 or float32, the precision of the kernel it feeds.
+
+    Returns:
+        ``[N_PARAMS]`` if every input is a scalar, else ``[N_PARAMS, B]``.
+    """
+    dt = _as_dtype(dtype)
+    cen = np.asarray(center, dtype=np.float64)
+    cols = {
+        "R_star": R_star, "gamma": gamma, "dR_in": dR_in, "dR_out": dR_out,
+        "alpha_in": alpha_in, "alpha_out": alpha_out, "alpha_perp_in": alpha_perp_in,
+        "alpha_perp_out": alpha_perp_out, "dR_avoid": dR_avoid, "alpha_avoid": alpha_avoid,
+        "kappa": kappa, "heading": heading, "sensing_radius": sensing_radius, "perp": perp,
+        "flow": flow, "line": line, "cx": cen[..., 0], "cy": cen[..., 1],
+    }
+    arr = {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arr.values()))
+    except ValueError as e:
+        raise ValueError(f"per-swarm parameters do not share one length: {e}") from None
+    if len(shape) > 1:
+        raise ValueError(f"per-swarm parameters must be scalars or [B] arrays, got {shape}")
+    a = {k: np.broadcast_to(v, shape) for k, v in arr.items()}
+    g = a["gamma"]
+    out = np.empty((N_PARAMS, *shape), dtype=np.float64)
+    out[CX], out[CY] = a["cx"], a["cy"]
+    out[COS], out[SIN] = np.cos(a["heading"]), np.sin(a["heading"])
+    out[HEADING] = a["heading"]
+    out[R_STAR] = a["R_star"]
+    out[INV_G] = 1.0 / g
+    out[INV_G2] = 1.0 / (g * g)
+    out[R_IN] = a["R_star"] - a["dR_in"]
+    out[R_OUT] = a["R_star"] + a["dR_out"]
+    out[A_IN], out[A_OUT] = a["alpha_in"], a["alpha_out"]
+    out[AP_IN], out[AP_OUT] = a["alpha_perp_in"], a["alpha_perp_out"]
+    out[DR_AVOID], out[A_AVOID], out[KAPPA] = a["dR_avoid"], a["alpha_avoid"], a["kappa"]
+    out[RADIUS] = a["sensing_radius"]
+    out[FLOW_PERP] = a["flow"] * a["perp"]
+    out[LINE] = (a["line"] != 0).astype(np.float64)
+    _set_cut(out, dt)
+    return out.astype(dt)
+
+
+def _set_cut(out: FloatArray, dt: np.dtype[Any]) -> None:
+    """Rows CUT2_LO, CUT2_HI: a pair with d^2 <= CUT2_LO interacts, one with d^2 > CUT2_HI
+    does not, and between them ``hypot(dx, dy) <= radius`` decides (exactly the rule of
+    :func:`swarmband.control.sense`).
+
+    S_avoid(r) < kappa exp(-alpha (r - dR_avoid)), so beyond
+    ``r_cut = dR_avoid + ln(kappa / tiny) / alpha`` a term is below ``tiny`` (1e-17 in
+    float64) and is skipped; where r_cut is inside the sensing radius no exact test is needed.
+    """
+    radius = out[RADIUS]
+    if np.any(~(radius >= 0.0)):
+        raise ValueError("sensing_radius must be >= 0 (metres; inf for all)")
+    tiny = tiny_for(dt)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_cut = out[DR_AVOID] + np.log(out[KAPPA] / tiny) / out[A_AVOID]
+    band = _BAND[dt]
+    exact = radius <= r_cut
+    r2 = radius * radius
+    out[CUT2_LO] = np.where(exact, r2 * (1.0 - band), r_cut * r_cut)
+    out[CUT2_HI] = np.where(exact, r2 * (1.0 + band), r_cut * r_cut)
+    if dt == np.float32:
+        # Kept below float32's largest value so that the float32 copy stays ordered.
+        big = float(np.finfo(np.float32).max)
+        out[CUT2_LO] = np.minimum(out[CUT2_LO], big)
+        out[CUT2_HI] = np.where(np.isinf(out[CUT2_HI]), np.inf, np.minimum(out[CUT2_HI], big))
+
+
+def pack_field_params(
+    fp: FieldParams,
+    center: ArrayLike = (0.0, 0.0),
+    heading: ArrayLike = 0.0,
+    *,
+    sensing_radius: ArrayLike = math.inf,
+    perp: ArrayLike = 1.0,
+    flow: ArrayLike = 1.0,
+    line: ArrayLike = False,
+    dtype: Any = np.float64,
+) -> npt.NDArray[Any]:
+    """:func:`pack_arrays` from a :class:`~swarmband.fields.FieldParams` (scalars or ``[B]``)."""
+    return pack_arrays(
+        **fp._asdict(), center=center, heading=heading, sensing_radius=sensing_radius,
+        perp=perp, flow=flow, line=line, dtype=dtype,
+    )
+
+
+def pack_formation(
+    formation: Formation,
+    *,
+    sensing_radius: float = math.inf,
+    perp: bool | float = True,
+    flow: Flow = "front",
+    dtype: Any = np.float64,
+) -> npt.NDArray[Any]:
+    """One formation (with its centre and heading) as the ``[N_PARAMS]`` array the kernels take.
+
+    Args:
+        formation: the formation; its shape decides (23) or the line field (30).
+        sensing_radius: metres; neighbours farther away are not sensed.
+        perp: whether the N_perp band flow is on; flow: "front" or "back".
+        dtype: float64 or float32.
+    """
+    return pack_field_params(
+        formation.field_params(), formation.center, formation.heading,
+        sensing_radius=sensing_radius, perp=float(perp), flow=flow_sign(flow),
+        line=formation.is_line, dtype=dtype,
+    )
+
+
+def pack_formations(
+    formations: Sequence[Formation],
+    *,
+    sensing_radius: ArrayLike = math.inf,
+    perp: ArrayLike = 1.0,
+    flow: Flow = "front",
+    dtype: Any = np.float64,
+) -> npt.NDArray[Any]:
+    """B formations as ``[N_PARAMS, B]``, one column per swarm (for the batched kernels)."""
+    if not formations:
+        raise ValueError("formations must hold at least one formation")
+    fps = [f.field_params() for f in formations]
+    fields = {k: np.array([getattr(p, k) for p in fps], dtype=np.float64)
+              for k in FieldParams._fields}
+    return pack_arrays(
+        **fields,
+        center=np.array([f.center for f in formations], dtype=np.float64),
+        heading=np.array([f.heading for f in formations], dtype=np.float64),
+        sensing_radius=sensing_radius, perp=perp, flow=flow_sign(flow),
+        line=np.array([f.is_line for f in formations]), dtype=dtype,
+    )
+
+
+def set_pose(packed: npt.NDArray[Any], center: ArrayLike, heading: ArrayLike | None) -> None:
+    """Move a packed formation (``[N_PARAMS]`` or ``[N_PARAMS, B]``) in place.
+
+    Args:
+        packed: the array to update.
+        center: ``[2]`` (or ``[B, 2]``) the new centre.
+        heading: scalar (or ``[B]``) the new heading in radians; None keeps it.
+    """
+    cen = np.asarray(center, dtype=np.float64)
+    packed[CX] = cen[..., 0]
+    packed[CY] = cen[..., 1]
+    if heading is not None:
+        h = np.asarray(heading, dtype=np.float64)
+        packed[HEADING] = h
+        packed[COS] = np.cos(h)
+        packed[SIN] = np.sin(h)
+
+
+def pack_vehicle(
+    params: HolonomicParams | UnicycleParams | None = None, dtype: Any = np.float64
+) -> tuple[int, npt.NDArray[Any]]:
+    """``(model code, [N_VEHICLE] array)`` of a holonomic or unicycle parameter set.
+
+    Per-robot (array-valued) parameters are not supported by the fast kernels.
+    """
+    p = HolonomicParams() if params is None else params
+    out = np.array([1.0, 2.0, 2.0, 2.0, math.inf], dtype=np.float64)
+    names = ("gain", "max_speed", "max_turn_rate", "k_heading", "max_accel")
+    for k, name in enumerate(names):
+        if hasattr(p, name):
+            value = getattr(p, name)
+            if isinstance(value, np.ndarray):
+                raise ValueError(
+                    f"{type(p).__name__}.{name} holds per-robot values; the fast kernels take "
+                    "one value for the whole swarm"
+                )
+            out[k] = float(value)
+    model = MODEL_UNICYCLE if isinstance(p, UnicycleParams) else MODEL_HOLONOMIC
+    if not isinstance(p, HolonomicParams | UnicycleParams):
+        raise ValueError(f"the fast kernels support holonomic and unicycle robots, not {p!r}")
+    return model, out.astype(_as_dtype(dtype))

@@ -1,0 +1,156 @@
+"""Many independent small swarms at once: :class:`BatchedSwarms` and :func:`step_batched`.
+
+For parameter sweeps, Monte-Carlo studies and reinforcement learning: B swarms of n robots,
+each with its own formation parameters, centre, heading and sensing radius (the columns of a
+packed ``[N_PARAMS, B]`` array from :func:`~swarmband.kernels.pack_formations` or
+:func:`~swarmband.kernels.pack_arrays`), all pairs within each swarm, parallel over swarms.
+Swarm b evolves exactly as a :class:`~swarmband.kernels.FastSwarm` of its own would.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.kernels import _batched
+from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
+from swarmband.kernels._pack import N_PARAMS, N_VEHICLE, V_GAIN, pack_vehicle, set_pose
+from swarmband.kernels.swarm import MODEL_FIELD, Vehicle
+
+
+class BatchedSwarms:
+    """B swarms of n robots, state held as ``[n, B]`` columns (one SIMD lane per swarm).
+
+    Args:
+        state: ``[B, n, 4]`` states ``(x, y, theta, v)``, or ``[B, n, 2]`` positions.
+        packed: ``[N_PARAMS, B]`` the swarms' formations (one column each).
+        vehicle: one :class:`~swarmband.dynamics.HolonomicParams` or
+            :class:`~swarmband.dynamics.UnicycleParams` for every swarm.
+        dtype: ``np.float64`` or ``np.float32``.
+        parallel: parallel over swarms on Numba's thread pool; None: from ``PARALLEL_MIN``
+            robots in all.
+    """
+
+    def __init__(
+        self,
+        state: ArrayLike,
+        packed: npt.NDArray[Any],
+        *,
+        vehicle: Vehicle | None = None,
+        dtype: Any = np.float64,
+        parallel: bool | None = None,
+    ) -> None:
+        self.dtype = np.dtype(dtype)
+        s = np.asarray(state, dtype=np.float64)
+        if s.ndim != 3 or s.shape[2] not in (2, 4):
+            raise ValueError(f"state must have shape [B, n, 4] or [B, n, 2], got {s.shape}")
+        self.B, self.n = int(s.shape[0]), int(s.shape[1])
+        pk = np.asarray(packed)
+        if pk.ndim == 1:
+            pk = np.repeat(pk[:, None], self.B, axis=1)
+        if pk.shape != (N_PARAMS, self.B):
+            raise ValueError(f"packed must have shape [{N_PARAMS}, B = {self.B}], got {pk.shape}")
+        self.pk = np.ascontiguousarray(pk, dtype=self.dtype)
+        self.model, veh = pack_vehicle(vehicle, self.dtype)
+        self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
+        self.gain = float(veh[V_GAIN])
+        self.cols = [np.ascontiguousarray(s[:, :, k].T, dtype=self.dtype) for k in range(2)]
+        if s.shape[2] == 4:
+            self.cols += [np.ascontiguousarray(s[:, :, k].T, dtype=self.dtype) for k in (2, 3)]
+        else:
+            self.cols += [np.zeros((self.n, self.B), dtype=self.dtype) for _ in range(2)]
+        self.spare = [np.empty_like(self.cols[0]) for _ in range(4)]
+        self.ff = np.zeros((2, self.B), dtype=self.dtype)
+        self.parallel = self.B * self.n >= PARALLEL_MIN if parallel is None else bool(parallel)
+        if self.parallel:
+            prefer_workqueue()
+        self._kernel = _batched.batched_step if self.parallel else _batched.batched_step_serial
+        assert self.veh.shape == (N_VEHICLE, self.B)
+
+    def set_pose(self, center: ArrayLike, heading: ArrayLike | None = None) -> None:
+        """New centres ``[B, 2]`` (or ``[2]`` for all) and optionally headings ``[B]``."""
+        p64 = self.pk.astype(np.float64)
+        cen = np.broadcast_to(np.asarray(center, dtype=np.float64), (self.B, 2))
+        hd = None if heading is None else np.broadcast_to(
+            np.asarray(heading, dtype=np.float64), (self.B,))
+        set_pose(p64, cen, hd)
+        self.pk[:] = p64.astype(self.dtype)
+
+    def _set_ff(self, center_velocity: ArrayLike | None) -> None:
+        if center_velocity is None:
+            self.ff[:] = 0.0
+        else:
+            cv = np.broadcast_to(np.asarray(center_velocity, dtype=np.float64), (self.B, 2))
+            self.ff[:] = (cv / self.gain).T
+
+    def step(
+        self,
+        dt: float,
+        *,
+        center: ArrayLike | None = None,
+        heading: ArrayLike | None = None,
+        center_velocity: ArrayLike | None = None,
+    ) -> None:
+        """Advance every swarm ``dt`` seconds.
+
+        Args:
+            dt: seconds.
+            center: ``[B, 2]`` this step's centres (None keeps them); heading: ``[B]``.
+            center_velocity: ``[B, 2]`` m/s, feedforward ``center_velocity / gain``.
+        """
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+        if center is not None:
+            self.set_pose(center, heading)
+        elif heading is not None:
+            self.set_pose(self.pk[:2].T.astype(np.float64), heading)
+        self._set_ff(center_velocity)
+        c, o = self.cols, self.spare
+        self._kernel(c[0], c[1], c[2], c[3], self.pk, self.veh, self.ff, self.model,
+                     self.dtype.type(dt), o[0], o[1], o[2], o[3])
+        self.cols, self.spare = o, c
+
+    def run(self, steps: int, dt: float) -> None:
+        """``steps`` steps with every formation held where it is."""
+        for _ in range(int(steps)):
+            self.step(dt)
+
+    @property
+    def state(self) -> FloatArray:
+        """``[B, n, 4]`` float64 states."""
+        return np.stack([c.T for c in self.cols], axis=-1).astype(np.float64)
+
+    @property
+    def positions(self) -> FloatArray:
+        """``[B, n, 2]`` float64 positions."""
+        return np.stack([self.cols[0].T, self.cols[1].T], axis=-1).astype(np.float64)
+
+    def velocities(self, center_velocity: ArrayLike | None = None) -> FloatArray:
+        """``[B, n, 2]`` the field vectors of (28)/(30) at the current state."""
+        self._set_ff(center_velocity)
+        c, o = self.cols, self.spare
+        self._kernel(c[0], c[1], c[2], c[3], self.pk, self.veh, self.ff, MODEL_FIELD,
+                     self.dtype.type(0.0), o[0], o[1], o[2], o[3])
+        return np.stack([o[0].T, o[1].T], axis=-1).astype(np.float64)
+
+
+def step_batched(
+    state: ArrayLike,
+    packed: npt.NDArray[Any],
+    dt: float,
+    vehicle: Vehicle | None = None,
+    *,
+    center: ArrayLike | None = None,
+    heading: ArrayLike | None = None,
+    center_velocity: ArrayLike | None = None,
+    dtype: Any = np.float64,
+) -> FloatArray:
+    """One step of B swarms: ``[B, n, 4]`` -> ``[B, n, 4]`` (copies in and out; for many
+    steps keep a :class:`BatchedSwarms`)."""
+    bs = BatchedSwarms(state, packed, vehicle=vehicle, dtype=dtype)
+    bs.step(dt, center=center, heading=heading, center_velocity=center_velocity)
+    return bs.state

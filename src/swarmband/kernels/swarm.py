@@ -1,0 +1,450 @@
+"""One swarm on the compiled path: :class:`FastSwarm`, :func:`field` and :func:`engine_step`.
+
+The meaning is that of the NumPy reference: :func:`field` is
+``swarmband.control.swarm_velocity`` (perfect sensing within a radius), one
+:meth:`FastSwarm.step` is ``desired_velocities`` followed by the vehicle model's ``step``,
+and :func:`engine_step` is one iteration of ``swarmband.sim.engine.Engine.run`` for perfect
+communication (all positions heard at once, one formation for all active robots).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.control.controller import Flow
+from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
+from swarmband.fields import pairwise_avoidance
+from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.formations import Formation
+from swarmband.kernels import _dense
+from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
+from swarmband.kernels._pack import (
+    A_AVOID,
+    DR_AVOID,
+    KAPPA,
+    N_PARAMS,
+    V_GAIN,
+    pack_formation,
+    pack_vehicle,
+    set_pose,
+)
+from swarmband.kernels.grid import CellList
+
+Search = Literal["auto", "dense", "cells"]
+Vehicle = HolonomicParams | UnicycleParams
+
+DENSE_LIMIT = 64
+"""Up to this many robots ``search="auto"`` uses all pairs; above it the cell list."""
+
+MODEL_FIELD = -1
+
+
+def choose_search(n: int, sensing_radius: float, search: str = "auto") -> Literal["dense", "cells"]:
+    """The neighbour search for n robots: ``"dense"`` (all pairs) or ``"cells"`` (cell list).
+
+    ``"auto"`` takes all pairs up to :data:`DENSE_LIMIT` robots or for an infinite sensing
+    radius, else the cell list. ``"dense"`` and ``"cells"`` force a path.
+
+    Raises:
+        ValueError: an unknown name, or ``"cells"`` with an infinite or non-positive radius.
+    """
+    if search == "dense":
+        return "dense"
+    if search == "cells":
+        if not (math.isfinite(sensing_radius) and sensing_radius > 0.0):
+            raise ValueError(
+                f"search = 'cells' needs a finite sensing_radius > 0, got {sensing_radius!r}"
+            )
+        return "cells"
+    if search != "auto":
+        raise ValueError(f"search = {search!r} is not allowed: must be 'auto', 'dense' or 'cells'")
+    if n <= DENSE_LIMIT or not (math.isfinite(sensing_radius) and sensing_radius > 0.0):
+        return "dense"
+    return "cells"
+
+
+def _packed(
+    formation: Formation | npt.NDArray[Any],
+    dtype: np.dtype[Any],
+    sensing_radius: float,
+    perp: bool | float,
+    flow: Flow | float,
+) -> npt.NDArray[Any]:
+    if isinstance(formation, Formation):
+        fl: Flow = flow if isinstance(flow, str) else ("front" if flow >= 0 else "back")
+        pk = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl,
+                            dtype=dtype)
+    else:
+        pk = np.asarray(formation)
+        if pk.shape != (N_PARAMS,):
+            raise ValueError(f"a packed formation has shape [{N_PARAMS}], got {pk.shape}")
+        pk = pk.astype(dtype)
+    return np.ascontiguousarray(pk.reshape(N_PARAMS, 1))
+
+
+def _state_columns(state: ArrayLike, dtype: np.dtype[Any]) -> list[npt.NDArray[Any]]:
+    s = np.asarray(state, dtype=np.float64)
+    if s.ndim != 2 or s.shape[1] not in (2, 4):
+        raise ValueError(f"state must have shape [n, 4] (x, y, theta, v) or [n, 2], got {s.shape}")
+    cols = [np.ascontiguousarray(s[:, k], dtype=dtype) for k in range(2)]
+    if s.shape[1] == 4:
+        cols += [np.ascontiguousarray(s[:, k], dtype=dtype) for k in (2, 3)]
+    else:
+        cols += [np.zeros(s.shape[0], dtype=dtype) for _ in range(2)]
+    return cols
+
+
+class FastSwarm:
+    """A swarm stepped by the compiled kernels, its state kept between steps.
+
+    Args:
+        state: ``[n, 4]`` initial states ``(x, y, theta, v)`` (or ``[n, 2]`` positions, at
+            rest, heading 0).
+        formation: the formation (its centre and heading are the initial pose), or a packed
+            ``[N_PARAMS]`` array from :func:`~swarmband.kernels.pack_formation`.
+        vehicle: :class:`~swarmband.dynamics.HolonomicParams` (default) or
+            :class:`~swarmband.dynamics.UnicycleParams`, scalar fields.
+        sensing_radius: metres (``inf``: every member).
+        perp: N_perp band flow on/off (or a weight); flow: ``"front"`` / ``"back"``.
+        dtype: ``np.float64`` (agrees with the reference to 1e-9) or ``np.float32`` (see
+            docs/performance.md for its measured error).
+        search: ``"auto"``, ``"dense"`` or ``"cells"`` (see :func:`choose_search`).
+        parallel: the cell list on Numba's thread pool; None (default): from
+            ``PARALLEL_MIN`` robots on. The results do not depend on it.
+
+    With the cell list the robots are stored sorted by cell; :attr:`state` and
+    :meth:`velocities` return them in the caller's order.
+    """
+
+    def __init__(
+        self,
+        state: ArrayLike,
+        formation: Formation | npt.NDArray[Any],
+        *,
+        vehicle: Vehicle | None = None,
+        sensing_radius: float = math.inf,
+        perp: bool | float = True,
+        flow: Flow | float = "front",
+        dtype: Any = np.float64,
+        search: Search = "auto",
+        parallel: bool | None = None,
+    ) -> None:
+        self.dtype = np.dtype(dtype)
+        self.pk = _packed(formation, self.dtype, float(sensing_radius), perp, flow)
+        self.model, self.veh = pack_vehicle(vehicle, self.dtype)
+        self.cols = _state_columns(state, self.dtype)
+        self.n = int(self.cols[0].shape[0])
+        self.sensing_radius = float(sensing_radius)
+        self.search = choose_search(self.n, self.sensing_radius, search)
+        self.ids = np.arange(self.n, dtype=np.int32)
+        self.spare_ids = np.empty(self.n, dtype=np.int32)
+        self.spare = [np.empty(self.n, dtype=self.dtype) for _ in range(4)]
+        self._field: tuple[npt.NDArray[Any], npt.NDArray[Any]] = (self.spare[0], self.spare[1])
+        self.cells: CellList | None = None
+        if self.search == "cells":
+            self.cells = CellList(self.n, self.dtype, self.sensing_radius, parallel=parallel)
+            self.cells.regrid(self.cols[0], self.cols[1])
+            self._resort()
+
+    def set_state(self, state: ArrayLike) -> None:
+        """Replace every robot's state (``[n, 4]`` in the caller's order), keeping the
+        buffers, the grid and the robots' storage order (a near-sorted order stays fast)."""
+        s = np.asarray(state, dtype=np.float64)
+        if s.shape != (self.n, 4):
+            raise ValueError(f"state must have shape [{self.n}, 4], got {s.shape}")
+        for k in range(4):
+            self.cols[k][:] = s[self.ids, k]
+        if self.cells is not None:
+            self.cells.rekey(self.cols[0], self.cols[1])
+
+    # -- the pose of the formation ---------------------------------------------------------
+
+    def set_pose(self, center: ArrayLike, heading: float | None = None) -> None:
+        """Move the formation: new centre ``[2]`` and (optionally) heading in radians."""
+        p64 = self.pk[:, 0].astype(np.float64)
+        set_pose(p64, center, heading)
+        self.pk[:, 0] = p64.astype(self.dtype)
+
+    def _ff(self, center_velocity: ArrayLike | None) -> tuple[Any, Any]:
+        t = self.dtype.type
+        if center_velocity is None:
+            return t(0.0), t(0.0)
+        cv = np.asarray(center_velocity, dtype=np.float64).reshape(2)
+        g = float(self.veh[V_GAIN])
+        return t(cv[0] / g), t(cv[1] / g)
+
+    # -- stepping -------------------------------------------------------------------------
+
+    def step(
+        self,
+        dt: float,
+        *,
+        center: ArrayLike | None = None,
+        heading: float | None = None,
+        center_velocity: ArrayLike | None = None,
+    ) -> None:
+        """Advance every robot ``dt`` seconds (one synchronous step).
+
+        Args:
+            dt: seconds, > 0.
+            center, heading: the formation's pose for this step (None keeps the last).
+            center_velocity: ``[2]`` m/s, the formation's own motion, added to every field
+                vector as ``center_velocity / gain`` (the engine's feedforward).
+        """
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+        if center is not None:
+            self.set_pose(center, heading)
+        elif heading is not None:
+            self.set_pose(self.pk[:2, 0].astype(np.float64), heading)
+        ffx, ffy = self._ff(center_velocity)
+        self._run_kernel(self.model, self.dtype.type(dt), ffx, ffy)
+
+    def run(self, steps: int, dt: float) -> None:
+        """``steps`` steps with the formation held where it is."""
+        for _ in range(int(steps)):
+            self.step(dt)
+
+    def _run_kernel(self, model: int, dt: Any, ffx: Any, ffy: Any) -> None:
+        c = self.cols
+        o = self.spare
+        if self.cells is None:
+            _dense.dense_step(c[0], c[1], c[2], c[3], self.pk, self.veh, model, dt, ffx, ffy,
+                              o[0], o[1], o[2], o[3])
+            if model >= 0:
+                self.cols, self.spare = o, c
+            return
+        cl = self.cells
+        g = cl.grid
+        assert g is not None
+        cl.build_bands(c[0], c[1])
+        cl.kernels.cells_step(c[0], c[1], c[2], c[3], cl.key, cl.boff, cl.bx, cl.by, g.as_tuple(),
+                          self.pk, self.veh, model, dt, ffx, ffy, o[0], o[1], o[2], o[3],
+                          cl.bbox)
+        if model < 0:
+            self._field = (o[0].copy(), o[1].copy())
+            return
+        self.cols, self.spare = o, c
+        if cl.after_step(o[0], o[1]) or cl.due_for_resort():
+            self._resort()
+
+    def _resort(self) -> None:
+        """Put the robots in key order (memory locality of the band scan)."""
+        assert self.cells is not None
+        self.cells.resort(self.cols, self.ids, self.spare, self.spare_ids)
+        self.cols, self.spare = self.spare, self.cols
+        self.ids, self.spare_ids = self.spare_ids, self.ids
+
+    # -- reading the state ------------------------------------------------------------------
+
+    @property
+    def state(self) -> FloatArray:
+        """``[n, 4]`` float64 ``(x, y, theta, v)`` in the caller's robot order."""
+        out = np.empty((self.n, 4), dtype=np.float64)
+        for k in range(4):
+            out[self.ids, k] = self.cols[k]
+        return out
+
+    @property
+    def positions(self) -> FloatArray:
+        """``[n, 2]`` float64 positions in the caller's robot order."""
+        out = np.empty((self.n, 2), dtype=np.float64)
+        out[self.ids, 0] = self.cols[0]
+        out[self.ids, 1] = self.cols[1]
+        return out
+
+    def velocities(self, center_velocity: ArrayLike | None = None) -> FloatArray:
+        """``[n, 2]`` the field vectors of (28)/(30) at the current state (caller's order),
+        plus ``center_velocity / gain`` when given."""
+        ffx, ffy = self._ff(center_velocity)
+        zero = self.dtype.type(0.0)
+        if self.cells is None:
+            o = self.spare
+            _dense.dense_step(self.cols[0], self.cols[1], self.cols[2], self.cols[3], self.pk,
+                              self.veh, MODEL_FIELD, zero, ffx, ffy, o[0], o[1], o[2], o[3])
+            return np.stack([o[0], o[1]], axis=-1).astype(np.float64)
+        self._run_kernel(MODEL_FIELD, zero, ffx, ffy)
+        out = np.empty((self.n, 2), dtype=np.float64)
+        out[self.ids, 0] = self._field[0]
+        out[self.ids, 1] = self._field[1]
+        return out
+
+
+# --- functional API ------------------------------------------------------------------------
+
+
+def field(
+    positions: ArrayLike,
+    formation: Formation | npt.NDArray[Any],
+    *,
+    sensing_radius: float = math.inf,
+    perp: bool | float = True,
+    flow: Flow | float = "front",
+    dtype: Any = np.float64,
+    search: Search = "auto",
+) -> FloatArray:
+    """Every robot's field vector, as ``swarmband.control.swarm_velocity`` (no obstacles,
+    all robots active): ``[n, 2]`` float64."""
+    return FastSwarm(positions, formation, sensing_radius=sensing_radius, perp=perp,
+                     flow=flow, dtype=dtype, search=search).velocities()
+
+
+def _fleet_vehicle(vehicle: Fleet | Vehicle | None) -> Vehicle:
+    if vehicle is None or isinstance(vehicle, HolonomicParams | UnicycleParams):
+        return vehicle if vehicle is not None else HolonomicParams()
+    kinds = vehicle.kinds
+    if len(kinds) != 1 or kinds[0] not in ("holonomic", "unicycle"):
+        raise ValueError(
+            f"the fast path needs a fleet of one model, holonomic or unicycle; got {kinds}"
+        )
+    p = vehicle.params(kinds[0])
+    assert isinstance(p, HolonomicParams | UnicycleParams)
+    return p
+
+
+def fast_path_supported(vehicle: Fleet | Vehicle | None) -> bool:
+    """Whether :func:`engine_step` can take this fleet: one model (holonomic or unicycle)
+    and one value per parameter for the whole fleet."""
+    try:
+        pack_vehicle(_fleet_vehicle(vehicle))
+    except ValueError:
+        return False
+    return True
+
+
+class EngineWorkspace:
+    """Buffers :func:`engine_step` keeps between calls (one per run): the compiled path's
+    sort buffers, grid and robot order survive from step to step instead of being rebuilt."""
+
+    def __init__(self) -> None:
+        self.swarm: FastSwarm | None = None
+        self.key: tuple[Any, ...] | None = None
+
+    def swarm_for(self, state: FloatArray, formation: Formation, key: tuple[Any, ...],
+                  **kw: Any) -> FastSwarm:
+        """A :class:`FastSwarm` holding ``state``: the kept one when ``key`` matches."""
+        fs = self.swarm
+        if fs is not None and self.key == key:
+            fs.set_state(state)
+            fs.pk = _packed(formation, fs.dtype, fs.sensing_radius, kw["perp"], kw["flow"])
+            return fs
+        fs = FastSwarm(state, formation, **kw)
+        self.swarm, self.key = fs, key
+        return fs
+
+
+def engine_step(
+    state: ArrayLike,
+    formation: Formation,
+    dt: float,
+    vehicle: Fleet | Vehicle | None = None,
+    *,
+    center: ArrayLike | None = None,
+    heading: float | None = None,
+    sensing_radius: float = math.inf,
+    perp: float = 1.0,
+    flow: float | Flow = 1.0,
+    active: ArrayLike | None = None,
+    center_velocity: ArrayLike | None = None,
+    fixes: ArrayLike | None = None,
+    obstacles: ArrayLike | None = None,
+    search: Search = "auto",
+    dtype: Any = np.float64,
+    workspace: EngineWorkspace | None = None,
+) -> FloatArray:
+    """One iteration of the engine's loop for perfect communication: the new ``[n, 4]`` state.
+
+    The same as, in ``swarmband.sim.engine``::
+
+        u = desired_velocities(fixes, targets, perp, flow, active, neighbours, obstacles, R)
+        u = u + where(active, center_velocity / gain, 0)      # feedforward
+        new = fleet.step(state, u, dt)
+        state = where(active, new, state); state[~active, 3] = 0
+
+    with every active robot steering to ``formation`` at ``center``/``heading`` (defaults:
+    the formation's own), sensing the active robots within ``sensing_radius``.
+
+    Args:
+        state: ``[n, 4]`` true states.
+        formation: the formation the active robots steer to (its shape decides (23)/(30)).
+        dt: seconds.
+        vehicle: a one-model :class:`~swarmband.dynamics.Fleet` or a params object.
+        center, heading: the formation's pose this step.
+        sensing_radius, perp, flow: as in ``desired_velocities``.
+        active: ``[n]`` booleans (None: all).
+        center_velocity: ``[2]`` m/s for the feedforward term (None: none).
+        fixes: ``[n, 2]`` the positions the robots measure (GPS); None: the true ones.
+        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
+        search, dtype: as in :class:`FastSwarm`.
+        workspace: an :class:`EngineWorkspace` kept for the whole run (strongly advised
+            for large swarms: without it every call allocates and sorts anew).
+
+    Raises:
+        ValueError: a fleet the fast path does not support (see :func:`fast_path_supported`).
+    """
+    veh = _fleet_vehicle(vehicle)
+    s = np.array(state, dtype=np.float64)
+    if s.ndim != 2 or s.shape[1] != 4:
+        raise ValueError(f"state must have shape [n, 4], got {s.shape}")
+    n = s.shape[0]
+    act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+    idx = np.flatnonzero(act)
+    f = formation
+    if center is not None or heading is not None:
+        cen = f.center if center is None else tuple(np.asarray(center, dtype=np.float64))
+        f = f.replace(center=cen, heading=f.heading if heading is None else float(heading))
+    obs = None if obstacles is None else np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)
+    if obs is not None and obs.shape[0] == 0:
+        obs = None
+    new = s.copy()
+    if idx.size:
+        sub = s[idx]
+        kw = {"vehicle": veh, "sensing_radius": sensing_radius, "perp": perp, "flow": flow,
+              "dtype": dtype, "search": search}
+        ws = workspace if workspace is not None else EngineWorkspace()
+        key = (idx.size, np.dtype(dtype).name, search, float(sensing_radius), veh)
+        if fixes is None and obs is None:
+            fs = ws.swarm_for(sub, f, key, **kw)
+            fs.step(dt, center_velocity=center_velocity)
+            new[idx] = fs.state
+        else:
+            own = sub[:, :2] if fixes is None else np.asarray(fixes, dtype=np.float64)[idx]
+            own4 = np.zeros((idx.size, 4))
+            own4[:, :2] = own
+            fs = ws.swarm_for(own4, f, key, **kw)
+            u = fs.velocities()
+            if obs is not None:
+                d = own[:, None, :] - obs[None, :, :]
+                seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
+                pk = fs.pk[:, 0].astype(np.float64)
+                u = u + pairwise_avoidance(own, obs, seen, pk[A_AVOID], pk[DR_AVOID], pk[KAPPA])
+            if center_velocity is not None:
+                u = u + np.asarray(center_velocity, dtype=np.float64) / float(fs.veh[V_GAIN])
+            new[idx] = integrate(sub, u, dt, veh, dtype=dtype)
+    new[~act, 3] = 0.0
+    return new
+
+
+def integrate(
+    state: ArrayLike, u: ArrayLike, dt: float, vehicle: Vehicle | None = None, *,
+    dtype: Any = np.float64,
+) -> FloatArray:
+    """The vehicle step alone: ``dynamics.holonomic.step`` / ``unicycle.step`` compiled."""
+    if np.shape(state)[0] >= PARALLEL_MIN:
+        prefer_workqueue()
+    dt_ = np.dtype(dtype)
+    model, veh = pack_vehicle(vehicle, dt_)
+    cols = _state_columns(state, dt_)
+    uu = np.asarray(u, dtype=np.float64)
+    ux = np.ascontiguousarray(uu[:, 0], dtype=dt_)
+    uy = np.ascontiguousarray(uu[:, 1], dtype=dt_)
+    out = [np.empty_like(cols[0]) for _ in range(4)]
+    run = _dense.integrate if cols[0].shape[0] >= PARALLEL_MIN else _dense.integrate_serial
+    run(cols[0], cols[1], cols[2], cols[3], ux, uy, veh, model, dt_.type(dt), out[0], out[1],
+        out[2], out[3])
+    return np.stack(out, axis=-1).astype(np.float64)
+

@@ -1,0 +1,374 @@
+"""Layer 2 (swarmband.kernels): the compiled paths against the NumPy reference.
+
+float64 must agree with ``control`` + ``dynamics`` to 1e-9 relative; float32 within the
+bound stated in docs/performance.md (field vectors within 1e-5 absolute, in field units, for
+swarms whose |p - c| * alpha stays below ~1e3). Sizes are small: the cost of this file is
+Numba's compile time (once per machine, cached).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarmband.control import robot_velocity, swarm_velocity
+from swarmband.dynamics import (
+    Fleet,
+    HolonomicParams,
+    UnicycleParams,
+    holonomic,
+    unicycle,
+    wrap_angle,
+)
+from swarmband.fields import FieldParams
+from swarmband.formations import Formation
+from swarmband.kernels import (
+    DENSE_LIMIT,
+    BatchedSwarms,
+    EngineWorkspace,
+    FastSwarm,
+    choose_search,
+    engine_step,
+    fast_path_supported,
+    field,
+    pack_formations,
+    pack_robot,
+    robot_velocity_fast,
+    step_batched,
+)
+
+RTOL = 1e-9
+F32_ABS = 1e-5
+
+TILTED = Formation(R_star=30.0, gamma=0.6, dR_in=3.0, dR_out=4.0, dR_avoid=6.0, kappa=1.3,
+                   center=(2.0, -1.0), heading=0.3)
+LINE = Formation(shape="line", R_star=40.0, gamma=0.1, dR_in=2.0, dR_out=2.0, dR_avoid=5.0,
+                 center=(-3.0, 4.0), heading=-1.1)
+
+
+def close(a: np.ndarray, b: np.ndarray, rtol: float = RTOL, floor: float = 1e-3) -> float:
+    """The worst ``|a - b| / (|b| + floor)`` over rows (vectors, or scalars)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.ndim == 1:
+        a, b = a[:, None], b[:, None]
+    d = np.linalg.norm(a - b, axis=-1)
+    return float(np.max(d / (np.linalg.norm(b, axis=-1) + floor)))
+
+
+def hard_positions(R: float, rng: np.random.Generator, n_random: int = 400) -> np.ndarray:
+    """A lattice of spacing exactly R (pairs exactly at the sensing radius, points on cell
+    borders), pairs one ulp inside and outside the radius, coincident robots, and random
+    robots."""
+    g = np.arange(-4, 5) * R
+    lattice = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    base = rng.uniform(-50.0, 50.0, (6, 2))
+    near = []
+    for b in base:
+        near += [b, b + np.array([np.nextafter(R, 0.0), 0.0]),
+                 b + np.array([0.0, np.nextafter(R, np.inf)])]
+    near.append(base[0])  # a robot at the very position of another
+    return np.concatenate([lattice, np.array(near), rng.uniform(-70.0, 70.0, (n_random, 2))])
+
+
+# --- automatic path choice -------------------------------------------------------------------
+
+
+def test_choose_search() -> None:
+    assert choose_search(DENSE_LIMIT, 20.0) == "dense"
+    assert choose_search(DENSE_LIMIT + 1, 20.0) == "cells"
+    assert choose_search(10_000, math.inf) == "dense"
+    assert choose_search(10, 20.0, "cells") == "cells"
+    assert choose_search(10_000, 20.0, "dense") == "dense"
+    with pytest.raises(ValueError, match="finite sensing_radius"):
+        choose_search(10, math.inf, "cells")
+    with pytest.raises(ValueError, match="not allowed"):
+        choose_search(10, 1.0, "kdtree")
+    p = np.zeros((DENSE_LIMIT + 5, 2))
+    p[:, 0] = np.arange(p.shape[0])
+    assert FastSwarm(p, TILTED, sensing_radius=5.0).search == "cells"
+    assert FastSwarm(p[:20], TILTED, sensing_radius=5.0).search == "dense"
+
+
+# --- field vectors ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("search", ["dense", "cells"])
+@pytest.mark.parametrize(
+    ("formation", "perp", "flow"),
+    [(TILTED, True, "front"), (TILTED, False, "back"), (LINE, True, "front")],
+)
+def test_field_matches_reference(search: str, formation: Formation, perp: bool,
+                                 flow: str) -> None:
+    rng = np.random.default_rng(1)
+    R = 10.0
+    p = hard_positions(R, rng)
+    ref = swarm_velocity(p, formation, sensing_radius=R, perp=perp, flow=flow)  # type: ignore[arg-type]
+    v = field(p, formation, sensing_radius=R, perp=perp, flow=flow,  # type: ignore[arg-type]
+              search=search)  # type: ignore[arg-type]
+    assert close(v, ref) < RTOL
+
+
+@pytest.mark.parametrize("search", ["dense", "cells"])
+def test_neighbours_exactly_at_the_radius(search: str) -> None:
+    """A neighbour at hypot = R is sensed, one an ulp beyond is not (control.sense's rule);
+    dR_avoid = R makes either mistake an error of about kappa / 2."""
+    R = 8.0
+    f = TILTED.replace(dR_avoid=R, kappa=1.0)
+    rng = np.random.default_rng(2)
+    p = hard_positions(R, rng, n_random=200)
+    ref = swarm_velocity(p, f, sensing_radius=R)
+    assert close(field(p, f, sensing_radius=R, search=search), ref) < RTOL  # type: ignore[arg-type]
+    # the far one of each ulp pair really is outside
+    assert np.hypot(np.nextafter(R, np.inf), 0.0) > R
+
+
+def test_infinite_radius_and_clustered_swarm() -> None:
+    rng = np.random.default_rng(3)
+    p = rng.normal(0.0, 3.0, (150, 2))  # many robots per cell
+    ref = swarm_velocity(p, TILTED)
+    assert close(field(p, TILTED), ref) < RTOL
+    ref = swarm_velocity(p, TILTED, sensing_radius=2.5)
+    assert close(field(p, TILTED, sensing_radius=2.5, search="cells"), ref) < RTOL
+
+
+def test_far_outlier_and_regrid() -> None:
+    """A robot far away makes the grid coarser; the results stay exact."""
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-40.0, 40.0, (300, 2))
+    p[0] = (5e5, -3e5)
+    ref = swarm_velocity(p, TILTED, sensing_radius=6.0)
+    assert close(field(p, TILTED, sensing_radius=6.0, search="cells"), ref) < RTOL
+
+
+@pytest.mark.parametrize("search", ["dense", "cells"])
+def test_float32_within_bound(search: str) -> None:
+    rng = np.random.default_rng(5)
+    R = 10.0
+    p = hard_positions(R, rng).astype(np.float32).astype(np.float64)
+    ref = swarm_velocity(p, TILTED, sensing_radius=R)
+    v = field(p, TILTED, sensing_radius=R, dtype=np.float32, search=search)  # type: ignore[arg-type]
+    assert np.max(np.abs(v - ref)) < F32_ABS
+
+
+# --- steps -----------------------------------------------------------------------------------
+
+
+def random_state(n: int, rng: np.random.Generator, spread: float = 60.0) -> np.ndarray:
+    s = np.zeros((n, 4))
+    s[:, :2] = rng.uniform(-spread, spread, (n, 2))
+    s[:, 2] = rng.uniform(-math.pi, math.pi, n)
+    s[:, 3] = rng.uniform(0.0, 1.5, n)
+    return s
+
+
+def same_state(a: np.ndarray, b: np.ndarray, tol: float = RTOL) -> None:
+    assert close(a[:, :2], b[:, :2]) < tol
+    assert np.max(np.abs(wrap_angle(a[:, 2] - b[:, 2]))) < 10 * tol
+    assert np.max(np.abs(a[:, 3] - b[:, 3])) < tol
+
+
+VEHICLES = [
+    HolonomicParams(gain=1.3, max_speed=1.5),
+    UnicycleParams(gain=1.0, max_speed=2.0, max_turn_rate=1.5, k_heading=2.5, max_accel=1.0),
+    UnicycleParams(),
+]
+
+
+@pytest.mark.parametrize("search", ["dense", "cells"])
+@pytest.mark.parametrize("vehicle", VEHICLES, ids=["holonomic", "unicycle-accel", "unicycle"])
+def test_step_matches_reference(search: str, vehicle: HolonomicParams | UnicycleParams) -> None:
+    rng = np.random.default_rng(6)
+    R = 12.0
+    state = random_state(300, rng)
+    model = holonomic if isinstance(vehicle, HolonomicParams) else unicycle
+    fs = FastSwarm(state, TILTED, vehicle=vehicle, sensing_radius=R, search=search)  # type: ignore[arg-type]
+    ref = state
+    center, heading = np.array(TILTED.center), TILTED.heading
+    vel = np.array([0.8, -0.3])
+    for k in range(6):  # a moving, turning centre with feedforward
+        center = center + vel * 0.1
+        heading += 0.02
+        f = TILTED.replace(center=tuple(center), heading=heading)
+        u = swarm_velocity(ref[:, :2], f, sensing_radius=R) + vel / vehicle.gain
+        ref = model.step(ref, u, 0.1, vehicle)  # type: ignore[arg-type]
+        fs.step(0.1, center=center, heading=heading, center_velocity=vel)
+        same_state(fs.state, ref, tol=RTOL * (k + 1))
+
+
+def test_float32_step_within_bound() -> None:
+    rng = np.random.default_rng(7)
+    state = random_state(200, rng)
+    state = state.astype(np.float32).astype(np.float64)
+    vehicle = HolonomicParams()
+    u = swarm_velocity(state[:, :2], TILTED, sensing_radius=10.0)
+    ref = holonomic.step(state, u, 0.05, vehicle)
+    fs = FastSwarm(state, TILTED, vehicle=vehicle, sensing_radius=10.0, dtype=np.float32,
+                   search="cells")
+    fs.step(0.05)
+    s = fs.state
+    # positions: the field error times dt, plus float32 rounding of coordinates of ~60 m
+    assert np.max(np.abs(s[:, :2] - ref[:, :2])) < 1e-5
+    assert np.max(np.abs(s[:, 3] - ref[:, 3])) < 2 * F32_ABS
+
+
+def test_dense_and_cells_agree_over_many_steps() -> None:
+    rng = np.random.default_rng(8)
+    state = random_state(250, rng, spread=40.0)
+    a = FastSwarm(state, TILTED, sensing_radius=9.0, search="dense")
+    b = FastSwarm(state, TILTED, sensing_radius=9.0, search="cells")
+    for _ in range(40):  # past a re-sort of the cell list
+        a.step(0.1)
+        b.step(0.1)
+    same_state(b.state, a.state, tol=1e-8)
+
+
+# --- batched swarms --------------------------------------------------------------------------
+
+
+def batch(rng: np.random.Generator, B: int) -> tuple[list[Formation], np.ndarray]:
+    forms = [
+        Formation(
+            shape="line" if b % 5 == 0 else "ellipse",
+            R_star=rng.uniform(5.0, 20.0), gamma=rng.uniform(0.4, 1.5), dR_in=1.0,
+            dR_out=rng.uniform(1.0, 3.0), dR_avoid=rng.uniform(1.0, 5.0),
+            kappa=rng.uniform(0.5, 2.0), epsilon=10 ** rng.uniform(-4, -2),
+            center=tuple(rng.uniform(-10.0, 10.0, 2)), heading=rng.uniform(-3.0, 3.0),
+        )
+        for b in range(B)
+    ]
+    return forms, rng.uniform(3.0, 30.0, B)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_batched_equals_separate_runs(dtype: type) -> None:
+    rng = np.random.default_rng(9)
+    B, n = 37, 10
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    vel = rng.uniform(-1.0, 1.0, (B, 2))
+    bs = BatchedSwarms(state, pk, dtype=dtype)
+    v = bs.velocities()
+    for _ in range(5):
+        bs.step(0.05, center_velocity=vel)
+    for b in range(B):
+        ref = swarm_velocity(state[b, :, :2].astype(dtype).astype(np.float64), forms[b],
+                             sensing_radius=radius[b])
+        fs = FastSwarm(state[b], forms[b], sensing_radius=radius[b], search="dense",
+                       dtype=dtype)
+        for _ in range(5):
+            fs.step(0.05, center_velocity=vel[b])
+        if dtype == np.float64:
+            assert close(v[b], ref) < RTOL
+            same_state(bs.state[b], fs.state, tol=1e-12)
+        else:
+            assert np.max(np.abs(v[b] - ref)) < F32_ABS
+            assert np.max(np.abs(bs.state[b][:, :2] - fs.state[:, :2])) < 1e-4
+
+
+def test_batched_moving_centres_and_function_form() -> None:
+    rng = np.random.default_rng(10)
+    B, n = 12, 6
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=20.0) for _ in range(B)])
+    centers = rng.uniform(-5.0, 5.0, (B, 2))
+    headings = rng.uniform(-1.0, 1.0, B)
+    out = step_batched(state, pk, 0.1, center=centers, heading=headings)
+    for b in range(B):
+        f = forms[b].replace(center=tuple(centers[b]), heading=headings[b])
+        u = swarm_velocity(state[b, :, :2], f, sensing_radius=radius[b])
+        same_state(out[b], holonomic.step(state[b], u, 0.1, HolonomicParams()))
+
+
+# --- one robot's call ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("formation", "perp", "flow"),
+    [(TILTED, True, "front"), (TILTED, False, "back"), (LINE, True, "front")],
+)
+def test_robot_velocity_fast(formation: Formation, perp: bool, flow: str) -> None:
+    rng = np.random.default_rng(11)
+    R = 12.0
+    pk = pack_robot(formation, sensing_radius=R, perp=perp, flow=flow)  # type: ignore[arg-type]
+    for _ in range(100):
+        p = rng.uniform(-60.0, 60.0, 2)
+        nb = p + rng.uniform(-18.0, 18.0, (10, 2))
+        nb[0] = p  # itself
+        nb[1] = p + np.array([R, 0.0])  # exactly at the radius
+        ref = robot_velocity(p, nb, formation, sensing_radius=R, perp=perp, flow=flow)  # type: ignore[arg-type]
+        got = np.array(robot_velocity_fast(p, nb, pk))
+        assert np.max(np.abs(got - ref)) <= 1e-12 * max(1.0, float(np.linalg.norm(ref)))
+    alone = robot_velocity((1.0, 2.0), np.zeros((0, 2)), formation, perp=perp, flow=flow)  # type: ignore[arg-type]
+    got = robot_velocity_fast((1.0, 2.0), [], pack_robot(formation, perp=perp, flow=flow))  # type: ignore[arg-type]
+    assert np.max(np.abs(np.array(got) - alone)) <= 1e-12
+
+
+# --- the engine's step ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("model", ["holonomic", "unicycle"])
+def test_engine_step_is_one_engine_iteration(model: str) -> None:
+    from swarmband.control import sense
+    from swarmband.sim.engine import Targets, desired_velocities
+
+    rng = np.random.default_rng(12)
+    n, R, dt = 140, 10.0, 0.05
+    state = random_state(n, rng)
+    active = rng.random(n) > 0.2
+    fleet = Fleet.uniform(n, model, max_speed=1.8)
+    f = TILTED.replace(center=(4.0, 1.0), heading=0.7)
+    cvel = np.array([0.5, 0.2])
+    obstacles = rng.uniform(-30.0, 30.0, (3, 2))
+    fixes = state[:, :2] + rng.normal(0.0, 0.3, (n, 2))
+    fp: FieldParams = f.field_params()
+    for obs, fx in ((np.zeros((0, 2)), None), (obstacles, fixes)):
+        own = state[:, :2] if fx is None else fx
+        tg = Targets(np.broadcast_to(np.asarray(f.center), (n, 2)).copy(), np.full(n, f.heading),
+                     fp, np.zeros(n, dtype=bool), f, np.broadcast_to(cvel, (n, 2)).copy())
+        nb = (own, sense(own, R, active))
+        u = desired_velocities(own, tg, 1.0, 1.0, active, nb, obs, R)
+        u = u + np.where(active[:, None], tg.center_velocity / 1.0, 0.0)
+        new = fleet.step(state, u, dt)
+        ref = np.where(active[:, None], new, state)
+        ref[~active, 3] = 0.0
+        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active,
+                          center_velocity=cvel, obstacles=obs, fixes=fx)
+        same_state(got, ref)
+    # a workspace kept across calls gives the same steps (here on the cell-list path)
+    ws = EngineWorkspace()
+    a = b = state
+    for k in range(3):
+        fk = f.replace(center=(4.0 + k, 1.0))
+        a = engine_step(a, fk, dt, fleet, sensing_radius=R, active=active, search="cells",
+                        workspace=ws)
+        b = engine_step(b, fk, dt, fleet, sensing_radius=R, active=active, search="dense")
+        same_state(a, b)
+    assert fast_path_supported(fleet)
+    assert not fast_path_supported(Fleet.from_models(["holonomic", "ackermann"]))
+
+
+# --- the thread pool -------------------------------------------------------------------------
+
+
+def test_parallel_and_serial_kernels_agree() -> None:
+    """The thread-pool kernels (used from PARALLEL_MIN robots) give the serial results."""
+    rng = np.random.default_rng(13)
+    state = random_state(1500, rng, spread=120.0)
+    a = FastSwarm(state, TILTED, sensing_radius=9.0, search="cells", parallel=False)
+    b = FastSwarm(state, TILTED, sensing_radius=9.0, search="cells", parallel=True)
+    for _ in range(20):
+        a.step(0.1)
+        b.step(0.1)
+    same_state(b.state, a.state, tol=1e-13)
+    forms, radius = batch(rng, 40)
+    pk = pack_formations(forms, sensing_radius=radius)
+    s = np.stack([random_state(10, rng, spread=25.0) for _ in range(40)])
+    bs = [BatchedSwarms(s, pk, parallel=par) for par in (False, True)]
+    for x in bs:
+        x.run(3, 0.05)
+    assert np.max(np.abs(bs[0].state - bs[1].state)) < 1e-13
