@@ -15,6 +15,7 @@ from swarmband.sim import (
     CenterPath,
     CommsModel,
     Convoy,
+    Engine,
     FormationPlan,
     GPXError,
     LeaderFollower,
@@ -220,7 +221,7 @@ def build(
         **convoy_meta,
     }
     try:
-        return RunSpec(
+        spec = RunSpec(
             swarm=swarm,
             plan=plan,
             center=center,
@@ -233,8 +234,14 @@ def build(
             convoy_margin=sc.convoy.margin if sc.convoy else 10.0,
             leader_follower=lf,
             search=sc.sim.search,
+            kernel=sc.sim.kernel,
             feedforward=sc.center.feedforward,
             meta=meta,
         )
     except ValueError as e:
         raise ScenarioError(source, "sim", str(e)) from None
+    try:
+        Engine(spec).compiled()
+    except ValueError as e:
+        raise ScenarioError(source, "sim.kernel", str(e)) from None
+    return spec

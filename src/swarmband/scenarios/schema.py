@@ -174,8 +174,9 @@ class SimSection(_Section):
     duration: float = Field(default=60.0, gt=0, allow_inf_nan=False)
     dt: float = Field(default=0.05, gt=0, le=10, allow_inf_nan=False)
     seed: int = Field(default=0, ge=0)
-    record_every: int = Field(default=1, ge=1)
+    record_every: int = Field(default=1, ge=0)  # 0: no trajectory, the final step only
     search: Literal["auto", "dense", "kdtree"] = "auto"
+    kernel: Literal["auto", "numpy", "numba"] = "auto"  # numba: the compiled fused step
 
 
 class CommsSection(_Section):

@@ -20,6 +20,7 @@ from swarmband.control import sense
 from swarmband.dynamics import Fleet
 from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.formations import Formation
+from swarmband.kernels import EngineWorkspace, engine_step, fast_path_supported
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
@@ -30,6 +31,10 @@ from swarmband.sim.trajectory import Trajectory
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 Search = Literal["auto", "dense", "kdtree"]
+Kernel = Literal["auto", "numpy", "numba"]
+
+# From this many robots "auto" takes the compiled step (swarmband.kernels) where it applies.
+KERNEL_MIN = 2000
 
 # Above this many robots the neighbour search uses a k-d tree instead of an [n, n] mask.
 DENSE_LIMIT = 400
@@ -79,6 +84,7 @@ class RunSpec:
     convoy_margin: float = 10.0
     leader_follower: LeaderFollower | None = None
     search: Search = "auto"
+    kernel: Kernel = "auto"
     feedforward: bool = True
     meta: dict[str, Any] = field(default_factory=dict)
 
@@ -87,9 +93,10 @@ class RunSpec:
             raise ValueError(f"sim.dt = {self.dt!r} is not allowed: must be > 0 (seconds)")
         if not (math.isfinite(self.duration) and self.duration >= self.dt):
             raise ValueError(f"sim.duration = {self.duration!r} is not allowed: must be >= dt")
-        if self.record_every < 1:
+        if self.record_every < 0:
             raise ValueError(
-                f"sim.record_every = {self.record_every!r} is not allowed: must be >= 1"
+                f"sim.record_every = {self.record_every!r} is not allowed: must be >= 0 "
+                "(0: keep only the final step)"
             )
 
 
@@ -97,12 +104,12 @@ class RunSpec:
 class Targets:
     """What each robot steers to this step."""
 
-    center: Array  # [n, 2]
-    heading: Array  # [n]
+    center: Array  # [2], or [n, 2] when robots have centres of their own (leader-follower)
+    heading: Array | float  # scalar or [n]
     fp: FieldParams  # floats or [n] arrays
-    line: BoolArray  # [n]
+    line: BoolArray | bool  # scalar or [n]
     record: Formation  # the formation most robots steer to, for formation.parquet
-    center_velocity: Array  # [n, 2] how fast each robot's centre moves (m/s)
+    center_velocity: Array  # [2] or [n, 2]: how fast each robot's centre moves (m/s)
     record_center: tuple[float, float] = (0.0, 0.0)  # the centre and heading of that formation
     record_heading: float = 0.0
 
@@ -241,33 +248,42 @@ class Engine:
             p = spec.center.position(t)
             center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
             vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
-        counts = np.where(active, known, 0)
-        uniq, inv = np.unique(np.maximum(counts, 1), return_inverse=True)
-        forms = [self._formation(t, int(k), shape) for k in uniq]
-        major = int(np.argmax(np.bincount(inv, weights=active.astype(float), minlength=len(uniq))))
-        centers = np.broadcast_to(np.asarray(center), (n, 2)).copy()
-        cvel = np.broadcast_to(vel, (n, 2)).copy()
-        headings = np.full(n, hdg)
-        line = np.full(n, forms[0].is_line)
-        if len(forms) == 1:
-            fp: FieldParams = forms[0].field_params()
+        # Robots that know different swarm sizes may steer to different formations.
+        ka = known[active]
+        inv: npt.NDArray[np.intp] | None = None
+        if ka.size == 0 or ka.min() == ka.max():  # the usual case: one formation for all
+            forms = [self._formation(t, int(ka[0]) if ka.size else 1, shape)]
+            major = 0
         else:
-            fp = stack_params(forms, inv.astype(np.intp))
+            uniq, inv_a = np.unique(ka, return_inverse=True)
+            forms = [self._formation(t, int(k), shape) for k in uniq]
+            inv = np.zeros(n, dtype=np.intp)
+            inv[active] = inv_a
+            major = int(np.argmax(np.bincount(inv_a, minlength=len(uniq))))
+        fp: FieldParams = forms[0].field_params() if inv is None else stack_params(forms, inv)
+        # Shared terms stay scalars (they broadcast); a leader-follower line needs them per robot.
+        centers: Array = np.asarray(center, dtype=np.float64)
+        headings: Array | float = hdg
+        cvel: Array = np.asarray(vel, dtype=np.float64)
+        line: BoolArray | bool = forms[0].is_line
         lf = spec.leader_follower
         if lf is not None:
             alpha = lf.order[0]
             idx = np.asarray(lf.order[1:], dtype=np.intp)
             pred = np.asarray(lf.order[:-1], dtype=np.intp)
-            allf = [forms[inv[alpha]], self._beta]
+            major = 0 if inv is None else int(inv[alpha])
+            allf = [forms[major], self._beta]
             which = np.ones(n, dtype=np.intp)
             which[alpha] = 0
             fp = stack_params(allf, which)
+            centers = np.broadcast_to(centers, (n, 2)).copy()
             centers[idx] = own[pred] if self._heard is None else self._heard[idx, pred]
+            headings = np.full(n, hdg)
             headings[idx] = 0.0
+            cvel = np.broadcast_to(cvel, (n, 2)).copy()
             cvel[idx] = 0.0
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
-            major = int(inv[alpha])
         return Targets(centers, headings, fp, line, forms[major], cvel, center, hdg)
 
     # -- the run ------------------------------------------------------------------------
@@ -294,13 +310,41 @@ class Engine:
         np.fill_diagonal(mask, False)
         return heard, mask
 
+    def compiled(self) -> bool:
+        """Whether the run takes the compiled step of :mod:`swarmband.kernels`: with perfect
+        links, no leader-follower line, a one-model holonomic or unicycle fleet and, for
+        ``kernel = "auto"``, at least KERNEL_MIN robots and no failures (a silent member is
+        still avoided until the timeout, which the compiled step does not model).
+
+        Raises:
+            ValueError: ``kernel = "numba"`` for a run it does not support.
+        """
+        spec = self.spec
+        ok = (
+            spec.comms.perfect_links
+            and spec.leader_follower is None
+            and fast_path_supported(spec.swarm.fleet)
+        )
+        if spec.kernel == "numba":
+            if not ok:
+                raise ValueError(
+                    "sim.kernel = 'numba' needs perfect links (no [comms] delays or loss), no "
+                    "leader-follower line and one holonomic or unicycle vehicle model"
+                )
+            return True
+        failures = bool(np.isfinite(spec.swarm.membership.fail_time).any())
+        return spec.kernel == "auto" and ok and spec.swarm.n >= KERNEL_MIN and not failures
+
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
         """Simulate the whole run (or until Ctrl-C) and return what was recorded."""
         spec = self.spec
         sw = spec.swarm
+        compiled = self.compiled()
+        workspace = EngineWorkspace() if compiled else None
         steps = round(spec.duration / spec.dt)
+        # record_every = 0: no trajectory, only the final step (for the metrics).
         rec = Recorder(
-            steps // spec.record_every + 1,
+            steps // spec.record_every + 1 if spec.record_every else 1,
             sw.n,
             spec.convoy.n_vehicles if spec.convoy is not None else 0,
         )
@@ -324,8 +368,9 @@ class Engine:
                 known = self.net.members_known(t, active)
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
-                nb = self.neighbours(t, fixes, active)
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
+                fast = compiled and not isinstance(tg.fp.R_star, np.ndarray)
+                nb = None if fast else self.neighbours(t, fixes, active)
                 perp = 1.0 if spec.plan.perp_on(t) else 0.0
                 if perp_state is not None and perp != perp_state:
                     self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
@@ -338,19 +383,30 @@ class Engine:
                         f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
                     )
                 last_shape = shape
-                if k % spec.record_every == 0:
+                if (k % spec.record_every == 0) if spec.record_every else (k == steps):
                     rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
                 if k == steps:
                     break
-                obstacles = vehicles if vehicles is not None else no_obstacles
-                u = desired_velocities(
-                    fixes, tg, perp, spec.plan.flow, active, nb, obstacles, sw.sensing_radius
-                )
-                if spec.feedforward:
-                    # The paper's remedy for lag (Section VI-C): supply the formation's own motion.
-                    u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
-                new = sw.fleet.step(self.state, u, spec.dt)
-                self.state = np.where(active[:, None], new, self.state)
+                if fast:  # the same step, fused and compiled (swarmband.kernels)
+                    self.state = engine_step(
+                        self.state, f, spec.dt, sw.fleet, center=tg.record_center,
+                        heading=tg.record_heading, sensing_radius=sw.sensing_radius, perp=perp,
+                        flow=spec.plan.flow, active=active,
+                        center_velocity=tg.center_velocity if spec.feedforward else None,
+                        fixes=fixes if spec.comms.gps_sigma > 0 else None, obstacles=vehicles,
+                        workspace=workspace,
+                    )  # fmt: skip
+                else:
+                    assert nb is not None
+                    obstacles = vehicles if vehicles is not None else no_obstacles
+                    u = desired_velocities(
+                        fixes, tg, perp, spec.plan.flow, active, nb, obstacles, sw.sensing_radius
+                    )
+                    if spec.feedforward:
+                        # The paper's remedy for lag (Section VI-C): supply the formation's motion.
+                        u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
+                    new = sw.fleet.step(self.state, u, spec.dt)
+                    self.state = np.where(active[:, None], new, self.state)
                 if progress is not None:
                     progress(k + 1, steps)
         except KeyboardInterrupt:

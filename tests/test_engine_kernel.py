@@ -1,0 +1,72 @@
+"""The engine's compiled step (swarmband.kernels) against its NumPy reference path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import swarmband.scenarios as S
+import swarmband.sim as sim
+from swarmband.sim.engine import KERNEL_MIN, Engine
+
+# 300 robots on a 100 m circle, about 6 neighbours each within the sensing radius.
+DENSE = [
+    "swarm.n_robots=300",
+    "formation.R_star=60",
+    "formation.dR_avoid=1.5",
+    "swarm.sensing_radius=5",
+    "init.spread=70",
+    "sim.duration=8",
+    "sim.record_every=5",
+]
+MOVING = [
+    'center.path="waypoints"',
+    "center.waypoints=[[0.0, 0.0], [40.0, 10.0]]",
+    "center.speed=1.5",
+]
+
+
+def run(overrides: list[str]) -> sim.Trajectory:
+    loaded = S.load("paper-circle", overrides)
+    return sim.simulate(S.build(loaded.scenario, loaded.source, loaded.base_dir))
+
+
+@pytest.mark.parametrize(
+    "extra", [[], MOVING, ["swarm.vehicle=unicycle"]], ids=["fixed", "moving", "unicycle"]
+)
+def test_compiled_step_gives_the_reference_trajectory(extra: list[str]) -> None:
+    """Same scenario, sim.kernel = numba vs numpy: positions agree to 1e-9 m after 8 s."""
+    ref = run([*DENSE, *extra, "sim.kernel=numpy"])
+    fast = run([*DENSE, *extra, "sim.kernel=numba"])
+    assert ref.pos.shape == fast.pos.shape
+    np.testing.assert_allclose(fast.pos, ref.pos, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.speed, ref.speed, rtol=0, atol=1e-9)
+    # and the robots did move: the comparison is not between two standing swarms
+    assert np.abs(ref.pos[-1] - ref.pos[0]).max() > 1.0
+
+
+def spec(overrides: list[str]) -> sim.RunSpec:
+    loaded = S.load("paper-circle", overrides)
+    return S.build(loaded.scenario, loaded.source, loaded.base_dir)
+
+
+def test_auto_takes_the_compiled_step_for_large_swarms_only() -> None:
+    big = [f"swarm.n_robots={KERNEL_MIN}", "sim.duration=1", "init.spread=200"]
+    assert Engine(spec(big)).compiled()
+    assert not Engine(spec([f"swarm.n_robots={KERNEL_MIN - 1}", "sim.duration=1"])).compiled()
+    # comms delays, a leader-follower line or Ackermann vehicles keep the NumPy path
+    assert not Engine(spec([*big, "comms.period=0.5"])).compiled()
+    assert not Engine(spec([*big, "swarm.vehicle=ackermann"])).compiled()
+
+
+def test_forcing_the_compiled_step_where_it_does_not_apply_is_an_input_error() -> None:
+    with pytest.raises(S.ScenarioError) as e:
+        spec(["sim.kernel=numba", "comms.latency=0.2"])
+    assert e.value.key == "sim.kernel" and "perfect links" in e.value.message
+
+
+def test_record_every_zero_keeps_only_the_final_step() -> None:
+    tr = run([*DENSE, "sim.record_every=0", "sim.kernel=numba"])
+    ref = run([*DENSE, "sim.kernel=numba"])
+    assert tr.n_steps == 1 and tr.t[0] == pytest.approx(8.0)
+    np.testing.assert_array_equal(tr.pos[0], ref.pos[-1])
