@@ -70,3 +70,20 @@ def test_record_every_zero_keeps_only_the_final_step() -> None:
     ref = run([*DENSE, "sim.kernel=numba"])
     assert tr.n_steps == 1 and tr.t[0] == pytest.approx(8.0)
     np.testing.assert_array_equal(tr.pos[0], ref.pos[-1])
+
+
+def test_compiled_step_with_joining_robots_gives_the_reference_trajectory(tmp_path) -> None:
+    """Robots joining at run time (and GPS noise) take the per-step compiled path."""
+    text = S.builtin_text("paper-circle") + (
+        '\n[[events]]\ntime = 3.0\nkind = "join"\nrobots = [0, 1, 2, 3, 4]\n'
+    )
+    scn = tmp_path / "join.toml"
+    scn.write_text(text, encoding="utf-8")
+    out = {}
+    for kernel in ("numpy", "numba"):
+        loaded = S.load(str(scn), [*DENSE, f"sim.kernel={kernel}"])
+        out[kernel] = sim.simulate(S.build(loaded.scenario, loaded.source, loaded.base_dir))
+    ref, fast = out["numpy"], out["numba"]
+    assert not ref.active[0, 0] and ref.active[-1, 0]
+    np.testing.assert_array_equal(fast.active, ref.active)
+    np.testing.assert_allclose(fast.pos, ref.pos, rtol=0, atol=1e-9)

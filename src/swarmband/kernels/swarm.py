@@ -134,6 +134,7 @@ class FastSwarm:
         parallel: bool | None = None,
     ) -> None:
         self.dtype = np.dtype(dtype)
+        self.perp, self.flow = perp, flow
         self.pk = _packed(formation, self.dtype, float(sensing_radius), perp, flow)
         self.model, self.veh = pack_vehicle(vehicle, self.dtype)
         self.cols = _state_columns(state, self.dtype)
@@ -160,6 +161,13 @@ class FastSwarm:
             self.cols[k][:] = s[self.ids, k]
         if self.cells is not None:
             self.cells.rekey(self.cols[0], self.cols[1])
+
+    def set_formation(self, formation: Formation, perp: bool | float | None = None) -> None:
+        """Steer to another formation (with its centre and heading) from the next step on,
+        and optionally switch the N_perp band flow."""
+        if perp is not None:
+            self.perp = perp
+        self.pk = _packed(formation, self.dtype, self.sensing_radius, self.perp, self.flow)
 
     # -- the pose of the formation ---------------------------------------------------------
 

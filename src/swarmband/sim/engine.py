@@ -17,10 +17,10 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from swarmband.control import sense
-from swarmband.dynamics import Fleet
+from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
 from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.formations import Formation
-from swarmband.kernels import EngineWorkspace, engine_step, fast_path_supported
+from swarmband.kernels import EngineWorkspace, FastSwarm, engine_step, fast_path_supported
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
@@ -341,6 +341,21 @@ class Engine:
         sw = spec.swarm
         compiled = self.compiled()
         workspace = EngineWorkspace() if compiled else None
+        # Resident: the compiled swarm keeps the state between steps (no copies in and out)
+        # when nothing per robot changes: all robots active throughout, exact positions, no
+        # convoy. The state is read back only to record it.
+        ms = sw.membership
+        resident = (
+            compiled
+            and not np.any(ms.join_time > 0)
+            and not np.any(np.isfinite(ms.fail_time))
+            and spec.comms.gps_sigma == 0.0
+            and spec.convoy is None
+        )
+        fast_swarm: FastSwarm | None = None
+        packed: tuple[int, float] | None = None
+        everyone = np.ones(sw.n, dtype=bool)
+        known_all = np.full(sw.n, sw.n, dtype=np.int64)
         steps = round(spec.duration / spec.dt)
         # record_every = 0: no trajectory, only the final step (for the metrics).
         rec = Recorder(
@@ -360,12 +375,15 @@ class Engine:
         try:
             for k in range(steps + 1):
                 t = k * spec.dt
-                active = sw.membership.active(t)
-                self.state[~active, 3] = 0.0  # a failed (or not yet joined) robot stands still
-                self._events(t, active)
-                fixes = self.net.gps(self.state[:, :2])
-                self.net.exchange(t, fixes, active)
-                known = self.net.members_known(t, active)
+                if resident:
+                    active, known, fixes = everyone, known_all, self.state[:, :2]
+                else:
+                    active = sw.membership.active(t)
+                    self.state[~active, 3] = 0.0  # a failed (or unjoined) robot stands still
+                    self._events(t, active)
+                    fixes = self.net.gps(self.state[:, :2])
+                    self.net.exchange(t, fixes, active)
+                    known = self.net.members_known(t, active)
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
@@ -384,10 +402,28 @@ class Engine:
                     )
                 last_shape = shape
                 if (k % spec.record_every == 0) if spec.record_every else (k == steps):
+                    if fast_swarm is not None:
+                        self.state = fast_swarm.state
                     rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
                 if k == steps:
                     break
-                if fast:  # the same step, fused and compiled (swarmband.kernels)
+                if resident and fast:
+                    here = f.replace(center=tg.record_center, heading=tg.record_heading)
+                    if fast_swarm is None:
+                        vehicle = sw.fleet.params(sw.fleet.kinds[0])
+                        assert isinstance(vehicle, HolonomicParams | UnicycleParams)
+                        fast_swarm = FastSwarm(
+                            self.state, here, vehicle=vehicle, sensing_radius=sw.sensing_radius,
+                            perp=perp, flow=spec.plan.flow,
+                        )  # fmt: skip
+                    elif packed != (id(f), perp):
+                        fast_swarm.set_formation(here, perp=perp)
+                    packed = (id(f), perp)
+                    fast_swarm.step(
+                        spec.dt, center=tg.record_center, heading=tg.record_heading,
+                        center_velocity=tg.center_velocity if spec.feedforward else None,
+                    )  # fmt: skip
+                elif fast:  # the same step, fused and compiled (swarmband.kernels)
                     self.state = engine_step(
                         self.state, f, spec.dt, sw.fleet, center=tg.record_center,
                         heading=tg.record_heading, sensing_radius=sw.sensing_radius, perp=perp,
@@ -414,6 +450,8 @@ class Engine:
             self.log.append(
                 f"interrupted at t = {k * spec.dt:.2f} s; kept {rec.count} recorded steps"
             )
+        if fast_swarm is not None:
+            self.state = fast_swarm.state
         meta = dict(spec.meta)
         meta.update(
             seed=spec.seed,
