@@ -340,7 +340,6 @@ class Engine:
         spec = self.spec
         sw = spec.swarm
         compiled = self.compiled()
-        workspace = EngineWorkspace() if compiled else None
         # Resident: the compiled swarm keeps the state between steps (no copies in and out)
         # when nothing per robot changes: all robots active throughout, exact positions, no
         # convoy. The state is read back only to record it.
@@ -352,6 +351,7 @@ class Engine:
             and spec.comms.gps_sigma == 0.0
             and spec.convoy is None
         )
+        workspace = EngineWorkspace() if compiled and not resident else None
         fast_swarm: FastSwarm | None = None
         packed: tuple[int, float] | None = None
         everyone = np.ones(sw.n, dtype=bool)
@@ -407,7 +407,7 @@ class Engine:
                     rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
                 if k == steps:
                     break
-                if resident and fast:
+                if resident:  # (resident implies fast: one formation, no leader-follower)
                     here = f.replace(center=tg.record_center, heading=tg.record_heading)
                     if fast_swarm is None:
                         vehicle = sw.fleet.params(sw.fleet.kinds[0])
