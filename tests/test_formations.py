@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 
@@ -162,6 +163,80 @@ def test_derived_parameters_of_table2_ellipse():
     assert d["dR_avoid_max"] == f.dR_avoid_max(10)
     with pytest.raises(ValueError, match="n_robots = 0"):
         f.dR_avoid_max(0)
+
+
+# --- the ends of every range ------------------------------------------------------------------
+
+LENGTH_ENDS = (1e-9, 1e9)
+EPS_ENDS = (1e-15, 0.49999999999999994)  # the largest float below 0.5
+
+
+def extreme_formations():
+    """Every combination of the smallest and largest value of each parameter (2^8)."""
+    for R, din, dout, dav, gamma, big_kappa, eps, c in itertools.product(
+        (2e-9, 1e9), LENGTH_ENDS, LENGTH_ENDS, LENGTH_ENDS, (1e-6, 1e6), (False, True),
+        EPS_ENDS, (-1e9, 1e9),
+    ):
+        kappa = 1e6 if big_kappa else math.nextafter(2.0 * eps, 1.0)  # just above 2 epsilon
+        yield Formation(R_star=R, dR_in=min(din, R / 2), dR_out=dout, dR_avoid=dav, gamma=gamma,
+                        kappa=kappa, epsilon=eps, center=(c, -c), heading=1e3)
+
+
+def test_the_ends_of_every_range_give_finite_derived_parameters():
+    """(6), (7), (18)-(22), (27), (29) at the ends of Table I's ranges: all finite, without
+    an OverflowError (the perimeter once overflowed for R* = 1e300)."""
+    n = 0
+    for f in extreme_formations():
+        values = [*f.field_params(), *f.derived(1).values(), f.perimeter,
+                  f.dR_avoid_max(1), f.dR_avoid_max(1_000_000)]
+        assert all(math.isfinite(v) for v in values), f
+        assert f.alpha_avoid > 0 and f.R_in > 0, f
+        n += 1
+    assert n == 2**8
+
+
+TOO_LARGE = [
+    (dict(R_star=1e300), "R_star = 1e+300", "<= 1e9"),
+    (dict(R_star=1.0000001e9), "R_star = 1000000100.0", "<= 1e9"),
+    (dict(dR_in=1e300, R_star=1e301), "R_star = 1e+301", "<= 1e9"),
+    (dict(dR_out=1e300), "dR_out = 1e+300", "<= 1e9"),
+    (dict(dR_avoid=1e300), "dR_avoid = 1e+300", "<= 1e9"),
+    (dict(kappa=1e300), "kappa = 1e+300", "<= 1e6"),
+    (dict(gamma=1e300), "gamma = 1e+300", "1e6"),
+    (dict(center=(1e300, 0.0)), "center = [1e+300, 0.0]", "1e9"),
+    (dict(center=(0.0, -1.5e9)), "center = [0.0, -1500000000.0]", "1e9"),
+]
+
+
+@pytest.mark.parametrize(("changes", "shown", "allowed"), TOO_LARGE,
+                         ids=[f"{c}" for c, *_ in TOO_LARGE])
+def test_values_past_the_largest_are_refused(changes, shown, allowed):
+    """Upper bounds that keep (22) and (29) finite, in the message of Table I's ranges."""
+    with pytest.raises(ValueError) as excinfo:
+        make(**changes)
+    msg = str(excinfo.value)
+    assert f"{shown} is not allowed: must be" in msg and allowed in msg
+
+
+def test_the_largest_values_are_accepted():
+    f = make(R_star=1e9, dR_in=1e9 / 2, dR_out=1e9, dR_avoid=1e9, kappa=1e6, gamma=1e6,
+             center=(1e9, -1e9))
+    assert math.isfinite(f.perimeter) and math.isfinite(f.dR_avoid_max(1))
+
+
+@pytest.mark.parametrize("changes", [dict(R_star=True), dict(gamma="0.5"), dict(kappa=b"1"),
+                                     dict(heading=True), dict(center=(0.0, False)),
+                                     dict(center="0 0")])
+def test_booleans_and_strings_are_not_numbers(changes):
+    """pydantic would read True as 1.0 and "0.5" as 0.5; a formation parameter is a number."""
+    with pytest.raises(ValueError, match=r"is not allowed: must be .*numbers?"):
+        make(**changes)
+
+
+def test_integers_and_numpy_numbers_are_numbers():
+    f = make(R_star=24, center=(np.float32(1.5), np.int64(2)), heading=np.float64(0.25))
+    assert (f.R_star, f.center, f.heading) == (24.0, (1.5, 2.0), 0.25)
+    assert isinstance(f.R_star, float)
 
 
 # --- presets (Tables II, III, IV) -------------------------------------------------------------

@@ -25,17 +25,24 @@ SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_
 
 # Allowed range of each scalar parameter, as (test, text for the error message).
 # Lengths below 1e-9 m would overflow (22)'s 1 / dR^2; epsilon below 1e-15 overflows (18).
-_MIN_LENGTH = 1e-9
+# Above, lengths (and centre coordinates) stop at 1e9 m: far beyond any swarm (a UTM
+# northing is 1e7 m), and far enough from float64's end that the squares and sums of the
+# derived parameters ((22), (29)) and the fields stay finite.
+MIN_LENGTH = 1e-9
+MAX_LENGTH = 1e9
+MAX_KAPPA = 1e6
+_LENGTH = (lambda v: MIN_LENGTH <= v <= MAX_LENGTH, "> 0 and <= 1e9 (metres, at least 1e-9)")
 _RANGES: dict[str, tuple[Any, str]] = {
-    "R_star": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
+    "R_star": _LENGTH,
     "gamma": (lambda v: 1e-6 <= v <= 1e6, "> 0 (B / A, between 1e-6 and 1e6)"),
-    "dR_in": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
-    "dR_out": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
-    "dR_avoid": (lambda v: v >= _MIN_LENGTH, "> 0 (metres, at least 1e-9)"),
-    "kappa": (lambda v: v > 0.0, "> 0"),
+    "dR_in": _LENGTH,
+    "dR_out": _LENGTH,
+    "dR_avoid": _LENGTH,
+    "kappa": (lambda v: 0.0 < v <= MAX_KAPPA, "> 0 and <= 1e6"),
     "epsilon": (lambda v: 1e-15 <= v < 0.5, "in (0, 0.5), at least 1e-15"),
     "heading": (lambda v: True, "any finite angle (radians)"),
 }
+_NUMBERS = ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading")
 
 
 class Formation(BaseModel):
@@ -75,6 +82,15 @@ class Formation(BaseModel):
                 raise ValueError(
                     f"{key} = {data[key]!r} is not a formation parameter; allowed: {allowed}"
                 )
+            # pydantic would read True as 1.0 and "2" as 2.0: neither is a number here.
+            for key in _NUMBERS:
+                if isinstance(data.get(key), bool | str | bytes):
+                    raise ValueError(f"{key} = {data[key]!r} is not allowed: must be a number")
+            c = data.get("center")
+            if isinstance(c, str | bytes) or (
+                isinstance(c, tuple | list) and any(isinstance(x, bool | str | bytes) for x in c)
+            ):
+                raise ValueError(f"center = {c!r} is not allowed: must be two numbers (metres)")
         return data
 
     @staticmethod
@@ -84,9 +100,7 @@ class Formation(BaseModel):
         if not math.isfinite(value) or not ok(value):
             raise ValueError(f"{name} = {value!r} is not allowed: must be {allowed}")
 
-    @field_validator(
-        "R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading"
-    )
+    @field_validator(*_NUMBERS)
     @classmethod
     def _in_range(cls, v: float, info: Any) -> float:
         cls.check_parameter(info.field_name, v)
@@ -95,9 +109,10 @@ class Formation(BaseModel):
     @field_validator("center")
     @classmethod
     def _finite_center(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if not all(math.isfinite(c) for c in v):
+        if not all(math.isfinite(c) and abs(c) <= MAX_LENGTH for c in v):
             raise ValueError(
-                f"center = {list(v)!r} is not allowed: must be two finite numbers (metres)"
+                f"center = {list(v)!r} is not allowed: must be two finite numbers "
+                "(metres, at most 1e9 in size)"
             )
         return v
 
