@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -10,7 +11,14 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from swarmband.scenarios.errors import ScenarioError, allowed_keys, from_validation, model_at
+from swarmband.scenarios.errors import (
+    ScenarioError,
+    allowed_keys,
+    blame_overrides,
+    from_validation,
+    model_at,
+    override_path,
+)
 from swarmband.scenarios.schema import Scenario
 
 _BUILTIN = "swarmband.scenarios.builtin"
@@ -23,6 +31,11 @@ class Loaded:
     scenario: Scenario
     source: str  # the file path, or "builtin:NAME"
     base_dir: Path  # where relative file names in it are resolved
+    overrides: tuple[str, ...] = ()  # the ``section.key=value`` overrides applied
+
+    def blame(self, err: ScenarioError) -> ScenarioError:
+        """``err`` (from :func:`build`, say) blaming ``--set`` where an override is at fault."""
+        return blame_overrides(err, self.overrides)
 
 
 def builtin_names() -> list[str]:
@@ -104,12 +117,45 @@ def load(name_or_file: str, overrides: list[str] | None = None) -> Loaded:
     """Load and validate a built-in scenario or a TOML file.
 
     Raises:
-        ScenarioError: one line naming the file, the key path and what is allowed.
+        ScenarioError: one line naming the file, the key path and what is allowed; where
+            overrides are at fault (their own value, or a check across keys that they make
+            fail), the source names them: ``--set KEY=VALUE (on FILE)``.
     """
+    items = tuple(overrides or ())
     data, source, base = _read(name_or_file)
-    data = apply_overrides(data, list(overrides or []))
+    data = apply_overrides(data, list(items))
     try:
         sc = Scenario.model_validate(data)
     except ValidationError as e:
-        raise from_validation(source, e, Scenario) from None
-    return Loaded(sc, source, base)
+        err = from_validation(source, e, Scenario)
+        raise _blame(err, _read(name_or_file)[0], items) from None
+    return Loaded(sc, source, base, items)
+
+
+def _blame(err: ScenarioError, raw: dict[str, Any], items: tuple[str, ...]) -> ScenarioError:
+    """The overrides at fault for ``err`` (the scenario's ``raw`` data without them made it).
+
+    See :func:`blame_overrides`.
+
+    A check across keys blames the overrides it covers only where they cause it: not when the
+    file alone fails the same way; and, of several, those without which it passes.
+    """
+    blamed = blame_overrides(err, items)
+    if blamed is err or any(err.at[: len(override_path(it))] == override_path(it) for it in items):
+        return blamed  # nobody's, or the override's own value
+
+    def fails_the_same(subset: list[str]) -> bool:
+        try:
+            Scenario.model_validate(apply_overrides(copy.deepcopy(raw), subset))
+        except ValidationError as e:
+            again = from_validation(err.source, e, Scenario)
+            return (again.key, again.message) == (err.key, err.message)
+        except ScenarioError:
+            return False
+        return False
+
+    if fails_the_same([]):
+        return err  # the scenario itself, whatever the overrides
+    covered = [it for it in items if blame_overrides(err, [it]) is not err]
+    causes = [it for it in covered if not fails_the_same([o for o in items if o != it])]
+    return blame_overrides(err, causes or covered)

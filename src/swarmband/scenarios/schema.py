@@ -2,16 +2,24 @@
 
 Unknown keys are errors, never ignored; every value is range-checked. DESIGN.md section 2
 lists the keys that must exist; the rest are documented on each field.
+
+Types are strict: a number field takes TOML floats and integers (``2`` for ``2.0``), never
+booleans or strings; an integer field takes integers only, a boolean field ``true`` or
+``false`` only, a string field strings only, in lists and tables too. The upper bounds are what
+a run can do: lengths and coordinates up to 1e9 m (float64 squares and sums stay finite; a UTM
+northing is 1e7 m), speeds and gains up to 1e6, times up to 1e10 s, at most 1e9 steps and
+1,000,000 robots.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     ValidationError,
@@ -19,14 +27,38 @@ from pydantic import (
     model_validator,
 )
 
+from swarmband.fields import ellipse_perimeter
 from swarmband.formations import Formation
+from swarmband.formations.formation import MAX_LENGTH
+from swarmband.scenarios.errors import num, shown
+
+MAX_ROBOTS = 1_000_000  # the largest swarm run so far (examples/million.toml)
+MAX_STEPS = 1e9  # duration / dt
+MAX_TIME = 1e10  # s, any time or duration (about 300 years)
+MAX_SPEED = 1e6  # m/s, and the gains
+MAX_VEHICLES = 1000  # convoy vehicles
+
+
+def _listed(v: Any) -> Any:
+    """TOML has arrays, not tuples: a list stands for a tuple (its items stay strict)."""
+    return tuple(v) if isinstance(v, list) else v
+
 
 Vehicle = Literal["holonomic", "unicycle", "ackermann"]
-Point = tuple[float, float]
+Coord = Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH, allow_inf_nan=False)]
+Time = Annotated[float, Field(ge=0, le=MAX_TIME, allow_inf_nan=False)]
+Point = Annotated[tuple[Coord, Coord], BeforeValidator(_listed)]
+TimedPoint = Annotated[tuple[Time, Coord, Coord], BeforeValidator(_listed)]
+
+
+def _at_most(name: str, v: float | None, top: float, what: str) -> None:
+    """Raise ValueError when ``v`` is finite and above ``top`` (inf is left to the field)."""
+    if v is not None and math.isfinite(v) and v > top:
+        raise ValueError(f"{name} = {v!r} is not allowed: must be at most {num(top)} {what}")
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
     @field_validator("*", mode="after")
     @classmethod
@@ -51,21 +83,37 @@ class _Section(BaseModel):
 class VehicleGroup(_Section):
     """A group of robots with their own vehicle model (heterogeneous fleets)."""
 
-    count: int = Field(ge=1)
+    count: int = Field(ge=1, le=MAX_ROBOTS)
     vehicle: Vehicle = "holonomic"
-    max_speed: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    max_speed: float | None = Field(default=None, gt=0, le=MAX_SPEED, allow_inf_nan=False)
     params: dict[str, float] = Field(default_factory=dict)
 
 
 class SwarmSection(_Section):
-    n_robots: int = Field(ge=1, le=10_000_000)
+    n_robots: int = Field(ge=1)
     vehicle: Vehicle = "holonomic"
-    max_speed: float = Field(default=2.0, gt=0, allow_inf_nan=False)
-    gain: float = Field(default=2.0, gt=0, allow_inf_nan=False)
-    sensing_radius: float = Field(default=20.0, gt=0)
-    vehicle_radius: float = Field(default=0.3, gt=0, allow_inf_nan=False)
+    max_speed: float = Field(default=2.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    gain: float = Field(default=2.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    sensing_radius: float = Field(default=20.0, gt=0)  # m; inf: every robot sees every other
+    vehicle_radius: float = Field(default=0.3, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
     params: dict[str, float] = Field(default_factory=dict)  # further vehicle-model parameters
     groups: list[VehicleGroup] = Field(default_factory=list)  # overrides vehicle per group
+
+    @field_validator("n_robots")
+    @classmethod
+    def _swarm_size(cls, v: int) -> int:
+        if v > MAX_ROBOTS:
+            raise ValueError(
+                f"n_robots = {v} is not allowed: must be at most {MAX_ROBOTS:,} "
+                "(the largest swarm run so far, examples/million.toml)"
+            )
+        return v
+
+    @field_validator("sensing_radius")
+    @classmethod
+    def _sensing(cls, v: float) -> float:
+        _at_most("sensing_radius", v, MAX_LENGTH, "m (or inf: no limit)")
+        return v
 
     @model_validator(mode="after")
     def _groups_fit(self) -> SwarmSection:
@@ -80,7 +128,7 @@ class SwarmSection(_Section):
 class Stage(_Section):
     """Overrides used while a robot knows of at least ``n_robots`` members (Table III)."""
 
-    n_robots: int = Field(ge=1)
+    n_robots: int = Field(ge=1, le=MAX_ROBOTS)
     R_star: float | None = None
     gamma: float | None = None
     dR_in: float | None = None
@@ -103,7 +151,7 @@ class FormationSection(_Section):
     kappa: float = 1.0
     epsilon: float = 1e-3
     perp: bool = True  # the N_perp band flow (Section V-A switches it off once spread)
-    perp_until: float | None = Field(default=None, ge=0)  # seconds; None: never switched off
+    perp_until: Time | None = None  # seconds; None: never switched off
     flow: Literal["front", "back"] = "front"
     dR_avoid_fill: float | None = Field(default=None, gt=0, le=1.5)  # re-choose dR_avoid per step
     stages: list[Stage] = Field(default_factory=list)
@@ -137,16 +185,24 @@ class FormationSection(_Section):
 class CenterSection(_Section):
     path: Literal["fixed", "waypoints", "track", "gpx"] = "fixed"
     position: Point = (0.0, 0.0)
-    heading: float | None = None  # radians; None: 0 for fixed, direction of travel otherwise
+    # radians; None: 0 for fixed, direction of travel otherwise
+    heading: float | None = Field(default=None, allow_inf_nan=False)
     waypoints: list[Point] | None = None
-    speed: float | None = Field(default=None, gt=0, allow_inf_nan=False)  # m/s along waypoints
-    track: list[tuple[float, float, float]] | None = None  # [[t, x, y], ...] for "track"
-    start_time: float = Field(default=0.0, ge=0)  # s the centre waits before moving
+    # m/s along waypoints
+    speed: float | None = Field(default=None, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    track: list[TimedPoint] | None = None  # [[t, x, y], ...] for "track"
+    start_time: Time = 0.0  # s the centre waits before moving
     file: str | None = None  # GPX file, relative to the scenario file
-    time_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
-    start: float = Field(default=0.0, ge=0)  # s of the recording to skip
-    max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit of the track
+    time_scale: float = Field(default=1.0, ge=1e-6, le=1e6, allow_inf_nan=False)
+    start: Time = 0.0  # s of the recording to skip
+    max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit; inf: none
     feedforward: bool = True  # add the centre's velocity to the field (Section VI-C's remedy)
+
+    @field_validator("max_speed")
+    @classmethod
+    def _glitch_limit(cls, v: float | None) -> float | None:
+        _at_most("max_speed", v, MAX_SPEED, "m/s (or inf: no limit)")
+        return v
 
     @model_validator(mode="after")
     def _path_keys(self) -> CenterSection:
@@ -166,32 +222,57 @@ class CenterSection(_Section):
 
 
 class InitSection(_Section):
-    spread: float = Field(default=30.0, ge=0, allow_inf_nan=False)  # m, half-width of the square
+    # m, half-width of the square
+    spread: float = Field(default=30.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
     positions: list[Point] | None = None  # explicit starting positions, one per robot
 
 
 class SimSection(_Section):
-    duration: float = Field(default=60.0, gt=0, allow_inf_nan=False)
+    duration: float = Field(default=60.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
     dt: float = Field(default=0.05, gt=0, le=10, allow_inf_nan=False)
     seed: int = Field(default=0, ge=0)
     record_every: int = Field(default=1, ge=0)  # 0: no trajectory, the final step only
     search: Literal["auto", "dense", "kdtree"] = "auto"
     kernel: Literal["auto", "numpy", "numba"] = "auto"  # numba: the compiled fused step
 
+    @model_validator(mode="after")
+    def _steps(self) -> SimSection:
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise ValueError(
+                f"duration = {self.duration!r} is not allowed with dt = {self.dt!r}: "
+                f"{num(steps)} steps, must be at most {num(MAX_STEPS)} (a shorter duration or a "
+                "longer dt)"
+            )
+        return self
+
 
 class CommsSection(_Section):
-    period: float = Field(default=0.0, ge=0, allow_inf_nan=False)
-    latency: float = Field(default=0.0, ge=0, allow_inf_nan=False)
+    period: Time = 0.0
+    latency: Time = 0.0
     loss: float = Field(default=0.0, ge=0, lt=1)
-    gps_sigma: float = Field(default=0.0, ge=0, allow_inf_nan=False)
-    timeout: float = Field(default=3.0, gt=0, allow_inf_nan=False)
+    gps_sigma: float = Field(default=0.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    timeout: float = Field(default=3.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
 
 
 class Event(_Section):
-    time: float = Field(ge=0, allow_inf_nan=False)
+    time: Time
     kind: Literal["join", "fail", "set"]
     robots: list[int] = Field(default_factory=list)  # join / fail: robot indices
     values: dict[str, float | str] = Field(default_factory=dict)  # set: formation parameters
+
+    @model_validator(mode="before")
+    @classmethod
+    def _value_types(cls, data: Any) -> Any:
+        """``values``: a string for ``shape``, a number (not a boolean) for the rest."""
+        values = data.get("values") if isinstance(data, dict) else None
+        if isinstance(values, dict):
+            for k, v in values.items():
+                if k == "shape" and not isinstance(v, str):
+                    raise ValueError(f"values.{k}: must be a string, got {shown(v)}")
+                if k != "shape" and (isinstance(v, bool) or not isinstance(v, int | float)):
+                    raise ValueError(f"values.{k}: must be a number, got {shown(v)}")
+        return data
 
     @model_validator(mode="after")
     def _kind_keys(self) -> Event:
@@ -221,14 +302,14 @@ class Event(_Section):
 class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
-    time_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
-    n_vehicles: int = Field(default=3, ge=1)
-    speed: float = Field(default=1.0, gt=0, allow_inf_nan=False)
-    turn_speed: float = Field(default=0.4, gt=0, allow_inf_nan=False)
-    time_gap: float = Field(default=12.0, gt=0, allow_inf_nan=False)
-    turn_zone: float = Field(default=20.0, ge=0, allow_inf_nan=False)
-    vehicle_radius: float = Field(default=1.5, gt=0, allow_inf_nan=False)
-    margin: float = Field(default=12.0, gt=0, allow_inf_nan=False)
+    time_scale: float = Field(default=1.0, ge=1e-6, le=1e6, allow_inf_nan=False)
+    n_vehicles: int = Field(default=3, ge=1, le=MAX_VEHICLES)
+    speed: float = Field(default=1.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    turn_speed: float = Field(default=0.4, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    time_gap: float = Field(default=12.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    turn_zone: float = Field(default=20.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    vehicle_radius: float = Field(default=1.5, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    margin: float = Field(default=12.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _road(self) -> ConvoySection:
@@ -240,8 +321,8 @@ class ConvoySection(_Section):
 
 
 class LeaderFollowerSection(_Section):
-    spacing: float = Field(default=10.0, gt=0, allow_inf_nan=False)
-    dR: float = Field(default=1.0, gt=0, allow_inf_nan=False)
+    spacing: float = Field(default=10.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    dR: float = Field(default=1.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
 
 
 def _first_message(err: ValidationError) -> str:
@@ -272,21 +353,87 @@ class Scenario(_Section):
             raise ValueError(
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
-        self._check_set_events()
+        self._check_formations()
         if self.formation.shape == "leader_follower_line" and self.leader_follower is None:
             object.__setattr__(self, "leader_follower", LeaderFollowerSection())
         return self
 
-    def _check_set_events(self) -> None:
+    def _check_formations(self) -> None:
         """Every formation a 'set' event leads to (with each stage on top) must be valid, so
-        that a bad value is reported now, naming its event, not when the run gets there."""
+        that a bad value is reported now, naming its event, not when the run gets there; so
+        must the dR_avoid that dR_avoid_fill chooses at run time, for 1 to n_robots members,
+        and the formation a convoy shapes."""
         base = self.formation.formation()
+        stages = [{}, *(s.overrides() for s in self.formation.stages)]
         applied: dict[str, Any] = {}
+        everything = [base.replace(**st) for st in stages]
+        self._check_fill("formation.dR_avoid_fill", everything)
         sets = sorted((e.time, i) for i, e in enumerate(self.events) if e.kind == "set")
         for _, i in sets:
             applied.update(self.events[i].values)
-            for stage in [{}, *(s.overrides() for s in self.formation.stages)]:
+            reached: list[Formation] = []
+            for stage in stages:
                 try:
-                    base.replace(**{**applied, **stage})
+                    reached.append(base.replace(**{**applied, **stage}))
                 except ValidationError as err:
                     raise ValueError(f"events.{i}.values: {_first_message(err)}") from None
+            self._check_fill(f"events.{i}.values", reached)
+            everything += reached
+        self._check_convoy(everything)
+
+    def _check_convoy(self, formations: list[Formation]) -> None:
+        """A convoy sets R_star = A and gamma = B / A every step, A and B between margin and
+        the road's extent / sqrt(2) + margin (:func:`swarmband.sim.convoy.enclosing_ellipse`)."""
+        cv = self.convoy
+        if cv is None:
+            return
+        dR_in = max(f.dR_in for f in formations)
+        if cv.margin <= dR_in:
+            raise ValueError(
+                f"convoy.margin: margin = {cv.margin!r} is not allowed: must be > "
+                f"formation.dR_in = {dR_in!r} (the convoy's R_star is at least margin, and "
+                "R_in = R_star - dR_in must stay positive)"
+            )
+        if cv.road is None:
+            return  # a recorded drive: its extent is known once it is read
+        xs, ys = [p[0] for p in cv.road], [p[1] for p in cv.road]
+        diagonal = math.hypot(max(xs) - min(xs), max(ys) - min(ys))
+        top = diagonal / math.sqrt(2.0) + cv.margin
+        if top > MAX_LENGTH:
+            raise ValueError(
+                f"convoy.road: the road's bounding box has a diagonal of {diagonal:.6g} m: the "
+                f"convoy's R_star (up to diagonal / sqrt 2 + margin = {top:.6g} m) must be at "
+                f"most {num(MAX_LENGTH)} m"
+            )
+        if top / cv.margin > 1e6:
+            raise ValueError(
+                f"convoy.margin: margin = {cv.margin!r} is not allowed for this road: the "
+                f"convoy's gamma = B / A could reach {cv.margin / top:.3g}, must be at least "
+                f"1e-6 (a margin of at least {top / 1e6:.3g} m)"
+            )
+        fill = self.formation.dR_avoid_fill
+        if fill is not None:
+            for n, a in ((1, top), (self.swarm.n_robots, cv.margin)):
+                d = fill * ellipse_perimeter(a, a) / n
+                try:
+                    Formation.check_parameter("dR_avoid", d)
+                except ValueError as err:
+                    raise ValueError(
+                        f"formation.dR_avoid_fill: dR_avoid_fill = {fill!r} gives, with {n} "
+                        f"robot(s) around the convoy (R_star up to {a:.6g} m), {err}"
+                    ) from None
+
+    def _check_fill(self, where: str, formations: list[Formation]) -> None:
+        fill = self.formation.dR_avoid_fill
+        if fill is None:
+            return
+        for f in formations:
+            for n in (1, self.swarm.n_robots):
+                d = fill * f.dR_avoid_max(n)
+                try:
+                    Formation.check_parameter("dR_avoid", d)
+                except ValueError as err:
+                    raise ValueError(
+                        f"{where}: dR_avoid_fill = {fill!r} gives, with {n} robot(s) on a "
+                        f"perimeter of {f.perimeter:.6g} m, {err}"
+                    ) from None
