@@ -303,3 +303,10 @@ def test_build_errors_on_overridden_keys_can_blame_set(tmp_path: Path) -> None:
     assert err.source == "--set center.file=missing.gpx (on builtin:paper-circle)", str(err)
     assert err.key == "center.file"
     assert S.load("paper-circle").blame(info.value) is info.value  # no overrides: unchanged
+
+
+def test_a_bad_stage_value_names_its_stage(tmp_path: Path) -> None:
+    path = scenario_file(tmp_path, "paper-influx", "R_star = 24.0", "R_star = 1e300")
+    err = load_error(path)
+    assert err.source == path and err.key == "formation.stages.0", str(err)
+    assert "R_star = 1e+300 is not allowed" in err.message and "<= 1e9" in err.message

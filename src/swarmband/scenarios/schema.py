@@ -165,8 +165,11 @@ class FormationSection(_Section):
     @model_validator(mode="after")
     def _formation_valid(self) -> FormationSection:
         self.formation()  # cross-parameter checks (dR_in < R_star, kappa > 2 epsilon, circle)
-        for s in self.stages:
-            self.formation().replace(**s.overrides())
+        for i, s in enumerate(self.stages):
+            try:
+                self.formation().replace(**s.overrides())
+            except ValidationError as err:
+                raise ValueError(f"stages.{i}: {_first_message(err)}") from None
         return self
 
     def formation(self) -> Formation:
