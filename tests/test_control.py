@@ -46,8 +46,8 @@ def random_formation(rng: np.random.Generator, shape: str) -> Formation:
 
 
 def alone(p: np.ndarray, f: Formation, **kw) -> np.ndarray:
-    """The controller at many points for robots that sense nobody (sensing radius 0)."""
-    return swarm_velocity(p, f, sensing_radius=0.0, **kw)
+    """The controller at many points for robots that sense nobody (a radius of 1e-9 m)."""
+    return swarm_velocity(p, f, sensing_radius=1e-9, **kw)
 
 
 TILTED = Formation(R_star=24.0, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=4.4,
@@ -81,9 +81,11 @@ def test_robot_and_swarm_controllers_agree(seed, n):
                         if not act[i]:
                             assert np.array_equal(v[i], [0.0, 0.0])
                             continue
-                        others = pos[act & (np.arange(n) != i)]
-                        vi = robot_velocity(pos[i], others, f, sensing_radius=radius, perp=perp,
-                                            flow=flow, obstacles=obstacles)
+                        heard = np.flatnonzero(act & (np.arange(n) != i))
+                        # with ids, the coincident pair is pushed apart alike (E23)
+                        vi = robot_velocity(pos[i], pos[heard], f, sensing_radius=radius,
+                                            perp=perp, flow=flow, obstacles=obstacles,
+                                            robot_id=i, neighbour_ids=heard)
                         np.testing.assert_allclose(vi, v[i], rtol=0, atol=1e-12)
 
 

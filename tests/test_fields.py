@@ -647,3 +647,26 @@ def test_preset_fields_are_finite_on_a_grid():
         xs = np.linspace(-250.0, 250.0, 41)
         grid = np.stack(np.meshgrid(xs, xs), axis=-1).reshape(-1, 2)
         assert np.all(np.isfinite(all_fields(grid, [0.0, 0.0], 0.0, fp, q=grid[:50])))
+
+
+def test_pairwise_avoidance_ids_tell_a_coincident_member_from_the_robot_itself():
+    """E23: with ids, an entry at the robot's position with another id pushes S_avoid(0)
+    along tie_direction; the entry with the robot's own id is the robot itself."""
+    from swarmband.fields import tie_direction
+
+    fp = table2_ellipse().field_params()
+    args = (fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    p = np.array([[5.0, 5.0], [5.0, 5.0]])
+    s0 = s_avoid(0.0, *args)
+    v = pairwise_avoidance(p, p, None, *args, p_ids=[3, 8], q_ids=[3, 8])
+    np.testing.assert_allclose(v, s0 * np.stack([tie_direction(3, 8), tie_direction(8, 3)]))
+    np.testing.assert_array_equal(v[0], -v[1])
+    # per-robot parameters: each robot's own S_avoid(0)
+    kap = np.array([1.0, 2.0])
+    w = pairwise_avoidance(p, p, None, fp.alpha_avoid, fp.dR_avoid, kap, p_ids=[3, 8],
+                           q_ids=[3, 8])
+    np.testing.assert_allclose(np.hypot(*w.T), s_avoid(0.0, fp.alpha_avoid, fp.dR_avoid, kap))
+    with pytest.raises(ValueError, match="both p_ids and q_ids or neither"):
+        pairwise_avoidance(p, p, None, *args, p_ids=[3, 8])
+    with pytest.raises(ValueError, match=r"ids must have shape \[2\]"):
+        pairwise_avoidance(p, p, None, *args, p_ids=[3], q_ids=[3, 8])

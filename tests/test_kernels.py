@@ -372,3 +372,155 @@ def test_parallel_and_serial_kernels_agree() -> None:
     for x in bs:
         x.run(3, 0.05)
     assert np.max(np.abs(bs[0].state - bs[1].state)) < 1e-13
+
+
+# --- coincident robots: the tie-break of E23 -------------------------------------------------
+
+
+def coincident_swarm(rng: np.random.Generator, n: int = 200, spread: float = 40.0) -> np.ndarray:
+    """Random robots with groups of 2 to 6 at exactly one point each."""
+    p = rng.uniform(-spread, spread, (n, 2))
+    k = 0
+    for size in (2, 3, 4, 6, 2):
+        p[k:k + size] = p[k]
+        k += size
+    return p[rng.permutation(n)]  # the groups scattered over the robot order
+
+
+def test_tie_unit_is_tie_direction() -> None:
+    """The compiled hash and angle are the NumPy ones (integer arithmetic, bit for bit)."""
+    import numba
+
+    from swarmband.fields import tie_direction
+    from swarmband.kernels._core import tie_unit
+
+    @numba.njit
+    def units(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        out = np.empty((i.shape[0], 2))
+        for k in range(i.shape[0]):
+            out[k, 0], out[k, 1] = tie_unit(i[k], j[k])
+        return out
+
+    rng = np.random.default_rng(20)
+    i = np.r_[np.arange(20), rng.integers(-2**40, 2**40, 500)]
+    j = np.r_[np.arange(20)[::-1], rng.integers(-2**40, 2**40, 500)]
+    np.testing.assert_allclose(units(i, j), tie_direction(i, j), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("search", ["dense", "cells"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_coincident_robots_match_the_reference(search: str, dtype: type) -> None:
+    rng = np.random.default_rng(21)
+    p = coincident_swarm(rng).astype(dtype).astype(np.float64)
+    R = 9.0
+    ref = swarm_velocity(p, TILTED, sensing_radius=R)
+    v = field(p, TILTED, sensing_radius=R, search=search, dtype=dtype)  # type: ignore[arg-type]
+    if dtype == np.float64:
+        assert close(v, ref) < RTOL
+    else:
+        assert np.max(np.abs(v - ref)) < F32_ABS
+    # and the tie-break did act: without it the coincident robots' vectors differ by ~kappa
+    alone = swarm_velocity(p + rng.normal(0.0, 1e-3, p.shape), TILTED, sensing_radius=R)
+    assert np.max(np.abs(v - alone)) > 0.1
+
+
+def test_coincident_robots_after_the_cell_list_resorts() -> None:
+    """The cell list keeps the robots sorted by cell: their ids must follow them."""
+    rng = np.random.default_rng(22)
+    p = coincident_swarm(rng, n=300)
+    state = np.zeros((300, 4))
+    state[:, :2] = p
+    fs = FastSwarm(state, TILTED, sensing_radius=8.0, search="cells")
+    assert not np.array_equal(fs.ids, np.arange(300))  # stored in cell order
+    assert close(fs.velocities(), swarm_velocity(p, TILTED, sensing_radius=8.0)) < RTOL
+    ref = state
+    for _ in range(4):
+        u = swarm_velocity(ref[:, :2], TILTED, sensing_radius=8.0)
+        ref = holonomic.step(ref, u, 0.1, HolonomicParams())
+        fs.step(0.1)
+    same_state(fs.state, ref, tol=1e-8)
+    gap = np.hypot(*(fs.positions[:, None] - fs.positions[None]).transpose(2, 0, 1))
+    np.fill_diagonal(gap, np.inf)
+    assert gap.min() > 0.01  # the groups came apart
+
+
+def test_fast_swarm_ids_give_the_reference_with_those_ids() -> None:
+    from swarmband.control import sense
+    from swarmband.fields import combined_field
+
+    rng = np.random.default_rng(23)
+    p = coincident_swarm(rng, n=40, spread=15.0)
+    ids = rng.permutation(1000)[:40]
+    mask = sense(p, 7.0)
+    ref = combined_field(p, TILTED.center, TILTED.heading, TILTED.field_params(), p, mask,
+                         p_ids=ids, q_ids=ids)
+    for search in ("dense", "cells"):
+        fs = FastSwarm(p, TILTED, sensing_radius=7.0, search=search, ids=ids)  # type: ignore[arg-type]
+        assert close(fs.velocities(), ref) < RTOL
+    with pytest.raises(ValueError, match="distinct"):
+        FastSwarm(p, TILTED, ids=np.zeros(40, dtype=int))
+
+
+def test_batched_coincident_robots_match_the_reference() -> None:
+    rng = np.random.default_rng(24)
+    B, n = 9, 8
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=20.0) for _ in range(B)])
+    state[:, 1, :2] = state[:, 0, :2]
+    state[:, 5, :2] = state[:, 0, :2]
+    state[:, 7, :2] = state[:, 3, :2]
+    v = BatchedSwarms(state, pk).velocities()
+    for b in range(B):
+        assert close(v[b], swarm_velocity(state[b, :, :2], forms[b], sensing_radius=radius[b])) \
+            < RTOL
+
+
+def test_robot_velocity_fast_with_ids() -> None:
+    rng = np.random.default_rng(25)
+    pk = pack_robot(TILTED, sensing_radius=12.0)
+    for _ in range(30):
+        p = rng.uniform(-40.0, 40.0, 2)
+        nb = p + rng.uniform(-10.0, 10.0, (6, 2))
+        nb[[1, 4]] = p  # two neighbours at the robot's very position
+        ids = rng.permutation(50)[:6]
+        me = int(rng.integers(50, 60))
+        ref = robot_velocity(p, nb, TILTED, sensing_radius=12.0, robot_id=me, neighbour_ids=ids)
+        got = robot_velocity_fast(p, nb, pk, robot_id=me, neighbour_ids=ids)
+        assert close(np.array(got)[None], ref[None]) < RTOL
+        without = robot_velocity(p, nb, TILTED, sensing_radius=12.0)
+        assert close(np.array(robot_velocity_fast(p, nb, pk))[None], without[None]) < RTOL
+
+
+def test_engine_step_with_coincident_and_inactive_robots() -> None:
+    """The compiled engine step gives robot i the engine's id i even when robots before it
+    are inactive (it steps the active ones only)."""
+    from swarmband.control import sense
+    from swarmband.sim.engine import Targets, desired_velocities
+
+    rng = np.random.default_rng(26)
+    n, R, dt = 60, 10.0, 0.05
+    state = random_state(n, rng, spread=25.0)
+    state[[10, 20, 30], :2] = state[5, :2]
+    state[41, :2] = state[40, :2]
+    active = np.ones(n, dtype=bool)
+    active[[0, 2, 7, 20]] = False
+    fleet = Fleet.uniform(n, "holonomic", max_speed=1.8)
+    f = TILTED.replace(center=(1.0, 2.0))
+    fp = f.field_params()
+    obstacles = np.array([state[40, :2], [50.0, 50.0]])  # one obstacle on robots 40 and 41
+    own = state[:, :2]
+    tg = Targets(np.asarray(f.center), f.heading, fp, False, f, np.zeros(2))
+    u = desired_velocities(own, tg, 1.0, 1.0, active, (own, sense(own, R, active)), obstacles, R)
+    ref = np.where(active[:, None], fleet.step(state, u, dt), state)
+    ref[~active, 3] = 0.0
+    for search in ("dense", "cells"):
+        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active,
+                          obstacles=obstacles, search=search)  # type: ignore[arg-type]
+        same_state(got, ref)
+        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active, search=search)  # type: ignore[arg-type]
+        u0 = desired_velocities(own, tg, 1.0, 1.0, active, (own, sense(own, R, active)),
+                                np.zeros((0, 2)), R)
+        ref0 = np.where(active[:, None], fleet.step(state, u0, dt), state)
+        ref0[~active, 3] = 0.0
+        same_state(got, ref0)

@@ -7,7 +7,7 @@ erratum in ``docs/errata.md``.
 """
 
 from swarmband.fields.alphas import alpha_avoid, alpha_in, alpha_out, alpha_perp
-from swarmband.fields.avoid import pairwise_avoidance, s_avoid, sparse_avoidance
+from swarmband.fields.avoid import pairwise_avoidance, s_avoid, sparse_avoidance, tie_direction
 from swarmband.fields.combined import combined_field, field_by_shape, formation_field, line_field
 from swarmband.fields.frame import (
     elliptic_distance,
@@ -48,6 +48,7 @@ __all__ = [
     "surface",
     "surface_gradient",
     "tangent",
+    "tie_direction",
     "to_formation_frame",
     "to_world_frame",
     "weight",

@@ -5,15 +5,25 @@ Printed, (25) grows with distance towards kappa and takes the square root of a d
 ``S_avoid(r) * unit(p - q)``, once per neighbour, with
 ``S_avoid(r) = kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``: close to kappa at contact,
 kappa / 2 at dR_avoid, eps at 2 dR_avoid (errata E6, E7).
+
+Two members at the very same point have no offset to push along. Where their ids are known,
+each is pushed with full strength S_avoid(0) along :func:`tie_direction` of the pair, the two
+in opposite directions (E23), so that robots started at one point separate.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.frame import unit
 from swarmband.fields.limiting import sigmoid
+
+IntArray = npt.NDArray[np.int64]
+
+# floor(2^64 / phi), phi the golden ratio: Fibonacci hashing (Knuth, TAOCP 6.4).
+GOLDEN = 0x9E3779B97F4A7C15
 
 
 def s_avoid(
@@ -36,10 +46,59 @@ def s_avoid(
     return np.asarray(kappa, dtype=np.float64) * sigmoid(-z)
 
 
+def tie_direction(i: ArrayLike, j: ArrayLike) -> FloatArray:
+    """The direction robot i is pushed from robot j when both are at the very same point (E23).
+
+    A unit vector at the angle ``2 pi h / 2^64``, ``h`` the Fibonacci (golden-ratio) hash
+    ``((a G + b) G) mod 2^64`` of the unordered pair ``a = min(i, j)``, ``b = max(i, j)``
+    (``G = floor(2^64 / phi)``), taken with the sign ``+1`` for ``i <= j`` and ``-1`` for
+    ``i > j``: it depends only on the pair, ``tie_direction(j, i) = -tie_direction(i, j)``,
+    and the pairs of many coincident robots point all around the circle (for a = 0 the angles
+    are the golden-angle sequence), so a group started at one point spreads in 2-D. The hash
+    is integer arithmetic, computed bit for bit alike by the compiled kernels
+    (``kernels._core.tie_unit``).
+
+    Args:
+        i, j: ``[P]`` (or scalars) integer ids, any int64 values (swarmband gives robots
+            their index, and obstacles negative ids).
+
+    Returns:
+        ``[P, 2]`` unit vectors (``[2]`` for scalar ids).
+    """
+    ii = np.asarray(i, dtype=np.int64)
+    jj = np.asarray(j, dtype=np.int64)
+    scalar = ii.ndim == 0 and jj.ndim == 0
+    ii, jj = np.broadcast_arrays(np.atleast_1d(ii), np.atleast_1d(jj))
+    a = np.minimum(ii, jj).astype(np.uint64)
+    b = np.maximum(ii, jj).astype(np.uint64)
+    g = np.uint64(GOLDEN)
+    h = (a * g + b) * g  # wraps modulo 2^64 (uint64 array arithmetic, no warning)
+    angle = (h >> np.uint64(11)).astype(np.float64) * (2.0 * np.pi * 2.0**-53)
+    sign = np.where(ii <= jj, 1.0, -1.0)
+    out = np.stack([sign * np.cos(angle), sign * np.sin(angle)], axis=-1)
+    return out[0] if scalar else out
+
+
 def _per_robot(x: ArrayLike) -> FloatArray:
     """A per-robot ``[n]`` parameter as a column ``[n, 1]``; scalars pass through."""
     a = np.asarray(x, dtype=np.float64)
     return a[:, None] if a.ndim == 1 else a
+
+
+def _rows(x: ArrayLike, rows: npt.NDArray[np.intp]) -> FloatArray:
+    """A scalar or per-robot ``[n]`` parameter at the given robot rows (``[P]``)."""
+    a = np.asarray(x, dtype=np.float64)
+    return a[rows] if a.ndim == 1 else np.broadcast_to(a, rows.shape)
+
+
+def _ids(ids: ArrayLike | None, n: int) -> IntArray:
+    """Ids as ``[n]`` int64; None gives the indices ``0 .. n - 1``."""
+    if ids is None:
+        return np.arange(n, dtype=np.int64)
+    out = np.asarray(ids, dtype=np.int64).reshape(-1)
+    if out.shape != (n,):
+        raise ValueError(f"ids must have shape [{n}], got {np.shape(ids)}")
+    return out
 
 
 def pairwise_avoidance(
@@ -49,12 +108,28 @@ def pairwise_avoidance(
     alpha_avoid: ArrayLike,
     dR_avoid: ArrayLike,
     kappa: ArrayLike,
+    p_ids: ArrayLike | None = None,
+    q_ids: ArrayLike | None = None,
 ) -> FloatArray:
     """The summed repulsion of (26) and (28)'s middle term on each robot.
 
-    ``sum_j mask_ij S_avoid(|p_i - q_j|) (p_i - q_j) / |p_i - q_j|``. Two members at the very
-    same point have no direction between them and contribute nothing (the vector stays
-    finite; noise or the other fields separate them).
+    ``sum_j mask_ij S_avoid(|p_i - q_j|) (p_i - q_j) / |p_i - q_j|``.
+
+    An entry q_j at the very position of robot i (distance 0) has no offset to push along
+    (E23). It pushes with ``S_avoid(0) tie_direction(id_i, id_j)`` where it is known to be
+    another member or an obstacle, and contributes nothing where it may be the robot itself:
+
+    - with a ``mask``, the mask says whom robot i senses and a robot never senses itself
+      (:func:`swarmband.control.sense`), so every sensed entry at distance 0 pushes; the ids
+      only choose the direction, and default to the row index i and the column index j
+      (the robots' own indices where q lists the robots in p's order, as the engine and
+      ``control.swarm_velocity`` pass them);
+    - without a mask, an entry whose id equals the robot's is the robot itself; without ids
+      every entry at distance 0 is taken to be the robot itself and contributes nothing (a
+      coincident member cannot be told from it).
+
+    The ids matter only at distance 0. The check costs one comparison per pair and the
+    tie-break work only where two points coincide.
 
     Args:
         p: the robots, ``[n, 2]``.
@@ -62,9 +137,15 @@ def pairwise_avoidance(
             ``[n, m, 2]`` when each robot has its own picture (what it last heard).
         mask: ``[n, m]`` booleans, True where robot i senses q_j; None for all pairs.
         alpha_avoid, dR_avoid, kappa: scalars or ``[n]`` (one per robot).
+        p_ids: ``[n]`` integer ids of the robots, or None.
+        q_ids: ``[m]`` integer ids of the entries of q (equal to a robot's id: that robot),
+            or None; without a mask give both or neither.
 
     Returns:
         ``[n, 2]`` repulsion vectors.
+
+    Raises:
+        ValueError: ids of the wrong length, or only one of them without a mask.
     """
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
@@ -72,11 +153,44 @@ def pairwise_avoidance(
     dist = np.hypot(d[..., 0], d[..., 1])
     w = s_avoid(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa))
     live = dist > 0.0
-    if mask is not None:
-        live &= np.asarray(mask, dtype=bool)
+    sensed = None if mask is None else np.asarray(mask, dtype=bool)
+    if sensed is not None:
+        live &= sensed
     # Unit vectors first, then the weight: w / dist would overflow for subnormal distances.
     v: FloatArray = np.einsum("nm,nmk->nk", np.where(live, w, 0.0), unit(d))
+    if sensed is None and p_ids is None and q_ids is None:
+        return v
+    if sensed is None and (p_ids is None or q_ids is None):
+        raise ValueError("pairwise_avoidance without a mask takes both p_ids and q_ids or neither")
+    zero = dist == 0.0
+    if sensed is not None:
+        zero &= sensed
+    if zero.any():  # the rare case: two points coincide
+        _tie_break(v, zero, p_ids, q_ids, sensed is None, alpha_avoid, dR_avoid, kappa)
     return v
+
+
+def _tie_break(
+    v: FloatArray,
+    zero: npt.NDArray[np.bool_],
+    p_ids: ArrayLike | None,
+    q_ids: ArrayLike | None,
+    drop_self: bool,
+    alpha_avoid: ArrayLike,
+    dR_avoid: ArrayLike,
+    kappa: ArrayLike,
+) -> None:
+    """Add ``S_avoid(0) tie_direction(id_i, id_j)`` to ``v[i]`` for each pair flagged in
+    ``zero`` ``[n, m]`` (where ``drop_self``, not for equal ids), in place."""
+    n, m = zero.shape
+    rows, cols = np.nonzero(zero)
+    pid = _ids(p_ids, n)[rows]
+    qid = _ids(q_ids, m)[cols]
+    if drop_self:
+        other = pid != qid
+        rows, pid, qid = rows[other], pid[other], qid[other]
+    w0 = s_avoid(0.0, _rows(alpha_avoid, rows), _rows(dR_avoid, rows), _rows(kappa, rows))
+    np.add.at(v, rows, w0[:, None] * tie_direction(pid, qid))
 
 
 def sparse_avoidance(
@@ -86,16 +200,20 @@ def sparse_avoidance(
     alpha_avoid: ArrayLike,
     dR_avoid: ArrayLike,
     kappa: ArrayLike,
+    ids: ArrayLike | None = None,
 ) -> FloatArray:
     """The same repulsion as :func:`pairwise_avoidance` over a list of sensing pairs.
 
     For large swarms, where a neighbour search (e.g. a k-d tree) lists the pairs within the
-    sensing radius and an ``[n, n]`` mask would not fit.
+    sensing radius and an ``[n, n]`` mask would not fit. A pair of two robots at the very
+    same point pushes robot i[k] with ``S_avoid(0) tie_direction(id_i, id_j)`` (E23); a pair
+    that lists a robot with itself (equal ids) contributes nothing.
 
     Args:
         p: the robots, ``[n, 2]``.
         i, j: ``[P]`` indices: robot i[k] senses robot j[k] (list both directions).
         alpha_avoid, dR_avoid, kappa: scalars or ``[n]`` (the sensing robot's values).
+        ids: ``[n]`` integer ids of the robots for the tie-break; None: their indices.
 
     Returns:
         ``[n, 2]`` repulsion vectors.
@@ -112,6 +230,11 @@ def sparse_avoidance(
 
     w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa))
     u = unit(d)
+    zero = dist == 0.0
+    if zero.any():  # the rare case: two robots coincide
+        rid = _ids(ids, p.shape[0])
+        a, b = rid[ii[zero]], rid[jj[zero]]
+        u[zero] = np.where((a != b)[:, None], tie_direction(a, b), 0.0)
     n = p.shape[0]
     return np.stack(
         [
@@ -120,3 +243,4 @@ def sparse_avoidance(
         ],
         axis=-1,
     )
+

@@ -87,6 +87,8 @@ def combined_field(
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
     line: ArrayLike = False,
+    p_ids: ArrayLike | None = None,
+    q_ids: ArrayLike | None = None,
 ) -> FloatArray:
     """The full field of (28), or of (30) with ``line=True``, corrected.
 
@@ -100,6 +102,9 @@ def combined_field(
             when each robot has its own picture of them.
         mask: ``[n, m]``, True where robot i senses q_j; None for all.
         line: use the line field (30) instead of (23), for all or ``[n]`` per robot.
+        p_ids, q_ids: ``[n]``, ``[m]`` integer ids of the robots and of the entries of q, for
+            the tie-break of coincident points (E23); see
+            :func:`~swarmband.fields.pairwise_avoidance`.
 
     Returns:
         ``[n, 2]`` world-frame vectors.
@@ -109,7 +114,9 @@ def combined_field(
     if q.ndim < 2:
         q = q.reshape(-1, 2)
     if q.shape[-2]:
-        v = v + pairwise_avoidance(p, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = v + pairwise_avoidance(
+            p, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=p_ids, q_ids=q_ids
+        )
     return v
 
 

@@ -25,7 +25,7 @@ from swarmband.kernels._pack import (
     pack_vehicle,
 )
 from swarmband.kernels.batch import BatchedSwarms, step_batched
-from swarmband.kernels.robot import pack_robot, robot_kernel, robot_velocity_fast
+from swarmband.kernels.robot import pack_robot, robot_kernel, robot_kernel_ids, robot_velocity_fast
 from swarmband.kernels.swarm import (
     DENSE_LIMIT,
     EngineWorkspace,
@@ -55,6 +55,7 @@ __all__ = [
     "pack_robot",
     "pack_vehicle",
     "robot_kernel",
+    "robot_kernel_ids",
     "robot_velocity_fast",
     "step_batched",
 ]

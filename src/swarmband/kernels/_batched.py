@@ -5,7 +5,8 @@ packed parameters ``[N_PARAMS, B]``, so that every inner loop runs over consecut
 with unit stride: one SIMD lane per swarm, each with its own formation, centre, heading and
 sensing radius. A swarm's pairs are visited once each (i < j): the repulsion of a pair is
 the same on both robots with opposite signs (same distance, same parameters), exactly as the
-reference computes it for each robot separately.
+reference computes it for each robot separately; two robots at the very same point are
+pushed apart by the tie-break of E23, robot i's id in its swarm being i.
 """
 
 from __future__ import annotations
@@ -24,7 +25,13 @@ from swarmband.kernels._core import (
     unicycle,
     vehicle_params,
 )
-from swarmband.kernels._dense import exact_term, is_rare, sense_params, small_d2
+from swarmband.kernels._dense import (
+    coincident_term,
+    exact_term,
+    is_rare,
+    sense_params,
+    small_d2,
+)
 from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_HOLONOMIC
 
@@ -71,7 +78,7 @@ def _batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, m
                     d2 = dx * dx + dy * dy
                     lo = pk[CUT2_LO, b]
                     ok = (d2 <= lo) & (d2 > small)
-                    rare[q] += is_rare(d2, dx, dy, lo, pk[CUT2_HI, b], small)
+                    rare[q] += is_rare(d2, lo, pk[CUT2_HI, b], small)
                     f = pair_factor(max(d2, small), avoid_params(pk, b)) * (one if ok else zero)
                     ux[i, q] += f * dx
                     uy[i, q] += f * dy
@@ -87,8 +94,11 @@ def _batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, m
                     dx = x[i, b] - x[j, b]
                     dy = y[i, b] - y[j, b]
                     d2 = dx * dx + dy * dy
-                    if is_rare(d2, dx, dy, sp[0], sp[1], small):
-                        ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
+                    if is_rare(d2, sp[0], sp[1], small):
+                        if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
+                            ex, ey = coincident_term(i, j, sp)
+                        else:
+                            ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
                         ux[i, q] += c(ex, zero)
                         uy[i, q] += c(ey, zero)
                         ux[j, q] -= c(ex, zero)

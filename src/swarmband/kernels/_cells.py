@@ -18,7 +18,9 @@ copied from the 3 x 3 cells, both spent more in scalar setup than in the pair wo
 The step works on blocks of consecutive robots, one block per task of the thread pool: (a)
 the formation terms, vectorised; (b) for each robot its band range, every candidate weighed
 in a vectorised loop and kept by a 0/1 mask (``small < d^2 <= cut``, and inside the range),
-the few pairs at the sensing radius redone exactly; (c) integration, the new keys and the
+the few pairs at the sensing radius redone exactly (and robots at the very same point pushed
+apart by the tie-break of E23: every robot meets its own entry once, so only a second zero
+offset costs anything); (c) integration, the new keys and the
 block's bounding box.
 """
 
@@ -37,7 +39,13 @@ from swarmband.kernels._core import (
     unicycle,
     vehicle_params,
 )
-from swarmband.kernels._dense import exact_term, is_rare, sense_params, small_d2
+from swarmband.kernels._dense import (
+    coincident_term,
+    exact_term,
+    is_rare,
+    sense_params,
+    small_d2,
+)
 from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
 from swarmband.kernels._pack import MODEL_HOLONOMIC
 
@@ -200,7 +208,7 @@ def _band_sum(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi:
         d2 = dx * dx + dy * dy
         inside = qf < cf
         ok = (d2 <= lo) & (d2 > small) & inside
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (one if ok else zero)
         ax += f * dx
         ay += f * dy
@@ -230,7 +238,7 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         d2 = dx * dx + dy * dy
         inside = qf < c0f
         ok = (d2 <= lo) & (d2 > small) & inside
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (one if ok else zero)
         ax0 += f * dx
         ay0 += f * dy
@@ -239,7 +247,7 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         e2 = ex * ex + ey * ey
         inside1 = qf < c1f
         ok1 = (e2 <= lo) & (e2 > small) & inside1
-        rare += one if is_rare(e2, ex, ey, lo, hi, small) & inside1 else zero
+        rare += one if is_rare(e2, lo, hi, small) & inside1 else zero
         g = pair_factor(max(e2, small), ap) * (one if ok1 else zero)
         ax1 += g * ex
         ay1 += g * ey
@@ -268,7 +276,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         dy = y0 - by[a0 + q]
         d2 = dx * dx + dy * dy
         inside = qf < c0f
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax0 += f * dx
@@ -277,7 +285,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         dy = y1 - by[a1 + q]
         d2 = dx * dx + dy * dy
         inside = qf < c1f
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax1 += f * dx
@@ -286,7 +294,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         dy = y2 - by[a2 + q]
         d2 = dx * dx + dy * dy
         inside = qf < c2f
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax2 += f * dx
@@ -295,7 +303,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         dy = y3 - by[a3 + q]
         d2 = dx * dx + dy * dy
         inside = qf < c3f
-        rare += one if is_rare(d2, dx, dy, lo, hi, small) & inside else zero
+        rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax3 += f * dx
@@ -305,24 +313,65 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
 
 
 @inline
-def _rare_terms(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
-                small: Any, sp: tuple[Any, ...]) -> tuple[Any, Any]:
-    """The exact terms of the pairs of one robot's range that :func:`is_rare` flags."""
+def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
+                small: Any, sp: tuple[Any, ...], ids: Arr, tie: Arr) -> tuple[Any, Any]:
+    """The exact terms of the entries of robot s's range that :func:`is_rare` flags.
+
+    Entries at a zero offset are the robot itself and any robot at its very position; where
+    there are more than one, :func:`_coincident_terms` adds the tie-break of E23.
+    """
+    xi = x[s]
+    yi = y[s]
     zero = c(0.0, xi)
     ax = zero
     ay = zero
+    same = 0
     for j in range(a, a + cnt):
         dx = xi - bx[j]
         dy = yi - by[j]
-        if is_rare(dx * dx + dy * dy, dx, dy, lo, hi, small):
-            ex, ey = exact_term(xi, yi, bx[j], by[j], sp)
-            ax += c(ex, zero)
-            ay += c(ey, zero)
+        if is_rare(dx * dx + dy * dy, lo, hi, small):
+            if (dx == zero) & (dy == zero):
+                same += 1
+            else:
+                ex, ey = exact_term(xi, yi, bx[j], by[j], sp)
+                ax += c(ex, zero)
+                ay += c(ey, zero)
+    if same > 1:
+        ex, ey = _coincident_terms(s, x, y, same - 1, sp, ids, tie)
+        ax += c(ex, zero)
+        ay += c(ey, zero)
     return ax, ay
 
 
 @inline
-def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+def _coincident_terms(s: int, x: Arr, y: Arr, others: int, sp: tuple[Any, ...], ids: Arr,
+                      tie: Arr) -> tuple[float, float]:
+    """The tie-break pushes (E23) on robot s from the ``others`` robots at its very position.
+
+    The bands hold positions, not ids, so the robots are found by a scan of the swarm
+    (``x``, ``y`` in storage order; robot t's id is ``tie[ids[t]]``): O(n), in a step where
+    two robots coincide only.
+    """
+    me = tie[ids[s]]
+    xi = x[s]
+    yi = y[s]
+    ax = 0.0
+    ay = 0.0
+    found = 0
+    for t in range(x.shape[0]):
+        if (t != s) & (x[t] == xi) & (y[t] == yi):
+            ex, ey = coincident_term(me, tie[ids[t]], sp)
+            ax += ex
+            ay += ey
+            found += 1
+            if found == others:
+                break
+    return ax, ay
+
+
+@inline
+def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, boff: Arr,
+               bx: Arr, by: Arr,
                grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
                bbox: Arr) -> None:
@@ -330,6 +379,9 @@ def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, b
 
     Args:
         x, y, th, v: ``[n]`` the state (float64 or float32), any order (cell order is faster).
+        ids: ``[n]`` the caller's index of the robot stored at each slot; tie: ``[n]`` int64
+            the robots' ids in the caller's order, for the tie-break of coincident robots
+            (E23): robot s has the id ``tie[ids[s]]``.
         key: ``[n]`` each robot's grid key; overwritten with the key of its new position.
         boff: ``[nkeys + 1]`` first band slot of each key; bx, by: the band positions.
         grid: ``(x0, y0, inv_h, inv_w, ncy, nfx, k)``.
@@ -380,12 +432,12 @@ def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, b
                 r4 = _band_sum4(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1,
                                 x[s + 2], y[s + 2], a2, c2, x[s + 3], y[s + 3], a3, c3,
                                 bx, by, lo, hi, small, ap)
-                if r4[8] > 0:
+                if r4[8] > 4:  # (each robot meets its own entry once)
                     for u in range(4):
                         qq = key[s + u]
                         aa = boff[qq - k]
-                        rx, ry = _rare_terms(x[s + u], y[s + u], bx, by, aa,
-                                             boff[qq + k + 1] - aa, lo, hi, small, sp)
+                        rx, ry = _rare_terms(s + u, x, y, bx, by, aa, boff[qq + k + 1] - aa,
+                                             lo, hi, small, sp, ids, tie)
                         ux[t + u] += rx
                         uy[t + u] += ry
                 ux[t] += r4[0]
@@ -406,11 +458,11 @@ def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, b
             c1 = boff[q1 + k + 1] - a1
             ax0, ay0, ax1, ay1, rare = _band_sum2(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1,
                                                   c1, bx, by, lo, hi, small, ap)
-            if rare > 0:  # pairs at the sensing radius or with underflowing d^2: exactly
-                rx, ry = _rare_terms(x[s], y[s], bx, by, a0, c0, lo, hi, small, sp)
+            if rare > 2:  # pairs at the sensing radius, tiny or zero offsets besides their own
+                rx, ry = _rare_terms(s, x, y, bx, by, a0, c0, lo, hi, small, sp, ids, tie)
                 ax0 += rx
                 ay0 += ry
-                rx, ry = _rare_terms(x[s + 1], y[s + 1], bx, by, a1, c1, lo, hi, small, sp)
+                rx, ry = _rare_terms(s + 1, x, y, bx, by, a1, c1, lo, hi, small, sp, ids, tie)
                 ax1 += rx
                 ay1 += ry
             ux[t] += ax0
@@ -424,8 +476,8 @@ def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, b
             a = boff[q - k]
             cnt = boff[q + k + 1] - a
             ax, ay, rare = _band_sum(x[s], y[s], bx, by, a, cnt, lo, hi, small, ap)
-            if rare > 0:
-                rx, ry = _rare_terms(x[s], y[s], bx, by, a, cnt, lo, hi, small, sp)
+            if rare > 1:
+                rx, ry = _rare_terms(s, x, y, bx, by, a, cnt, lo, hi, small, sp, ids, tie)
                 ax += rx
                 ay += ry
             ux[t] += ax
@@ -539,23 +591,25 @@ def scatter_state_serial(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, 
     _scatter_state(key, slots, x, y, th, v, ids, sx, sy, sth, sv, sids, skey)
 
 @parallel_kernel
-def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, boff: Arr,
+               bx: Arr, by: Arr,
                grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
                bbox: Arr) -> None:
     """:func:`_cells_step` on Numba's thread pool (``prange`` loops in parallel)."""
-    _cells_step(x, y, th, v, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox, oy, oth,
-                ov, bbox)
+    _cells_step(x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox,
+                oy, oth, ov, bbox)
 
 
 @kernel
-def cells_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, key: Arr, boff: Arr, bx: Arr, by: Arr,
+def cells_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, boff: Arr,
+                      bx: Arr, by: Arr,
                       grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                       model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
                       bbox: Arr) -> None:
     """:func:`_cells_step` on the calling thread (no thread-pool launch: small problems)."""
-    _cells_step(x, y, th, v, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox, oy, oth,
-                ov, bbox)
+    _cells_step(x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox,
+                oy, oth, ov, bbox)
 
 
 class Kernels:

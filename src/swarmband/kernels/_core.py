@@ -9,6 +9,8 @@ Each function here is the scalar form of the NumPy reference it names, written b
   ``pair_factor * (dx, dy)`` is one term of ``pairwise_avoidance``;
 - :func:`exact_pair`: the same term through ``hypot`` and the scaled unit vector, for the rare
   pairs the fast form cannot decide or represent (at the sensing radius, subnormal offsets);
+- :func:`tie_unit` and :func:`s_avoid_zero`: ``swarmband.fields.tie_direction`` and
+  ``s_avoid(0)``, the push between two robots at the very same point (E23);
 - :func:`holonomic` and :func:`unicycle`: ``swarmband.dynamics.holonomic.step`` and
   ``unicycle.step`` for one robot.
 
@@ -176,6 +178,31 @@ def exact_pair(xi: float, yi: float, xj: float, yj: float, radius: float,
     sy = dy / m
     nrm = math.hypot(sx, sy)
     return w * (sx / nrm), w * (sy / nrm)
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # floor(2^64 / phi), as fields.avoid.GOLDEN
+_ANGLE = 2.0 * math.pi * 2.0**-53
+
+
+@inline
+def tie_unit(i: Any, j: Any) -> tuple[float, float]:
+    """``swarmband.fields.tie_direction(i, j)`` for two integer ids, float64.
+
+    The same integer hash ``((min G + max) G) mod 2^64`` (wrapping uint64 arithmetic, bit for
+    bit the NumPy one), its top 53 bits as the angle, the sign +1 for ``i <= j``.
+    """
+    a = np.uint64(min(np.int64(i), np.int64(j)))
+    b = np.uint64(max(np.int64(i), np.int64(j)))
+    h = (a * _GOLDEN + b) * _GOLDEN
+    angle = np.float64(h >> np.uint64(11)) * _ANGLE
+    s = 1.0 if np.int64(i) <= np.int64(j) else -1.0
+    return s * math.cos(angle), s * math.sin(angle)
+
+
+@inline
+def s_avoid_zero(alpha: float, dR_avoid: float, kappa: float) -> float:
+    """``swarmband.fields.s_avoid(0)``: ``kappa / (1 + exp(-alpha_avoid dR_avoid))``, float64."""
+    return kappa / (1.0 + math.exp(-alpha * dR_avoid))
 
 
 _ATAN_C1 = 0.41421356237309503  # tan(pi / 8)

@@ -2,7 +2,9 @@
 
 A robot's repulsion is a loop over every other robot, vectorised with selects; the few pairs
 the fast form cannot decide (squared distance within a few ulp of the sensing radius, or so
-small that it underflows) are flagged and redone exactly by :func:`_core.exact_pair`.
+small that it underflows) are flagged and redone exactly by :func:`_core.exact_pair`. A zero
+offset is flagged too: every robot meets its own entry once, so a count above that means a
+robot at its very position, pushed by the tie-break of E23 (:func:`coincident_term`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from swarmband.kernels._core import (
     formation_velocity,
     holonomic,
     pair_factor,
+    s_avoid_zero,
+    tie_unit,
     unicycle,
     vehicle_params,
 )
@@ -38,6 +42,8 @@ Arr = Any
 SMALL64 = 1e-250
 SMALL32 = 1e-30
 
+NO_IDS = np.zeros(0, dtype=np.int64)  # ids unknown: a coincident entry contributes nothing
+
 
 @inline
 def small_d2(like: Any) -> Any:
@@ -47,10 +53,11 @@ def small_d2(like: Any) -> Any:
 
 
 @inline
-def is_rare(d2: Any, dx: Any, dy: Any, lo: Any, hi: Any, small: Any) -> Any:
-    """Whether a pair needs :func:`exact_pair`: at the sensing radius, or a tiny offset."""
-    zero = c(0.0, d2)
-    return ((d2 > lo) & (d2 <= hi)) | ((d2 <= small) & ((dx != zero) | (dy != zero)))
+def is_rare(d2: Any, lo: Any, hi: Any, small: Any) -> Any:
+    """Whether a pair leaves the fast form: at the sensing radius, or a tiny offset (then
+    :func:`exact_pair`), or a zero one (the robot itself, or a robot at its very position:
+    :func:`coincident_term`)."""
+    return ((d2 > lo) & (d2 <= hi)) | (d2 <= small)
 
 
 @inline
@@ -71,12 +78,26 @@ def exact_term(xi: Any, yi: Any, xj: Any, yj: Any, sp: tuple[Any, ...]) -> tuple
 
 
 @inline
-def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: tuple[Any, ...]) -> tuple[Any, Any]:
+def coincident_term(me: Any, other: Any, sp: tuple[Any, ...]) -> tuple[float, float]:
+    """The push on robot ``me`` from robot ``other`` at its very position (E23), float64:
+    ``S_avoid(0) tie_direction(me, other)``, as ``fields.pairwise_avoidance`` with ids
+    (``sp`` from :func:`sense_params`)."""
+    w = s_avoid_zero(np.float64(sp[4]), np.float64(sp[5]), np.float64(sp[3]))
+    ux, uy = tie_unit(me, other)
+    return w * ux, w * uy
+
+
+@inline
+def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: tuple[Any, ...], me: Any,
+                    ids: Arr, listed: int) -> tuple[Any, Any]:
     """``sum_j S_avoid(r_ij) unit(p_i - p_j)`` over the sensed ``(xs[j], ys[j])``.
 
-    A pair is sensed where ``hypot(p_i - p_j) <= radius`` and ``p_i != p_j`` (so the robot
-    itself, if listed, contributes nothing), as in ``control.sense`` and
-    ``fields.pairwise_avoidance``. ``sp`` from :func:`sense_params`.
+    A pair is sensed where ``hypot(p_i - p_j) <= radius``, as in ``control.sense`` and
+    ``fields.pairwise_avoidance``. An entry at the robot's very position pushes it by
+    :func:`coincident_term` where its id ``ids[j]`` differs from the robot's own ``me``, and
+    contributes nothing where the ids are the same (the robot itself) or unknown
+    (``ids`` empty). ``sp`` from :func:`sense_params`; ``listed``: 1 where the robot itself
+    is among the entries (its zero offset is then expected once), else 0.
     """
     zero = c(0.0, xi)
     one = c(1.0, xi)
@@ -92,30 +113,38 @@ def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: tuple[Any, ...]) -> 
         dy = yi - ys[j]
         d2 = dx * dx + dy * dy
         ok = (d2 <= lo) & (d2 > small)
-        rare += is_rare(d2, dx, dy, lo, hi, small)
+        rare += is_rare(d2, lo, hi, small)
         # (the weight is computed for every candidate, kept by a 0/1 factor: branch-free)
         f = pair_factor(max(d2, small), ap) * (one if ok else zero)
         ax += f * dx
         ay += f * dy
-    if rare > 0:
+    if rare > listed:
+        known = ids.shape[0] > 0
         for j in range(xs.shape[0]):
             dx = xi - xs[j]
             dy = yi - ys[j]
             d2 = dx * dx + dy * dy
-            if is_rare(d2, dx, dy, lo, hi, small):
-                ex, ey = exact_term(xi, yi, xs[j], ys[j], sp)
-                ax += c(ex, xi)
-                ay += c(ey, xi)
+            if is_rare(d2, lo, hi, small):
+                if (dx == zero) & (dy == zero):
+                    if known and ids[j] != me:
+                        ex, ey = coincident_term(me, ids[j], sp)
+                        ax += c(ex, xi)
+                        ay += c(ey, xi)
+                else:
+                    ex, ey = exact_term(xi, yi, xs[j], ys[j], sp)
+                    ax += c(ex, xi)
+                    ay += c(ey, xi)
     return ax, ay
 
 
 @kernel
-def dense_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, model: int, dt: Any,
-               ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
+def dense_step(x: Arr, y: Arr, th: Arr, v: Arr, tid: Arr, pk: Arr, veh: Arr, model: int,
+               dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
     """One synchronous step of a swarm, all pairs, serial.
 
     Args:
         x, y, th, v: ``[n]`` state columns (float64 or float32, one type for all).
+        tid: ``[n]`` int64 the robots' ids, for the tie-break of coincident robots (E23).
         pk: ``[N_PARAMS, 1]`` packed formation; veh: ``[N_VEHICLE]`` vehicle parameters.
         model: -1 field only (``ox, oy`` = the field vectors), 0 holonomic, 1 unicycle.
         dt: seconds; ffx, ffy: a velocity added to every robot's field vector (feedforward).
@@ -127,7 +156,7 @@ def dense_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, model: int, d
     vp = vehicle_params(veh)
     for i in range(n):
         fx, fy = formation_velocity(x[i], y[i], fp)
-        ax, ay = dense_repulsion(x[i], y[i], x, y, sp)
+        ax, ay = dense_repulsion(x[i], y[i], x, y, sp, tid[i], tid, 1)
         ux = fx + ax + ffx
         uy = fy + ay + ffy
         if model < 0:
@@ -144,12 +173,21 @@ def robot_kernel(px: float, py: float, nb: Arr, pk: Arr) -> tuple[float, float]:
     """One robot's field vector (28)/(30) from its position and its neighbours ``[m, 2]``.
 
     ``pk`` is a packed formation ``[N_PARAMS]`` (float64): the robot's own controller, as
-    ``swarmband.control.robot_velocity`` computes it; neighbours beyond the sensing radius,
-    and any at the robot's own position, are ignored.
+    ``swarmband.control.robot_velocity`` computes it without ids; neighbours beyond the
+    sensing radius, and any at the robot's own position, are ignored.
     """
+    return robot_kernel_ids(px, py, nb, pk, -1, NO_IDS)
+
+
+@kernel
+def robot_kernel_ids(px: float, py: float, nb: Arr, pk: Arr, me: int,
+                     ids: Arr) -> tuple[float, float]:
+    """:func:`robot_kernel` with the robot's id ``me`` and its neighbours' ``ids`` ``[m]``
+    (int64): a neighbour at the robot's very position pushes it by the tie-break of E23
+    (``control.robot_velocity`` with ``robot_id``, ``neighbour_ids``)."""
     p2 = pk.reshape((pk.shape[0], 1))
     fx, fy = formation_velocity(px, py, formation_params(p2, 0))
-    ax, ay = dense_repulsion(px, py, nb[:, 0], nb[:, 1], sense_params(p2, 0))
+    ax, ay = dense_repulsion(px, py, nb[:, 0], nb[:, 1], sense_params(p2, 0), me, ids, 0)
     return fx + ax, fy + ay
 
 

@@ -16,10 +16,10 @@ import numpy.typing as npt
 
 from swarmband.control.controller import Flow
 from swarmband.formations import Formation
-from swarmband.kernels._dense import robot_kernel
+from swarmband.kernels._dense import robot_kernel, robot_kernel_ids
 from swarmband.kernels._pack import pack_formation
 
-__all__ = ["pack_robot", "robot_kernel", "robot_velocity_fast"]
+__all__ = ["pack_robot", "robot_kernel", "robot_kernel_ids", "robot_velocity_fast"]
 
 _EMPTY = np.zeros((0, 2), dtype=np.float64)
 
@@ -37,15 +37,22 @@ def pack_robot(
 
 
 def robot_velocity_fast(
-    position: Any, neighbours: Any, formation_params_packed: npt.NDArray[np.float64]
+    position: Any,
+    neighbours: Any,
+    formation_params_packed: npt.NDArray[np.float64],
+    robot_id: int | None = None,
+    neighbour_ids: Any = None,
 ) -> tuple[float, float]:
     """One robot's field vector ``(vx, vy)``, as ``control.robot_velocity`` computes it.
 
     Args:
         position: the robot's world position ``(x, y)``.
         neighbours: ``[m, 2]`` float64 positions heard from other members (m may be 0); those
-            beyond the packed sensing radius, and any at the robot's own position, are ignored.
+            beyond the packed sensing radius are ignored.
         formation_params_packed: from :func:`pack_robot` (float64).
+        robot_id, neighbour_ids: the robot's id and the neighbours' ``[m]`` ids: a neighbour
+            at the robot's very position pushes it by the tie-break of E23. Without them such
+            a neighbour is ignored. The inputs are not checked (this is the fast call).
 
     Returns:
         ``(vx, vy)`` before any vehicle model.
@@ -53,5 +60,11 @@ def robot_velocity_fast(
     nb = neighbours
     if not isinstance(nb, np.ndarray) or nb.dtype != np.float64 or nb.ndim != 2:
         nb = np.asarray(nb, dtype=np.float64).reshape(-1, 2) if len(nb) else _EMPTY
-    vx, vy = robot_kernel(float(position[0]), float(position[1]), nb, formation_params_packed)
+    if robot_id is None:
+        vx, vy = robot_kernel(float(position[0]), float(position[1]), nb,
+                              formation_params_packed)
+    else:
+        ids = np.ascontiguousarray(neighbour_ids, dtype=np.int64).reshape(-1)
+        vx, vy = robot_kernel_ids(float(position[0]), float(position[1]), nb,
+                                  formation_params_packed, int(robot_id), ids)
     return float(vx), float(vy)

@@ -86,6 +86,23 @@ def _packed(
     return np.ascontiguousarray(pk.reshape(N_PARAMS, 1))
 
 
+def _tie_ids(ids: ArrayLike | None, n: int) -> npt.NDArray[np.int64]:
+    """The robots' ids for the tie-break of E23, ``[n]`` int64 (default ``0 .. n - 1``).
+
+    Raises:
+        ValueError: not ``[n]`` distinct integers.
+    """
+    if ids is None:
+        return np.arange(n, dtype=np.int64)
+    a = np.asarray(ids)
+    if a.shape != (n,) or (a.size and a.dtype.kind not in "iu"):
+        raise ValueError(f"ids must be [n] = [{n}] integers, got shape {a.shape}, dtype {a.dtype}")
+    out = np.ascontiguousarray(a, dtype=np.int64)
+    if np.unique(out).size != n:
+        raise ValueError("ids must be distinct (one per robot)")
+    return out
+
+
 def _state_columns(state: ArrayLike, dtype: np.dtype[Any]) -> list[npt.NDArray[Any]]:
     s = np.asarray(state, dtype=np.float64)
     if s.ndim != 2 or s.shape[1] not in (2, 4):
@@ -115,6 +132,9 @@ class FastSwarm:
         search: ``"auto"``, ``"dense"`` or ``"cells"`` (see :func:`choose_search`).
         parallel: the cell list on Numba's thread pool; None (default): from
             ``PARALLEL_MIN`` robots on. The results do not depend on it.
+        ids: ``[n]`` distinct integer ids of the robots, for the tie-break that pushes two
+            robots at the very same point apart (E23); None (default): ``0 .. n - 1``, as
+            ``control.swarm_velocity``.
 
     With the cell list the robots are stored sorted by cell; :attr:`state` and
     :meth:`velocities` return them in the caller's order.
@@ -132,6 +152,7 @@ class FastSwarm:
         dtype: Any = np.float64,
         search: Search = "auto",
         parallel: bool | None = None,
+        ids: ArrayLike | None = None,
     ) -> None:
         self.dtype = np.dtype(dtype)
         self.perp, self.flow = perp, flow
@@ -142,6 +163,7 @@ class FastSwarm:
         self.sensing_radius = float(sensing_radius)
         self.search = choose_search(self.n, self.sensing_radius, search)
         self.ids = np.arange(self.n, dtype=np.int32)
+        self.tie = _tie_ids(ids, self.n)
         self.spare_ids = np.empty(self.n, dtype=np.int32)
         self.spare = [np.empty(self.n, dtype=self.dtype) for _ in range(4)]
         self._field: tuple[npt.NDArray[Any], npt.NDArray[Any]] = (self.spare[0], self.spare[1])
@@ -221,8 +243,8 @@ class FastSwarm:
         c = self.cols
         o = self.spare
         if self.cells is None:
-            _dense.dense_step(c[0], c[1], c[2], c[3], self.pk, self.veh, model, dt, ffx, ffy,
-                              o[0], o[1], o[2], o[3])
+            _dense.dense_step(c[0], c[1], c[2], c[3], self.tie, self.pk, self.veh, model, dt,
+                              ffx, ffy, o[0], o[1], o[2], o[3])
             if model >= 0:
                 self.cols, self.spare = o, c
             return
@@ -230,9 +252,9 @@ class FastSwarm:
         g = cl.grid
         assert g is not None
         cl.build_bands(c[0], c[1])
-        cl.kernels.cells_step(c[0], c[1], c[2], c[3], cl.key, cl.boff, cl.bx, cl.by, g.as_tuple(),
-                          self.pk, self.veh, model, dt, ffx, ffy, o[0], o[1], o[2], o[3],
-                          cl.bbox)
+        cl.kernels.cells_step(c[0], c[1], c[2], c[3], self.ids, self.tie, cl.key, cl.boff, cl.bx,
+                              cl.by, g.as_tuple(), self.pk, self.veh, model, dt, ffx, ffy, o[0],
+                              o[1], o[2], o[3], cl.bbox)
         if model < 0:
             self._field = (o[0].copy(), o[1].copy())
             return
@@ -272,8 +294,9 @@ class FastSwarm:
         zero = self.dtype.type(0.0)
         if self.cells is None:
             o = self.spare
-            _dense.dense_step(self.cols[0], self.cols[1], self.cols[2], self.cols[3], self.pk,
-                              self.veh, MODEL_FIELD, zero, ffx, ffy, o[0], o[1], o[2], o[3])
+            _dense.dense_step(self.cols[0], self.cols[1], self.cols[2], self.cols[3], self.tie,
+                              self.pk, self.veh, MODEL_FIELD, zero, ffx, ffy, o[0], o[1], o[2],
+                              o[3])
             return np.stack([o[0], o[1]], axis=-1).astype(np.float64)
         self._run_kernel(MODEL_FIELD, zero, ffx, ffy)
         out = np.empty((self.n, 2), dtype=np.float64)
@@ -333,14 +356,17 @@ class EngineWorkspace:
         self.key: tuple[Any, ...] | None = None
 
     def swarm_for(self, state: FloatArray, formation: Formation, key: tuple[Any, ...],
-                  **kw: Any) -> FastSwarm:
-        """A :class:`FastSwarm` holding ``state``: the kept one when ``key`` matches."""
+                  ids: npt.NDArray[np.int64], **kw: Any) -> FastSwarm:
+        """A :class:`FastSwarm` holding ``state`` of the robots ``ids`` (distinct, from the
+        engine's active set): the kept one when ``key`` matches."""
         fs = self.swarm
         if fs is not None and self.key == key:
             fs.set_state(state)
+            fs.tie = ids
             fs.pk = _packed(formation, fs.dtype, fs.sensing_radius, kw["perp"], kw["flow"])
             return fs
         fs = FastSwarm(state, formation, **kw)
+        fs.tie = ids
         self.swarm, self.key = fs, key
         return fs
 
@@ -415,21 +441,23 @@ def engine_step(
               "dtype": dtype, "search": search}
         ws = workspace if workspace is not None else EngineWorkspace()
         key = (idx.size, np.dtype(dtype).name, search, float(sensing_radius), veh)
+        tie = np.asarray(idx, dtype=np.int64)  # robot i is the engine's robot idx[i] (E23)
         if fixes is None and obs is None:
-            fs = ws.swarm_for(sub, f, key, **kw)
+            fs = ws.swarm_for(sub, f, key, tie, **kw)
             fs.step(dt, center_velocity=center_velocity)
             new[idx] = fs.state
         else:
             own = sub[:, :2] if fixes is None else np.asarray(fixes, dtype=np.float64)[idx]
             own4 = np.zeros((idx.size, 4))
             own4[:, :2] = own
-            fs = ws.swarm_for(own4, f, key, **kw)
+            fs = ws.swarm_for(own4, f, key, tie, **kw)
             u = fs.velocities()
             if obs is not None:
                 d = own[:, None, :] - obs[None, :, :]
                 seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
                 pk = fs.pk[:, 0].astype(np.float64)
-                u = u + pairwise_avoidance(own, obs, seen, pk[A_AVOID], pk[DR_AVOID], pk[KAPPA])
+                u = u + pairwise_avoidance(own, obs, seen, pk[A_AVOID], pk[DR_AVOID], pk[KAPPA],
+                                           p_ids=tie)
             if center_velocity is not None:
                 u = u + np.asarray(center_velocity, dtype=np.float64) / float(fs.veh[V_GAIN])
             new[idx] = integrate(sub, u, dt, veh, dtype=dtype)
