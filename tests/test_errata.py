@@ -706,3 +706,27 @@ def test_e22_table_iv_ellipse_row_is_a_circle() -> None:
     ang = np.linspace(0, 2 * np.pi, 9)
     np.testing.assert_allclose(f.r(7.0 * np.stack([np.cos(ang), np.sin(ang)], -1)), 7.0)
     assert f.dR_avoid <= f.dR_avoid_max(preset.n_robots)  # 5 m <= 2 pi 7 / 4 = 11 m
+
+
+# --- E23: two members at the very same point ----------------------------------------------------
+
+
+def test_e23_coincident_members_printed_get_no_push_swarmband_separates() -> None:
+    f = _ellipse()
+    fp = f.field_params()
+    p = np.array([[10.0, 3.0], [10.0, 3.0]])
+    # Printed (26): S_avoid (p - q) is the zero vector at a zero offset, so the two get the
+    # same field at their common point and, stepped together, stay at one point for ever.
+    printed = s_avoid(0.0, fp.alpha_avoid, fp.dR_avoid, fp.kappa) * (p[0] - p[1])
+    assert np.array_equal(printed, [0.0, 0.0])
+    formation_only = formation_field(p, f.center, f.heading, fp)
+    assert np.array_equal(formation_only[0], formation_only[1])
+    # swarmband: opposite pushes of full strength S_avoid(0), fixed by the pair of ids
+    rep = swarm_velocity(p, f) - formation_only
+    s0 = float(s_avoid(0.0, fp.alpha_avoid, fp.dR_avoid, fp.kappa))
+    np.testing.assert_allclose(np.hypot(*rep.T), [s0, s0], rtol=1e-12)
+    np.testing.assert_allclose(rep[0], -rep[1], atol=1e-15)
+    moved = p + 0.05 * swarm_velocity(p, f)
+    assert np.hypot(*(moved[0] - moved[1])) > 0.05 * s0
+    # without ids (one robot's call with no robot_id) a coincident neighbour adds nothing
+    np.testing.assert_array_equal(robot_velocity(p[0], p[1:], f), formation_only[0])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,75 @@ from swarmband.sim import (
     track,
     waypoints,
 )
+
+
+class StartOverlapWarning(UserWarning):
+    """Robots start closer to each other than the sum of their vehicle radii (they overlap).
+
+    Attributes:
+        key: the scenario key that placed them: ``"init.positions"`` where positions were
+            given, else ``"init.spread"``.
+        count: how many robots start overlapping another.
+        closest: the smallest distance between two starting positions, metres.
+    """
+
+    def __init__(
+        self, message: str, key: str = "init.spread", count: int = 0, closest: float = 0.0
+    ) -> None:
+        super().__init__(message)
+        self.key = key
+        self.count = count
+        self.closest = closest
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return type(self), (str(self), self.key, self.count, self.closest)
+
+
+def start_overlaps(
+    positions: np.ndarray[Any, np.dtype[np.float64]], min_distance: float
+) -> tuple[int, float]:
+    """``(count, closest)``: how many of the ``[n, 2]`` positions lie closer than
+    ``min_distance`` to another, and the smallest distance between two of them (inf for fewer
+    than two).
+
+    O(n log n) for any n, coincident points included: duplicates are counted by a sort, and
+    a k-d tree of the distinct points gives each one's nearest other point.
+    """
+    n = positions.shape[0]
+    if n < 2:
+        return 0, float("inf")
+    uniq, inverse, counts = np.unique(
+        positions, axis=0, return_inverse=True, return_counts=True
+    )
+    dup = counts[inverse.reshape(-1)] > 1  # [n] robots sharing their point with another
+    closest = 0.0 if dup.any() else float("inf")
+    near = np.zeros(uniq.shape[0], dtype=bool)
+    if uniq.shape[0] > 1:
+        dist, _ = cKDTree(uniq).query(uniq, k=2)
+        near = dist[:, 1] < min_distance
+        closest = min(closest, float(dist[:, 1].min()))
+    overlapping = dup | near[inverse.reshape(-1)]
+    return int(overlapping.sum()), closest
+
+
+def _warn_overlaps(sc: Scenario, init: np.ndarray[Any, np.dtype[np.float64]]) -> None:
+    """A :class:`StartOverlapWarning` where two robots start closer than 2 vehicle_radius."""
+    vr = float(sc.swarm.vehicle_radius)
+    count, closest = start_overlaps(init, 2.0 * vr)
+    if count == 0:
+        return
+    key = "init.positions" if sc.init.positions is not None else "init.spread"
+    warnings.warn(
+        StartOverlapWarning(
+            f"{count} robots start closer than 2 vehicle_radius = {2.0 * vr:g} m to another "
+            f"(closest {closest:.3g} m apart); the repulsion separates them (coincident ones "
+            "by its tie-break, E23)",
+            key=key,
+            count=count,
+            closest=closest,
+        ),
+        stacklevel=3,
+    )
 
 
 def _fleet(sc: Scenario, source: str) -> Fleet:
@@ -147,6 +217,10 @@ def build(
     centre's position at the time each robot joins (its own seed stream, so the same seed
     gives the same start whatever else changes).
 
+    Warns:
+        StartOverlapWarning: two robots start closer than the sum of their vehicle radii
+            (``init.spread = 0``, or duplicate ``init.positions``).
+
     Raises:
         ScenarioError: a file the scenario names cannot be used, or the parts do not fit.
     """
@@ -183,6 +257,7 @@ def build(
         init = _spread_out(
             rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius, keep_off, clearance
         )
+    _warn_overlaps(sc, init)
     init_heading = rng_init.uniform(-np.pi, np.pi, n)
     f = sc.formation
     plan = FormationPlan(
