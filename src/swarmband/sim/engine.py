@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from swarmband.control import sense
+from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
 from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.formations import Formation
@@ -26,6 +26,7 @@ from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, stack_params
 from swarmband.sim.recorder import Recorder
+from swarmband.sim.resources import check_memory
 from swarmband.sim.trajectory import Trajectory
 
 Array = npt.NDArray[np.float64]
@@ -99,6 +100,20 @@ class RunSpec:
                 "(0: keep only the final step)"
             )
 
+    @property
+    def steps(self) -> int:
+        """The number of steps of the run (duration / dt, rounded)."""
+        return round(self.duration / self.dt)
+
+    @property
+    def recorded_steps(self) -> int:
+        """How many steps the trajectory keeps: every ``record_every``-th from t = 0 and
+        always the final one (only the final one for ``record_every = 0``)."""
+        steps, every = self.steps, self.record_every
+        if not every:
+            return 1
+        return steps // every + 1 + (1 if steps % every else 0)
+
 
 @dataclass
 class Targets:
@@ -161,7 +176,7 @@ def _kdtree_pairs(
 ) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
     idx = np.nonzero(active)[0]
     if idx.size < 2 or not math.isfinite(radius):
-        m = sense(pos, radius, active)
+        m = sense_mask(pos, radius, active)
         i, j = np.nonzero(m)
         return pos, i, j
     pairs = cKDTree(pos[idx]).query_pairs(radius, output_type="ndarray")
@@ -299,7 +314,7 @@ class Engine:
             seen = self.net.alive(t)
             q = np.where(active[:, None], fixes, self.net.last_pos)
             if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
-                return q, sense(q, sw.sensing_radius, seen) & active[:, None]
+                return q, sense_mask(q, sw.sensing_radius, seen) & active[:, None]
             pos, i, j = _kdtree_pairs(q, seen, sw.sensing_radius)
             keep = active[i]
             return pos, i[keep], j[keep]
@@ -335,10 +350,22 @@ class Engine:
         failures = bool(np.isfinite(spec.swarm.membership.fail_time).any())
         return spec.kernel == "auto" and ok and spec.swarm.n >= KERNEL_MIN and not failures
 
-    def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
-        """Simulate the whole run (or until Ctrl-C) and return what was recorded."""
+    def run(
+        self,
+        progress: Callable[[int, int], None] | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> Trajectory:
+        """Simulate the whole run and return what was recorded.
+
+        Args:
+            progress: called after each step with (steps done, steps in all).
+            stop: asked before each move; when it answers True the run ends there, as after
+                Ctrl-C (``KeyboardInterrupt``): the trajectory holds the steps recorded so
+                far and the step reached, and ``meta["interrupted"]`` is True.
+        """
         spec = self.spec
         sw = spec.swarm
+        check_memory(spec)  # before the recorder asks for it: a clear error, not the OOM killer
         compiled = self.compiled()
         # Resident: the compiled swarm keeps the state between steps (no copies in and out)
         # when nothing per robot changes: all robots active throughout, exact positions, no
@@ -356,12 +383,11 @@ class Engine:
         packed: tuple[int, float] | None = None
         everyone = np.ones(sw.n, dtype=bool)
         known_all = np.full(sw.n, sw.n, dtype=np.int64)
-        steps = round(spec.duration / spec.dt)
-        # record_every = 0: no trajectory, only the final step (for the metrics).
+        steps = spec.steps
+        # Every record_every-th step and always the final one (record_every = 0: only that);
+        # an interruption records the step it stopped at as well (one slot more).
         rec = Recorder(
-            steps // spec.record_every + 1 if spec.record_every else 1,
-            sw.n,
-            spec.convoy.n_vehicles if spec.convoy is not None else 0,
+            spec.recorded_steps + 1, sw.n, spec.convoy.n_vehicles if spec.convoy is not None else 0
         )
         veh_all = veh_hdg = None
         if spec.convoy is not None:
@@ -372,6 +398,9 @@ class Engine:
         last_shape: tuple[float, float, float] | None = None
         interrupted = False
         k = 0
+        recorded_k = -1  # the last step recorded
+        k_state = 0  # the step self.state (or the resident swarm's) has reached
+        snap: tuple[Any, ...] | None = None  # what the last step steered to, for the record
         try:
             for k in range(steps + 1):
                 t = k * spec.dt
@@ -401,12 +430,16 @@ class Engine:
                         f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
                     )
                 last_shape = shape
-                if (k % spec.record_every == 0) if spec.record_every else (k == steps):
+                snap = (active, f, tg.record_center, tg.record_heading, vehicles)
+                if k == steps or (spec.record_every and k % spec.record_every == 0):
                     if fast_swarm is not None:
                         self.state = fast_swarm.state
                     rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
+                    recorded_k = k
                 if k == steps:
                     break
+                if stop is not None and stop():
+                    raise KeyboardInterrupt
                 if resident:  # (resident implies fast: one formation, no leader-follower)
                     here = f.replace(center=tg.record_center, heading=tg.record_heading)
                     if fast_swarm is None:
@@ -443,12 +476,18 @@ class Engine:
                         u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
                     new = sw.fleet.step(self.state, u, spec.dt)
                     self.state = np.where(active[:, None], new, self.state)
+                k_state = k + 1
                 if progress is not None:
                     progress(k + 1, steps)
         except KeyboardInterrupt:
             interrupted = True
+            if fast_swarm is not None:
+                self.state = fast_swarm.state
+            if snap is not None and k_state > recorded_k:
+                # Keep the state reached too (with the formation of the step that led to it).
+                rec.add(k_state * spec.dt, self.state, *snap)
             self.log.append(
-                f"interrupted at t = {k * spec.dt:.2f} s; kept {rec.count} recorded steps"
+                f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded steps"
             )
         if fast_swarm is not None:
             self.state = fast_swarm.state
