@@ -8,6 +8,8 @@
 - ``metrics.json``: the metrics (top-level keys, DESIGN.md's stable names), the package
   version, seed, status ("complete" or "interrupted") and the run's log.
 - ``figures/``: PNG figures and a GIF.
+
+How a folder is written so that it is never half-written: :mod:`swarmband.io.staging`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ TRAJECTORY_FILE = "trajectory.parquet"
 FORMATION_FILE = "formation.parquet"
 METRICS_FILE = "metrics.json"
 FIGURES = "figures"
+INCOMPLETE_FILE = "INCOMPLETE"  # present while a folder is being written
 
 _META_KEYS = ("utm_epsg", "utm_zone", "origin_easting", "origin_northing", "scenario", "source")
 
@@ -88,65 +91,125 @@ def write_formation(path: Path, traj: Trajectory) -> None:
     _atomic_write(path, lambda p: pq.write_table(pa.table(cols), p))
 
 
-def write_run(
-    folder: str | Path, traj: Trajectory, scenario_toml: str, metrics: dict[str, Any], version: str
-) -> Path:
-    """Write a run folder (figures are drawn separately into ``folder/figures``).
-
-    The data files are written first, each atomically, so an interrupted run still leaves a
-    readable folder.
-    """
+def write_data(folder: str | Path, traj: Trajectory, scenario_toml: str) -> Path:
+    """Write a run folder's data: scenario.toml, trajectory.parquet, formation.parquet (and
+    create ``figures/``). Each file is written whole under a temporary name, then renamed."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     (out / FIGURES).mkdir(exist_ok=True)
     _atomic_write(out / SCENARIO_FILE, lambda p: p.write_text(scenario_toml, encoding="utf-8"))
     write_trajectory(out / TRAJECTORY_FILE, traj)
     write_formation(out / FORMATION_FILE, traj)
+    return out
+
+
+def write_metrics(
+    folder: str | Path,
+    traj: Trajectory,
+    metrics: dict[str, Any],
+    version: str,
+    *,
+    interrupted: bool | None = None,
+    log: list[str] | None = None,
+) -> Path:
+    """Write metrics.json: the metrics, status, version, seed and the run's log.
+
+    Args:
+        interrupted: the status to write; None takes the trajectory's (``meta["interrupted"]``).
+        log: the log lines; None takes the trajectory's.
+    """
+    if interrupted is None:
+        interrupted = bool(traj.meta.get("interrupted"))
     doc = {
         **metrics,
-        "status": "interrupted" if traj.meta.get("interrupted") else "complete",
+        "status": "interrupted" if interrupted else "complete",
         "version": version,
         "seed": traj.meta.get("seed"),
         "scenario": traj.meta.get("scenario"),
         "duration_simulated": float(traj.t[-1]) if traj.n_steps else 0.0,
-        "log": list(traj.meta.get("log", [])),
+        "log": list(traj.meta.get("log", []) if log is None else log),
     }
     text = json.dumps(_json_safe(doc), indent=2)
-    _atomic_write(out / METRICS_FILE, lambda p: p.write_text(text + "\n", encoding="utf-8"))
-    return out
+    path = Path(folder) / METRICS_FILE
+    _atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+    return path
+
+
+def write_run(
+    folder: str | Path, traj: Trajectory, scenario_toml: str, metrics: dict[str, Any], version: str
+) -> Path:
+    """Write a run folder's data and metrics.json, in place (figures are drawn separately into
+    ``folder/figures``). The command line writes through :mod:`swarmband.io.staging`
+    instead, so that no half-written folder is ever at ``folder``."""
+    write_data(folder, traj, scenario_toml)
+    write_metrics(folder, traj, metrics, version)
+    return Path(folder)
 
 
 def read_metrics(folder: str | Path) -> dict[str, Any]:
+    """metrics.json of a run folder.
+
+    Raises:
+        RunFolderError: it is missing, unreadable, not JSON or not a JSON object.
+    """
     p = Path(folder) / METRICS_FILE
     try:
-        return dict(json.loads(p.read_text(encoding="utf-8")))
+        doc = json.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RunFolderError(f"{folder}: not a run folder (no {METRICS_FILE})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise RunFolderError(f"{p}: cannot read it ({type(e).__name__})") from None
     except json.JSONDecodeError as e:
-        raise RunFolderError(f"{p}: malformed JSON ({e.msg})") from None
+        raise RunFolderError(f"{p}: malformed JSON ({e.msg}, line {e.lineno})") from None
+    if not isinstance(doc, dict):
+        raise RunFolderError(f"{p}: malformed: must hold a JSON object")
+    return doc
+
+
+def _read_table(path: Path, columns: tuple[str, ...]) -> pa.Table:
+    """A Parquet table with the given columns, or a RunFolderError naming the file."""
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as e:
+        raise RunFolderError(f"{path}: unreadable Parquet ({_one_line(str(e))})") from None
+    missing = [c for c in columns if c not in table.column_names]
+    if missing:
+        raise RunFolderError(f"{path}: malformed: no column {missing[0]!r}")
+    return table
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 def read_run(folder: str | Path) -> Trajectory:
     """Read a run folder back into a Trajectory (meta holds the Parquet metadata and the log).
 
     Raises:
-        RunFolderError: a file is missing or unreadable.
+        RunFolderError: the folder is incomplete, a file is missing, unreadable or malformed;
+            the message names the file.
     """
     d = Path(folder)
     if not d.is_dir():
         raise RunFolderError(f"{d}: no such run folder")
+    if (d / INCOMPLETE_FILE).exists():
+        raise RunFolderError(
+            f"{d}: incomplete run folder (its run stopped before the folder was written whole)"
+        )
     missing = [f for f in (TRAJECTORY_FILE, FORMATION_FILE) if not (d / f).is_file()]
     if missing:
         raise RunFolderError(f"{d}: not a run folder (no {missing[0]})")
-    try:
-        tt = pq.read_table(d / TRAJECTORY_FILE)
-        ft = pq.read_table(d / FORMATION_FILE)
-    except (pa.ArrowInvalid, OSError) as e:
-        raise RunFolderError(f"{d}: unreadable Parquet ({e})") from None
+    tt = _read_table(d / TRAJECTORY_FILE, ("t", "robot", "x", "y", "heading", "speed", "active"))
+    ft = _read_table(d / FORMATION_FILE, ("t", *FORMATION_COLUMNS))
     t = ft.column("t").to_numpy()
     T = t.shape[0]
     robot = tt.column("robot").to_numpy()
     n = int(robot.max()) + 1 if robot.size else 0
+    if tt.num_rows != T * n or (robot.size and int(robot.min()) < 0):
+        raise RunFolderError(
+            f"{d / TRAJECTORY_FILE}: malformed: {tt.num_rows} rows, must be one per recorded "
+            f"step ({T} in {FORMATION_FILE}) and robot ({n})"
+        )
 
     def grid(name: str) -> np.ndarray[Any, Any]:
         g: np.ndarray[Any, Any] = tt.column(name).to_numpy(zero_copy_only=False).reshape(T, n)
@@ -154,20 +217,27 @@ def read_run(folder: str | Path) -> Trajectory:
 
     raw_meta = {k.decode(): v.decode() for k, v in (tt.schema.metadata or {}).items()}
     meta: dict[str, Any] = {k.removeprefix("swarmband."): v for k, v in raw_meta.items()}
-    vr = np.asarray(json.loads(meta.pop("vehicle_radius", "[]")) or [0.3] * n, dtype=np.float64)
+    try:
+        vr = np.asarray(
+            json.loads(meta.pop("vehicle_radius", "[]")) or [0.3] * n, dtype=np.float64
+        ).reshape(-1)
+    except (ValueError, TypeError):
+        raise RunFolderError(
+            f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.vehicle_radius"
+        ) from None
     form = {k: ft.column(k).to_numpy().astype(np.float64) for k in FORMATION_COLUMNS}
     k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
     obs = np.zeros((T, k_obs, 2))
     for j in range(k_obs):
         obs[:, j, 0] = ft.column(f"obs{j}_x").to_numpy()
         obs[:, j, 1] = ft.column(f"obs{j}_y").to_numpy()
-    try:
-        m = read_metrics(d)
-        meta.update(
-            log=m.get("log", []), interrupted=m.get("status") == "interrupted", seed=m.get("seed")
-        )
-    except RunFolderError:
-        pass
+    m = read_metrics(d)
+    log = m.get("log", [])
+    meta.update(
+        log=log if isinstance(log, list) else [],
+        interrupted=m.get("status") == "interrupted",
+        seed=m.get("seed"),
+    )
     return Trajectory(
         t=t,
         pos=np.stack([grid("x"), grid("y")], axis=-1),
