@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -21,7 +20,7 @@ from typer.testing import CliRunner
 import swarmband
 import swarmband.metrics as M
 import swarmband.scenarios as S
-from swarmband.cli.app import app
+from swarmband.cli import app
 from swarmband.io import read_run
 
 runner = CliRunner()
@@ -288,7 +287,7 @@ ARG_CASES = {
     ),
     "set-out-of-range": (
         ["paper-ellipse", "--set", "formation.R_star=-1"],
-        ["paper-ellipse", "formation.R_star", "> 0"],
+        ["--set", "paper-ellipse", "formation.R_star", "> 0"],
     ),
     "set-nan": (
         ["paper-ellipse", "--set", "formation.gamma=nan"],
@@ -351,15 +350,6 @@ def test_warnings_are_one_line_each(tmp_path: Path) -> None:
 # -- Ctrl-C ----------------------------------------------------------------------------------
 
 
-def _cpu_seconds(pid: int) -> float | None:
-    """CPU time (user + system) a process has used, from /proc; None where unavailable."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX only")
 def test_ctrl_c_keeps_a_readable_interrupted_run_folder(tmp_path: Path) -> None:
     out = tmp_path / "convoy"
@@ -371,20 +361,15 @@ def test_ctrl_c_keeps_a_readable_interrupted_run_folder(tmp_path: Path) -> None:
         text=True,
     )  # fmt: skip
     try:
-        # Wait until it has simulated a little: start-up takes ~0.9 s of CPU, the full run ~5.
-        # CPU time, not wall time, so a loaded machine does not send the signal too early.
-        deadline = time.monotonic() + 60.0
-        while time.monotonic() < deadline and proc.poll() is None:
-            cpu = _cpu_seconds(proc.pid)
-            if cpu is None:
-                time.sleep(3.0)
-                break
-            if cpu >= 2.5:
-                break
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before it could be interrupted"
+        # Wait for a condition, not for seconds: the run folder is being staged beside its
+        # place once the simulation starts (start-up, however slow, is over by then).
+        deadline = time.monotonic() + 240.0
+        while not list(tmp_path.glob("convoy.incomplete-*")):
+            assert proc.poll() is None, "the run ended before it could be interrupted"
+            assert time.monotonic() < deadline, "the simulation never started"
+            time.sleep(0.01)
         proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=60)
+        _, stderr = proc.communicate(timeout=240)
     finally:
         if proc.poll() is None:
             proc.kill()

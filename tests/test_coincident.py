@@ -9,7 +9,6 @@ directions; the compiled kernels do the same.
 
 from __future__ import annotations
 
-import importlib
 import warnings
 
 import numpy as np
@@ -26,11 +25,7 @@ from swarmband.fields import (
     sparse_avoidance,
     tie_direction,
 )
-
-# (S.build first: importing swarmband.scenarios.build before it binds would shadow the
-# lazily bound function S.build with its module)
-StartOverlapWarning = S.StartOverlapWarning
-start_overlaps = importlib.import_module("swarmband.scenarios.build").start_overlaps
+from swarmband.scenarios.builder import StartOverlapWarning, start_overlaps
 
 F = sb.get_preset("paper-circle").formation
 FP = F.field_params()

@@ -24,7 +24,7 @@ from typer.testing import CliRunner
 
 import swarmband.metrics as M
 import swarmband.scenarios as S
-from swarmband.cli.app import app
+from swarmband.cli import app
 from swarmband.io import read_run
 from swarmband.sim import CenterPath, gpx_path
 

@@ -138,8 +138,13 @@ def test_vectors_finite_for_any_finite_input(f, p, q, perp, flow):
         line_field(P, f.center, f.heading, fp),
         combined_field(P, f.center, f.heading, fp, Q, perp=perp, flow=flow),
         combined_field(P, f.center, f.heading, fp, Q, line=True),
-        swarm_velocity(np.concatenate([P, Q]), f, perp=bool(perp)),
     ]
+    PQ = np.concatenate([P, Q])
+    if np.all(np.abs(PQ) <= 1e9):  # the library's own range for a position
+        outs.append(swarm_velocity(PQ, f, perp=bool(perp)))
+    else:
+        with pytest.raises(ValueError, match=r"at most 1e\+09 m"):
+            swarm_velocity(PQ, f, perp=bool(perp))
     for v in outs:
         assert v.shape[1] == 2 and np.all(np.isfinite(v))
 

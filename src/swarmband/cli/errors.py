@@ -9,7 +9,7 @@ Exit codes (DESIGN.md section 2):
 - 1: an internal error (a bug). One line on stderr naming the exception; the traceback too
   when the environment variable ``SWARMBAND_DEBUG`` is set to a non-empty value other than
   ``0``.
-- 130: interrupted (Ctrl-C).
+- 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM (see :mod:`swarmband.cli.signals`).
 
 What counts as bad input: :class:`InputError`, pydantic's ``ValidationError``, ``KeyError``
 (an unknown name, as from ``get_preset``), ``ValueError`` (what the library's validation
@@ -33,6 +33,7 @@ from typing import Any
 import typer
 from pydantic import ValidationError
 
+from swarmband.cli import signals
 from swarmband.scenarios import ScenarioError
 
 PROG = "swarmband"
@@ -199,6 +200,17 @@ def report(exc: BaseException) -> int:
     return EXIT_INTERNAL
 
 
+def _interrupted_code(rv: Any) -> Any:
+    """Typer turns Ctrl-C inside a command into a silent exit code 130 (for SIGTERM too):
+    report an interruption in one line, once, with the signal's own exit code."""
+    if rv != EXIT_INTERRUPTED and signals.received() is None:
+        return rv
+    if not signals.reported():
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        signals.mark_reported()
+    return signals.exit_code() if signals.received() is not None else EXIT_INTERRUPTED
+
+
 def run_guarded(call: Callable[[], Any]) -> int:
     """Run the command line (Click in non-standalone mode) and turn its outcome into an exit code.
 
@@ -206,13 +218,13 @@ def run_guarded(call: Callable[[], Any]) -> int:
         call: runs the parsing and the command; returns what Click's ``main`` returns with
             ``standalone_mode=False`` (an exit code after ``--help`` or ``ctx.exit``).
     """
+    signals.clear_reported()
     try:
-        rv = call()
+        rv = _interrupted_code(call())
     except _EXITS as exc:
-        return int(getattr(exc, "exit_code", EXIT_OK))
+        return int(_interrupted_code(int(getattr(exc, "exit_code", EXIT_OK))))
     except _INTERRUPTS:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return int(_interrupted_code(EXIT_INTERRUPTED))
     except _CLI_ERRORS as exc:
         if type(exc).__name__ == "NoArgsIsHelpError":
             # Typer has already printed the help while building this error; Click has not.

@@ -11,7 +11,6 @@ import typer
 from swarmband import scenarios
 from swarmband.cli.errors import InputError
 from swarmband.formations import PRESETS, Formation
-from swarmband.plot import field_figure
 
 HELP = (
     "Draw the vector field of a formation with its weighting functions S_in, S_out, N_perp "
@@ -68,6 +67,8 @@ def field_command(
     ],
 ) -> None:
     """Draw a formation's field (the help text is :data:`HELP`)."""
+    from swarmband.plot import field_figure  # Matplotlib only for the commands that draw
+
     formation, label = resolve(name_or_file)
     fig = field_figure(formation, name=label)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,7 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from swarmband.cli.errors import PROG, InputError
 from swarmband.cli.resolve import known_names, resolve_after, resolve_formation
@@ -80,7 +81,7 @@ def _fmt(value: Any) -> str:
 
 
 def _table(title: str, record: dict[str, Any]) -> Table:
-    table = Table(title=title, caption=CAPTION, title_justify="left", caption_justify="left")
+    table = Table(title=Text(title), caption=CAPTION, title_justify="left", caption_justify="left")
     table.add_column("parameter", no_wrap=True)
     table.add_column("value", justify="right", no_wrap=True)
     table.add_column("unit / meaning")
@@ -146,7 +147,7 @@ def params_command(
     if as_json:
         sys.stdout.write(json.dumps(out, indent=2, allow_nan=False) + "\n")
         return
-    console = Console(highlight=False)
+    console = Console(highlight=False, markup=False)  # names are never read as markup
     console.print(_table(f"{label}: {n} robots", out))
     if after is not None:
         console.print(_table(f"{label}, after the stage change: {after[1]} robots", out["after"]))

@@ -8,9 +8,8 @@ from typing import Annotated
 import typer
 
 from swarmband import scenarios
+from swarmband.cli.errors import user_input
 from swarmband.formations import Formation
-from swarmband.io import FIGURES, SCENARIO_FILE, read_run
-from swarmband.plot import draw_all
 
 HELP = (
     "Redraw the figures of a run folder (written by 'swarmband run') into DIR/figures: "
@@ -19,19 +18,22 @@ HELP = (
 )
 
 
-def run_formation(folder: Path) -> Formation | None:
-    """The (first) formation of the run's ``scenario.toml``; None when it cannot be read.
+def run_formation(folder: Path) -> Formation:
+    """The (first) formation of the run's ``scenario.toml``.
 
     The trajectory records the formation's numbers but not its shape, kappa or epsilon,
     which the field figure needs.
+
+    Raises:
+        ScenarioError: scenario.toml is missing or malformed (one line naming it).
     """
+    from swarmband.io import SCENARIO_FILE
+
     path = folder / SCENARIO_FILE
     if not path.is_file():
-        return None
-    try:
+        raise scenarios.ScenarioError(str(path), "", "missing: not a complete run folder")
+    with user_input(str(path)):
         return scenarios.load(str(path)).scenario.formation.formation()
-    except (ValueError, OSError):  # ScenarioError and pydantic's errors are ValueErrors
-        return None
 
 
 def plot_command(
@@ -44,8 +46,12 @@ def plot_command(
     ] = True,
 ) -> None:
     """Redraw a run folder's figures (the help text is :data:`HELP`)."""
+    from swarmband.io import FIGURES, read_run
+    from swarmband.plot import draw_all  # Matplotlib only for the commands that draw
+
     traj = read_run(folder)  # RunFolderError (a ValueError) -> one line, exit 2
-    paths = draw_all(traj, folder / FIGURES, formation=run_formation(folder), animation=gif)
+    formation = run_formation(folder)  # a malformed scenario.toml is reported, not skipped
+    paths = draw_all(traj, folder / FIGURES, formation=formation, animation=gif)
     for p in paths:
         typer.echo(str(p))
 

@@ -10,13 +10,16 @@ they give exactly the printed field multiplied by the inward gradient of (2).
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import expit
 
 from swarmband.fields._types import ArrayLike, FloatArray
 
 
 def sigmoid(z: ArrayLike) -> FloatArray:
     """The logistic function ``1 / (1 + exp(-z))``, without overflow for any finite z."""
+    # Imported here: scipy.special costs 0.4 s, which the light commands (swarmband list,
+    # params) need not pay; after the first call this is a dictionary look-up.
+    from scipy.special import expit
+
     return np.asarray(expit(np.asarray(z, dtype=np.float64)), dtype=np.float64)
 
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-from scipy.special import ellipe
-
 
 def ellipse_perimeter(a: float, b: float) -> float:
     """The perimeter approximation ``pi sqrt(2 (a^2 + b^2) - (a - b)^2 / 2)``, the intent of (29).
@@ -18,11 +16,14 @@ def ellipse_perimeter(a: float, b: float) -> float:
     Args:
         a, b: semi-axes in metres.
     """
-    return math.pi * math.sqrt(2.0 * (a * a + b * b) - (a - b) ** 2 / 2.0)
+    d = a - b  # d * d, not d ** 2: a float power raises OverflowError where a product is inf
+    return math.pi * math.sqrt(2.0 * (a * a + b * b) - d * d / 2.0)
 
 
 def ellipse_perimeter_exact(a: float, b: float) -> float:
     """The exact perimeter ``4 a E(1 - b^2 / a^2)`` (complete elliptic integral, a >= b)."""
+    from scipy.special import ellipe  # SciPy's special functions cost 0.4 s to import
+
     a, b = max(a, b), min(a, b)
     return float(4.0 * a * ellipe(1.0 - (b / a) ** 2))
 

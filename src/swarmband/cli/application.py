@@ -108,5 +108,6 @@ app = create_app()
 
 
 def main() -> None:
-    """Entry point of the ``swarmband`` console script and of ``python -m swarmband``."""
+    """Run the application (the console script's entry point, with signal handling, is
+    :func:`swarmband.cli.main`)."""
     app(prog_name=errors.PROG)
