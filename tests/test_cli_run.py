@@ -197,6 +197,8 @@ def test_run_with_figures_writes_png_and_gif(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.stderr
     figs = list((out / "figures").iterdir())
     assert any(p.suffix == ".png" and p.stat().st_size > 0 for p in figs), figs
+    printed = [ln.split("figure: ", 1)[1] for ln in res.stdout.splitlines() if "figure: " in ln]
+    assert printed and all(Path(p).is_file() for p in printed), printed  # paths that exist
     assert any(p.suffix == ".gif" and p.stat().st_size > 0 for p in figs), figs
 
 

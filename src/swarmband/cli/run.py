@@ -104,6 +104,7 @@ def _write(
         try:
             with signals.raising():  # figures can be redrawn: a signal stops them at once
                 drawn = draw_all(traj, stage.path / FIGURES, formation=formation)
+            drawn = [out / FIGURES / p.name for p in drawn]  # where they are once in place
         except KeyboardInterrupt:  # drop the partial ones
             shutil.rmtree(stage.path / FIGURES, ignore_errors=True)
             (stage.path / FIGURES).mkdir()
@@ -236,11 +237,11 @@ def _summary(
     for k, v in metrics.items():
         table.add_row(k, "n/a" if v != v else (f"{v:.4g}" if isinstance(v, float) else str(v)))
     con.print(table)
-    for line in log:
-        con.print(f"  log: {line}")
-    con.print(f"run folder: {out}")
+    for line in log:  # soft wrap: a path or a log line is never broken across lines
+        con.print(f"  log: {line}", soft_wrap=True)
+    con.print(f"run folder: {out}", soft_wrap=True)
     for p in drawn:
-        con.print(f"  figure: {p}")
+        con.print(f"  figure: {p}", soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:
