@@ -152,6 +152,8 @@ def run(
     from swarmband.scenarios import ScenarioError, StartOverlapWarning, build, load, resolved_toml
     from swarmband.sim.resources import check_disk, check_memory
 
+    if not out.strip():  # Path("") would be the current folder
+        raise InputError("must not be empty: name the run folder to write", source="--out")
     out_path = Path(out)
     check_out(out_path, force=force)  # before any work: no simulation for a folder refused
     loaded = load(scenario, list(overrides or []))
