@@ -1,4 +1,4 @@
-"""Regenerate docs/reproduction.md: every paper experiment, the paper's claim, what swarmband measures.
+"""Regenerate docs/reproduction.md: each paper experiment, its claim, what swarmband measures.
 
 Run from the repository root:  .venv/bin/python scripts/reproduction.py  [--seeds 5]
 Each built-in scenario is simulated for several seeds; the table gives the mean (and range)
@@ -18,7 +18,8 @@ import numpy as np
 import swarmband
 import swarmband.scenarios as S
 from swarmband.metrics import all_metrics, final_arc_spacing, member_distances
-from swarmband.sim import Trajectory, simulate
+from swarmband.sim import Trajectory
+from swarmband.workflow import simulate
 
 Measure = Callable[[Trajectory], dict[str, float]]
 
@@ -114,8 +115,7 @@ def main() -> None:
         t0 = time.time()
         results: dict[str, list[float]] = {}
         for seed in range(args.seeds):
-            L = S.load(name)
-            tr = simulate(S.build(L.scenario, L.source, L.base_dir, seed=seed))
+            tr = simulate(name, seed=seed).trajectory
             std = _std(tr)
             vals = {k: std[k] for k in keys}
             if extra is not _std:
@@ -125,7 +125,10 @@ def main() -> None:
         measured = "<br>".join(f"{k}: {_fmt(v)}" for k, v in results.items())
         rows.append(f"| `{name}` | {source} | {claim} | {measured} |")
         print(f"{name}: {time.time() - t0:.1f} s")
-    text = HEADER.format(version=swarmband.__version__, seeds=args.seeds, seeds_last=args.seeds - 1) + "\n".join(rows) + "\n" + NOTES
+    head = HEADER.format(
+        version=swarmband.__version__, seeds=args.seeds, seeds_last=args.seeds - 1
+    )
+    text = head + "\n".join(rows) + "\n" + NOTES
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {args.out}")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import swarmband
 import swarmband.scenarios as S
 import swarmband.sim as sim
 from swarmband.sim.engine import KERNEL_MIN, Engine
@@ -27,8 +28,7 @@ MOVING = [
 
 
 def run(overrides: list[str]) -> sim.Trajectory:
-    loaded = S.load("paper-circle", overrides)
-    return sim.simulate(S.build(loaded.scenario, loaded.source, loaded.base_dir))
+    return swarmband.simulate("paper-circle", overrides).trajectory
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+import swarmband
 import swarmband.metrics as M
 import swarmband.scenarios as S
 import swarmband.sim as sim
@@ -27,8 +28,7 @@ FAST = ("sim.dt=0.1", "sim.record_every=2")
 
 def simulate(name: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Trajectory:
     """A fresh run (not cached) of a built-in scenario or file."""
-    loaded = S.load(name, list(overrides))
-    return sim.simulate(S.build(loaded.scenario, loaded.source, loaded.base_dir, seed=seed))
+    return swarmband.simulate(name, list(overrides), seed=seed).trajectory
 
 
 @functools.cache

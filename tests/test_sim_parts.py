@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+import swarmband
 import swarmband.metrics as M
 import swarmband.scenarios as S
 import swarmband.sim as sim
@@ -41,8 +42,7 @@ FAST = ("sim.dt=0.1", "sim.record_every=2")
 
 def simulate(name: str, overrides: tuple[str, ...] = (), seed: int = 0) -> Trajectory:
     """A fresh run of a built-in scenario or a scenario file."""
-    loaded = S.load(name, list(overrides))
-    return sim.simulate(S.build(loaded.scenario, loaded.source, loaded.base_dir, seed=seed))
+    return swarmband.simulate(name, list(overrides), seed=seed).trajectory
 
 
 @functools.cache

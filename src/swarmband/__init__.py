@@ -8,6 +8,9 @@ printed equations resolved (docs/errata.md). The curated public API:
 >>> v = sb.robot_velocity([30.0, 0.0], [], f)   # outside the band: pulled in
 >>> bool(v[0] < 0)
 True
+>>> run = sb.simulate("paper-circle", overrides={"sim.duration": 5.0})
+>>> run.metrics["collisions"]
+0
 
 The names are imported on first use (PEP 562), so that ``import swarmband`` and the light
 commands (``swarmband --version``, ``list``, ``params``) start without NumPy's, SciPy's or
@@ -31,6 +34,7 @@ if TYPE_CHECKING:
         get_preset,
         propose,
     )
+    from swarmband.workflow import RunResult, simulate
 
 #: Public name -> the subpackage that defines it.
 _WHERE = {
@@ -43,18 +47,22 @@ _WHERE = {
     "check_dispersion": "swarmband.formations",
     "get_preset": "swarmband.formations",
     "propose": "swarmband.formations",
+    "RunResult": "swarmband.workflow",
+    "simulate": "swarmband.workflow",
 }
 
 __all__ = [
     "PRESETS",
     "DispersionWarning",
     "Formation",
+    "RunResult",
     "__version__",
     "check_dispersion",
     "get_preset",
     "propose",
     "robot_velocity",
     "sense",
+    "simulate",
     "swarm_velocity",
 ]
 

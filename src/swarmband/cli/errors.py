@@ -11,10 +11,12 @@ Exit codes (DESIGN.md section 2):
   ``0``.
 - 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM (see :mod:`swarmband.cli.signals`).
 
-What counts as bad input: :class:`InputError`, pydantic's ``ValidationError``, ``KeyError``
-(an unknown name, as from ``get_preset``), ``ValueError`` (what the library's validation
-raises: its messages name the parameter, its value and the allowed range), missing files and
-Click's usage errors (an unknown option, a value of the wrong type, a missing argument).
+What counts as bad input: :class:`InputError`, the library's
+:class:`swarmband.errors.InvalidInput` (its messages name the parameter, its value and the
+allowed range; scenario, run-folder and GPX errors are of that type), pydantic's
+``ValidationError``, missing files and Click's usage errors (an unknown option, a value of
+the wrong type, a missing argument). Nothing else: a stray ``ValueError`` or ``KeyError``
+is a bug, exit 1.
 
 Commands do not catch any of these themselves: they raise, and :func:`run_guarded`, which the
 app's group calls around every command, reports. Code that reads user input wraps it in
@@ -34,6 +36,7 @@ import typer
 from pydantic import ValidationError
 
 from swarmband.cli import signals
+from swarmband.errors import InvalidInput
 from swarmband.scenarios import ScenarioError
 
 PROG = "swarmband"
@@ -150,12 +153,9 @@ def to_input_error(exc: BaseException, source: str | None = None) -> InputError 
         name = exc.filename if exc.filename is not None else source
         reason = exc.strerror or type(exc).__name__
         return InputError(_one_line(reason).lower(), source=str(name) if name is not None else None)
-    if isinstance(exc, KeyError):
-        what = str(exc.args[0]) if exc.args else "unknown key"
-        return InputError(_one_line(what), source=source)
-    if isinstance(exc, ValueError):
+    if isinstance(exc, InvalidInput):  # the library's own type for a user's mistake
         return InputError(_one_line(str(exc)), source=source)
-    return None
+    return None  # any other ValueError or KeyError is a bug of ours: exit 1
 
 
 @contextmanager

@@ -14,23 +14,20 @@ What it guarantees (DESIGN.md section 2):
 from __future__ import annotations
 
 import errno
-import shutil
 import sys
 import time
-import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError, user_input
+from swarmband.cli.errors import PROG, InputError
 
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from swarmband.io import StagedFolder
-    from swarmband.sim import RunSpec, Trajectory
+    from swarmband.workflow import Prepared, RunResult
 
 _NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
 
@@ -39,7 +36,7 @@ def _stop() -> bool:
     return signals.received() is not None
 
 
-def _simulate(spec: RunSpec, show_progress: bool, console: Console) -> Trajectory:
+def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResult:
     from rich.progress import (
         BarColumn,
         Progress,
@@ -48,11 +45,9 @@ def _simulate(spec: RunSpec, show_progress: bool, console: Console) -> Trajector
         TimeRemainingColumn,
     )
 
-    from swarmband.sim import Engine
-
-    engine = Engine(spec)
+    spec = plan.spec
     if not show_progress:
-        return engine.run(stop=_stop)
+        return plan.run(stop=_stop)
     columns = (
         TextColumn("[bold]simulating"),
         BarColumn(),
@@ -71,53 +66,11 @@ def _simulate(spec: RunSpec, show_progress: bool, console: Console) -> Trajector
                 last[0] = now
                 bar.update(task, completed=done, total=total, t=done * spec.dt)
 
-        return engine.run(tick, stop=_stop)
+        return plan.run(tick, stop=_stop)
 
 
 def _warn(source: str, key: str, message: object) -> None:
     typer.echo(f"{PROG}: warning: {source}: {key}: {message}", err=True)
-
-
-def _write(
-    stage: StagedFolder,
-    traj: Trajectory,
-    scenario_toml: str,
-    figures: bool,
-    formation: Any,
-    out: Path,
-) -> tuple[dict[str, Any], list[Path], bool, list[str]]:
-    """Fill the staged folder: data, figures, metrics.json last; returns (metrics, figures
-    drawn, interrupted, log)."""
-    import swarmband
-    from swarmband.io import FIGURES, write_data, write_metrics
-    from swarmband.metrics import all_metrics
-
-    interrupted = bool(traj.meta.get("interrupted"))
-    log = list(traj.meta.get("log", []))
-    # A first signal here is only noted: the data is what was computed, so it is written whole.
-    write_data(stage.path, traj, scenario_toml)
-    metrics = all_metrics(traj) if traj.n_steps else {}
-    drawn: list[Path] = []
-    if figures and traj.n_steps and not (interrupted or _stop()):
-        from swarmband.plot import draw_all  # Matplotlib only when figures are wanted
-
-        try:
-            with signals.raising():  # figures can be redrawn: a signal stops them at once
-                drawn = draw_all(traj, stage.path / FIGURES, formation=formation)
-            drawn = [out / FIGURES / p.name for p in drawn]  # where they are once in place
-        except KeyboardInterrupt:  # drop the partial ones
-            shutil.rmtree(stage.path / FIGURES, ignore_errors=True)
-            (stage.path / FIGURES).mkdir()
-            drawn = []
-            log.append("interrupted while drawing the figures; the data is complete")
-    interrupted = interrupted or _stop()
-    if interrupted and figures and not drawn and traj.n_steps:
-        log.append(f"figures not drawn: 'swarmband plot {out}' draws them")
-    write_metrics(
-        stage.path, traj, metrics, swarmband.__version__, interrupted=interrupted, log=log
-    )
-    stage.commit()
-    return metrics, drawn, interrupted, log
 
 
 def run(
@@ -147,51 +100,29 @@ def run(
     """Simulate a scenario and write its run folder (data, metrics and figures)."""
     from rich.console import Console
 
-    from swarmband.formations import DispersionWarning, check_dispersion
-    from swarmband.io import StagedFolder, check_out
-    from swarmband.scenarios import ScenarioError, StartOverlapWarning, build, load, resolved_toml
-    from swarmband.sim.resources import check_disk, check_memory
+    from swarmband.io import FIGURES, StagedFolder, check_out
+    from swarmband.sim.resources import check_disk
+    from swarmband.workflow import prepare
 
     if not out.strip():  # Path("") would be the current folder
         raise InputError("must not be empty: name the run folder to write", source="--out")
     out_path = Path(out)
     check_out(out_path, force=force)  # before any work: no simulation for a folder refused
-    loaded = load(scenario, list(overrides or []))
-    sc = loaded.scenario
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", DispersionWarning)
-        warnings.simplefilter("always", StartOverlapWarning)
-        try:
-            spec = build(sc, loaded.source, loaded.base_dir, seed=seed)
-        except ScenarioError as e:  # blame --set where an override is at fault
-            raise loaded.blame(e) from None
-        if sc.formation.dR_avoid_fill is None:  # else dR_avoid is re-chosen within the bound
-            check_dispersion(sc.formation.formation(), sc.swarm.n_robots)
-    for w in caught:
-        if issubclass(w.category, DispersionWarning):
-            _warn(loaded.source, "formation.dR_avoid", w.message)
-        elif issubclass(w.category, StartOverlapWarning):
-            _warn(loaded.source, getattr(w.message, "key", "init"), w.message)
-    with user_input(loaded.source):
-        try:
-            check_memory(spec)
-        except ValueError as e:
-            raise InputError(str(e), source=loaded.source, key="sim") from None
-    toml = resolved_toml(sc, seed=spec.seed, base_dir=loaded.base_dir)
+    plan = prepare(scenario, list(overrides or []), seed)  # checks the memory it needs too
+    for w in plan.warnings:
+        _warn(plan.loaded.source, w.key, w.message)
     err = Console(stderr=True)
     signals.check()  # interrupted during start-up: nothing computed, nothing to write
-    # From here on a signal ends the simulation at its next step, and what was computed is
-    # written (see swarmband.cli.signals).
+    # From here on a first signal ends the simulation at its next step, and what was
+    # computed is written whole (see swarmband.cli.signals).
     stage = StagedFolder(out_path, force=force)
     try:
         try:
-            check_disk(spec, stage.path.parent)
+            check_disk(plan.spec, stage.path.parent)
         except ValueError as e:
-            raise InputError(str(e), source=loaded.source, key="sim") from None
-        traj = _simulate(spec, show_progress=err.is_terminal and not quiet, console=err)
-        metrics, drawn, interrupted, log = _write(
-            stage, traj, toml, figures, sc.formation.formation(), out_path
-        )
+            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
+        result = _simulate(plan, show_progress=err.is_terminal and not quiet, console=err)
+        result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
     except OSError as e:
         stage.discard()
         if e.errno in _NO_SPACE:
@@ -207,39 +138,36 @@ def run(
     if quiet:
         typer.echo(str(out_path))
     else:
-        _summary(sc.name or loaded.source, out_path, metrics, traj, drawn, log)
-    if interrupted or _stop():
+        drawn = [out_path / FIGURES / p.name for p in result.figure_paths(out_path)]
+        _summary(result, out_path, drawn)
+    if result.interrupted or _stop():
         typer.echo(
-            f"{PROG}: interrupted: {out_path} holds the {traj.n_steps} recorded steps", err=True
+            f"{PROG}: interrupted: {out_path} holds the {result.trajectory.n_steps} recorded steps",
+            err=True,
         )
         signals.mark_reported()
         raise typer.Exit(signals.exit_code())
 
 
-def _summary(
-    name: str,
-    out: Path,
-    metrics: dict[str, float],
-    traj: Trajectory,
-    drawn: list[Path],
-    log: list[str],
-) -> None:
+def _summary(result: RunResult, out: Path, drawn: list[Path]) -> None:
     from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
     # User text (names, file paths, log lines) is never read as Rich markup.
     con = Console(file=sys.stdout, highlight=False, markup=False)
+    traj = result.trajectory
     simulated = traj.t[-1] if traj.n_steps else 0.0
     table = Table(
-        title=Text(name), caption=Text(f"{traj.n_robots} robots, {simulated:.1f} s simulated")
+        title=Text(result.name),
+        caption=Text(f"{traj.n_robots} robots, {simulated:.1f} s simulated"),
     )
     table.add_column("metric")
     table.add_column("value", justify="right")
-    for k, v in metrics.items():
+    for k, v in result.metrics.items():
         table.add_row(k, "n/a" if v != v else (f"{v:.4g}" if isinstance(v, float) else str(v)))
     con.print(table)
-    for line in log:  # soft wrap: a path or a log line is never broken across lines
+    for line in result.log:  # soft wrap: a path or a log line is never broken across lines
         con.print(f"  log: {line}", soft_wrap=True)
     con.print(f"run folder: {out}", soft_wrap=True)
     for p in drawn:

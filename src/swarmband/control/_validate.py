@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.fields._types import FloatArray
 from swarmband.formations import Formation
 from swarmband.formations.formation import MAX_LENGTH
@@ -40,9 +41,9 @@ def _real_array(x: Any, name: str, want: str) -> npt.NDArray[Any]:
     try:
         a = np.asarray(x)
     except (ValueError, TypeError):  # ragged lists, objects NumPy cannot hold
-        raise ValueError(f"{name} must be {want}, got {_short(x)}") from None
+        raise InvalidInput(f"{name} must be {want}, got {_short(x)}") from None
     if a.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be {want} of real numbers, got dtype {a.dtype}")
+        raise InvalidInput(f"{name} must be {want} of real numbers, got dtype {a.dtype}")
     return a
 
 
@@ -54,7 +55,7 @@ def _finite_coordinates(a: FloatArray, name: str) -> FloatArray:
         value = float(a.reshape(-1)[k])
         where = f" (row {k // 2})" if a.ndim == 2 else ""
         what = "finite" if not math.isfinite(value) else f"at most {MAX_COORDINATE:g} m in size"
-        raise ValueError(f"{name} must be {what}, got {value!r}{where}")
+        raise InvalidInput(f"{name} must be {what}, got {value!r}{where}")
     return a
 
 
@@ -62,7 +63,7 @@ def positions(x: Any, name: str = "positions") -> FloatArray:
     """Positions ``[n, 2]`` (n may be 0), finite, in metres."""
     a = _real_array(x, name, "an array of shape [n, 2]")
     if a.ndim != 2 or a.shape[1] != 2:
-        raise ValueError(f"{name} must have shape [n, 2], got {a.shape}")
+        raise InvalidInput(f"{name} must have shape [n, 2], got {a.shape}")
     return _finite_coordinates(a.astype(np.float64), name)
 
 
@@ -70,7 +71,7 @@ def position(x: Any, name: str = "position") -> FloatArray:
     """One position ``[2]``, finite, in metres."""
     a = _real_array(x, name, "a point [x, y]")
     if a.shape != (2,):
-        raise ValueError(f"{name} must have shape [2], got {a.shape}")
+        raise InvalidInput(f"{name} must have shape [2], got {a.shape}")
     return _finite_coordinates(a.astype(np.float64), name)
 
 
@@ -80,22 +81,22 @@ def points(x: Any, name: str) -> FloatArray:
     if a.shape == (0,):  # [] : nobody
         return np.zeros((0, 2))
     if a.ndim != 2 or a.shape[1] != 2:
-        raise ValueError(f"{name} must have shape [m, 2] (or [] for none), got {a.shape}")
+        raise InvalidInput(f"{name} must have shape [m, 2] (or [] for none), got {a.shape}")
     return _finite_coordinates(a.astype(np.float64), name)
 
 
 def radius(x: Any, name: str = "sensing_radius") -> float:
     """A sensing radius: a real number > 0 (metres); ``inf`` senses every member."""
     if isinstance(x, bool | np.bool_) or not isinstance(x, numbers.Real | np.ndarray):
-        raise ValueError(f"{name} must be a number > 0 (metres; inf: every member), got "
+        raise InvalidInput(f"{name} must be a number > 0 (metres; inf: every member), got "
                          f"{_short(x)}")
     a = np.asarray(x)
     if a.shape != () or a.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be a number > 0 (metres; inf: every member), got "
+        raise InvalidInput(f"{name} must be a number > 0 (metres; inf: every member), got "
                          f"{_short(x)}")
     r = float(a)
     if not r > 0.0:  # NaN too
-        raise ValueError(f"{name} must be > 0 (metres; inf: every member), got {r!r}")
+        raise InvalidInput(f"{name} must be > 0 (metres; inf: every member), got {r!r}")
     return r
 
 
@@ -104,14 +105,14 @@ def booleans(x: Any, n: int, name: str = "active") -> BoolArray:
     try:
         a = np.asarray(x)
     except (ValueError, TypeError):
-        raise ValueError(f"{name} must be [n] = [{n}] booleans, got {_short(x)}") from None
+        raise InvalidInput(f"{name} must be [n] = [{n}] booleans, got {_short(x)}") from None
     if a.shape != (n,):
-        raise ValueError(f"{name} must have shape [n] = [{n}] (one per robot), got {a.shape}")
+        raise InvalidInput(f"{name} must have shape [n] = [{n}] (one per robot), got {a.shape}")
     if a.dtype.kind == "b":
         return a
     if a.dtype.kind in "iu" and np.all((a == 0) | (a == 1)):
         return a.astype(bool)
-    raise ValueError(f"{name} must be booleans (True / False), got dtype {a.dtype}")
+    raise InvalidInput(f"{name} must be booleans (True / False), got dtype {a.dtype}")
 
 
 def perp(x: Any, n: int | None, name: str = "perp") -> float | FloatArray:
@@ -120,22 +121,22 @@ def perp(x: Any, n: int | None, name: str = "perp") -> float | FloatArray:
     try:
         a = np.asarray(x)
     except (ValueError, TypeError):
-        raise ValueError(f"{name} must be {want}, got {_short(x)}") from None
+        raise InvalidInput(f"{name} must be {want}, got {_short(x)}") from None
     if a.dtype.kind not in "biuf":
-        raise ValueError(f"{name} must be {want}, got dtype {a.dtype}")
+        raise InvalidInput(f"{name} must be {want}, got dtype {a.dtype}")
     if a.shape != () and (n is None or a.shape != (n,)):
-        raise ValueError(f"{name} must be {want}, got shape {a.shape}")
+        raise InvalidInput(f"{name} must be {want}, got shape {a.shape}")
     w = a.astype(np.float64)
     bad = ~((w >= 0.0) & (w <= 1.0))
     if np.any(bad):
-        raise ValueError(f"{name} must be {want}, got {w.reshape(-1)[np.argmax(bad)]!r}")
+        raise InvalidInput(f"{name} must be {want}, got {w.reshape(-1)[np.argmax(bad)]!r}")
     return float(w) if w.shape == () else w
 
 
 def formation(x: Any) -> Formation:
     """A :class:`swarmband.Formation`."""
     if not isinstance(x, Formation):
-        raise ValueError(f"formation must be a swarmband.Formation, got {type(x).__name__}")
+        raise InvalidInput(f"formation must be a swarmband.Formation, got {type(x).__name__}")
     return x
 
 
@@ -143,16 +144,16 @@ def robot_ids(robot_id: Any, neighbour_ids: Any, m: int) -> tuple[int | None, In
     """The robot's id and its m neighbours' ids (non-negative integers), both or neither."""
     if robot_id is None:
         if neighbour_ids is not None:
-            raise ValueError("neighbour_ids needs robot_id (the tie-break of E23 uses both)")
+            raise InvalidInput("neighbour_ids needs robot_id (the tie-break of E23 uses both)")
         return None, None
     if isinstance(robot_id, bool | np.bool_) or not isinstance(robot_id, numbers.Integral):
-        raise ValueError(f"robot_id must be a non-negative integer, got {_short(robot_id)}")
+        raise InvalidInput(f"robot_id must be a non-negative integer, got {_short(robot_id)}")
     rid = int(robot_id)
     if not 0 <= rid < 2**62:
-        raise ValueError(f"robot_id must be a non-negative integer below 2^62, got {rid}")
+        raise InvalidInput(f"robot_id must be a non-negative integer below 2^62, got {rid}")
     if neighbour_ids is None:
         if m:
-            raise ValueError(
+            raise InvalidInput(
                 f"robot_id needs neighbour_ids, one per neighbour ([m] = [{m}] integers)"
             )
         return rid, np.zeros(0, dtype=np.int64)
@@ -162,17 +163,17 @@ def robot_ids(robot_id: Any, neighbour_ids: Any, m: int) -> tuple[int | None, In
         try:
             a = np.asarray(neighbour_ids)
         except (ValueError, TypeError):
-            raise ValueError(
+            raise InvalidInput(
                 f"neighbour_ids must be [m] = [{m}] integers, got {_short(neighbour_ids)}"
             ) from None
         if a.dtype.kind not in "iu":
-            raise ValueError(f"neighbour_ids must be integers, got dtype {a.dtype}")
+            raise InvalidInput(f"neighbour_ids must be integers, got dtype {a.dtype}")
     if a.shape != (m,):
-        raise ValueError(
+        raise InvalidInput(
             f"neighbour_ids must have shape [m] = [{m}] (one per neighbour), got {a.shape}"
         )
     if a.size and not (np.all(a >= 0) and np.all(a < 2**62)):
-        raise ValueError("neighbour_ids must be non-negative integers below 2^62, got "
+        raise InvalidInput("neighbour_ids must be non-negative integers below 2^62, got "
                          f"{int(a[np.argmax((a < 0) | (a >= 2**62))])}")
     return rid, a.astype(np.int64)
 

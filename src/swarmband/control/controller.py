@@ -13,6 +13,7 @@ import numpy as np
 from swarmband.control import _validate as check
 from swarmband.control._validate import IntArray
 from swarmband.control.sensing import sense_mask, within_mask
+from swarmband.errors import InvalidInput
 from swarmband.fields import combined_field
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.formations import Formation
@@ -27,12 +28,12 @@ def flow_sign(flow: Flow) -> float:
         ValueError: anything but ``"front"`` or ``"back"``.
     """
     if not isinstance(flow, str):
-        raise ValueError(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
+        raise InvalidInput(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
     if flow == "front":
         return 1.0
     if flow == "back":
         return -1.0
-    raise ValueError(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
+    raise InvalidInput(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
 
 
 def _obstacle_ids(k: int) -> IntArray:

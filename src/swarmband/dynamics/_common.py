@@ -15,6 +15,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 
 X, Y, THETA, V = 0, 1, 2, 3
@@ -57,14 +58,14 @@ def make_state(
     """
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"positions must have shape [n, 2], got {p.shape}")
+        raise InvalidInput(f"positions must have shape [n, 2], got {p.shape}")
     n = p.shape[0]
     state = np.empty((n, STATE_DIM), dtype=np.float64)
     state[:, X:Y + 1] = p
     state[:, THETA] = wrap_angle(np.broadcast_to(np.asarray(heading, dtype=np.float64), (n,)))
     v = np.broadcast_to(np.asarray(speed, dtype=np.float64), (n,))
     if np.any(v < 0.0) or not np.all(np.isfinite(v)):
-        raise ValueError(f"speed = {speed!r} is not allowed: must be finite and >= 0")
+        raise InvalidInput(f"speed = {speed!r} is not allowed: must be finite and >= 0")
     state[:, V] = v
     return state
 
@@ -75,7 +76,7 @@ def check_inputs(state: ArrayLike, u_desired: ArrayLike) -> tuple[FloatArray, Fl
     u = np.asarray(u_desired, dtype=np.float64)
     check_state(s)
     if u.shape != (s.shape[0], 2):
-        raise ValueError(
+        raise InvalidInput(
             f"u_desired must have shape [n, 2] = {(s.shape[0], 2)} to match the state, "
             f"got {u.shape}"
         )
@@ -85,14 +86,14 @@ def check_inputs(state: ArrayLike, u_desired: ArrayLike) -> tuple[FloatArray, Fl
 def check_state(state: FloatArray) -> None:
     """Raise ValueError unless ``state`` has shape ``[n, 4]``."""
     if state.ndim != 2 or state.shape[1] != STATE_DIM:
-        raise ValueError(f"state must have shape [n, 4] = (x, y, theta, v), got {state.shape}")
+        raise InvalidInput(f"state must have shape [n, 4] = (x, y, theta, v), got {state.shape}")
 
 
 def check_command(command: ArrayLike, n: int, k: int, what: str) -> FloatArray:
     """``command`` as an ``[n, k]`` float array; ``what`` names its columns in the message."""
     c = np.asarray(command, dtype=np.float64)
     if c.shape != (n, k):
-        raise ValueError(f"command must have shape [n, {k}] = {(n, k)} ({what}), got {c.shape}")
+        raise InvalidInput(f"command must have shape [n, {k}] = {(n, k)} ({what}), got {c.shape}")
     return c
 
 
@@ -100,7 +101,7 @@ def check_dt(dt: float) -> float:
     """``dt`` as a float; ValueError unless finite and > 0."""
     d = float(dt)
     if not (math.isfinite(d) and d > 0.0):
-        raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+        raise InvalidInput(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
     return d
 
 
@@ -177,13 +178,13 @@ class ModelParams:
             raw = getattr(self, f.name)
             value = np.array(raw, dtype=np.float64)
             if value.ndim > 1:
-                raise ValueError(
+                raise InvalidInput(
                     f"{cls}.{f.name} must be a scalar or a 1-D per-robot array, "
                     f"got shape {value.shape}"
                 )
             limit = self.LIMITS.get(f.name, POSITIVE)
             if not limit.contains(value):
-                raise ValueError(
+                raise InvalidInput(
                     f"{cls}.{f.name} = {raw!r} is not allowed: must be {limit.describe()}"
                 )
             if value.ndim == 0:
@@ -204,7 +205,7 @@ class ModelParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray) and value.shape != (n,):
-                raise ValueError(
+                raise InvalidInput(
                     f"{type(self).__name__}.{f.name} has {value.shape[0]} per-robot values "
                     f"but there are {n} robots"
                 )

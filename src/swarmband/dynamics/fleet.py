@@ -15,6 +15,7 @@ import numpy.typing as npt
 
 from swarmband.dynamics import ackermann, holonomic, unicycle
 from swarmband.dynamics._common import ModelParams, check_dt, check_inputs
+from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 
 __all__ = ["MODEL_NAMES", "Fleet", "ModelName", "params_class"]
@@ -38,7 +39,7 @@ _MODELS: dict[str, _Model] = {
 def _check_model(name: object) -> ModelName:
     if name not in _MODELS:
         allowed = ", ".join(repr(m) for m in MODEL_NAMES)
-        raise ValueError(f"model = {name!r} is not allowed: must be one of {allowed}")
+        raise InvalidInput(f"model = {name!r} is not allowed: must be one of {allowed}")
     return name  # type: ignore[return-value]  # checked against MODEL_NAMES just above
 
 
@@ -55,7 +56,7 @@ def _stack(cls: type[ModelParams], robots: Sequence[ModelParams]) -> ModelParams
         for p in robots:
             v = getattr(p, name)
             if isinstance(v, np.ndarray):
-                raise ValueError(
+                raise InvalidInput(
                     f"per-robot params must hold one value per field; {cls.__name__}.{name} "
                     f"holds an array of shape {v.shape}"
                 )
@@ -83,7 +84,7 @@ class Fleet:
         names = tuple(_check_model(m) for m in models)
         n = len(names)
         if params is not None and len(params) != n:
-            raise ValueError(f"params has {len(params)} entries but models has {n}")
+            raise InvalidInput(f"params has {len(params)} entries but models has {n}")
         groups: dict[ModelName, tuple[npt.NDArray[np.intp], ModelParams]] = {}
         model_arr = np.asarray(names, dtype=object)
         for model in MODEL_NAMES:
@@ -97,7 +98,7 @@ class Fleet:
                 robots = [params[int(i)] for i in idx]
                 for i, p in zip(idx, robots, strict=True):
                     if type(p) is not cls:
-                        raise ValueError(
+                        raise InvalidInput(
                             f"robot {i} is a {model!r} but its params are a "
                             f"{type(p).__name__}, not a {cls.__name__}"
                         )
@@ -131,7 +132,7 @@ class Fleet:
         unknown = sorted(set(shared) - known)
         if unknown:
             present = ", ".join(sorted(set(names))) or "none"
-            raise ValueError(
+            raise InvalidInput(
                 f"unknown vehicle parameter(s) {', '.join(unknown)} for the models in this "
                 f"fleet ({present}); allowed: {', '.join(sorted(known))}"
             )
@@ -139,7 +140,7 @@ class Fleet:
         for key, raw in shared.items():
             arr = np.asarray(raw, dtype=np.float64)
             if arr.ndim not in (0, 1) or (arr.ndim == 1 and arr.shape[0] != n):
-                raise ValueError(
+                raise InvalidInput(
                     f"{key} must be a scalar or have one value per robot ([{n}]), "
                     f"got shape {arr.shape}"
                 )
@@ -163,12 +164,12 @@ class Fleet:
     def uniform(cls, n: int, model: str, **params: ArrayLike) -> Fleet:
         """``n`` robots of one model; each keyword a scalar or an ``[n]`` per-robot array."""
         if int(n) != n or n < 0:
-            raise ValueError(f"n = {n!r} is not allowed: must be an integer >= 0")
+            raise InvalidInput(f"n = {n!r} is not allowed: must be an integer >= 0")
         m = _check_model(model)
         allowed = _MODELS[m].params.field_names()
         unknown = sorted(set(params) - set(allowed))
         if unknown:
-            raise ValueError(
+            raise InvalidInput(
                 f"unknown {m} parameter(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}"
             )
         return cls.from_models([m] * int(n), **params)
@@ -184,13 +185,13 @@ class Fleet:
         robots: list[ModelParams] = []
         for i, spec in enumerate(specs):
             if "model" not in spec:
-                raise ValueError(f"robot {i}: spec {dict(spec)!r} has no 'model' key")
+                raise InvalidInput(f"robot {i}: spec {dict(spec)!r} has no 'model' key")
             model = _check_model(spec["model"])
             pcls = _MODELS[model].params
             kwargs = {k: v for k, v in spec.items() if k != "model"}
             unknown = sorted(set(kwargs) - set(pcls.field_names()))
             if unknown:
-                raise ValueError(
+                raise InvalidInput(
                     f"robot {i}: unknown {model} parameter(s) {', '.join(unknown)}; "
                     f"allowed: model, {', '.join(pcls.field_names())}"
                 )
@@ -282,13 +283,13 @@ class Fleet:
         d = check_dt(dt)
         s, u = check_inputs(state, u_desired)
         if s.shape[0] != self.n:
-            raise ValueError(f"state has {s.shape[0]} robots but the fleet has {self.n}")
+            raise InvalidInput(f"state has {s.shape[0]} robots but the fleet has {self.n}")
         if active is None:
             mask = np.ones(self.n, dtype=bool)
         else:
             mask = np.asarray(active, dtype=bool)
             if mask.shape != (self.n,):
-                raise ValueError(f"active must have shape [{self.n}], got {mask.shape}")
+                raise InvalidInput(f"active must have shape [{self.n}], got {mask.shape}")
         new = s.copy()
         for model, (idx, group) in self._groups.items():
             sel = mask[idx]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.frame import unit
 from swarmband.fields.limiting import sigmoid
@@ -97,7 +98,7 @@ def _ids(ids: ArrayLike | None, n: int) -> IntArray:
         return np.arange(n, dtype=np.int64)
     out = np.asarray(ids, dtype=np.int64).reshape(-1)
     if out.shape != (n,):
-        raise ValueError(f"ids must have shape [{n}], got {np.shape(ids)}")
+        raise InvalidInput(f"ids must have shape [{n}], got {np.shape(ids)}")
     return out
 
 
@@ -161,7 +162,9 @@ def pairwise_avoidance(
     if sensed is None and p_ids is None and q_ids is None:
         return v
     if sensed is None and (p_ids is None or q_ids is None):
-        raise ValueError("pairwise_avoidance without a mask takes both p_ids and q_ids or neither")
+        raise InvalidInput(
+            "pairwise_avoidance without a mask takes both p_ids and q_ids or neither"
+        )
     zero = dist == 0.0
     if sensed is not None:
         zero &= sensed

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from swarmband.errors import UnknownName
 from swarmband.formations.formation import Formation
 
 
@@ -97,4 +98,4 @@ def get_preset(name: str) -> Preset:
     try:
         return PRESETS[name]
     except KeyError:
-        raise KeyError(f"unknown formation {name!r}; known: {', '.join(PRESETS)}") from None
+        raise UnknownName(f"unknown formation {name!r}; known: {', '.join(PRESETS)}") from None

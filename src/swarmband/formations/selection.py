@@ -6,6 +6,7 @@ import math
 import warnings
 from typing import Literal
 
+from swarmband.errors import InvalidInput
 from swarmband.fields import ellipse_perimeter
 from swarmband.formations.formation import Formation
 from swarmband.formations.shapes import arc, circle, ellipse, line
@@ -71,13 +72,13 @@ def propose(
         ValueError: N < 1, a non-positive size, or an R* too small for N robots.
     """
     if n_robots < 1:
-        raise ValueError(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
+        raise InvalidInput(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
     if not (math.isfinite(vehicle_radius) and vehicle_radius > 0):
-        raise ValueError(
+        raise InvalidInput(
             f"vehicle_radius = {vehicle_radius!r} is not allowed: must be > 0 (metres)"
         )
     if shape not in ("ellipse", "circle", "arc", "line"):
-        raise ValueError(
+        raise InvalidInput(
             f"shape = {shape!r} is not allowed: must be 'ellipse', 'circle', 'arc' or 'line'"
         )
     spacing = 8.0 * vehicle_radius
@@ -85,7 +86,7 @@ def propose(
         length = 1.25 * n_robots * spacing if R_star is None else 2.0 * R_star
         need = n_robots * spacing / _FILL
         if length < need * (1.0 - 1e-9):
-            raise ValueError(
+            raise InvalidInput(
                 f"R_star = {length / 2:g} m is too small for {n_robots} robots "
                 f"of radius {vehicle_radius:g} m in a line: must be >= {need / 2:.3g} m"
             )
@@ -104,7 +105,7 @@ def propose(
     dR_avoid = _FILL * unit * R_star / (share * n_robots)
     if dR_avoid < spacing * (1.0 - 1e-9):  # (round-off when R* was derived from the spacing)
         need = share * n_robots * spacing / (_FILL * unit)
-        raise ValueError(
+        raise InvalidInput(
             f"R_star = {R_star:g} m is too small for {n_robots} robots "
             f"of radius {vehicle_radius:g} m "
             f"in a {shape}: must be >= {need:.3g} m"

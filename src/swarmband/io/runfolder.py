@@ -24,6 +24,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from swarmband.errors import InvalidInput
 from swarmband.sim import FORMATION_COLUMNS, Trajectory
 
 SCENARIO_FILE = "scenario.toml"
@@ -36,7 +37,7 @@ INCOMPLETE_FILE = "INCOMPLETE"  # present while a folder is being written
 _META_KEYS = ("utm_epsg", "utm_zone", "origin_easting", "origin_northing", "scenario", "source")
 
 
-class RunFolderError(ValueError):
+class RunFolderError(InvalidInput):
     """A folder that is not a readable run folder."""
 
 

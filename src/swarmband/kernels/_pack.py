@@ -19,6 +19,7 @@ import numpy.typing as npt
 from swarmband.control import flow_sign
 from swarmband.control.controller import Flow
 from swarmband.dynamics import HolonomicParams, UnicycleParams
+from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.formations import Formation
@@ -49,7 +50,7 @@ _BAND = {np.dtype(np.float64): 16 * 2.0**-53, np.dtype(np.float32): 16 * 2.0**-2
 def _as_dtype(dtype: Any) -> np.dtype[Any]:
     d: np.dtype[Any] = np.dtype(dtype)
     if d not in _BAND:
-        raise ValueError(f"dtype = {dtype!r} is not allowed: must be float64 or float32")
+        raise InvalidInput(f"dtype = {dtype!r} is not allowed: must be float64 or float32")
     return d
 
 
@@ -100,9 +101,9 @@ def pack_arrays(
     try:
         shape = np.broadcast_shapes(*(a.shape for a in arr.values()))
     except ValueError as e:
-        raise ValueError(f"per-swarm parameters do not share one length: {e}") from None
+        raise InvalidInput(f"per-swarm parameters do not share one length: {e}") from None
     if len(shape) > 1:
-        raise ValueError(f"per-swarm parameters must be scalars or [B] arrays, got {shape}")
+        raise InvalidInput(f"per-swarm parameters must be scalars or [B] arrays, got {shape}")
     a = {k: np.broadcast_to(v, shape) for k, v in arr.items()}
     g = a["gamma"]
     out = np.empty((N_PARAMS, *shape), dtype=np.float64)
@@ -135,7 +136,7 @@ def _set_cut(out: FloatArray, dt: np.dtype[Any]) -> None:
     """
     radius = out[RADIUS]
     if np.any(~(radius >= 0.0)):
-        raise ValueError("sensing_radius must be >= 0 (metres; inf for all)")
+        raise InvalidInput("sensing_radius must be >= 0 (metres; inf for all)")
     tiny = tiny_for(dt)
     with np.errstate(divide="ignore", invalid="ignore"):
         r_cut = out[DR_AVOID] + np.log(out[KAPPA] / tiny) / out[A_AVOID]
@@ -202,7 +203,7 @@ def pack_formations(
 ) -> npt.NDArray[Any]:
     """B formations as ``[N_PARAMS, B]``, one column per swarm (for the batched kernels)."""
     if not formations:
-        raise ValueError("formations must hold at least one formation")
+        raise InvalidInput("formations must hold at least one formation")
     fps = [f.field_params() for f in formations]
     fields = {k: np.array([getattr(p, k) for p in fps], dtype=np.float64)
               for k in FieldParams._fields}
@@ -247,12 +248,12 @@ def pack_vehicle(
         if hasattr(p, name):
             value = getattr(p, name)
             if isinstance(value, np.ndarray):
-                raise ValueError(
+                raise InvalidInput(
                     f"{type(p).__name__}.{name} holds per-robot values; the fast kernels take "
                     "one value for the whole swarm"
                 )
             out[k] = float(value)
     model = MODEL_UNICYCLE if isinstance(p, UnicycleParams) else MODEL_HOLONOMIC
     if not isinstance(p, HolonomicParams | UnicycleParams):
-        raise ValueError(f"the fast kernels support holonomic and unicycle robots, not {p!r}")
+        raise InvalidInput(f"the fast kernels support holonomic and unicycle robots, not {p!r}")
     return model, out.astype(_as_dtype(dtype))

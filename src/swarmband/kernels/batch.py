@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _batched
 from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
@@ -47,13 +48,13 @@ class BatchedSwarms:
         self.dtype = np.dtype(dtype)
         s = np.asarray(state, dtype=np.float64)
         if s.ndim != 3 or s.shape[2] not in (2, 4):
-            raise ValueError(f"state must have shape [B, n, 4] or [B, n, 2], got {s.shape}")
+            raise InvalidInput(f"state must have shape [B, n, 4] or [B, n, 2], got {s.shape}")
         self.B, self.n = int(s.shape[0]), int(s.shape[1])
         pk = np.asarray(packed)
         if pk.ndim == 1:
             pk = np.repeat(pk[:, None], self.B, axis=1)
         if pk.shape != (N_PARAMS, self.B):
-            raise ValueError(f"packed must have shape [{N_PARAMS}, B = {self.B}], got {pk.shape}")
+            raise InvalidInput(f"packed must have shape [{N_PARAMS}, B = {self.B}], got {pk.shape}")
         self.pk = np.ascontiguousarray(pk, dtype=self.dtype)
         self.model, veh = pack_vehicle(vehicle, self.dtype)
         self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
@@ -103,7 +104,7 @@ class BatchedSwarms:
             center_velocity: ``[B, 2]`` m/s, feedforward ``center_velocity / gain``.
         """
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+            raise InvalidInput(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
         if center is not None:
             self.set_pose(center, heading)
         elif heading is not None:

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.kernels import _cells
 from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
 
@@ -88,13 +89,13 @@ def make_grid(bbox: tuple[float, float, float, float], radius: float, n: int,
         ValueError: the radius is not finite and positive, or the box not finite.
     """
     if not (math.isfinite(radius) and 0.0 < radius < 1e15):
-        raise ValueError(
+        raise InvalidInput(
             f"sensing_radius = {radius!r} is not allowed for the cell list: must be finite, "
             "> 0 and < 1e15"
         )
     xmin, xmax, ymin, ymax = bbox
     if not all(math.isfinite(v) for v in bbox):
-        raise ValueError("robot positions must be finite for the cell list")
+        raise InvalidInput("robot positions must be finite for the cell list")
     w = xmax - xmin
     h = ymax - ymin
     cs = radius * _ENLARGE

@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from swarmband.control.controller import Flow
 from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
+from swarmband.errors import InvalidInput
 from swarmband.fields import pairwise_avoidance
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.formations import Formation
@@ -56,12 +57,14 @@ def choose_search(n: int, sensing_radius: float, search: str = "auto") -> Litera
         return "dense"
     if search == "cells":
         if not (math.isfinite(sensing_radius) and sensing_radius > 0.0):
-            raise ValueError(
+            raise InvalidInput(
                 f"search = 'cells' needs a finite sensing_radius > 0, got {sensing_radius!r}"
             )
         return "cells"
     if search != "auto":
-        raise ValueError(f"search = {search!r} is not allowed: must be 'auto', 'dense' or 'cells'")
+        raise InvalidInput(
+            f"search = {search!r} is not allowed: must be 'auto', 'dense' or 'cells'"
+        )
     if n <= DENSE_LIMIT or not (math.isfinite(sensing_radius) and sensing_radius > 0.0):
         return "dense"
     return "cells"
@@ -81,7 +84,7 @@ def _packed(
     else:
         pk = np.asarray(formation)
         if pk.shape != (N_PARAMS,):
-            raise ValueError(f"a packed formation has shape [{N_PARAMS}], got {pk.shape}")
+            raise InvalidInput(f"a packed formation has shape [{N_PARAMS}], got {pk.shape}")
         pk = pk.astype(dtype)
     return np.ascontiguousarray(pk.reshape(N_PARAMS, 1))
 
@@ -96,17 +99,21 @@ def _tie_ids(ids: ArrayLike | None, n: int) -> npt.NDArray[np.int64]:
         return np.arange(n, dtype=np.int64)
     a = np.asarray(ids)
     if a.shape != (n,) or (a.size and a.dtype.kind not in "iu"):
-        raise ValueError(f"ids must be [n] = [{n}] integers, got shape {a.shape}, dtype {a.dtype}")
+        raise InvalidInput(
+            f"ids must be [n] = [{n}] integers, got shape {a.shape}, dtype {a.dtype}"
+        )
     out = np.ascontiguousarray(a, dtype=np.int64)
     if np.unique(out).size != n:
-        raise ValueError("ids must be distinct (one per robot)")
+        raise InvalidInput("ids must be distinct (one per robot)")
     return out
 
 
 def _state_columns(state: ArrayLike, dtype: np.dtype[Any]) -> list[npt.NDArray[Any]]:
     s = np.asarray(state, dtype=np.float64)
     if s.ndim != 2 or s.shape[1] not in (2, 4):
-        raise ValueError(f"state must have shape [n, 4] (x, y, theta, v) or [n, 2], got {s.shape}")
+        raise InvalidInput(
+            f"state must have shape [n, 4] (x, y, theta, v) or [n, 2], got {s.shape}"
+        )
     cols = [np.ascontiguousarray(s[:, k], dtype=dtype) for k in range(2)]
     if s.shape[1] == 4:
         cols += [np.ascontiguousarray(s[:, k], dtype=dtype) for k in (2, 3)]
@@ -178,7 +185,7 @@ class FastSwarm:
         buffers, the grid and the robots' storage order (a near-sorted order stays fast)."""
         s = np.asarray(state, dtype=np.float64)
         if s.shape != (self.n, 4):
-            raise ValueError(f"state must have shape [{self.n}, 4], got {s.shape}")
+            raise InvalidInput(f"state must have shape [{self.n}, 4], got {s.shape}")
         for k in range(4):
             self.cols[k][:] = s[self.ids, k]
         if self.cells is not None:
@@ -226,7 +233,7 @@ class FastSwarm:
                 vector as ``center_velocity / gain`` (the engine's feedforward).
         """
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
+            raise InvalidInput(f"dt = {dt!r} is not allowed: must be finite and > 0 (seconds)")
         if center is not None:
             self.set_pose(center, heading)
         elif heading is not None:
@@ -329,7 +336,7 @@ def _fleet_vehicle(vehicle: Fleet | Vehicle | None) -> Vehicle:
         return vehicle if vehicle is not None else HolonomicParams()
     kinds = vehicle.kinds
     if len(kinds) != 1 or kinds[0] not in ("holonomic", "unicycle"):
-        raise ValueError(
+        raise InvalidInput(
             f"the fast path needs a fleet of one model, holonomic or unicycle; got {kinds}"
         )
     p = vehicle.params(kinds[0])
@@ -423,7 +430,7 @@ def engine_step(
     veh = _fleet_vehicle(vehicle)
     s = np.array(state, dtype=np.float64)
     if s.ndim != 2 or s.shape[1] != 4:
-        raise ValueError(f"state must have shape [n, 4], got {s.shape}")
+        raise InvalidInput(f"state must have shape [n, 4], got {s.shape}")
     n = s.shape[0]
     act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     idx = np.flatnonzero(act)

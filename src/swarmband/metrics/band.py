@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarmband.errors import InvalidInput
 from swarmband.fields import elliptic_distance
 from swarmband.metrics._common import NAN, BoolArray, FloatArray, active_counts, frame_at
 from swarmband.sim.trajectory import Trajectory
@@ -71,7 +72,7 @@ def settled_steps(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> Boo
     is not ok.
     """
     if not 0.0 <= threshold <= 1.0:
-        raise ValueError(f"threshold must lie in [0, 1], got {threshold}")
+        raise InvalidInput(f"threshold must lie in [0, 1], got {threshold}")
     n_act = active_counts(traj)
     n_in = in_band(traj).sum(axis=1)
     return np.asarray((n_act > 0) & (n_in >= threshold * n_act - 1e-9), dtype=np.bool_)

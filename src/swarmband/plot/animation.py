@@ -11,6 +11,7 @@ from matplotlib.animation import FuncAnimation
 from matplotlib.figure import Figure
 from PIL import Image
 
+from swarmband.errors import InvalidInput
 from swarmband.plot._common import (
     Box,
     decimate,
@@ -62,7 +63,7 @@ class _Frames:
 
     def __init__(self, traj: Trajectory, max_frames: int) -> None:
         if traj.n_steps == 0:
-            raise ValueError("the trajectory has no recorded steps to draw")
+            raise InvalidInput("the trajectory has no recorded steps to draw")
         self.ks = decimate(traj.n_steps, max_frames)
         self.views = _views(traj, self.ks)
         w = max(max(v.width for v in self.views), 1e-9)

@@ -6,6 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.spatial import cKDTree
 
+from swarmband.errors import InvalidInput
 from swarmband.metrics import member_distances
 from swarmband.plot._common import (
     ROBOT,
@@ -65,7 +66,7 @@ def distances_figure(traj: Trajectory) -> Figure:
     distance (the sum of two vehicle radii) as reference lines.
     """
     if traj.n_steps == 0:
-        raise ValueError("the trajectory has no recorded steps to draw")
+        raise InvalidInput("the trajectory has no recorded steps to draw")
     ks = decimate(traj.n_steps, MAX_SAMPLES)
     t = np.asarray(traj.t, dtype=np.float64)[ks]
     fig = new_figure((9.0, 5.2))

@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
+from swarmband.errors import InvalidInput
 from swarmband.plot._common import AVOID, BAND, CENTER, FloatArray, log_events, new_figure, title
 from swarmband.sim.trajectory import Trajectory
 
@@ -43,7 +44,7 @@ def parameters_figure(traj: Trajectory) -> Figure:
     the run's log (joins, failures, parameter changes) are marked by faint vertical lines.
     """
     if traj.n_steps == 0:
-        raise ValueError("the trajectory has no recorded steps to draw")
+        raise InvalidInput("the trajectory has no recorded steps to draw")
     f = {k: np.asarray(v, dtype=np.float64) for k, v in traj.formation.items()}
     t = np.asarray(traj.t, dtype=np.float64)
     fig = new_figure((8.0, 9.5))

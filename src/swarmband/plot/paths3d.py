@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from swarmband.errors import InvalidInput
 from swarmband.plot._common import CENTER, center_path, decimate, new_figure, title
 from swarmband.sim.trajectory import Trajectory
 
@@ -24,7 +25,7 @@ def paths3d_figure(traj: Trajectory) -> Figure:
     is the thick black line.
     """
     if traj.n_steps == 0:
-        raise ValueError("the trajectory has no recorded steps to draw")
+        raise InvalidInput("the trajectory has no recorded steps to draw")
     ks = decimate(traj.n_steps, MAX_SAMPLES)
     t = np.asarray(traj.t, dtype=np.float64)[ks]
     pos = np.asarray(traj.pos, dtype=np.float64)[ks]

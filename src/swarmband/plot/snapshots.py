@@ -7,6 +7,7 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from swarmband.errors import InvalidInput
 from swarmband.plot._common import apply_view as _apply_view
 from swarmband.plot._common import (
     center_path,
@@ -52,7 +53,7 @@ def snapshots_figure(traj: Trajectory, steps: list[int] | None = None) -> Figure
     """
     ks = snapshot_steps(traj) if steps is None else list(steps)
     if not ks:
-        raise ValueError("the trajectory has no recorded steps to draw")
+        raise InvalidInput("the trajectory has no recorded steps to draw")
     ncols = 1 if len(ks) == 1 else 2
     nrows = math.ceil(len(ks) / ncols)
     boxes = [step_box(traj, k).padded() for k in ks]

@@ -9,10 +9,12 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from swarmband.errors import InvalidInput
+
 OVERRIDE = "--set"  # how a source names the overrides at fault
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InvalidInput):
     """Bad scenario input. ``str()`` is the one-line message the command line prints.
 
     Args:

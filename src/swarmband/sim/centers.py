@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
+
 Array = npt.NDArray[np.float64]
 
 
@@ -36,11 +38,11 @@ class CenterPath:
 
     def __post_init__(self) -> None:
         if self.t.ndim != 1 or self.xy.shape != (self.t.shape[0], 2) or self.t.shape[0] < 1:
-            raise ValueError("a centre path needs t [K] and xy [K, 2] with K >= 1")
+            raise InvalidInput("a centre path needs t [K] and xy [K, 2] with K >= 1")
         if self.t.shape[0] > 1 and not np.all(np.diff(self.t) > 0):
-            raise ValueError("centre path times must be strictly increasing")
+            raise InvalidInput("centre path times must be strictly increasing")
         if not (np.all(np.isfinite(self.t)) and np.all(np.isfinite(self.xy))):
-            raise ValueError("centre path has non-finite values")
+            raise InvalidInput("centre path has non-finite values")
 
     @property
     def duration(self) -> float:
@@ -100,10 +102,10 @@ def waypoints(
     of travel unless ``heading`` is given.
     """
     if not (math.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed = {speed!r} is not allowed: must be > 0 (m/s)")
+        raise InvalidInput(f"speed = {speed!r} is not allowed: must be > 0 (m/s)")
     p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if p.shape[0] == 0:
-        raise ValueError("waypoints: at least one point is needed")
+        raise InvalidInput("waypoints: at least one point is needed")
     keep = np.r_[True, np.hypot(*np.diff(p, axis=0).T) > 0]
     p = p[keep]
     seg = np.hypot(*np.diff(p, axis=0).T) if p.shape[0] > 1 else np.zeros(0)

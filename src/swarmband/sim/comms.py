@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
+
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -40,11 +42,11 @@ class CommsModel:
         for name in ("period", "latency", "gps_sigma"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} = {v!r} is not allowed: must be >= 0")
+                raise InvalidInput(f"{name} = {v!r} is not allowed: must be >= 0")
         if not (0.0 <= self.loss < 1.0):
-            raise ValueError(f"loss = {self.loss!r} is not allowed: must be in [0, 1)")
+            raise InvalidInput(f"loss = {self.loss!r} is not allowed: must be in [0, 1)")
         if not (math.isfinite(self.timeout) and self.timeout > 0):
-            raise ValueError(f"timeout = {self.timeout!r} is not allowed: must be > 0 (seconds)")
+            raise InvalidInput(f"timeout = {self.timeout!r} is not allowed: must be > 0 (seconds)")
 
     @property
     def perfect_links(self) -> bool:

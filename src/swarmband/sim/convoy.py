@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
+
 Array = npt.NDArray[np.float64]
 
 
@@ -46,14 +48,14 @@ class Convoy:
         keep = np.r_[True, np.hypot(*np.diff(road, axis=0).T) > 0]
         road = road[keep]
         if road.shape[0] < 2:
-            raise ValueError("convoy.road: at least two distinct waypoints are needed")
+            raise InvalidInput("convoy.road: at least two distinct waypoints are needed")
         object.__setattr__(self, "road", road)
         for name in ("speed", "turn_speed", "time_gap", "vehicle_radius"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"convoy.{name} = {v!r} is not allowed: must be > 0")
+                raise InvalidInput(f"convoy.{name} = {v!r} is not allowed: must be > 0")
         if self.n_vehicles < 1:
-            raise ValueError(
+            raise InvalidInput(
                 f"convoy.n_vehicles = {self.n_vehicles!r} is not allowed: must be >= 1"
             )
 

@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 
 from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
+from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.formations import Formation
 from swarmband.kernels import EngineWorkspace, FastSwarm, engine_step, fast_path_supported
@@ -91,11 +92,11 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"sim.dt = {self.dt!r} is not allowed: must be > 0 (seconds)")
+            raise InvalidInput(f"sim.dt = {self.dt!r} is not allowed: must be > 0 (seconds)")
         if not (math.isfinite(self.duration) and self.duration >= self.dt):
-            raise ValueError(f"sim.duration = {self.duration!r} is not allowed: must be >= dt")
+            raise InvalidInput(f"sim.duration = {self.duration!r} is not allowed: must be >= dt")
         if self.record_every < 0:
-            raise ValueError(
+            raise InvalidInput(
                 f"sim.record_every = {self.record_every!r} is not allowed: must be >= 0 "
                 "(0: keep only the final step)"
             )
@@ -203,7 +204,7 @@ class Engine:
         lf = spec.leader_follower
         if lf is not None:
             if sorted(lf.order) != list(range(n)):
-                raise ValueError("leader_follower.order must list every robot once")
+                raise InvalidInput("leader_follower.order must list every robot once")
             self._beta = spec.plan.base.replace(
                 shape="line",
                 R_star=lf.spacing,
@@ -342,7 +343,7 @@ class Engine:
         )
         if spec.kernel == "numba":
             if not ok:
-                raise ValueError(
+                raise InvalidInput(
                     "sim.kernel = 'numba' needs perfect links (no [comms] delays or loss), no "
                     "leader-follower line and one holonomic or unicycle vehicle model"
                 )

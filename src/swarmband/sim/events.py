@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams
 from swarmband.formations import Formation
 
@@ -75,7 +76,7 @@ class FormationPlan:
 
     def __post_init__(self) -> None:
         if self.dR_avoid_fill is not None and not (0 < self.dR_avoid_fill <= 1.5):
-            raise ValueError(
+            raise InvalidInput(
                 f"dR_avoid_fill = {self.dR_avoid_fill!r} is not allowed: must be in (0, 1.5]"
             )
         object.__setattr__(self, "changes", tuple(sorted(self.changes, key=lambda c: c.time)))

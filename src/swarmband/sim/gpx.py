@@ -18,12 +18,13 @@ import numpy.typing as npt
 from pyproj import CRS, Transformer
 from scipy.ndimage import uniform_filter1d
 
+from swarmband.errors import InvalidInput
 from swarmband.sim.centers import CenterPath
 
 Array = npt.NDArray[np.float64]
 
 
-class GPXError(ValueError):
+class GPXError(InvalidInput):
     """A GPX file that cannot be used: missing, malformed, or without usable timed points."""
 
 

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from swarmband.errors import InvalidInput
+
 if TYPE_CHECKING:  # the engine checks a spec before it runs it
     from swarmband.sim.engine import RunSpec
 
@@ -89,7 +91,7 @@ def check_memory(spec: RunSpec, available: int | None = None) -> None:
         return
     need = estimate(spec)
     if need.memory > MEMORY_SHARE * avail:
-        raise ValueError(
+        raise InvalidInput(
             f"the run would need about {_gib(need.memory)} of memory ({spec.recorded_steps:,} "
             f"recorded steps x {spec.swarm.n:,} robots), {_gib(avail)} is available: "
             + _advice(spec)
@@ -109,7 +111,7 @@ def check_disk(spec: RunSpec, folder: Path, free: int | None = None) -> None:
             return
     need = estimate(spec)
     if need.disk > free:
-        raise ValueError(
+        raise InvalidInput(
             f"trajectory.parquet would take about {_gib(need.disk)} on disk, {_gib(free)} is "
             f"free in {folder}: " + _advice(spec)
         )

@@ -1,0 +1,150 @@
+"""Layer 6: the main workflow in one call, ``swarmband.simulate(name_or_file, ...)``.
+
+>>> import swarmband as sb
+>>> r = sb.simulate("paper-circle", overrides={"sim.duration": 2.0}, seed=1)
+>>> sorted(r.metrics)[:2]
+['band_fraction_final', 'center_lag']
+
+Load and validate the scenario, apply the overrides, build the run, simulate, and get a
+:class:`RunResult` that owns its metrics, figures, table and run folder. :func:`prepare`
+stops before simulating, for callers that check things first (the command line checks the
+run folder and the memory the run needs).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import tomli_w
+
+from swarmband.errors import InvalidInput
+from swarmband.formations import DispersionWarning, check_dispersion
+from swarmband.scenarios import Loaded, ScenarioError, StartOverlapWarning, build, load
+from swarmband.sim import Engine, RunSpec
+from swarmband.sim.resources import check_memory
+from swarmband.workflow.result import PLOT_KINDS, RunResult
+
+Overrides = Mapping[str, Any] | Sequence[str] | None
+
+
+def _override_items(overrides: Overrides) -> list[str]:
+    """``{"sim.duration": 10}`` or ``["sim.duration=10"]`` -> the loader's ``key=value``
+    strings (Python values written as TOML)."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        items = []
+        for key, value in overrides.items():
+            if not isinstance(key, str):
+                raise InvalidInput(f"overrides: key {key!r} must be a 'section.key' string")
+            try:
+                text = tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+            except TypeError:
+                raise InvalidInput(
+                    f"overrides: {key} = {value!r} is not allowed: must be a number, boolean, "
+                    "string or a list of them"
+                ) from None
+            items.append(f"{key}={text}")
+        return items
+    if isinstance(overrides, str):
+        raise InvalidInput("overrides must be a mapping {'section.key': value} or a list")
+    return [str(o) for o in overrides]
+
+
+@dataclass
+class Notice:
+    """A warning about a scenario: the key it concerns and what it says."""
+
+    key: str
+    message: str
+
+
+@dataclass
+class Prepared:
+    """A scenario loaded and built, ready to simulate.
+
+    Attributes:
+        loaded: the validated scenario and where it came from.
+        spec: what the engine will run.
+        warnings: what the scenario should be told (dR_avoid above the bound (29), robots
+            starting on top of each other), each with its key path.
+    """
+
+    loaded: Loaded
+    spec: RunSpec
+    warnings: list[Notice] = field(default_factory=list)
+
+    def run(
+        self,
+        progress: Callable[[int, int], None] | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> RunResult:
+        """Simulate (see :meth:`swarmband.sim.Engine.run` for ``progress`` and ``stop``)."""
+        traj = Engine(self.spec).run(progress, stop=stop)
+        return RunResult(self.loaded, self.spec, traj, list(traj.meta.get("log", [])))
+
+
+def prepare(name_or_file: str, overrides: Overrides = None, seed: int | None = None) -> Prepared:
+    """Load, validate and build a scenario run, without simulating it.
+
+    Args:
+        name_or_file: a built-in scenario name (``swarmband list``) or a TOML file.
+        overrides: ``{"section.key": value}`` (or ``["section.key=value", ...]``).
+        seed: overrides ``sim.seed``.
+
+    Raises:
+        ScenarioError: bad input, naming the file (or ``--set`` for an override at fault),
+            the key path and what is allowed; also a run that would not fit in memory.
+    """
+    loaded = load(name_or_file, _override_items(overrides))
+    sc = loaded.scenario
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DispersionWarning)
+        warnings.simplefilter("always", StartOverlapWarning)
+        try:
+            spec = build(sc, loaded.source, loaded.base_dir, seed=seed)
+        except ScenarioError as e:  # blame --set where an override is at fault
+            raise loaded.blame(e) from None
+        if sc.formation.dR_avoid_fill is None:  # else dR_avoid is re-chosen within the bound
+            check_dispersion(sc.formation.formation(), sc.swarm.n_robots)
+    told = []
+    for w in caught:
+        if issubclass(w.category, DispersionWarning):
+            told.append(Notice("formation.dR_avoid", str(w.message)))
+        elif issubclass(w.category, StartOverlapWarning):
+            told.append(Notice(str(getattr(w.message, "key", "init")), str(w.message)))
+    try:
+        check_memory(spec)
+    except ValueError as e:
+        raise ScenarioError(loaded.source, "sim", str(e)) from None
+    return Prepared(loaded, spec, told)
+
+
+def simulate(
+    name_or_file: str,
+    overrides: Overrides = None,
+    seed: int | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Simulate a scenario: the library's main workflow in one call.
+
+    Args:
+        name_or_file: a built-in scenario name (``swarmband list``) or a TOML file.
+        overrides: ``{"section.key": value}``, e.g. ``{"swarm.n_robots": 20}``.
+        seed: overrides ``sim.seed``.
+        progress: called after each step with (steps done, steps in all).
+
+    Returns:
+        The :class:`RunResult`: ``.metrics``, ``.to_pandas()``, ``.plot()``, ``.write(DIR)``.
+
+    Raises:
+        ScenarioError: bad input (a ``ValueError``), one line naming the file, key and value.
+    """
+    return prepare(name_or_file, overrides, seed).run(progress)
+
+
+__all__ = ["PLOT_KINDS", "Notice", "Prepared", "RunResult", "prepare", "simulate"]
