@@ -464,3 +464,43 @@ def test_sigterm_handler_is_not_installed_by_importing_the_library() -> None:
     code = "import signal, swarmband.cli, swarmband.sim; print(signal.getsignal(signal.SIGTERM))"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.stdout.strip() == str(signal.SIG_DFL), proc.stdout + proc.stderr
+
+
+# -- a slow first compiled step says it is compiling -----------------------------------------
+
+
+def test_a_slow_first_compiled_step_says_it_is_compiling(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first step is made slow by waiting for the notice (a condition, not a duration)."""
+    import threading
+
+    from swarmband.cli import run as run_cmd
+    from swarmband.workflow import Prepared
+
+    said = threading.Event()
+    real_say, real_run = run_cmd._CompileNotice._say, Prepared.run
+
+    def say() -> None:
+        real_say()
+        said.set()
+
+    def slow_first_step(self: Prepared, progress=None, stop=None):  # type: ignore[no-untyped-def]
+        assert said.wait(60.0), "no notice while the first step took long"
+        return real_run(self, progress, stop=stop)
+
+    monkeypatch.setattr(run_cmd._CompileNotice, "_say", staticmethod(say))
+    monkeypatch.setattr(run_cmd, "COMPILE_NOTICE_AFTER", 0.01)
+    monkeypatch.setattr(Prepared, "run", slow_first_step)
+    res = invoke("run", "paper-circle", "--out", str(tmp_path / "r"), *SHORT,
+                 "--set", "sim.kernel=numba")  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    assert "compiling the Numba kernels" in res.stderr
+
+
+def test_no_compile_notice_for_the_numpy_path() -> None:
+    from swarmband.cli.run import _CompileNotice
+    from swarmband.workflow import prepare
+
+    notice = _CompileNotice(prepare("paper-circle", {"sim.kernel": "numpy"}))
+    assert notice._timer is None

@@ -36,6 +36,39 @@ def _stop() -> bool:
     return signals.received() is not None
 
 
+#: Seconds the first compiled step may take before the command says it is compiling.
+COMPILE_NOTICE_AFTER = 2.0
+
+
+class _CompileNotice:
+    """One stderr line when the first step of a compiled run is slow: that is Numba compiling
+    the kernels for this swarm (later runs load them from the cache, and say nothing)."""
+
+    def __init__(self, plan: Prepared) -> None:
+        import threading
+
+        from swarmband.sim import Engine
+
+        self._timer: threading.Timer | None = None
+        if Engine(plan.spec).compiled():
+            self._timer = threading.Timer(COMPILE_NOTICE_AFTER, self._say)
+            self._timer.daemon = True
+            self._timer.start()
+
+    @staticmethod
+    def _say() -> None:
+        typer.echo(
+            f"{PROG}: compiling the Numba kernels for this swarm (first use only; later runs "
+            "load them from the cache) ...",
+            err=True,
+        )
+
+    def done(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+
 def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResult:
     from rich.progress import (
         BarColumn,
@@ -46,27 +79,32 @@ def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResul
     )
 
     spec = plan.spec
-    if not show_progress:
-        return plan.run(stop=_stop)
-    columns = (
-        TextColumn("[bold]simulating"),
-        BarColumn(),
-        TextColumn("{task.percentage:>5.1f}%"),
-        TextColumn("t = {task.fields[t]:.1f} s"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task("run", total=1, t=0.0)
-        last = [0.0]
+    notice = _CompileNotice(plan)
+    try:
+        if not show_progress:
+            return plan.run(lambda done, total: notice.done(), stop=_stop)
+        columns = (
+            TextColumn("[bold]simulating"),
+            BarColumn(),
+            TextColumn("{task.percentage:>5.1f}%"),
+            TextColumn("t = {task.fields[t]:.1f} s"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+        )
+        with Progress(*columns, console=console, transient=True) as bar:
+            task = bar.add_task("run", total=1, t=0.0)
+            last = [0.0]
 
-        def tick(done: int, total: int) -> None:
-            now = time.monotonic()
-            if now - last[0] > 0.1 or done == total:  # redraw at most 10 times a second
-                last[0] = now
-                bar.update(task, completed=done, total=total, t=done * spec.dt)
+            def tick(done: int, total: int) -> None:
+                notice.done()
+                now = time.monotonic()
+                if now - last[0] > 0.1 or done == total:  # redraw at most 10 times a second
+                    last[0] = now
+                    bar.update(task, completed=done, total=total, t=done * spec.dt)
 
-        return plan.run(tick, stop=_stop)
+            return plan.run(tick, stop=_stop)
+    finally:
+        notice.done()
 
 
 def _warn(source: str, key: str, message: object) -> None:
