@@ -314,7 +314,7 @@ def test_robot_velocity_fast(formation: Formation, perp: bool, flow: str) -> Non
 @pytest.mark.parametrize("model", ["holonomic", "unicycle"])
 def test_engine_step_is_one_engine_iteration(model: str) -> None:
     from swarmband.control import sense
-    from swarmband.sim.engine import Targets, desired_velocities
+    from swarmband.sim import Targets, desired_velocities
 
     rng = np.random.default_rng(12)
     n, R, dt = 140, 10.0, 0.05
@@ -496,7 +496,7 @@ def test_engine_step_with_coincident_and_inactive_robots() -> None:
     """The compiled engine step gives robot i the engine's id i even when robots before it
     are inactive (it steps the active ones only)."""
     from swarmband.control import sense
-    from swarmband.sim.engine import Targets, desired_velocities
+    from swarmband.sim import Targets, desired_velocities
 
     rng = np.random.default_rng(26)
     n, R, dt = 60, 10.0, 0.05

@@ -1,24 +1,28 @@
-"""Layer 3: the synchronous engine, centre paths, events, communication and the convoy."""
+"""Layer 3: the synchronous engine and its step backends, centre paths, events, communication
+and the convoy."""
 
+from swarmband.sim.backends import (
+    CompiledStep,
+    NumpyStep,
+    ResidentStep,
+    Snapshot,
+    StepBackend,
+    desired_velocities,
+)
 from swarmband.sim.centers import CenterPath, fixed, track, waypoints
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
-from swarmband.sim.engine import (
-    Engine,
-    LeaderFollower,
-    RunSpec,
-    Swarm,
-    desired_velocities,
-    simulate,
-)
+from swarmband.sim.engine import Engine, LeaderFollower, RunSpec, Swarm, simulate
 from swarmband.sim.events import FormationPlan, Membership, ParameterChange
 from swarmband.sim.gpx import GPXError, LocalFrame, gpx_path
+from swarmband.sim.targets import Targets
 from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory
 
 __all__ = [
     "FORMATION_COLUMNS",
     "CenterPath",
     "CommsModel",
+    "CompiledStep",
     "Convoy",
     "Engine",
     "FormationPlan",
@@ -27,9 +31,14 @@ __all__ = [
     "LocalFrame",
     "Membership",
     "Network",
+    "NumpyStep",
     "ParameterChange",
+    "ResidentStep",
     "RunSpec",
+    "Snapshot",
+    "StepBackend",
     "Swarm",
+    "Targets",
     "Trajectory",
     "desired_velocities",
     "enclosing_ellipse",

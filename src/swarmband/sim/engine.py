@@ -1,8 +1,10 @@
 """The synchronous fixed-step engine.
 
 Every step, all robots compute their vectors from the same snapshot (what each of them
-measured and heard), then all move. The per-step computation is :func:`desired_velocities`,
-a function of arrays only, so a faster kernel can replace it.
+measured and heard), then all move. The loop here does what every run shares (events,
+communication, the formation each robot steers to, recording); a step backend chosen once
+per run (:mod:`swarmband.sim.backends`: the NumPy reference or the compiled kernels) does
+the computing and the moving.
 """
 
 from __future__ import annotations
@@ -17,17 +19,19 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from swarmband.control.sensing import sense_mask
-from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
+from swarmband.dynamics import Fleet
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance, sparse_avoidance
+from swarmband.fields import FieldParams
 from swarmband.formations import Formation
-from swarmband.kernels import EngineWorkspace, FastSwarm, engine_step, fast_path_supported
+from swarmband.kernels import fast_path_supported
+from swarmband.sim.backends import Snapshot, StepBackend, choose_backend
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, stack_params
 from swarmband.sim.recorder import Recorder
 from swarmband.sim.resources import check_memory
+from swarmband.sim.targets import Targets
 from swarmband.sim.trajectory import Trajectory
 
 Array = npt.NDArray[np.float64]
@@ -116,62 +120,6 @@ class RunSpec:
         return steps // every + 1 + (1 if steps % every else 0)
 
 
-@dataclass
-class Targets:
-    """What each robot steers to this step."""
-
-    center: Array  # [2], or [n, 2] when robots have centres of their own (leader-follower)
-    heading: Array | float  # scalar or [n]
-    fp: FieldParams  # floats or [n] arrays
-    line: BoolArray | bool  # scalar or [n]
-    record: Formation  # the formation most robots steer to, for formation.parquet
-    center_velocity: Array  # [2] or [n, 2]: how fast each robot's centre moves (m/s)
-    record_center: tuple[float, float] = (0.0, 0.0)  # the centre and heading of that formation
-    record_heading: float = 0.0
-
-
-def desired_velocities(
-    own: Array,
-    targets: Targets,
-    perp: float,
-    flow: float,
-    active: BoolArray,
-    neighbours: tuple[Array, BoolArray] | tuple[Array, Array, Array],
-    obstacles: Array,
-    sensing_radius: float,
-) -> Array:
-    """Every robot's field vector of (28)/(30) from one snapshot.
-
-    Args:
-        own: ``[n, 2]`` each robot's own position as it measures it.
-        targets: the formation terms per robot.
-        perp, flow: N_perp on (1) or off (0); flow direction.
-        active: ``[n]``; inactive robots get zero vectors.
-        neighbours: either ``(q [n, m, 2] or [m, 2], mask [n, m])`` or sparse pairs
-            ``(positions [n, 2], i [P], j [P])``.
-        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
-        sensing_radius: metres.
-
-    Returns:
-        ``[n, 2]``.
-    """
-    fp = targets.fp
-    v = field_by_shape(
-        own, targets.center, targets.heading, fp, perp=perp, flow=flow, line=targets.line
-    )
-    if len(neighbours) == 2:
-        q, mask = neighbours
-        v = v + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
-    else:
-        q, i, j = neighbours
-        v = v + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
-    if obstacles.shape[0]:
-        d = own[:, None, :] - obstacles[None, :, :]
-        seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
-        v = v + pairwise_avoidance(own, obstacles, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
-    return np.where(active[:, None], v, 0.0)
-
-
 def _kdtree_pairs(
     pos: Array, active: BoolArray, radius: float
 ) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
@@ -201,6 +149,7 @@ class Engine:
         self._was_active = np.zeros(n, dtype=bool)
         self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
         self._prev_center: Array | None = None
+        self._backend: StepBackend | None = None
         lf = spec.leader_follower
         if lf is not None:
             if sorted(lf.order) != list(range(n)):
@@ -300,7 +249,8 @@ class Engine:
             cvel[idx] = 0.0
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
-        return Targets(centers, headings, fp, line, forms[major], cvel, center, hdg)
+        uniform = inv is None and lf is None
+        return Targets(centers, headings, fp, line, forms[major], cvel, center, hdg, uniform)
 
     # -- the run ------------------------------------------------------------------------
 
@@ -351,12 +301,22 @@ class Engine:
         failures = bool(np.isfinite(spec.swarm.membership.fail_time).any())
         return spec.kernel == "auto" and ok and spec.swarm.n >= KERNEL_MIN and not failures
 
+    def backend(self) -> StepBackend:
+        """The step backend of this run, chosen once (see :mod:`swarmband.sim.backends`)."""
+        if self._backend is None:
+            self._backend = choose_backend(self.spec, self.compiled(), self.neighbours)
+        return self._backend
+
     def run(
         self,
         progress: Callable[[int, int], None] | None = None,
         stop: Callable[[], bool] | None = None,
     ) -> Trajectory:
         """Simulate the whole run and return what was recorded.
+
+        One loop over a backend chosen once: the loop does the events, the communication,
+        the formation each robot steers to and the recording; the backend computes the
+        commands and moves the robots.
 
         Args:
             progress: called after each step with (steps done, steps in all).
@@ -367,21 +327,7 @@ class Engine:
         spec = self.spec
         sw = spec.swarm
         check_memory(spec)  # before the recorder asks for it: a clear error, not the OOM killer
-        compiled = self.compiled()
-        # Resident: the compiled swarm keeps the state between steps (no copies in and out)
-        # when nothing per robot changes: all robots active throughout, exact positions, no
-        # convoy. The state is read back only to record it.
-        ms = sw.membership
-        resident = (
-            compiled
-            and not np.any(ms.join_time > 0)
-            and not np.any(np.isfinite(ms.fail_time))
-            and spec.comms.gps_sigma == 0.0
-            and spec.convoy is None
-        )
-        workspace = EngineWorkspace() if compiled and not resident else None
-        fast_swarm: FastSwarm | None = None
-        packed: tuple[int, float] | None = None
+        backend = self.backend()
         everyone = np.ones(sw.n, dtype=bool)
         known_all = np.full(sw.n, sw.n, dtype=np.int64)
         steps = spec.steps
@@ -393,19 +339,17 @@ class Engine:
         veh_all = veh_hdg = None
         if spec.convoy is not None:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
-        no_obstacles = np.zeros((0, 2))
-        gain = np.reshape(sw.gain, (-1, 1))
         perp_state: float | None = None
         last_shape: tuple[float, float, float] | None = None
         interrupted = False
         k = 0
         recorded_k = -1  # the last step recorded
-        k_state = 0  # the step self.state (or the resident swarm's) has reached
+        k_state = 0  # the step the state has reached
         snap: tuple[Any, ...] | None = None  # what the last step steered to, for the record
         try:
             for k in range(steps + 1):
                 t = k * spec.dt
-                if resident:
+                if backend.static:  # all active, exact positions: nothing to keep track of
                     active, known, fixes = everyone, known_all, self.state[:, :2]
                 else:
                     active = sw.membership.active(t)
@@ -417,8 +361,6 @@ class Engine:
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
-                fast = compiled and not isinstance(tg.fp.R_star, np.ndarray)
-                nb = None if fast else self.neighbours(t, fixes, active)
                 perp = 1.0 if spec.plan.perp_on(t) else 0.0
                 if perp_state is not None and perp != perp_state:
                     self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
@@ -433,65 +375,27 @@ class Engine:
                 last_shape = shape
                 snap = (active, f, tg.record_center, tg.record_heading, vehicles)
                 if k == steps or (spec.record_every and k % spec.record_every == 0):
-                    if fast_swarm is not None:
-                        self.state = fast_swarm.state
-                    rec.add(t, self.state, active, f, tg.record_center, tg.record_heading, vehicles)
+                    rec.add(t, backend.read(self.state), *snap)
                     recorded_k = k
                 if k == steps:
                     break
                 if stop is not None and stop():
                     raise KeyboardInterrupt
-                if resident:  # (resident implies fast: one formation, no leader-follower)
-                    here = f.replace(center=tg.record_center, heading=tg.record_heading)
-                    if fast_swarm is None:
-                        vehicle = sw.fleet.params(sw.fleet.kinds[0])
-                        assert isinstance(vehicle, HolonomicParams | UnicycleParams)
-                        fast_swarm = FastSwarm(
-                            self.state, here, vehicle=vehicle, sensing_radius=sw.sensing_radius,
-                            perp=perp, flow=spec.plan.flow,
-                        )  # fmt: skip
-                    elif packed != (id(f), perp):
-                        fast_swarm.set_formation(here, perp=perp)
-                    packed = (id(f), perp)
-                    fast_swarm.step(
-                        spec.dt, center=tg.record_center, heading=tg.record_heading,
-                        center_velocity=tg.center_velocity if spec.feedforward else None,
-                    )  # fmt: skip
-                elif fast:  # the same step, fused and compiled (swarmband.kernels)
-                    self.state = engine_step(
-                        self.state, f, spec.dt, sw.fleet, center=tg.record_center,
-                        heading=tg.record_heading, sensing_radius=sw.sensing_radius, perp=perp,
-                        flow=spec.plan.flow, active=active,
-                        center_velocity=tg.center_velocity if spec.feedforward else None,
-                        fixes=fixes if spec.comms.gps_sigma > 0 else None, obstacles=vehicles,
-                        workspace=workspace,
-                    )  # fmt: skip
-                else:
-                    assert nb is not None
-                    obstacles = vehicles if vehicles is not None else no_obstacles
-                    u = desired_velocities(
-                        fixes, tg, perp, spec.plan.flow, active, nb, obstacles, sw.sensing_radius
-                    )
-                    if spec.feedforward:
-                        # The paper's remedy for lag (Section VI-C): supply the formation's motion.
-                        u = u + np.where(active[:, None], tg.center_velocity / gain, 0.0)
-                    new = sw.fleet.step(self.state, u, spec.dt)
-                    self.state = np.where(active[:, None], new, self.state)
+                self.state = backend.step(
+                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles)
+                )
                 k_state = k + 1
                 if progress is not None:
                     progress(k + 1, steps)
         except KeyboardInterrupt:
             interrupted = True
-            if fast_swarm is not None:
-                self.state = fast_swarm.state
             if snap is not None and k_state > recorded_k:
                 # Keep the state reached too (with the formation of the step that led to it).
-                rec.add(k_state * spec.dt, self.state, *snap)
+                rec.add(k_state * spec.dt, backend.read(self.state), *snap)
             self.log.append(
                 f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded steps"
             )
-        if fast_swarm is not None:
-            self.state = fast_swarm.state
+        self.state = backend.read(self.state)
         meta = dict(spec.meta)
         meta.update(
             seed=spec.seed,
