@@ -59,20 +59,23 @@ def _atomic_write(path: Path, write: Any) -> None:
     os.replace(tmp, path)
 
 
+def trajectory_columns(traj: Trajectory) -> dict[str, np.ndarray[Any, Any]]:
+    """The columns of trajectory.parquet, long format: one row per (recorded step, robot)."""
+    T, n = traj.n_steps, traj.n_robots
+    return {
+        "t": np.repeat(traj.t, n),
+        "robot": np.tile(np.arange(n, dtype=np.int32), T),
+        "x": traj.pos[..., 0].ravel(),
+        "y": traj.pos[..., 1].ravel(),
+        "heading": traj.heading.ravel(),
+        "speed": traj.speed.ravel(),
+        "active": traj.active.ravel(),
+    }
+
+
 def write_trajectory(path: Path, traj: Trajectory) -> None:
     """trajectory.parquet: long format, one row per (recorded step, robot)."""
-    T, n = traj.n_steps, traj.n_robots
-    table = pa.table(
-        {
-            "t": np.repeat(traj.t, n),
-            "robot": np.tile(np.arange(n, dtype=np.int32), T),
-            "x": traj.pos[..., 0].ravel(),
-            "y": traj.pos[..., 1].ravel(),
-            "heading": traj.heading.ravel(),
-            "speed": traj.speed.ravel(),
-            "active": traj.active.ravel(),
-        }
-    )
+    table = pa.table(trajectory_columns(traj))
     meta = {k: str(traj.meta[k]) for k in _META_KEYS if k in traj.meta}
     meta["vehicle_radius"] = json.dumps(np.asarray(traj.vehicle_radius).tolist())
     table = table.replace_schema_metadata({f"swarmband.{k}": v for k, v in meta.items()})

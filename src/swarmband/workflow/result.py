@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from swarmband.errors import InvalidInput
 from swarmband.formations import Formation
 from swarmband.io import FIGURES, StagedFolder, write_data, write_metrics
+from swarmband.io.runfolder import trajectory_columns
 from swarmband.metrics import all_metrics
 from swarmband.scenarios import Loaded, resolved_toml
 from swarmband.sim import RunSpec, Trajectory
@@ -76,22 +77,9 @@ class RunResult:
     def to_pandas(self) -> pd.DataFrame:
         """The trajectory as one row per recorded step and robot: t, robot, x, y, heading,
         speed, active (the columns of trajectory.parquet). Needs pandas."""
-        import numpy as np
         import pandas as pd
 
-        tr = self.trajectory
-        T, n = tr.n_steps, tr.n_robots
-        return pd.DataFrame(
-            {
-                "t": np.repeat(tr.t, n),
-                "robot": np.tile(np.arange(n, dtype=np.int32), T),
-                "x": tr.pos[..., 0].ravel(),
-                "y": tr.pos[..., 1].ravel(),
-                "heading": tr.heading.ravel(),
-                "speed": tr.speed.ravel(),
-                "active": tr.active.ravel(),
-            }
-        )
+        return pd.DataFrame(trajectory_columns(self.trajectory))
 
     def plot(self, kind: str = "snapshots") -> Figure:
         """One figure of the run (Matplotlib, no screen needed).
