@@ -356,8 +356,8 @@ def _phase_reached(phase: str, proc: subprocess.Popen[str], parent: Path) -> boo
 PHASE_ARGS = {
     "startup": ["--set", "sim.duration=2", "--no-figures"],
     "mid-run": ["--set", "sim.duration=5000", "--set", "sim.record_every=10", "--no-figures"],
-    # 300 robots: the metrics and files take long enough for a signal to land while writing
-    "writing": ["--set", "sim.duration=20", "--set", "swarm.n_robots=300", "--no-figures"],
+    # 120 robots: the metrics and files take long enough for a signal to land while writing
+    "writing": ["--set", "sim.duration=20", "--set", "swarm.n_robots=120", "--no-figures"],
     "figures": ["--set", "sim.duration=20"],
 }
 
