@@ -2,28 +2,53 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import swarmband as sb
 import swarmband.sim as sim
+from swarmband.scenarios.registry import describe
 from swarmband.workflow import prepare
 
-# The built-in scenarios the compiled kernels take (holonomic or unicycle fleets, perfect
-# links, no leader-follower line), shortened: the comparison is of the step, not the claim.
-COMPILED_BUILTINS = ["paper-arc", "paper-circle", "paper-ellipse", "paper-ellipse-table"]
+# Every built-in scenario, shortened (the comparison is of the step, not of the claim); the
+# influx keeps its join (60 s) and its failures (160 s) at a coarser step.
 SHORT = {"sim.duration": 8.0}
+RUNS: dict[str, dict[str, object]] = {
+    "paper-arc": {},
+    "paper-circle": {},
+    "paper-ellipse": {},
+    "paper-ellipse-table": {},
+    "paper-convoy": {"sim.duration": 40.0},
+    "field-ellipse": {"sim.duration": 20.0},  # Ackermann UGVs, lossy latent links, GPS noise
+    "field-line": {"sim.duration": 20.0},  # a leader-follower line
+    "paper-influx": {"sim.duration": 200.0, "sim.dt": 0.2},
+}
+VARIANTS: dict[str, tuple[str, dict[str, object]]] = {
+    # Ackermann vehicles with perfect links; failures with perfect links (the silent members
+    # are avoided where last heard until the timeout, robots know different member counts)
+    "circle-ackermann": ("paper-circle", {"swarm.vehicle": "ackermann"}),
+    "influx-perfect-links": (
+        "paper-influx", {"sim.duration": 200.0, "sim.dt": 0.2, "comms.period": 0.0}
+    ),
+}
 
 
 def _run(name: str, **overrides: object) -> sb.RunResult:
     return sb.simulate(name, {**SHORT, **overrides})
 
 
-@pytest.mark.parametrize("name", [*COMPILED_BUILTINS, "paper-convoy"])
-def test_every_compiled_builtin_gives_the_reference_run(name: str) -> None:
-    extra = {"sim.duration": 40.0} if name == "paper-convoy" else {}
+def test_every_builtin_is_compared() -> None:
+    assert set(RUNS) == {name for name, _ in describe()}
+
+
+@pytest.mark.parametrize("case", [*RUNS, *VARIANTS])
+def test_every_builtin_gives_the_reference_run_on_the_compiled_backend(case: str) -> None:
+    name, extra = VARIANTS.get(case, (case, RUNS.get(case, {})))
     ref = _run(name, **{"sim.kernel": "numpy", **extra})
     fast = _run(name, **{"sim.kernel": "numba", **extra})
+    assert not isinstance(sim.Engine(fast.spec).backend(), sim.NumpyStep)
     np.testing.assert_allclose(fast.trajectory.pos, ref.trajectory.pos, rtol=0, atol=1e-8)
     assert np.abs(ref.trajectory.pos[-1] - ref.trajectory.pos[0]).max() > 0.5, "nobody moved"
     for k, v in ref.metrics.items():
@@ -62,25 +87,41 @@ def test_sim_search_reaches_the_compiled_backend(search: str, cells: str) -> Non
     np.testing.assert_allclose(traj.pos, ref.trajectory.pos, rtol=0, atol=1e-8)
 
 
-def test_a_step_with_formations_of_their_own_is_taken_by_the_reference() -> None:
-    """Robots that know different member counts steer to different formations: the compiled
-    backend hands that step to the NumPy one (the kernels take one formation per swarm)."""
-    spec = prepare("paper-circle", {**SHORT, "sim.kernel": "numba", "comms.gps_sigma": 0.01}).spec
+def test_formations_of_their_own_and_silent_members_are_computed_compiled() -> None:
+    """Robots that know different member counts steer to formations of their own (here with
+    different dR_avoid too), two have failed and one of them is still believed alive: the
+    compiled backend's commands are the reference's, without handing the step over."""
+    spec = prepare("paper-influx", {"sim.kernel": "numba", "comms.period": 0.0}).spec
     engine = sim.Engine(spec)
     backend = engine.backend()
     assert isinstance(backend, sim.CompiledStep)
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-15.0, 15.0, (10, 2))
+    pos[4] = pos[3]  # two robots at the very same point (E23)
+    active = np.ones(10, dtype=bool)
+    active[[2, 7]] = False
+    known = np.where(np.arange(10) < 5, 5, 10)
+    tg = engine.targets(100.0, pos, active, known, None)
+    assert not tg.uniform
+    dR = np.where(np.arange(10) < 5, 4.4, 6.0)
+    tg = dataclasses.replace(tg, fp=tg.fp._replace(dR_avoid=dR))
+    fresh = np.ones(10, dtype=bool)
+    fresh[7] = False  # robot 2 silent but within the timeout, robot 7 given up
+    last = pos.copy()
+    last[2] += 1.5  # where robot 2 was last heard
+    snap = sim.Snapshot(100.0, pos, active, tg, 1.0, None, sim.Heard(last, fresh))
     calls: list[int] = []
-    real = backend.reference.step
+    real = backend.reference.commands
 
-    def spy(state: np.ndarray, snap: sim.Snapshot) -> np.ndarray:
+    def spy(s: sim.Snapshot) -> np.ndarray:
         calls.append(1)
-        return real(state, snap)
+        return real(s)
 
-    backend.reference.step = spy  # type: ignore[method-assign]
-    tg = engine.targets(0.0, engine.state[:, :2], np.ones(10, bool), np.full(10, 10), None)
-    snap = sim.Snapshot(0.0, engine.state[:, :2], np.ones(10, bool), tg, 1.0, None)
-    backend.step(engine.state, snap)
-    assert calls == [], "a uniform step went to the reference"
-    tg.uniform = False
-    backend.step(engine.state, snap)
-    assert calls == [1]
+    backend.reference.commands = spy  # type: ignore[method-assign]
+    fast = backend.commands(snap)
+    assert calls == []
+    ref = real(snap)
+    np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-12)
+    assert np.all(fast[~active] == 0.0)
+    gone = real(dataclasses.replace(snap, heard=sim.Heard(last, fresh & active)))
+    assert np.abs(gone - ref).max() > 1e-3, "the silent member made no difference"

@@ -54,15 +54,10 @@ def test_auto_takes_the_compiled_step_for_large_swarms_only() -> None:
     big = [f"swarm.n_robots={KERNEL_MIN}", "sim.duration=1", "init.spread=200"]
     assert Engine(spec(big)).compiled()
     assert not Engine(spec([f"swarm.n_robots={KERNEL_MIN - 1}", "sim.duration=1"])).compiled()
-    # comms delays, a leader-follower line or Ackermann vehicles keep the NumPy path
-    assert not Engine(spec([*big, "comms.period=0.5"])).compiled()
-    assert not Engine(spec([*big, "swarm.vehicle=ackermann"])).compiled()
-
-
-def test_forcing_the_compiled_step_where_it_does_not_apply_is_an_input_error() -> None:
-    with pytest.raises(S.ScenarioError) as e:
-        spec(["sim.kernel=numba", "comms.latency=0.2"])
-    assert e.value.key == "sim.kernel" and "perfect links" in e.value.message
+    # comms delays and Ackermann vehicles run compiled too
+    assert Engine(spec([*big, "comms.period=0.5"])).compiled()
+    assert Engine(spec([*big, "swarm.vehicle=ackermann"])).compiled()
+    assert not Engine(spec([*big, "sim.kernel=numpy"])).compiled()
 
 
 def test_record_every_zero_keeps_only_the_final_step() -> None:

@@ -22,7 +22,7 @@ import swarmband
 import swarmband.metrics as M
 import swarmband.scenarios as S
 import swarmband.sim as sim
-import swarmband.sim.engine as engine_mod
+import swarmband.sim.backends as backends_mod
 from swarmband.dynamics import wrap_angle
 from swarmband.fields import ellipse_perimeter, elliptic_distance, to_formation_frame
 from swarmband.formations import Formation
@@ -869,7 +869,7 @@ def test_leader_follower_centre_of_each_beta_is_its_predecessor(links: str) -> N
     known = np.full(3, 3)
     heard = np.array([[1.0, 2.0], [-8.0, 3.0], [-17.0, 1.0]])
     eng.net.exchange(0.0, heard, active)
-    eng.neighbours(0.0, heard, active)
+    eng.hear(0.0, heard, active)
     now = heard + np.array([[3.0, 1.0], [2.0, -1.0], [0.5, 0.5]])  # they have moved since
     t = 20.0
     tg = eng.targets(t, now, active, known, None)
@@ -960,15 +960,15 @@ LARGE = (
 def test_large_swarm_uses_the_kdtree_and_matches_the_dense_search(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    assert engine_mod.DENSE_LIMIT < 500
+    assert backends_mod.DENSE_LIMIT < 500
     calls = []
-    real = engine_mod._kdtree_pairs
+    real = backends_mod.kdtree_pairs
 
     def spy(*args: Any, **kwargs: Any) -> Any:
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(engine_mod, "_kdtree_pairs", spy)
+    monkeypatch.setattr(backends_mod, "kdtree_pairs", spy)
     auto = simulate("paper-circle", LARGE)
     n_auto = len(calls)
     dense = simulate("paper-circle", (*LARGE, 'sim.search="dense"'))

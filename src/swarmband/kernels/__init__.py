@@ -9,6 +9,9 @@ pass per step:
 - :class:`BatchedSwarms` / :func:`step_batched`: B independent swarms of n robots, each with
   its own formation, parallel over swarms;
 - :func:`robot_velocity_fast`: one robot's controller call (about a microsecond);
+- :func:`repulsion`: the repulsion term alone (the robots among themselves), and
+  :func:`table_repulsion`: the same where each robot has its own picture of the others (what
+  it last heard over lossy, latent links);
 - :func:`engine_step`: one iteration of ``swarmband.sim.engine`` for perfect communication,
   to be swapped in for large runs; :func:`field`: ``control.swarm_velocity``.
 
@@ -16,6 +19,7 @@ Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pac
 :func:`pack_arrays`).
 """
 
+from swarmband.kernels._dense import table_repulsion, table_repulsion_serial
 from swarmband.kernels._pack import (
     N_PARAMS,
     pack_arrays,
@@ -35,6 +39,7 @@ from swarmband.kernels.swarm import (
     fast_path_supported,
     field,
     integrate,
+    repulsion,
 )
 
 __all__ = [
@@ -54,8 +59,11 @@ __all__ = [
     "pack_formations",
     "pack_robot",
     "pack_vehicle",
+    "repulsion",
     "robot_kernel",
     "robot_kernel_ids",
     "robot_velocity_fast",
     "step_batched",
+    "table_repulsion",
+    "table_repulsion_serial",
 ]

@@ -37,6 +37,7 @@ from swarmband.kernels._pack import (
     CY,
     DR_AVOID,
     FLOW_PERP,
+    FORM_W,
     INV_G,
     INV_G2,
     KAPPA,
@@ -90,7 +91,7 @@ def formation_params(pk: Arr, b: int) -> tuple[Any, ...]:
     """
     return (pk[CX, b], pk[CY, b], pk[COS, b], pk[SIN, b], pk[INV_G, b], pk[INV_G2, b],
             pk[A_OUT, b], pk[R_OUT, b], pk[A_IN, b], pk[R_IN, b], pk[R_STAR, b],
-            pk[AP_IN, b], pk[AP_OUT, b], pk[FLOW_PERP, b], pk[LINE, b])
+            pk[AP_IN, b], pk[AP_OUT, b], pk[FLOW_PERP, b], pk[LINE, b], pk[FORM_W, b])
 
 
 @inline
@@ -107,9 +108,10 @@ def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]
     ``R(-phi)(p - c)``, ``r = hypot(x, y / gamma)``, outward normal ``unit(x, y / gamma^2)``
     (scaled by its larger component, as ``fields.frame.unit``), ``W = S_in - S_out``,
     N_perp per side, ``SGN = -tanh(alpha_perp_out y / 2)`` (through exp), tangent = normal
-    turned by +90 degrees; the line field is ``-S_out(r) n``. Branch-free.
+    turned by +90 degrees; the line field is ``-S_out(r) n``; all of it times ``FORM_W``
+    (1; 0 where the caller adds formation terms of its own). Branch-free.
     """
-    cx, cy, cs, sn, inv_g, inv_g2, a_out, r_out, a_in, r_in, r_star, ap_in, ap_out, fpp, lf = fp
+    cx, cy, cs, sn, inv_g, inv_g2, a_out, r_out, a_in, r_in, r_star, ap_in, ap_out, fpp, lf, fw = fp
     one = c(1.0, px)
     zero = c(0.0, px)
     half = c(0.5, px)
@@ -141,8 +143,8 @@ def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]
     along = fpp * sgn * n_perp
     # (30) where LINE = 1, (23) where 0: a blend, exact for 0/1.
     keep = one - lf
-    vfx = keep * (w * nx - along * ny) - lf * (s_out * nx)
-    vfy = keep * (w * ny + along * nx) - lf * (s_out * ny)
+    vfx = fw * (keep * (w * nx - along * ny) - lf * (s_out * nx))
+    vfy = fw * (keep * (w * ny + along * nx) - lf * (s_out * ny))
     return cs * vfx - sn * vfy, sn * vfx + cs * vfy
 
 

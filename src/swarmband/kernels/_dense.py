@@ -216,3 +216,54 @@ def integrate_serial(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr
                      dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
     """:func:`_integrate` on the calling thread (no thread-pool launch: small problems)."""
     _integrate(x, y, th, v, ux, uy, veh, model, dt, ox, oy, oth, ov)
+
+
+@inline
+def _table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
+                     kappa: Arr, ox: Arr, oy: Arr) -> None:
+    for i in prange(px.shape[0]):
+        ax = 0.0
+        ay = 0.0
+        for j in range(qx.shape[1]):
+            if mask[i, j]:
+                dx = px[i] - qx[i, j]
+                dy = py[i] - qy[i, j]
+                if (dx == 0.0) & (dy == 0.0):
+                    w0 = s_avoid_zero(alpha[i], dR[i], kappa[i])
+                    tx, ty = tie_unit(i, j)
+                    ax += w0 * tx
+                    ay += w0 * ty
+                else:
+                    # the exact pair with an infinite radius: the mask has decided who is sensed
+                    ex, ey = exact_pair(px[i], py[i], qx[i, j], qy[i, j], np.inf, alpha[i],
+                                        dR[i], kappa[i])
+                    ax += ex
+                    ay += ey
+        ox[i] = ax
+        oy[i] = ay
+
+
+@parallel_kernel
+def table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
+                    kappa: Arr, ox: Arr, oy: Arr) -> None:
+    """``fields.pairwise_avoidance(p, q, mask, alpha, dR, kappa)`` where each robot has its
+    own picture of the others (what it last heard), float64, on Numba's thread pool.
+
+    Args:
+        px, py: ``[n]`` the robots' own positions.
+        qx, qy: ``[n, m]`` entry j as robot i believes it; mask: ``[n, m]`` booleans, True
+            where robot i senses entry j (never itself).
+        alpha, dR, kappa: ``[n]`` each robot's S_avoid constants.
+        ox, oy: ``[n]`` the repulsion on each robot (written).
+
+    A sensed entry at the robot's very position pushes it by ``S_avoid(0)
+    tie_direction(i, j)`` (E23, the row and column indices as ids, as the reference).
+    """
+    _table_repulsion(px, py, qx, qy, mask, alpha, dR, kappa, ox, oy)
+
+
+@kernel
+def table_repulsion_serial(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
+                           kappa: Arr, ox: Arr, oy: Arr) -> None:
+    """:func:`table_repulsion` on the calling thread (small swarms)."""
+    _table_repulsion(px, py, qx, qy, mask, alpha, dR, kappa, ox, oy)

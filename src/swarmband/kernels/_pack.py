@@ -33,7 +33,8 @@ DR_AVOID, A_AVOID, KAPPA = 13, 14, 15
 RADIUS, FLOW_PERP, LINE = 16, 17, 18
 CUT2_LO, CUT2_HI = 19, 20
 HEADING = 21
-N_PARAMS = 22
+FORM_W = 22  # weight of the formation terms: 1, or 0 for the repulsion alone
+N_PARAMS = 23
 
 # Vehicle parameters: holonomic uses the first two.
 V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL = 0, 1, 2, 3, 4
@@ -73,6 +74,7 @@ def pack_arrays(
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
     line: ArrayLike = False,
+    formation_weight: ArrayLike = 1.0,
     dtype: Any = np.float64,
 ) -> npt.NDArray[Any]:
     """Pack field constants (scalars, or ``[B]`` arrays for B swarms) into ``[N_PARAMS(, B)]``.
@@ -83,6 +85,8 @@ def pack_arrays(
         sensing_radius: metres (``inf``: every member is sensed).
         perp: multiplier of the N_perp term (1 on, 0 off); flow: +1 front, -1 back.
         line: use the line field (30) instead of (23).
+        formation_weight: 1 (the field (28)), or 0 for the repulsion alone (the engine adds
+            per-robot formation terms of its own).
         dtype: float64 or float32, the precision of the kernel it feeds.
 
     Returns:
@@ -96,6 +100,7 @@ def pack_arrays(
         "alpha_perp_out": alpha_perp_out, "dR_avoid": dR_avoid, "alpha_avoid": alpha_avoid,
         "kappa": kappa, "heading": heading, "sensing_radius": sensing_radius, "perp": perp,
         "flow": flow, "line": line, "cx": cen[..., 0], "cy": cen[..., 1],
+        "formation_weight": formation_weight,
     }
     arr = {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
     try:
@@ -121,6 +126,7 @@ def pack_arrays(
     out[RADIUS] = a["sensing_radius"]
     out[FLOW_PERP] = a["flow"] * a["perp"]
     out[LINE] = (a["line"] != 0).astype(np.float64)
+    out[FORM_W] = a["formation_weight"]
     _set_cut(out, dt)
     return out.astype(dt)
 

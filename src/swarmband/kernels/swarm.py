@@ -29,6 +29,7 @@ from swarmband.kernels._pack import (
     KAPPA,
     N_PARAMS,
     V_GAIN,
+    pack_arrays,
     pack_formation,
     pack_vehicle,
     set_pose,
@@ -376,6 +377,58 @@ class EngineWorkspace:
         fs.tie = ids
         self.swarm, self.key = fs, key
         return fs
+
+
+def repulsion(
+    positions: ArrayLike,
+    *,
+    alpha_avoid: float,
+    dR_avoid: float,
+    kappa: float,
+    sensing_radius: float = math.inf,
+    ids: ArrayLike | None = None,
+    search: Search = "auto",
+    workspace: EngineWorkspace | None = None,
+) -> FloatArray:
+    """The repulsion term of (28) alone, the robots among themselves, compiled.
+
+    ``fields.pairwise_avoidance(p, p, sense_mask(p, sensing_radius), alpha_avoid, dR_avoid,
+    kappa)`` with the robots' ``ids`` for the tie-break of coincident robots (E23), through
+    the all-pairs or cell-list kernels with the formation terms weighted 0.
+
+    Args:
+        positions: ``[n, 2]`` (m).
+        alpha_avoid, dR_avoid, kappa: the S_avoid constants of (26), one set for all.
+        sensing_radius: metres (``inf``: every robot senses every other).
+        ids: ``[n]`` distinct integer ids (None: ``0 .. n - 1``).
+        search: as in :class:`FastSwarm`.
+        workspace: kept between calls of one run (the cell list survives).
+
+    Returns:
+        ``[n, 2]`` float64.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise InvalidInput(f"positions must have shape [n, 2], got {p.shape}")
+    one = 1.0
+    pk = pack_arrays(
+        R_star=one, gamma=one, dR_in=one, dR_out=one, alpha_in=one, alpha_out=one,
+        alpha_perp_in=one, alpha_perp_out=one, dR_avoid=dR_avoid, alpha_avoid=alpha_avoid,
+        kappa=kappa, sensing_radius=sensing_radius, perp=0.0, formation_weight=0.0,
+    )  # fmt: skip
+    n = p.shape[0]
+    radius = float(sensing_radius)
+    key = ("repulsion", n, search, radius)
+    ws = workspace if workspace is not None else EngineWorkspace()
+    fs = ws.swarm
+    if fs is not None and ws.key == key:
+        fs.set_state(np.column_stack([p, np.zeros((n, 2))]))
+        fs.tie = _tie_ids(ids, n)
+        fs.pk = np.ascontiguousarray(pk.reshape(N_PARAMS, 1))
+    else:
+        fs = FastSwarm(p, pk, sensing_radius=radius, search=search, ids=ids)
+        ws.swarm, ws.key = fs, key
+    return fs.velocities()
 
 
 def engine_step(

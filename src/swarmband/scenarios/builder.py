@@ -16,7 +16,6 @@ from swarmband.sim import (
     CenterPath,
     CommsModel,
     Convoy,
-    Engine,
     FormationPlan,
     GPXError,
     LeaderFollower,
@@ -315,8 +314,4 @@ def build(
         )
     except ValueError as e:
         raise ScenarioError(source, "sim", str(e)) from None
-    try:
-        Engine(spec).compiled()
-    except ValueError as e:
-        raise ScenarioError(source, "sim.kernel", str(e)) from None
     return spec

@@ -236,7 +236,7 @@ class SimSection(_Section):
     seed: int = Field(default=0, ge=0)
     record_every: int = Field(default=1, ge=0)  # 0: no trajectory, the final step only
     search: Literal["auto", "dense", "kdtree"] = "auto"
-    kernel: Literal["auto", "numpy", "numba"] = "auto"  # numba: the compiled fused step
+    kernel: Literal["auto", "numpy", "numba"] = "auto"  # numba: the compiled kernels
 
     @model_validator(mode="after")
     def _steps(self) -> SimSection:

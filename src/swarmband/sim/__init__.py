@@ -3,6 +3,7 @@ and the convoy."""
 
 from swarmband.sim.backends import (
     CompiledStep,
+    Heard,
     NumpyStep,
     ResidentStep,
     Snapshot,
@@ -27,6 +28,7 @@ __all__ = [
     "Engine",
     "FormationPlan",
     "GPXError",
+    "Heard",
     "LeaderFollower",
     "LocalFrame",
     "Membership",

@@ -7,34 +7,45 @@ communication, the formation centre, recording. A backend, chosen once per run b
 - :class:`NumpyStep`, the reference: the vectorised functions of :mod:`swarmband.fields` and
   :mod:`swarmband.dynamics`, for every vehicle model, per-robot formations, leader-follower
   lines and the communication model.
-- :class:`CompiledStep`: the fused compiled step of :mod:`swarmband.kernels` (holonomic and
-  unicycle fleets, perfect links), state copied in and out each step.
+- :class:`CompiledStep`: the compiled kernels of :mod:`swarmband.kernels` for any run (every
+  vehicle model, per-robot formations, lossy links), state copied in and out each step.
 - :class:`ResidentStep`: the same kernels with the swarm kept inside them between steps,
-  where nothing per robot changes (all robots active, exact positions, no convoy); the state
-  is read back only to record it.
+  where nothing per robot changes (all robots active, exact positions, perfect links, no
+  convoy, one holonomic or unicycle model); the state is read back only to record it.
 
 ``sim.search`` is honoured by each: ``dense`` all pairs, ``kdtree`` a spatial index (a k-d
-tree for NumPy, the cell list compiled), ``auto`` by the swarm's size.
+tree for NumPy, the cell list compiled), ``auto`` by the swarm's size. The backends are
+told what the robots heard (:class:`Heard`) and do their own neighbour search.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
+from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.formations import Formation
-from swarmband.kernels import EngineWorkspace, FastSwarm, engine_step
+from swarmband.kernels import (
+    EngineWorkspace,
+    FastSwarm,
+    engine_step,
+    fast_path_supported,
+    repulsion,
+    table_repulsion,
+    table_repulsion_serial,
+)
+from swarmband.kernels._jit import PARALLEL_MIN
 from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-Neighbours = Callable[[float, Array, BoolArray], Any]
 
 #: ``sim.search`` -> the compiled kernels' neighbour search.
 COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
@@ -43,11 +54,33 @@ COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
     "kdtree": "cells",
 }
 
+#: Above this many robots the reference's neighbour search is a k-d tree, not an [n, n] mask.
+DENSE_LIMIT = 400
+
+
+@dataclass(frozen=True)
+class Heard:
+    """What the robots believe of each other in one step (from :class:`~.comms.Network`).
+
+    With perfect links one picture is shared: ``positions [n, 2]`` (each member's last
+    broadcast) and ``fresh [n]`` (heard from within the timeout). With lossy or latent links
+    each robot has its own: ``positions [n, n, 2]``, row i what robot i last heard, and
+    ``fresh [n, n]``.
+    """
+
+    positions: Array
+    fresh: BoolArray
+
+    @property
+    def shared(self) -> bool:
+        return self.positions.ndim == 2
+
 
 @dataclass(frozen=True)
 class Snapshot:
     """What a step starts from: the time, what each robot measured of itself, who is active,
-    what each steers to, N_perp on (1) or off (0), and the obstacles (convoy vehicles)."""
+    what each steers to, N_perp on (1) or off (0), the obstacles (convoy vehicles), and what
+    the robots heard of each other."""
 
     t: float
     fixes: Array  # [n, 2]
@@ -55,6 +88,7 @@ class Snapshot:
     targets: Targets
     perp: float
     obstacles: Array | None  # [k, 2]
+    heard: Heard
 
 
 class StepBackend(Protocol):
@@ -74,13 +108,54 @@ class StepBackend(Protocol):
         ...
 
 
+def kdtree_pairs(
+    pos: Array, seen: BoolArray, radius: float
+) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """The sensing pairs ``(pos, i, j)`` (both directions) among the ``seen`` robots."""
+    idx = np.nonzero(seen)[0]
+    if idx.size < 2 or not math.isfinite(radius):
+        m = sense_mask(pos, radius, seen)
+        i, j = np.nonzero(m)
+        return pos, i, j
+    pairs = cKDTree(pos[idx]).query_pairs(radius, output_type="ndarray")
+    a, b = idx[pairs[:, 0]], idx[pairs[:, 1]]
+    return pos, np.r_[a, b], np.r_[b, a]
+
+
+def _table_mask(own: Array, heard: Heard, active: BoolArray, radius: float) -> BoolArray:
+    """``[n, n]`` whom each robot senses in its own picture: fresh, within the radius of its
+    own fix, never itself; inactive robots sense nobody."""
+    d = own[:, None, :] - heard.positions
+    mask = heard.fresh & (np.hypot(d[..., 0], d[..., 1]) <= radius) & active[:, None]
+    np.fill_diagonal(mask, False)
+    return mask
+
+
+def reference_neighbours(
+    spec: Any, own: Array, active: BoolArray, heard: Heard
+) -> tuple[Any, ...]:
+    """Who each robot senses, and where it believes they are, as :func:`desired_velocities`
+    takes it: ``(q, mask)`` or, for a large swarm with perfect links, sparse pairs
+    ``(positions, i, j)``. A member gone silent is still avoided, where it was last heard,
+    until the timeout."""
+    sw = spec.swarm
+    if not heard.shared:
+        return heard.positions, _table_mask(own, heard, active, sw.sensing_radius)
+    q, seen = heard.positions, heard.fresh
+    if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
+        return q, sense_mask(q, sw.sensing_radius, seen) & active[:, None]
+    pos, i, j = kdtree_pairs(q, seen, sw.sensing_radius)
+    keep = active[i]
+    return pos, i[keep], j[keep]
+
+
 def desired_velocities(
     own: Array,
     targets: Targets,
     perp: float,
     flow: float,
     active: BoolArray,
-    neighbours: tuple[Array, BoolArray] | tuple[Array, Array, Array],
+    neighbours: tuple[Any, ...],
     obstacles: Array,
     sensing_radius: float,
 ) -> Array:
@@ -118,29 +193,37 @@ def desired_velocities(
 
 class NumpyStep:
     """The reference step: (28)/(30) from :mod:`swarmband.fields`, the repulsion over the
-    neighbours the engine reports (its sensing and communication model), the vehicle models
+    neighbours each robot senses or hears (:func:`reference_neighbours`), the vehicle models
     of the fleet."""
 
     static = False
 
-    def __init__(self, spec: Any, neighbours: Neighbours) -> None:
+    def __init__(self, spec: Any) -> None:
         self.spec = spec
-        self.neighbours = neighbours
         self.gain = np.reshape(spec.swarm.gain, (-1, 1))
         self._no_obstacles = np.zeros((0, 2))
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        spec, sw, tg = self.spec, self.spec.swarm, snap.targets
-        nb = self.neighbours(snap.t, snap.fixes, snap.active)
+        return self.move(state, self.commands(snap), snap)
+
+    def commands(self, snap: Snapshot) -> Array:
+        """Every robot's field vector (28)/(30) (zero for inactive robots)."""
+        spec, sw = self.spec, self.spec.swarm
+        nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
-        u = desired_velocities(
-            snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, obstacles,
+        return desired_velocities(
+            snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb, obstacles,
             sw.sensing_radius,
         )  # fmt: skip
+
+    def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
+        """The fleet's vehicle models driven by the field vectors ``u`` ``[n, 2]`` (plus the
+        formation's own motion where the run feeds it forward); inactive robots stay."""
+        spec = self.spec
         if spec.feedforward:
             # The paper's remedy for lag (Section VI-C): supply the formation's motion.
-            u = u + np.where(snap.active[:, None], tg.center_velocity / self.gain, 0.0)
-        new = sw.fleet.step(state, u, spec.dt)
+            u = u + np.where(snap.active[:, None], snap.targets.center_velocity / self.gain, 0.0)
+        new = spec.swarm.fleet.step(state, u, spec.dt)
         moved: Array = np.where(snap.active[:, None], new, state)
         return moved
 
@@ -149,11 +232,17 @@ class NumpyStep:
 
 
 class CompiledStep:
-    """The fused compiled step of :mod:`swarmband.kernels`, the state copied in and out.
+    """The compiled step for any run, the state copied in and out.
 
-    A step where robots steer to formations of their own (members known differ after a
-    join or a failure, until the news has reached everyone) is taken by the reference step:
-    the kernels take one formation per swarm.
+    Where every active robot steers to one formation, the fleet is one holonomic or unicycle
+    model and nobody silent is still avoided, the fused kernel of :mod:`swarmband.kernels`
+    takes the whole step (:func:`~swarmband.kernels.engine_step`). Otherwise (Ackermann or
+    mixed fleets, per-robot formations after a join or a failure, a leader-follower line,
+    silent members avoided until the timeout, lossy or latent links) the pair sums, the
+    O(n k) part, run compiled (:func:`~swarmband.kernels.repulsion`, or
+    :func:`~swarmband.kernels.table_repulsion` over what each robot heard), and the
+    per-robot O(n) parts (the formation terms, the vehicle models) are the reference's own
+    vectorised functions.
     """
 
     static = False
@@ -162,12 +251,15 @@ class CompiledStep:
         self.spec = spec
         self.reference = reference
         self.workspace = EngineWorkspace()
+        self.repel_workspace = EngineWorkspace()
         self.search = COMPILED_SEARCH[spec.search]
+        self.fused = fast_path_supported(spec.swarm.fleet)
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        tg = snap.targets
-        if not tg.uniform:
-            return self.reference.step(state, snap)
+        tg, heard = snap.targets, snap.heard
+        silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
+        if not (self.fused and tg.uniform and heard.shared and not silent):
+            return self.reference.move(state, self.commands(snap), snap)
         spec, sw = self.spec, self.spec.swarm
         new: Array = engine_step(
             state, tg.record, spec.dt, sw.fleet, center=tg.record_center,
@@ -178,6 +270,64 @@ class CompiledStep:
             workspace=self.workspace, search=self.search,
         )  # fmt: skip
         return new
+
+    def commands(self, snap: Snapshot) -> Array:
+        """Every robot's field vector (28)/(30), as :func:`desired_velocities`, with the pair
+        sums compiled."""
+        spec, sw, tg = self.spec, self.spec.swarm, snap.targets
+        own, active, heard, fp = snap.fixes, snap.active, snap.heard, tg.fp
+        n = own.shape[0]
+        v = field_by_shape(
+            own, tg.center, tg.heading, fp, perp=snap.perp, flow=spec.plan.flow, line=tg.line
+        )
+        alpha, dR, kappa = (np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
+                            for x in (fp.alpha_avoid, fp.dR_avoid, fp.kappa))
+        if heard.shared:
+            idx = np.flatnonzero(active)
+            if idx.size:
+                v[idx] += self._among(own[idx], idx, alpha[idx], dR[idx], kappa[idx])
+            silent = np.flatnonzero(heard.fresh & ~active)
+            if silent.size:  # failed members, avoided where last heard until the timeout
+                q = heard.positions[silent]
+                d = own[:, None, :] - q[None, :, :]
+                seen = (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius) & active[:, None]
+                v += pairwise_avoidance(own, q, seen, alpha, dR, kappa,
+                                        p_ids=np.arange(n), q_ids=silent)
+        else:
+            mask = _table_mask(own, heard, active, sw.sensing_radius)
+            rx, ry = np.empty(n), np.empty(n)
+            q = heard.positions
+            run = table_repulsion if n >= PARALLEL_MIN else table_repulsion_serial
+            run(np.ascontiguousarray(own[:, 0]), np.ascontiguousarray(own[:, 1]),
+                np.ascontiguousarray(q[..., 0]), np.ascontiguousarray(q[..., 1]), mask,
+                np.ascontiguousarray(alpha), np.ascontiguousarray(dR),
+                np.ascontiguousarray(kappa), rx, ry)
+            v += np.stack([rx, ry], axis=-1)
+        if snap.obstacles is not None and snap.obstacles.shape[0]:
+            d = own[:, None, :] - snap.obstacles[None, :, :]
+            seen = np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius
+            v += pairwise_avoidance(own, snap.obstacles, seen, alpha, dR, kappa)
+        out: Array = np.where(active[:, None], v, 0.0)
+        return out
+
+    def _among(self, p: Array, ids: npt.NDArray[np.intp], alpha: Array, dR: Array,
+               kappa: Array) -> Array:
+        """The active robots' repulsion among themselves: one compiled pass per set of
+        S_avoid constants (robots that know different member counts may hold different
+        dR_avoid; each set's robots take the rows of its pass)."""
+        sw = self.spec.swarm
+        sets, which = np.unique(np.stack([alpha, dR, kappa], axis=-1), axis=0,
+                                return_inverse=True)
+        which = which.reshape(-1)
+        out = np.empty_like(p)
+        for g, (a, r, k) in enumerate(sets):
+            ws = self.repel_workspace if len(sets) == 1 else EngineWorkspace()
+            u = repulsion(p, alpha_avoid=float(a), dR_avoid=float(r), kappa=float(k),
+                          sensing_radius=sw.sensing_radius, ids=ids, search=self.search,
+                          workspace=ws)
+            rows = which == g
+            out[rows] = u[rows]
+        return out
 
     def read(self, state: Array) -> Array:
         return state
@@ -218,10 +368,11 @@ class ResidentStep:
         return state if self.swarm is None else self.swarm.state
 
 
-def choose_backend(spec: Any, compiled: bool, neighbours: Neighbours) -> StepBackend:
+def choose_backend(spec: Any, compiled: bool) -> StepBackend:
     """The backend of a run, chosen once: the reference unless ``compiled``; resident where
-    nothing per robot changes (all robots active throughout, exact positions, no convoy)."""
-    reference = NumpyStep(spec, neighbours)
+    nothing per robot changes (all robots active throughout, exact positions, perfect links,
+    no convoy) and the fleet is one holonomic or unicycle model."""
+    reference = NumpyStep(spec)
     if not compiled:
         return reference
     ms = spec.swarm.membership
@@ -229,6 +380,9 @@ def choose_backend(spec: Any, compiled: bool, neighbours: Neighbours) -> StepBac
         not np.any(ms.join_time > 0)
         and not np.any(np.isfinite(ms.fail_time))
         and spec.comms.gps_sigma == 0.0
+        and spec.comms.perfect_links
         and spec.convoy is None
+        and spec.leader_follower is None
+        and fast_path_supported(spec.swarm.fleet)
     )
     return ResidentStep(spec) if static else CompiledStep(spec, reference)

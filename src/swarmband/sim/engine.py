@@ -16,15 +16,12 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
-from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import Fleet
 from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams
 from swarmband.formations import Formation
-from swarmband.kernels import fast_path_supported
-from swarmband.sim.backends import Snapshot, StepBackend, choose_backend
+from swarmband.sim.backends import Heard, Snapshot, StepBackend, choose_backend
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
@@ -39,11 +36,8 @@ BoolArray = npt.NDArray[np.bool_]
 Search = Literal["auto", "dense", "kdtree"]
 Kernel = Literal["auto", "numpy", "numba"]
 
-# From this many robots "auto" takes the compiled step (swarmband.kernels) where it applies.
+# From this many robots "auto" takes the compiled kernels (swarmband.kernels).
 KERNEL_MIN = 2000
-
-# Above this many robots the neighbour search uses a k-d tree instead of an [n, n] mask.
-DENSE_LIMIT = 400
 
 
 @dataclass(frozen=True)
@@ -118,19 +112,6 @@ class RunSpec:
         if not every:
             return 1
         return steps // every + 1 + (1 if steps % every else 0)
-
-
-def _kdtree_pairs(
-    pos: Array, active: BoolArray, radius: float
-) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-    idx = np.nonzero(active)[0]
-    if idx.size < 2 or not math.isfinite(radius):
-        m = sense_mask(pos, radius, active)
-        i, j = np.nonzero(m)
-        return pos, i, j
-    pairs = cKDTree(pos[idx]).query_pairs(radius, output_type="ndarray")
-    a, b = idx[pairs[:, 0]], idx[pairs[:, 1]]
-    return pos, np.r_[a, b], np.r_[b, a]
 
 
 class Engine:
@@ -254,57 +235,33 @@ class Engine:
 
     # -- the run ------------------------------------------------------------------------
 
-    def neighbours(self, t: float, fixes: Array, active: BoolArray) -> Any:
-        """Who each robot senses, and where it believes they are: ``(q, mask)`` or, for a
-        large swarm with perfect links, sparse pairs ``(positions, i, j)``."""
-        sw, spec = self.spec.swarm, self.spec
-        if spec.comms.perfect_links:
-            # Everyone hears every broadcast at once; a member that has gone silent is still
-            # avoided, where it last was, until the timeout (as with per-receiver tables).
+    def hear(self, t: float, fixes: Array, active: BoolArray) -> Heard:
+        """What the robots believe of each other at time t (after this step's exchange).
+
+        With perfect links everyone hears every broadcast at once; a member that has gone
+        silent is still believed alive, where it last was, until the timeout (as with
+        per-receiver tables). The per-receiver picture is kept for the leader-follower
+        line's centres.
+        """
+        if self.spec.comms.perfect_links:
             self._heard = None
-            seen = self.net.alive(t)
             q = np.where(active[:, None], fixes, self.net.last_pos)
-            if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
-                return q, sense_mask(q, sw.sensing_radius, seen) & active[:, None]
-            pos, i, j = _kdtree_pairs(q, seen, sw.sensing_radius)
-            keep = active[i]
-            return pos, i[keep], j[keep]
+            return Heard(q, self.net.alive(t))
         heard, fresh = self.net.view(t)
         self._heard = heard
-        d = fixes[:, None, :] - heard
-        mask = fresh & (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius) & active[:, None]
-        np.fill_diagonal(mask, False)
-        return heard, mask
+        return Heard(heard, fresh)
 
     def compiled(self) -> bool:
-        """Whether the run takes the compiled step of :mod:`swarmband.kernels`: with perfect
-        links, no leader-follower line, a one-model holonomic or unicycle fleet and, for
-        ``kernel = "auto"``, at least KERNEL_MIN robots and no failures (a silent member is
-        still avoided until the timeout, which the compiled step does not model).
-
-        Raises:
-            ValueError: ``kernel = "numba"`` for a run it does not support.
-        """
+        """Whether the run takes the compiled kernels (:mod:`swarmband.kernels`): always for
+        ``kernel = "numba"`` (every scenario runs there), for ``"auto"`` from KERNEL_MIN
+        robots on."""
         spec = self.spec
-        ok = (
-            spec.comms.perfect_links
-            and spec.leader_follower is None
-            and fast_path_supported(spec.swarm.fleet)
-        )
-        if spec.kernel == "numba":
-            if not ok:
-                raise InvalidInput(
-                    "sim.kernel = 'numba' needs perfect links (no [comms] delays or loss), no "
-                    "leader-follower line and one holonomic or unicycle vehicle model"
-                )
-            return True
-        failures = bool(np.isfinite(spec.swarm.membership.fail_time).any())
-        return spec.kernel == "auto" and ok and spec.swarm.n >= KERNEL_MIN and not failures
+        return spec.kernel == "numba" or (spec.kernel == "auto" and spec.swarm.n >= KERNEL_MIN)
 
     def backend(self) -> StepBackend:
         """The step backend of this run, chosen once (see :mod:`swarmband.sim.backends`)."""
         if self._backend is None:
-            self._backend = choose_backend(self.spec, self.compiled(), self.neighbours)
+            self._backend = choose_backend(self.spec, self.compiled())
         return self._backend
 
     def run(
@@ -351,6 +308,7 @@ class Engine:
                 t = k * spec.dt
                 if backend.static:  # all active, exact positions: nothing to keep track of
                     active, known, fixes = everyone, known_all, self.state[:, :2]
+                    heard = Heard(fixes, everyone)
                 else:
                     active = sw.membership.active(t)
                     self.state[~active, 3] = 0.0  # a failed (or unjoined) robot stands still
@@ -358,6 +316,7 @@ class Engine:
                     fixes = self.net.gps(self.state[:, :2])
                     self.net.exchange(t, fixes, active)
                     known = self.net.members_known(t, active)
+                    heard = self.hear(t, fixes, active)
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
@@ -382,7 +341,7 @@ class Engine:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
                 self.state = backend.step(
-                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles)
+                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard)
                 )
                 k_state = k + 1
                 if progress is not None:
