@@ -244,6 +244,24 @@ def test_field_command_reads_a_scenario_file(tmp_path: Path) -> None:
     assert out.stat().st_size > 10_000
 
 
+def test_field_command_never_overwrites_a_file_without_force(tmp_path: Path) -> None:
+    out = tmp_path / "mine.png"
+    out.write_bytes(b"a figure of my own")
+    line = assert_one_line_error(runner.invoke(app, ["field", "paper-circle", "--out", str(out)]))
+    assert str(out) in line and "--force" in line
+    assert out.read_bytes() == b"a figure of my own"
+    folder = runner.invoke(app, ["field", "paper-circle", "--out", str(tmp_path)])
+    line = assert_one_line_error(folder)
+    assert "folder" in line
+    result = runner.invoke(app, ["field", "paper-circle", "--out", str(out), "--force"])
+    assert result.exit_code == 0, result.stderr
+    assert png_size(out)[0] > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.png"]  # no part file left
+    bad = tmp_path / "field.xyz"
+    line = assert_one_line_error(runner.invoke(app, ["field", "paper-circle", "--out", str(bad)]))
+    assert ".xyz" in line and "png" in line and not bad.exists()
+
+
 def test_field_command_unknown_name(tmp_path: Path) -> None:
     out = tmp_path / "never.png"
     line = assert_one_line_error(runner.invoke(app, ["field", "paper-elipse", "--out", str(out)]))

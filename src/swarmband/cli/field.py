@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -65,15 +66,36 @@ def field_command(
             "--out", "-o", metavar="FILE", help="The image file to write.", show_default=False
         ),
     ],
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace FILE if it exists.")
+    ] = False,
 ) -> None:
     """Draw a formation's field (the help text is :data:`HELP`)."""
     from swarmband.plot import field_figure  # Matplotlib only for the commands that draw
 
+    if out.is_dir() or str(out) in ("", "."):
+        raise InputError("is a folder; --out names the image file to write", source=str(out))
+    if out.exists() and not force:
+        raise InputError(
+            "exists; choose another --out, or add --force to replace it", source=str(out)
+        )
     formation, label = resolve(name_or_file)
     fig = field_figure(formation, name=label)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fmt = None if out.suffix else "png"
-    fig.savefig(out, dpi=120, format=fmt)
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    allowed = fig.canvas.get_supported_filetypes()
+    if fmt not in allowed:
+        raise InputError(
+            f"the suffix .{fmt} is not an image format; allowed: {', '.join(sorted(allowed))}",
+            source=str(out), key="--out",
+        )
+    # Written beside its place and renamed: an interrupted write leaves no half image.
+    part = out.with_name(f".{out.name}.part")
+    try:
+        fig.savefig(part, dpi=120, format=fmt)
+        os.replace(part, out)
+    finally:
+        part.unlink(missing_ok=True)
     typer.echo(str(out))
 
 
