@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 from numba import prange
 
@@ -46,7 +47,7 @@ from swarmband.kernels._dense import (
     sense_params,
     small_d2,
 )
-from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
+from swarmband.kernels._jit import FASTMATH, c, inline, kernel, parallel_kernel
 from swarmband.kernels._pack import MODEL_HOLONOMIC
 
 Arr = Any
@@ -122,28 +123,55 @@ def _offsets(counts: Arr, start: Arr) -> None:
     """Counts -> each chunk's first slot for each key (in place); ``start[q]`` = first slot
     of key q, ``start[-1]`` = the total. Chunk-major within a key, so the sort is stable.
 
-    Two passes over key segments (one per thread), then a scan of the segment totals.
+    Two passes over key segments (one per thread), then a scan of the segment totals. The
+    scans of one and two chunks (one and two threads) are written out over row views: the
+    general form, an inner loop over the chunks of each key, ran at 15-20 ns per key on the
+    Xeon machine, these at 2-4.
     """
     nchunk = counts.shape[0]
     nkey = counts.shape[1]
     nseg = nchunk
     totals = np.zeros(nseg + 1, dtype=np.int64)
     for g in prange(nseg):
+        q0 = g * nkey // nseg
+        q1 = (g + 1) * nkey // nseg
         s = 0
-        for q in range(g * nkey // nseg, (g + 1) * nkey // nseg):
-            for t in range(nchunk):
-                s += counts[t, q]
+        for t in range(nchunk):
+            row = counts[t, q0:q1]
+            for q in range(q1 - q0):
+                s += row[q]
         totals[g + 1] = s
     for g in range(nseg):
         totals[g + 1] += totals[g]
     for g in prange(nseg):
         total = totals[g]
-        for q in range(g * nkey // nseg, (g + 1) * nkey // nseg):
-            start[q] = total
-            for t in range(nchunk):
-                cnt = counts[t, q]
-                counts[t, q] = total
+        q0 = g * nkey // nseg
+        q1 = (g + 1) * nkey // nseg
+        seg = start[q0:q1]
+        if nchunk == 1:
+            row = counts[0, q0:q1]
+            for q in range(q1 - q0):
+                cnt = row[q]
+                seg[q] = total
+                row[q] = total
                 total += cnt
+        elif nchunk == 2:
+            r0 = counts[0, q0:q1]
+            r1 = counts[1, q0:q1]
+            for q in range(q1 - q0):
+                k0 = r0[q]
+                k1 = r1[q]
+                seg[q] = total
+                r0[q] = total
+                r1[q] = total + k0
+                total += k0 + k1
+        else:
+            for q in range(q1 - q0):
+                seg[q] = total
+                for t in range(nchunk):
+                    cnt = counts[t, q0 + q]
+                    counts[t, q0 + q] = total
+                    total += cnt
     start[nkey] = totals[nseg]
 
 
@@ -184,16 +212,22 @@ def _scatter_state(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, ids: A
             skey[d] = q
 
 
-@inline
-def _band_sum(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
-              small: Any, ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any]:
+def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
+                 small: Any, ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any]:
     """The repulsion on one robot from the band entries ``a .. a + cnt``, masked.
 
-    The loop runs to a multiple of 8 (reading up to 7 entries past the range, masked out):
-    a vector loop with no scalar remainder. Every entry is weighed and kept by a 0/1 factor;
-    returns the sum and how many entries need :func:`exact_term` (as a float). The masks
-    and counters are of the position's float type (an int64 index compare in a float32
-    loop costs a third of its speed).
+    The loop runs to a multiple of 8 (reading up to 7 entries past the range, masked out, and
+    never past the array: ``a + cnt`` is at most the band total, and the arrays have
+    :data:`SLACK` entries more): a vector loop with no scalar remainder. Every entry is
+    weighed and kept by a 0/1 factor; returns the sum and how many entries need
+    :func:`exact_term` (as a float). The masks and counters are of the position's float type
+    (an int64 index compare in a float32 loop costs a third of its speed).
+
+    The entries are read through views taken once (``px = bx[a:a + m]``) and indexed by the
+    loop counter: written ``bx[a + q]`` with ``a`` from the int32 offsets, Numba's
+    negative-index wraparound hides from LLVM that the addresses are consecutive, and it
+    emits gathers (``vgatherqpd``: 3.3 ns per element on the Xeon machine, against 0.9 ns
+    for contiguous loads).
     """
     zero = c(0.0, xi)
     one = c(1.0, xi)
@@ -202,9 +236,12 @@ def _band_sum(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi:
     rare = zero
     cf = c(cnt, xi)
     qf = zero
-    for q in range((cnt + 7) // 8 * 8):
-        dx = xi - bx[a + q]
-        dy = yi - by[a + q]
+    m = (cnt + 7) // 8 * 8
+    px = bx[a:a + m]
+    py = by[a:a + m]
+    for q in range(m):
+        dx = xi - px[q]
+        dy = yi - py[q]
         d2 = dx * dx + dy * dy
         inside = qf < cf
         ok = (d2 <= lo) & (d2 > small) & inside
@@ -216,12 +253,31 @@ def _band_sum(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi:
     return ax, ay, rare
 
 
+_band_sum = inline(_band_sum_py)
+_band_sum_call = numba.njit(error_model="numpy", fastmath=FASTMATH)(_band_sum_py)
+""":func:`_band_sum` as a function of its own (called, not inlined into the caller's IR):
+the fallback of the joint loops, which keeps their rare path from doubling the compile time."""
+
+
+@inline
+def _fits(bx: Arr, a: int, m: int) -> bool:
+    """Whether ``m`` entries from ``a`` lie inside the band array (a joint loop over several
+    robots' ranges reads each to the longest one's length, which near the array's end can be
+    more than the slack allows: the caller then sums the robots one by one)."""
+    return bool(a + m <= bx.shape[0])
+
+
 @inline
 def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1: int,
                bx: Arr, by: Arr, lo: Any, hi: Any, small: Any,
                ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
     the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
+    m = (max(c0, c1) + 7) // 8 * 8
+    if not (_fits(bx, a0, m) and _fits(bx, a1, m)):
+        r0 = _band_sum_call(x0, y0, bx, by, a0, c0, lo, hi, small, ap)
+        r1 = _band_sum_call(x1, y1, bx, by, a1, c1, lo, hi, small, ap)
+        return r0[0], r0[1], r1[0], r1[1], r0[2] + r1[2]
     zero = c(0.0, x0)
     one = c(1.0, x0)
     ax0 = zero
@@ -232,9 +288,13 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
     c0f = c(c0, x0)
     c1f = c(c1, x0)
     qf = zero
-    for q in range((max(c0, c1) + 7) // 8 * 8):
-        dx = x0 - bx[a0 + q]
-        dy = y0 - by[a0 + q]
+    p0x = bx[a0:a0 + m]
+    p0y = by[a0:a0 + m]
+    p1x = bx[a1:a1 + m]
+    p1y = by[a1:a1 + m]
+    for q in range(m):
+        dx = x0 - p0x[q]
+        dy = y0 - p0y[q]
         d2 = dx * dx + dy * dy
         inside = qf < c0f
         ok = (d2 <= lo) & (d2 > small) & inside
@@ -242,8 +302,8 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
         f = pair_factor(max(d2, small), ap) * (one if ok else zero)
         ax0 += f * dx
         ay0 += f * dy
-        ex = x1 - bx[a1 + q]
-        ey = y1 - by[a1 + q]
+        ex = x1 - p1x[q]
+        ey = y1 - p1y[q]
         e2 = ex * ex + ey * ey
         inside1 = qf < c1f
         ok1 = (e2 <= lo) & (e2 > small) & inside1
@@ -262,6 +322,14 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
                ap: tuple[Any, Any, Any]) -> tuple[Any, ...]:
     """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
     leave registers for four chains; float64 spills with four)."""
+    m = (max(max(c0, c1), max(c2, c3)) + 7) // 8 * 8
+    if not (_fits(bx, a0, m) and _fits(bx, a1, m) and _fits(bx, a2, m) and _fits(bx, a3, m)):
+        r0 = _band_sum_call(x0, y0, bx, by, a0, c0, lo, hi, small, ap)
+        r1 = _band_sum_call(x1, y1, bx, by, a1, c1, lo, hi, small, ap)
+        r2 = _band_sum_call(x2, y2, bx, by, a2, c2, lo, hi, small, ap)
+        r3 = _band_sum_call(x3, y3, bx, by, a3, c3, lo, hi, small, ap)
+        return (r0[0], r0[1], r1[0], r1[1], r2[0], r2[1], r3[0], r3[1],
+                r0[2] + r1[2] + r2[2] + r3[2])
     zero = c(0.0, x0)
     one = c(1.0, x0)
     ax0 = ay0 = ax1 = ay1 = ax2 = ay2 = ax3 = ay3 = zero
@@ -271,9 +339,17 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
     c2f = c(c2, x0)
     c3f = c(c3, x0)
     qf = zero
-    for q in range((max(max(c0, c1), max(c2, c3)) + 7) // 8 * 8):
-        dx = x0 - bx[a0 + q]
-        dy = y0 - by[a0 + q]
+    p0x = bx[a0:a0 + m]
+    p0y = by[a0:a0 + m]
+    p1x = bx[a1:a1 + m]
+    p1y = by[a1:a1 + m]
+    p2x = bx[a2:a2 + m]
+    p2y = by[a2:a2 + m]
+    p3x = bx[a3:a3 + m]
+    p3y = by[a3:a3 + m]
+    for q in range(m):
+        dx = x0 - p0x[q]
+        dy = y0 - p0y[q]
         d2 = dx * dx + dy * dy
         inside = qf < c0f
         rare += one if is_rare(d2, lo, hi, small) & inside else zero
@@ -281,8 +357,8 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax0 += f * dx
         ay0 += f * dy
-        dx = x1 - bx[a1 + q]
-        dy = y1 - by[a1 + q]
+        dx = x1 - p1x[q]
+        dy = y1 - p1y[q]
         d2 = dx * dx + dy * dy
         inside = qf < c1f
         rare += one if is_rare(d2, lo, hi, small) & inside else zero
@@ -290,8 +366,8 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax1 += f * dx
         ay1 += f * dy
-        dx = x2 - bx[a2 + q]
-        dy = y2 - by[a2 + q]
+        dx = x2 - p2x[q]
+        dy = y2 - p2y[q]
         d2 = dx * dx + dy * dy
         inside = qf < c2f
         rare += one if is_rare(d2, lo, hi, small) & inside else zero
@@ -299,8 +375,8 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
             one if (d2 <= lo) & (d2 > small) & inside else zero)
         ax2 += f * dx
         ay2 += f * dy
-        dx = x3 - bx[a3 + q]
-        dy = y3 - by[a3 + q]
+        dx = x3 - p3x[q]
+        dy = y3 - p3y[q]
         d2 = dx * dx + dy * dy
         inside = qf < c3f
         rare += one if is_rare(d2, lo, hi, small) & inside else zero
@@ -318,7 +394,8 @@ def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: 
     """The exact terms of the entries of robot s's range that :func:`is_rare` flags.
 
     Entries at a zero offset are the robot itself and any robot at its very position; where
-    there are more than one, :func:`_coincident_terms` adds the tie-break of E23.
+    there are more than one, :func:`_coincident_terms` adds the tie-break of E23. (Views of
+    the range, indexed by the loop counter, as in :func:`_band_sum`.)
     """
     xi = x[s]
     yi = y[s]
@@ -326,14 +403,16 @@ def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: 
     ax = zero
     ay = zero
     same = 0
-    for j in range(a, a + cnt):
-        dx = xi - bx[j]
-        dy = yi - by[j]
+    px = bx[a:a + cnt]
+    py = by[a:a + cnt]
+    for j in range(cnt):
+        dx = xi - px[j]
+        dy = yi - py[j]
         if is_rare(dx * dx + dy * dy, lo, hi, small):
             if (dx == zero) & (dy == zero):
                 same += 1
             else:
-                ex, ey = exact_term(xi, yi, bx[j], by[j], sp)
+                ex, ey = exact_term(xi, yi, px[j], py[j], sp)
                 ax += c(ex, zero)
                 ay += c(ey, zero)
     if same > 1:
