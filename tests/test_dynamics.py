@@ -527,3 +527,11 @@ def test_params_are_frozen_comparable_and_subsettable() -> None:
     assert sub.wheelbase == p.wheelbase
     assert dyn.AckermannParams(max_speed=np.float64(1.5)).max_speed == 1.5
     assert type(dyn.AckermannParams(max_speed=np.float64(1.5)).max_speed) is float
+
+
+@pytest.mark.parametrize("model", ["holonomic", "unicycle", "ackermann"])
+def test_each_params_class_names_its_model(model: str) -> None:
+    """``KIND`` is how the compiled kernels tell the models apart without importing them."""
+    cls = dyn.params_class(model)
+    assert cls.KIND == model and cls().KIND == model
+    assert cls.STOP_SPEED == dyn.STOP_SPEED

@@ -6,34 +6,17 @@ Both call the same layer-0 function, :func:`swarmband.fields.combined_field` ((2
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from swarmband.control import _validate as check
 from swarmband.control._validate import IntArray
 from swarmband.control.sensing import sense_mask, within_mask
-from swarmband.errors import InvalidInput
 from swarmband.fields import combined_field
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.flow import Flow, flow_sign
 from swarmband.formations import Formation
 
-Flow = Literal["front", "back"]
-
-
-def flow_sign(flow: Flow) -> float:
-    """+1 for a band flow towards the formation's front (+x), -1 towards its back.
-
-    Raises:
-        ValueError: anything but ``"front"`` or ``"back"``.
-    """
-    if not isinstance(flow, str):
-        raise InvalidInput(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
-    if flow == "front":
-        return 1.0
-    if flow == "back":
-        return -1.0
-    raise InvalidInput(f"flow = {flow!r} is not allowed: must be 'front' or 'back'")
+__all__ = ["Flow", "flow_sign", "robot_velocity", "swarm_velocity"]
 
 
 def _obstacle_ids(k: int) -> IntArray:

@@ -171,6 +171,10 @@ class ModelParams:
     """
 
     LIMITS: ClassVar[dict[str, Interval]] = {}
+    #: The model's name in a fleet (``"holonomic"``, ``"unicycle"``, ``"ackermann"``).
+    KIND: ClassVar[str] = ""
+    #: m/s: below this desired speed the heading is kept (:data:`STOP_SPEED`).
+    STOP_SPEED: ClassVar[float] = STOP_SPEED
 
     def __post_init__(self) -> None:
         cls = type(self).__name__

@@ -69,6 +69,7 @@ class AckermannParams(ModelParams):
             turning round.
     """
 
+    KIND: ClassVar[str] = "ackermann"
     LIMITS: ClassVar[dict[str, Interval]] = {
         "wheelbase": POSITIVE,
         "max_steer": Interval(0.0, float(np.pi / 2)),

@@ -11,6 +11,7 @@ The command is the world-frame velocity ``(v_x, v_y)``, ``[n, 2]``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -40,6 +41,8 @@ class HolonomicParams(ModelParams):
         gain: m/s per unit of the field vector; ``velocity = gain * u`` before saturation.
         max_speed: m/s, the saturation of ``|velocity|``.
     """
+
+    KIND: ClassVar[str] = "holonomic"
 
     gain: ParamValue = 1.0
     max_speed: ParamValue = 2.0

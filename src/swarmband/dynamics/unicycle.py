@@ -54,6 +54,7 @@ class UnicycleParams(ModelParams):
         max_accel: m/s^2, the limit of ``|dv/dt|``; ``inf`` (default) for none.
     """
 
+    KIND: ClassVar[str] = "unicycle"
     LIMITS: ClassVar[dict[str, Interval]] = {
         "gain": POSITIVE,
         "max_speed": POSITIVE,

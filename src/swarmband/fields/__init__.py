@@ -9,6 +9,7 @@ erratum in ``docs/errata.md``.
 from swarmband.fields.alphas import alpha_avoid, alpha_in, alpha_out, alpha_perp
 from swarmband.fields.avoid import pairwise_avoidance, s_avoid, sparse_avoidance, tie_direction
 from swarmband.fields.combined import combined_field, field_by_shape, formation_field, line_field
+from swarmband.fields.flow import Flow, flow_sign
 from swarmband.fields.frame import (
     elliptic_distance,
     outward_normal,
@@ -24,6 +25,7 @@ from swarmband.fields.perimeter import avoid_bound, ellipse_perimeter, ellipse_p
 
 __all__ = [
     "FieldParams",
+    "Flow",
     "alpha_avoid",
     "alpha_in",
     "alpha_out",
@@ -34,6 +36,7 @@ __all__ = [
     "ellipse_perimeter_exact",
     "elliptic_distance",
     "field_by_shape",
+    "flow_sign",
     "formation_field",
     "line_field",
     "n_perp",

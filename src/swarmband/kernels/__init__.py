@@ -1,4 +1,10 @@
-"""Layer 2: compiled (Numba) kernels for large swarms, many swarms, and one robot's call.
+"""Layer 1: compiled (Numba) kernels for large swarms, many swarms, and one robot's call.
+
+Pure compute over packed arrays: nothing of swarmband above ``fields`` is imported. A
+formation, a vehicle's parameters and a fleet are read through small protocols
+(:class:`FormationLike`, :class:`VehicleLike`, :class:`FleetLike`), which
+``swarmband.formations.Formation``, the ``swarmband.dynamics`` params classes and
+``Fleet`` satisfy.
 
 The same mathematics as ``swarmband.fields`` + ``swarmband.control`` + ``swarmband.dynamics``
 (float64: equal to 1e-9 relative; float32: see docs/performance.md), fused into one compiled
@@ -22,6 +28,8 @@ Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pac
 from swarmband.kernels._dense import table_repulsion, table_repulsion_serial
 from swarmband.kernels._pack import (
     N_PARAMS,
+    FormationLike,
+    VehicleLike,
     pack_arrays,
     pack_field_params,
     pack_formation,
@@ -34,6 +42,7 @@ from swarmband.kernels.swarm import (
     DENSE_LIMIT,
     EngineWorkspace,
     FastSwarm,
+    FleetLike,
     choose_search,
     engine_step,
     fast_path_supported,
@@ -48,6 +57,9 @@ __all__ = [
     "BatchedSwarms",
     "EngineWorkspace",
     "FastSwarm",
+    "FleetLike",
+    "FormationLike",
+    "VehicleLike",
     "choose_search",
     "engine_step",
     "fast_path_supported",

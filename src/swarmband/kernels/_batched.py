@@ -94,7 +94,7 @@ def _batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, m
                     dx = x[i, b] - x[j, b]
                     dy = y[i, b] - y[j, b]
                     d2 = dx * dx + dy * dy
-                    if is_rare(d2, sp[0], sp[1], small):
+                    if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
                         if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
                             ex, ey = coincident_term(i, j, sp)
                         else:

@@ -20,11 +20,11 @@ Parameters come as a packed ``[N_PARAMS, B]`` array and a column ``b`` (see ``_p
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
 
-from swarmband.dynamics import STOP_SPEED
 from swarmband.kernels._jit import c, fexp, inline
 from swarmband.kernels._pack import (
     A_AVOID,
@@ -51,6 +51,7 @@ from swarmband.kernels._pack import (
     V_MAX_ACCEL,
     V_MAX_SPEED,
     V_MAX_TURN,
+    V_STOP,
 )
 
 Arr = Any  # a Numba array inside the kernels
@@ -81,27 +82,40 @@ def norm_floor(like: Any) -> Any:
     return t if t > c(0.0, like) else c(1e-37, like)
 
 
+# Named parameter records (Numba compiles named tuples like tuples: no cost, and no
+# positional unpacking of a dozen values whose order must be remembered).
+FormationTerms = namedtuple(
+    "FormationTerms",
+    "cx cy cos sin inv_g inv_g2 a_out r_out a_in r_in r_star ap_in ap_out flow_perp line weight",
+)
+AvoidTerms = namedtuple("AvoidTerms", "kappa alpha dR_avoid")
+VehicleTerms = namedtuple("VehicleTerms", "gain max_speed max_turn k_heading max_accel stop_speed")
+
+
 @inline
-def formation_params(pk: Arr, b: int) -> tuple[Any, ...]:
-    """Column b of a packed formation as the tuple :func:`formation_velocity` takes.
+def formation_params(pk: Arr, b: int) -> Any:
+    """Column b of a packed formation as the :data:`FormationTerms` that
+    :func:`formation_velocity` takes.
 
     Kernels load it once, outside their loops over robots: loads from the parameter array
     inside a loop that stores to other arrays cannot be hoisted (the arrays might alias),
     and they stop LLVM from vectorising the loop.
     """
-    return (pk[CX, b], pk[CY, b], pk[COS, b], pk[SIN, b], pk[INV_G, b], pk[INV_G2, b],
-            pk[A_OUT, b], pk[R_OUT, b], pk[A_IN, b], pk[R_IN, b], pk[R_STAR, b],
-            pk[AP_IN, b], pk[AP_OUT, b], pk[FLOW_PERP, b], pk[LINE, b], pk[FORM_W, b])
+    return FormationTerms(pk[CX, b], pk[CY, b], pk[COS, b], pk[SIN, b], pk[INV_G, b],
+                          pk[INV_G2, b], pk[A_OUT, b], pk[R_OUT, b], pk[A_IN, b], pk[R_IN, b],
+                          pk[R_STAR, b], pk[AP_IN, b], pk[AP_OUT, b], pk[FLOW_PERP, b],
+                          pk[LINE, b], pk[FORM_W, b])
 
 
 @inline
-def avoid_params(pk: Arr, b: int) -> tuple[Any, Any, Any]:
-    """``(kappa, alpha_avoid, dR_avoid)`` of column b, for :func:`pair_factor`."""
-    return pk[KAPPA, b], pk[A_AVOID, b], pk[DR_AVOID, b]
+def avoid_params(pk: Arr, b: int) -> Any:
+    """The :data:`AvoidTerms` ``(kappa, alpha, dR_avoid)`` of column b, for
+    :func:`pair_factor`."""
+    return AvoidTerms(pk[KAPPA, b], pk[A_AVOID, b], pk[DR_AVOID, b])
 
 
 @inline
-def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]:
+def formation_velocity(px: Any, py: Any, fp: Any) -> tuple[Any, Any]:
     """The formation field at world position (px, py): (23), or (30) where ``LINE`` is 1.
 
     Exactly the operations of ``swarmband.fields.formation_field``: formation frame
@@ -111,7 +125,11 @@ def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]
     turned by +90 degrees; the line field is ``-S_out(r) n``; all of it times ``FORM_W``
     (1; 0 where the caller adds formation terms of its own). Branch-free.
     """
-    cx, cy, cs, sn, inv_g, inv_g2, a_out, r_out, a_in, r_in, r_star, ap_in, ap_out, fpp, lf, fw = fp
+    cx, cy, cs, sn = fp.cx, fp.cy, fp.cos, fp.sin
+    inv_g, inv_g2, r_star, fpp, lf, fw = fp.inv_g, fp.inv_g2, fp.r_star, fp.flow_perp, fp.line, \
+        fp.weight
+    a_out, r_out, a_in, r_in, ap_in, ap_out = fp.a_out, fp.r_out, fp.a_in, fp.r_in, fp.ap_in, \
+        fp.ap_out
     one = c(1.0, px)
     zero = c(0.0, px)
     half = c(0.5, px)
@@ -149,10 +167,10 @@ def formation_velocity(px: Any, py: Any, fp: tuple[Any, ...]) -> tuple[Any, Any]
 
 
 @inline
-def pair_factor(d2: Any, ap: tuple[Any, Any, Any]) -> Any:
+def pair_factor(d2: Any, ap: Any) -> Any:
     """``S_avoid(d) / d`` for squared distance ``d2``: ``(dx, dy) * factor`` is the repulsion.
 
-    ``ap`` from :func:`avoid_params`.
+    ``ap``: ``(kappa, alpha, dR_avoid)``, the :data:`AvoidTerms` of :func:`avoid_params`.
     """
     kappa, alpha, dR_avoid = ap
     one = c(1.0, d2)
@@ -273,23 +291,24 @@ def wrap(a: Any) -> Any:
 
 
 @inline
-def vehicle_params(veh: Arr) -> tuple[Any, Any, Any, Any, Any]:
-    """``(gain, max_speed, max_turn_rate, k_heading, max_accel)`` (load outside loops)."""
-    return veh[V_GAIN], veh[V_MAX_SPEED], veh[V_MAX_TURN], veh[V_K_HEADING], veh[V_MAX_ACCEL]
+def vehicle_params(veh: Arr) -> Any:
+    """The :data:`VehicleTerms` of a packed vehicle (load outside loops)."""
+    return VehicleTerms(veh[V_GAIN], veh[V_MAX_SPEED], veh[V_MAX_TURN], veh[V_K_HEADING],
+                        veh[V_MAX_ACCEL], veh[V_STOP])
 
 
 @inline
-def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: tuple[Any, ...],
+def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: Any,
               dt: Any) -> tuple[Any, Any, Any, Any]:
     """``dynamics.holonomic.step`` for one robot: ``(x, y, theta, v)`` after dt.
 
     velocity = gain u saturated at max_speed (direction kept); p += dt velocity; heading =
-    direction of travel (kept below STOP_SPEED), speed = |velocity|. ``vp`` from
+    direction of travel (kept below the stop speed), speed = |velocity|. ``vp`` from
     :func:`vehicle_params`. Branch-free.
     """
     one = c(1.0, px)
-    gain = vp[0]
-    vmax = vp[1]
+    gain = vp.gain
+    vmax = vp.max_speed
     vx = gain * ux
     vy = gain * uy
     norm = math.sqrt(vx * vx + vy * vy)
@@ -298,7 +317,7 @@ def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: tuple[Any, ...],
     vx = vx * scale
     vy = vy * scale
     speed = math.sqrt(vx * vx + vy * vy)
-    heading = blend(speed >= c(STOP_SPEED, px), fatan2(vy, vx), th)
+    heading = blend(speed >= vp.stop_speed, fatan2(vy, vx), th)
     return px + dt * vx, py + dt * vy, wrap(heading), speed
 
 
@@ -309,15 +328,16 @@ def _ramp(v: Any, target: Any, dv_max: Any) -> Any:
 
 
 @inline
-def unicycle(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: tuple[Any, ...],
+def unicycle(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: Any,
              dt: Any) -> tuple[Any, Any, Any, Any]:
     """``dynamics.unicycle.step`` for one robot (heading control, midpoint pose update)."""
-    gain, vmax, wmax, k_heading, max_accel = vp
+    gain, vmax, wmax, k_heading, max_accel = vp.gain, vp.max_speed, vp.max_turn, vp.k_heading, \
+        vp.max_accel
     zero = c(0.0, px)
     half = c(0.5, px)
     norm = math.sqrt(ux * ux + uy * uy)
     v_des = min(gain * norm, vmax)
-    th_des = wrap(blend(v_des >= c(STOP_SPEED, px), fatan2(uy, ux), th))
+    th_des = wrap(blend(v_des >= vp.stop_speed, fatan2(uy, ux), th))
     err = wrap(th_des - th)
     v_c = min(max(v_des * max(math.cos(err), zero), zero), vmax)
     omega = min(max(k_heading * err, -wmax), wmax)

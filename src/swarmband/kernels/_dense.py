@@ -9,12 +9,14 @@ robot at its very position, pushed by the tie-break of E23 (:func:`coincident_te
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
 from numba import prange
 
 from swarmband.kernels._core import (
+    AvoidTerms,
     exact_pair,
     formation_params,
     formation_velocity,
@@ -60,35 +62,44 @@ def is_rare(d2: Any, lo: Any, hi: Any, small: Any) -> Any:
     return ((d2 > lo) & (d2 <= hi)) | (d2 <= small)
 
 
-@inline
-def sense_params(pk: Arr, b: int) -> tuple[Any, Any, Any, Any, Any, Any]:
-    """``(cut2_lo, cut2_hi, radius, kappa, alpha_avoid, dR_avoid)`` of column b: the pair
-    test of :func:`is_rare` and the inputs of :func:`exact_term`."""
-    return pk[CUT2_LO, b], pk[CUT2_HI, b], pk[RADIUS, b], pk[KAPPA, b], pk[A_AVOID, b], \
-        pk[DR_AVOID, b]
+SenseTerms = namedtuple("SenseTerms", "cut2_lo cut2_hi radius kappa alpha dR_avoid")
 
 
 @inline
-def exact_term(xi: Any, yi: Any, xj: Any, yj: Any, sp: tuple[Any, ...]) -> tuple[float, float]:
+def sense_params(pk: Arr, b: int) -> Any:
+    """The :data:`SenseTerms` of column b: the pair test of :func:`is_rare` (``cut2_lo``,
+    ``cut2_hi``) and the inputs of :func:`exact_term`."""
+    return SenseTerms(pk[CUT2_LO, b], pk[CUT2_HI, b], pk[RADIUS, b], pk[KAPPA, b],
+                      pk[A_AVOID, b], pk[DR_AVOID, b])
+
+
+@inline
+def avoid_of(sp: Any) -> Any:
+    """The :data:`~swarmband.kernels._core.AvoidTerms` of :data:`SenseTerms`."""
+    return AvoidTerms(sp.kappa, sp.alpha, sp.dR_avoid)
+
+
+@inline
+def exact_term(xi: Any, yi: Any, xj: Any, yj: Any, sp: Any) -> tuple[float, float]:
     """:func:`exact_pair` in float64 for inputs of any float type (``sp`` from
     :func:`sense_params`)."""
     return exact_pair(np.float64(xi), np.float64(yi), np.float64(xj), np.float64(yj),
-                      np.float64(sp[2]), np.float64(sp[4]), np.float64(sp[5]),
-                      np.float64(sp[3]))
+                      np.float64(sp.radius), np.float64(sp.alpha), np.float64(sp.dR_avoid),
+                      np.float64(sp.kappa))
 
 
 @inline
-def coincident_term(me: Any, other: Any, sp: tuple[Any, ...]) -> tuple[float, float]:
+def coincident_term(me: Any, other: Any, sp: Any) -> tuple[float, float]:
     """The push on robot ``me`` from robot ``other`` at its very position (E23), float64:
     ``S_avoid(0) tie_direction(me, other)``, as ``fields.pairwise_avoidance`` with ids
     (``sp`` from :func:`sense_params`)."""
-    w = s_avoid_zero(np.float64(sp[4]), np.float64(sp[5]), np.float64(sp[3]))
+    w = s_avoid_zero(np.float64(sp.alpha), np.float64(sp.dR_avoid), np.float64(sp.kappa))
     ux, uy = tie_unit(me, other)
     return w * ux, w * uy
 
 
 @inline
-def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: tuple[Any, ...], me: Any,
+def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: Any, me: Any,
                     ids: Arr, listed: int) -> tuple[Any, Any]:
     """``sum_j S_avoid(r_ij) unit(p_i - p_j)`` over the sensed ``(xs[j], ys[j])``.
 
@@ -101,9 +112,9 @@ def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: tuple[Any, ...], me:
     """
     zero = c(0.0, xi)
     one = c(1.0, xi)
-    lo = sp[0]
-    hi = sp[1]
-    ap = (sp[3], sp[4], sp[5])
+    lo = sp.cut2_lo
+    hi = sp.cut2_hi
+    ap = avoid_of(sp)
     small = small_d2(xi)
     ax = zero
     ay = zero

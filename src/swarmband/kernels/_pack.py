@@ -11,19 +11,44 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.control import flow_sign
-from swarmband.control.controller import Flow
-from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams
+from swarmband.fields import FieldParams, Flow, flow_sign
 from swarmband.fields._types import ArrayLike, FloatArray
-from swarmband.formations import Formation
 from swarmband.kernels._jit import tiny_for
+
+
+class FormationLike(Protocol):
+    """What the kernels read of a formation (``swarmband.formations.Formation`` is one): the
+    kernels import nothing of the layers above ``fields``."""
+
+    @property
+    def center(self) -> tuple[float, float]: ...
+
+    @property
+    def heading(self) -> float: ...
+
+    @property
+    def is_line(self) -> bool: ...
+
+    def field_params(self) -> FieldParams: ...
+
+
+class VehicleLike(Protocol):
+    """What the kernels read of a vehicle's parameters (``swarmband.dynamics``'
+    ``HolonomicParams`` and ``UnicycleParams`` are such): the model's name ``KIND``, the
+    speed below which the heading is kept, and the gains and limits by name (``gain``,
+    ``max_speed``; a unicycle's ``max_turn_rate``, ``k_heading``, ``max_accel``)."""
+
+    @property
+    def KIND(self) -> str: ...
+
+    @property
+    def STOP_SPEED(self) -> float: ...
 
 # Row indices of a packed formation.
 CX, CY, COS, SIN = 0, 1, 2, 3
@@ -36,9 +61,9 @@ HEADING = 21
 FORM_W = 22  # weight of the formation terms: 1, or 0 for the repulsion alone
 N_PARAMS = 23
 
-# Vehicle parameters: holonomic uses the first two.
-V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL = 0, 1, 2, 3, 4
-N_VEHICLE = 5
+# Vehicle parameters: holonomic uses the first two and the stop speed.
+V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL, V_STOP = 0, 1, 2, 3, 4, 5
+N_VEHICLE = 6
 
 MODEL_HOLONOMIC, MODEL_UNICYCLE = 0, 1
 MODELS = {"holonomic": MODEL_HOLONOMIC, "unicycle": MODEL_UNICYCLE}
@@ -177,7 +202,7 @@ def pack_field_params(
 
 
 def pack_formation(
-    formation: Formation,
+    formation: FormationLike,
     *,
     sensing_radius: float = math.inf,
     perp: bool | float = True,
@@ -200,7 +225,7 @@ def pack_formation(
 
 
 def pack_formations(
-    formations: Sequence[Formation],
+    formations: Sequence[FormationLike],
     *,
     sensing_radius: ArrayLike = math.inf,
     perp: ArrayLike = 1.0,
@@ -240,26 +265,36 @@ def set_pose(packed: npt.NDArray[Any], center: ArrayLike, heading: ArrayLike | N
         packed[SIN] = np.sin(h)
 
 
+#: The vehicle models the fused kernels integrate, by ``KIND``.
+KINDS = ("holonomic", "unicycle")
+
+
 def pack_vehicle(
-    params: HolonomicParams | UnicycleParams | None = None, dtype: Any = np.float64
+    params: VehicleLike | None = None, dtype: Any = np.float64
 ) -> tuple[int, npt.NDArray[Any]]:
-    """``(model code, [N_VEHICLE] array)`` of a holonomic or unicycle parameter set.
+    """``(model code, [N_VEHICLE] array)`` of a holonomic or unicycle parameter set (None:
+    a holonomic robot with gain 1, max_speed 2).
 
     Per-robot (array-valued) parameters are not supported by the fast kernels.
+
+    Raises:
+        ValueError: another model, or per-robot values.
     """
-    p = HolonomicParams() if params is None else params
-    out = np.array([1.0, 2.0, 2.0, 2.0, math.inf], dtype=np.float64)
-    names = ("gain", "max_speed", "max_turn_rate", "k_heading", "max_accel")
+    kind = "holonomic" if params is None else str(getattr(params, "KIND", ""))
+    if kind not in KINDS:
+        raise InvalidInput(
+            f"the fast kernels support holonomic and unicycle robots, not {params!r}"
+        )
+    out = np.array([1.0, 2.0, 2.0, 2.0, math.inf, 1e-6], dtype=np.float64)
+    names = ("gain", "max_speed", "max_turn_rate", "k_heading", "max_accel", "STOP_SPEED")
     for k, name in enumerate(names):
-        if hasattr(p, name):
-            value = getattr(p, name)
+        if params is not None and hasattr(params, name):
+            value = getattr(params, name)
             if isinstance(value, np.ndarray):
                 raise InvalidInput(
-                    f"{type(p).__name__}.{name} holds per-robot values; the fast kernels take "
-                    "one value for the whole swarm"
+                    f"{type(params).__name__}.{name} holds per-robot values; the fast kernels "
+                    "take one value for the whole swarm"
                 )
             out[k] = float(value)
-    model = MODEL_UNICYCLE if isinstance(p, UnicycleParams) else MODEL_HOLONOMIC
-    if not isinstance(p, HolonomicParams | UnicycleParams):
-        raise InvalidInput(f"the fast kernels support holonomic and unicycle robots, not {p!r}")
+    model = MODEL_UNICYCLE if kind == "unicycle" else MODEL_HOLONOMIC
     return model, out.astype(_as_dtype(dtype))

@@ -14,10 +14,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.control.controller import Flow
-from swarmband.formations import Formation
+from swarmband.fields import Flow
 from swarmband.kernels._dense import robot_kernel, robot_kernel_ids
-from swarmband.kernels._pack import pack_formation
+from swarmband.kernels._pack import FormationLike, pack_formation
 
 __all__ = ["pack_robot", "robot_kernel", "robot_kernel_ids", "robot_velocity_fast"]
 
@@ -25,7 +24,7 @@ _EMPTY = np.zeros((0, 2), dtype=np.float64)
 
 
 def pack_robot(
-    formation: Formation,
+    formation: FormationLike,
     *,
     sensing_radius: float = math.inf,
     perp: bool = True,

@@ -10,25 +10,25 @@ communication (all positions heard at once, one formation for all active robots)
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any, Literal, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.control.controller import Flow
-from swarmband.dynamics import Fleet, HolonomicParams, UnicycleParams
 from swarmband.errors import InvalidInput
-from swarmband.fields import pairwise_avoidance
+from swarmband.fields import Flow, pairwise_avoidance
 from swarmband.fields._types import ArrayLike, FloatArray
-from swarmband.formations import Formation
 from swarmband.kernels import _dense
 from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
 from swarmband.kernels._pack import (
     A_AVOID,
     DR_AVOID,
     KAPPA,
+    KINDS,
     N_PARAMS,
     V_GAIN,
+    FormationLike,
+    VehicleLike,
     pack_arrays,
     pack_formation,
     pack_vehicle,
@@ -37,7 +37,18 @@ from swarmband.kernels._pack import (
 from swarmband.kernels.grid import CellList
 
 Search = Literal["auto", "dense", "cells"]
-Vehicle = HolonomicParams | UnicycleParams
+Vehicle = VehicleLike
+Formation = FormationLike
+
+
+class FleetLike(Protocol):
+    """What the kernels read of a fleet (``swarmband.dynamics.Fleet`` is one): its models'
+    names and each model's parameters."""
+
+    @property
+    def kinds(self) -> tuple[str, ...]: ...
+
+    def params(self, kind: str) -> Any: ...
 
 DENSE_LIMIT = 64
 """Up to this many robots ``search="auto"`` uses all pairs; above it the cell list."""
@@ -78,7 +89,7 @@ def _packed(
     perp: bool | float,
     flow: Flow | float,
 ) -> npt.NDArray[Any]:
-    if isinstance(formation, Formation):
+    if not isinstance(formation, np.ndarray | list | tuple):
         fl: Flow = flow if isinstance(flow, str) else ("front" if flow >= 0 else "back")
         pk = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl,
                             dtype=dtype)
@@ -332,20 +343,20 @@ def field(
                      flow=flow, dtype=dtype, search=search).velocities()
 
 
-def _fleet_vehicle(vehicle: Fleet | Vehicle | None) -> Vehicle:
-    if vehicle is None or isinstance(vehicle, HolonomicParams | UnicycleParams):
-        return vehicle if vehicle is not None else HolonomicParams()
-    kinds = vehicle.kinds
-    if len(kinds) != 1 or kinds[0] not in ("holonomic", "unicycle"):
+def _fleet_vehicle(vehicle: FleetLike | Vehicle | None) -> Vehicle | None:
+    if vehicle is None or not hasattr(vehicle, "kinds"):
+        return vehicle  # a params object (or None: holonomic)
+    fleet = cast(FleetLike, vehicle)
+    kinds = tuple(fleet.kinds)
+    if len(kinds) != 1 or kinds[0] not in KINDS:
         raise InvalidInput(
             f"the fast path needs a fleet of one model, holonomic or unicycle; got {kinds}"
         )
-    p = vehicle.params(kinds[0])
-    assert isinstance(p, HolonomicParams | UnicycleParams)
+    p: Vehicle = fleet.params(kinds[0])
     return p
 
 
-def fast_path_supported(vehicle: Fleet | Vehicle | None) -> bool:
+def fast_path_supported(vehicle: FleetLike | Vehicle | None) -> bool:
     """Whether :func:`engine_step` can take this fleet: one model (holonomic or unicycle)
     and one value per parameter for the whole fleet."""
     try:
@@ -363,7 +374,8 @@ class EngineWorkspace:
         self.swarm: FastSwarm | None = None
         self.key: tuple[Any, ...] | None = None
 
-    def swarm_for(self, state: FloatArray, formation: Formation, key: tuple[Any, ...],
+    def swarm_for(self, state: FloatArray, formation: Formation | npt.NDArray[Any],
+                  key: tuple[Any, ...],
                   ids: npt.NDArray[np.int64], **kw: Any) -> FastSwarm:
         """A :class:`FastSwarm` holding ``state`` of the robots ``ids`` (distinct, from the
         engine's active set): the kept one when ``key`` matches."""
@@ -435,7 +447,7 @@ def engine_step(
     state: ArrayLike,
     formation: Formation,
     dt: float,
-    vehicle: Fleet | Vehicle | None = None,
+    vehicle: FleetLike | Vehicle | None = None,
     *,
     center: ArrayLike | None = None,
     heading: float | None = None,
@@ -487,10 +499,12 @@ def engine_step(
     n = s.shape[0]
     act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     idx = np.flatnonzero(act)
-    f = formation
+    fl: Flow = flow if isinstance(flow, str) else ("front" if flow >= 0 else "back")
+    f = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl, dtype=dtype)
     if center is not None or heading is not None:
-        cen = f.center if center is None else tuple(np.asarray(center, dtype=np.float64))
-        f = f.replace(center=cen, heading=f.heading if heading is None else float(heading))
+        p64 = f.astype(np.float64)  # (float32 -> float64 -> float32 is exact)
+        set_pose(p64, formation.center if center is None else center, heading)
+        f = p64.astype(f.dtype)
     obs = None if obstacles is None else np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)
     if obs is not None and obs.shape[0] == 0:
         obs = None
