@@ -4,9 +4,18 @@ Run from the repository root::
 
     .venv/bin/python benchmarks/bench.py            # full run, ~10 minutes on 2 cores
     .venv/bin/python benchmarks/bench.py --quick    # small sizes, ~2 minutes
+    .venv/bin/python benchmarks/bench.py --sizes 1e4,1e5,1e6 --dtypes float64 \
+        --batches 1e4 --only swarm,batched,bandwidth,firststep --repeats 3   # the targets
 
-It prints a table, saves every number to ``benchmarks/results.json`` and rewrites the table
-section of ``docs/performance.md`` (between the ``bench:begin`` / ``bench:end`` markers).
+It prints the CPU model (``/proc/cpuinfo``) and a table, saves every number to
+``benchmarks/results.json`` under that CPU model (one entry per model: a run replaces its own
+model's entry and keeps the others) and rewrites the table section of ``docs/performance.md``
+(between the ``bench:begin`` / ``bench:end`` markers) with every model's entry.
+
+The one-swarm sizes are measured side by side: at each N the NumPy + cKDTree step and the
+compiled step alternate, repeat after repeat, so a disturbance hits both. ``firststep`` runs a
+1e6-robot swarm's first step in a fresh process, once with an empty Numba cache (a new
+``NUMBA_CACHE_DIR``: everything compiles) and once more with the cache it left (a warm start).
 
 Workloads (all holonomic robots, dt = 0.05 s, max speed 2 m/s):
 
@@ -332,6 +341,93 @@ def bench_memory(n: int, dtype: Any) -> dict[str, Any] | str:
     return result
 
 
+# --- the machine ---------------------------------------------------------------------------
+
+
+def cpu_model() -> str:
+    """The CPU's model name from ``/proc/cpuinfo`` (else what ``platform`` knows)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+# --- side by side: the reference step and the compiled one -----------------------------------
+
+
+def bench_side_by_side(n: int, repeats: int) -> dict[str, Any]:
+    """The NumPy + cKDTree step and the compiled float64 step on the same swarm, measured in
+    alternation (best of ``repeats`` each)."""
+    pos, f = one_swarm(n)
+    fp = f.field_params()
+    state = np.zeros((n, 4))
+    state[:, :2] = pos
+    fs = FastSwarm(pos, f, vehicle=VEHICLE, sensing_radius=RADIUS, dtype=np.float64)
+    fs.step(DT)
+    numpy_step(state, f, fp)
+    steps = max(1, min(50, int(2e6 // n)))
+    t_np = t_fast = math.inf
+    for _ in range(repeats):
+        t_np = min(t_np, best_of(lambda: numpy_step(state, f, fp), 1))
+        t_fast = min(t_fast, best_of(lambda: fs.run(steps, DT), 1) / steps)
+    return {"n": n, "numpy_s_per_step": t_np, "compiled_s_per_step": t_fast,
+            "numpy_agent_steps_per_s": n / t_np, "compiled_agent_steps_per_s": n / t_fast,
+            "ratio": t_np / t_fast, "threads": numba.get_num_threads() if fs.cells is not None
+            and fs.cells.parallel else 1}
+
+
+_FIRST_STEP_PROBE = r"""
+import json, sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, sys.argv[2])
+sys.path.insert(0, sys.argv[3])
+import numpy as np
+import bench
+from swarmband.kernels import FastSwarm
+t1 = time.perf_counter()
+n = int(sys.argv[1])
+pos, f = bench.one_swarm(n)
+fs = FastSwarm(pos, f, vehicle=bench.VEHICLE, sensing_radius=bench.RADIUS)
+t2 = time.perf_counter()
+fs.step(bench.DT)
+t3 = time.perf_counter()
+fs.step(bench.DT)
+t4 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "build_s": t2 - t1, "first_step_s": t3 - t2,
+                  "second_step_s": t4 - t3, "to_first_step_s": t3 - t0}))
+"""
+
+
+def bench_first_step(n: int) -> dict[str, Any] | str:
+    """A fresh process's first step of n robots: from an empty Numba cache (``cold``: the
+    kernels compile; build = FastSwarm's construction, which compiles the sort kernels), and
+    again with the cache that run left (``warm``: they load)."""
+    import tempfile
+
+    out: dict[str, Any] = {"n": n}
+    with tempfile.TemporaryDirectory(prefix="swarmband-numba-cache-") as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for name in ("cold", "warm"):
+            t = time.perf_counter()
+            r = subprocess.run(
+                [sys.executable, "-c", _FIRST_STEP_PROBE, str(n), str(ROOT / "src"),
+                 str(ROOT / "benchmarks")],
+                capture_output=True, text=True, check=False, timeout=1800, env=env,
+            )
+            wall = time.perf_counter() - t
+            if r.returncode != 0:
+                last = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode
+                return f"failed ({name}): {last}"
+            d = json.loads(r.stdout.strip().splitlines()[-1])
+            d["process_wall_s"] = wall
+            out[name] = d
+    return out
+
+
 # --- report ------------------------------------------------------------------------------------
 
 
@@ -339,96 +435,189 @@ def fmt(x: float) -> str:
     return f"{x:.3g}"
 
 
+def side_by_side_rows(res: dict[str, Any]) -> list[dict[str, Any]]:
+    """The side-by-side rows of an entry; for entries from before they were measured, the
+    float64 one-swarm and NumPy rows of the same run paired by N."""
+    if res.get("side_by_side"):
+        return list(res["side_by_side"])
+    npy = {r["n"]: r for r in res.get("numpy_ckdtree", [])}
+    rows = []
+    for r in res.get("one_swarm", []):
+        if r["dtype"] == "float64" and r["n"] in npy:
+            t_np = npy[r["n"]]["s_per_step"]
+            rows.append({"n": r["n"], "numpy_agent_steps_per_s": r["n"] / t_np,
+                         "compiled_agent_steps_per_s": r["agent_steps_per_s"],
+                         "ratio": t_np / r["s_per_step"]})
+    return rows
+
+
 def table(res: dict[str, Any]) -> str:
-    lines = []
+    """The report of one CPU model's entry (any section a partial run left out is skipped)."""
+    lines: list[str] = []
     add = lines.append
     m = res["machine"]
-    add(f"Measured {res['date']} on {m['cpus']} CPU cores ({m['cpu']}), Numba {m['numba']} "
+    model = m.get("cpu_model", m.get("cpu", "?"))
+    add(f"Measured {res['date']} on {model}, {m['cpus']} CPU cores, Numba {m['numba']} "
         f"({m['threading_layer']} threads: {m['threads']}), NumPy {m['numpy']}"
-        f"{', quick run' if res['quick'] else ''}. Best of {res['repeats']} repeats.")
-    add("")
-    add("### One swarm (holonomic, ~8 neighbours each)")
-    add("")
-    add("| N | path | float64 agent-steps/s | float32 agent-steps/s | NumPy+cKDTree | "
-        "float64 / NumPy | naive Python loop | float64 / naive |")
-    add("|---|---|---|---|---|---|---|---|")
-    naive = res["naive_python"]
-    naive_rate = naive[-1]["agent_steps_per_s"] if naive else float("nan")
-    numpy_by_n = {r["n"]: r for r in res["numpy_ckdtree"]}
-    f32_by_n = {r["n"]: r for r in res["one_swarm"] if r["dtype"] == "float32"}
-    for r in res["one_swarm"]:
-        if r["dtype"] != "float64":
-            continue
-        n = r["n"]
-        npy = numpy_by_n.get(n)
-        f32 = f32_by_n.get(n)
-        add(f"| {n:.0e} | {r['path']} | {fmt(r['agent_steps_per_s'])} | "
-            f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | "
-            f"{fmt(npy['agent_steps_per_s']) if npy else '-'} | "
-            f"{fmt(r['agent_steps_per_s'] / npy['agent_steps_per_s']) if npy else '-'} | "
-            f"{fmt(naive_rate)} | {fmt(r['agent_steps_per_s'] / naive_rate)} |")
-    add("")
-    add(f"Naive per-robot Python loop: measured at N = "
-        f"{', '.join(str(r['n']) for r in naive)} (O(N^2) all-pairs check, reported per "
-        "agent-step at the largest).")
-    add("")
-    add("### Batched swarms of 10 robots")
-    add("")
-    vm = res["vmas_dispersion"]
-    vm_rate = None
-    if isinstance(vm, list) and vm:
-        vm_rate = max(v["agent_steps_per_s"] for v in vm)
-    add("| B | float64 agent-steps/s | float32 agent-steps/s | float64 / VMAS best |")
-    add("|---|---|---|---|")
-    b32 = {r["B"]: r for r in res["batched"] if r["dtype"] == "float32"}
-    for r in res["batched"]:
-        if r["dtype"] != "float64":
-            continue
-        f32 = b32.get(r["B"])
-        ratio = fmt(r["agent_steps_per_s"] / vm_rate) if vm_rate else "-"
-        add(f"| {r['B']:.0e} | {fmt(r['agent_steps_per_s'])} | "
-            f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | {ratio} |")
-    add("")
-    if isinstance(vm, list):
-        for v in vm:
-            add(f"VMAS dispersion, 10 agents, {v['num_envs']} envs: "
-                f"{fmt(v['agent_steps_per_s'])} agent-steps/s (vmas {v['vmas']}, "
-                f"torch {v['torch']}).")
-    else:
-        add(f"VMAS dispersion: {vm}")
-    add("")
-    rc = res["robot_call"]
-    add("### One robot's controller call, 10 neighbours")
-    add("")
-    add(f"`robot_velocity_fast`: {rc['fast_us']:.2f} us per call from Python; "
-        f"`control.robot_velocity` (NumPy): {rc['numpy_reference_us']:.1f} us "
-        f"({rc['numpy_reference_us'] / rc['fast_us']:.0f}x).")
-    add("")
-    bw = res["bandwidth"]
-    add("### Memory-bandwidth roof")
-    add("")
-    add(f"Triad (Numba, all threads): {bw['triad_bytes_per_s'] / 1e9:.1f} GB/s; NumPy copy: "
-        f"{bw['numpy_copy_bytes_per_s'] / 1e9:.1f} GB/s.")
-    for name, roof in res["roof"].items():
-        big = [r for r in res["one_swarm"] if r["dtype"] == name and r["n"] >= 1e5]
-        got = max((r["agent_steps_per_s"] for r in big), default=float("nan"))
-        add(f"- {name}: ~{roof['bytes_per_agent_step']:.0f} bytes per agent-step -> roof "
-            f"{fmt(roof['agent_steps_per_s'])} agent-steps/s; reached {fmt(got)} "
-            f"({got / roof['agent_steps_per_s']:.0%} of it).")
-    add("")
-    add("### Peak memory, no trajectory kept")
-    add("")
-    for mem in res["memory"]:
-        if isinstance(mem, str):
-            add(f"- {mem}")
-            continue
-        add(f"- N = {mem['n']:.0e}, {mem['dtype']}: tracemalloc peak "
-            f"{mem['tracemalloc_bytes_per_robot']:.0f} bytes/robot; peak resident set "
-            f"{mem['rss_increase_bytes_per_robot']:.0f} bytes/robot above the process before "
-            f"the run (peak {mem['peak_rss_bytes'] / 2**20:.0f} MiB in all, of which "
-            f"{mem['baseline_rss_bytes'] / 2**20:.0f} MiB were there before it: interpreter, "
-            "NumPy, SciPy, Numba, LLVM and the compiled kernels).")
+        f"{', quick run' if res.get('quick') else ''}. Best of {res['repeats']} repeats."
+        + (f" Command: `{res['command']}`." if res.get("command") else ""))
+    if m.get("note"):
+        add("")
+        add(m["note"])
+    sbs = side_by_side_rows(res)
+    if sbs:
+        add("")
+        add("#### Compiled float64 step against the NumPy + cKDTree step (same swarm)")
+        add("")
+        add("| N | NumPy+cKDTree agent-steps/s | compiled agent-steps/s | compiled / NumPy |")
+        add("|---|---|---|---|")
+        for r in sbs:
+            add(f"| {r['n']:.0e} | {fmt(r['numpy_agent_steps_per_s'])} | "
+                f"{fmt(r['compiled_agent_steps_per_s'])} | {fmt(r['ratio'])} |")
+        if res.get("side_by_side"):
+            add("")
+            add("(measured in alternation, repeat after repeat.)")
+    if res.get("one_swarm"):
+        add("")
+        add("#### One swarm (holonomic, ~8 neighbours each)")
+        add("")
+        add("| N | path | float64 agent-steps/s | float32 agent-steps/s | NumPy+cKDTree | "
+            "float64 / NumPy | naive Python loop | float64 / naive |")
+        add("|---|---|---|---|---|---|---|---|")
+        naive = res.get("naive_python") or []
+        naive_rate = naive[-1]["agent_steps_per_s"] if naive else float("nan")
+        numpy_by_n = {r["n"]: r for r in res.get("numpy_ckdtree", [])}
+        f32_by_n = {r["n"]: r for r in res["one_swarm"] if r["dtype"] == "float32"}
+        for r in res["one_swarm"]:
+            if r["dtype"] != "float64":
+                continue
+            n = r["n"]
+            npy = numpy_by_n.get(n)
+            f32 = f32_by_n.get(n)
+            add(f"| {n:.0e} | {r['path']} | {fmt(r['agent_steps_per_s'])} | "
+                f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | "
+                f"{fmt(npy['agent_steps_per_s']) if npy else '-'} | "
+                f"{fmt(r['agent_steps_per_s'] / npy['agent_steps_per_s']) if npy else '-'} | "
+                f"{fmt(naive_rate) if naive else '-'} | "
+                f"{fmt(r['agent_steps_per_s'] / naive_rate) if naive else '-'} |")
+        if naive:
+            add("")
+            add(f"Naive per-robot Python loop: measured at N = "
+                f"{', '.join(str(r['n']) for r in naive)} (O(N^2) all-pairs check, reported per "
+                "agent-step at the largest).")
+    if res.get("batched"):
+        add("")
+        add("#### Batched swarms of 10 robots")
+        add("")
+        vm = res.get("vmas_dispersion")
+        vm_rate = None
+        if isinstance(vm, list) and vm:
+            vm_rate = max(v["agent_steps_per_s"] for v in vm)
+        add("| B | float64 agent-steps/s | float32 agent-steps/s | float64 / VMAS best |")
+        add("|---|---|---|---|")
+        b32 = {r["B"]: r for r in res["batched"] if r["dtype"] == "float32"}
+        for r in res["batched"]:
+            if r["dtype"] != "float64":
+                continue
+            f32 = b32.get(r["B"])
+            ratio = fmt(r["agent_steps_per_s"] / vm_rate) if vm_rate else "-"
+            add(f"| {r['B']:.0e} | {fmt(r['agent_steps_per_s'])} | "
+                f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | {ratio} |")
+        if isinstance(vm, list) and vm:
+            add("")
+            for v in vm:
+                add(f"VMAS dispersion, 10 agents, {v['num_envs']} envs: "
+                    f"{fmt(v['agent_steps_per_s'])} agent-steps/s (vmas {v['vmas']}, "
+                    f"torch {v['torch']}).")
+        elif isinstance(vm, str):
+            add("")
+            add(f"VMAS dispersion: {vm}")
+    fst = res.get("first_step")
+    if fst:
+        add("")
+        add(f"#### First step of {fst['n']:.0e} robots in a fresh process" if isinstance(fst, dict)
+            else "#### First step in a fresh process")
+        add("")
+        if isinstance(fst, str):
+            add(fst)
+        else:
+            for name, what in (("cold", "empty Numba cache (everything compiles)"),
+                               ("warm", "the cache that run left")):
+                d = fst[name]
+                add(f"- {what}: {d['to_first_step_s']:.1f} s from the interpreter's start to the "
+                    f"end of the first step (imports {d['import_s']:.1f} s, building the swarm "
+                    f"{d['build_s']:.1f} s, first step {d['first_step_s']:.1f} s; second step "
+                    f"{d['second_step_s']:.2f} s).")
+    rc = res.get("robot_call")
+    if rc:
+        add("")
+        add("#### One robot's controller call, 10 neighbours")
+        add("")
+        add(f"`robot_velocity_fast`: {rc['fast_us']:.2f} us per call from Python; "
+            f"`control.robot_velocity` (NumPy): {rc['numpy_reference_us']:.1f} us "
+            f"({rc['numpy_reference_us'] / rc['fast_us']:.0f}x).")
+    bw = res.get("bandwidth")
+    if bw:
+        add("")
+        add("#### Memory-bandwidth roof")
+        add("")
+        add(f"Triad (Numba, all threads): {bw['triad_bytes_per_s'] / 1e9:.1f} GB/s; NumPy copy "
+            f"(one thread): {bw['numpy_copy_bytes_per_s'] / 1e9:.1f} GB/s.")
+        rows = [*res.get("one_swarm", []),
+                *({"dtype": "float64", "n": r["n"], "agent_steps_per_s":
+                   r["compiled_agent_steps_per_s"]} for r in res.get("side_by_side", []))]
+        for name, roof in res.get("roof", {}).items():
+            big = [r for r in rows if r["dtype"] == name and r["n"] >= 1e5]
+            got = max((r["agent_steps_per_s"] for r in big), default=float("nan"))
+            copy_roof = roof.get("copy_agent_steps_per_s")
+            extra = (f", {fmt(copy_roof)} from the NumPy copy ({got / copy_roof:.0%})"
+                     if copy_roof and big else (f", {fmt(copy_roof)} from the NumPy copy"
+                                                if copy_roof else ""))
+            add(f"- {name}: ~{roof['bytes_per_agent_step']:.0f} bytes per agent-step -> roof "
+                f"{fmt(roof['agent_steps_per_s'])} agent-steps/s from the triad"
+                + (f" (reached {fmt(got)}, {got / roof['agent_steps_per_s']:.0%} of it)"
+                   if big else "") + f"{extra}.")
+    mems = res.get("memory")
+    if mems:
+        add("")
+        add("#### Peak memory, no trajectory kept")
+        add("")
+        for mem in mems:
+            if isinstance(mem, str):
+                add(f"- {mem}")
+                continue
+            add(f"- N = {mem['n']:.0e}, {mem['dtype']}: tracemalloc peak "
+                f"{mem['tracemalloc_bytes_per_robot']:.0f} bytes/robot; peak resident set "
+                f"{mem['rss_increase_bytes_per_robot']:.0f} bytes/robot above the process "
+                f"before the run (peak {mem['peak_rss_bytes'] / 2**20:.0f} MiB in all, of which "
+                f"{mem['baseline_rss_bytes'] / 2**20:.0f} MiB were there before it: "
+                "interpreter, NumPy, SciPy, Numba, LLVM and the compiled kernels).")
     return "\n".join(lines)
+
+
+def report(entries: dict[str, dict[str, Any]]) -> str:
+    """Every CPU model's entry, the newest first."""
+    parts = []
+    for model, res in sorted(entries.items(), key=lambda kv: kv[1]["date"], reverse=True):
+        parts.append(f"### {model}, {res['date'][:10]}\n\n{table(res)}")
+    return "\n\n".join(parts)
+
+
+def load_entries(path: Path) -> dict[str, dict[str, Any]]:
+    """results.json as ``{cpu model: entry}``; a file of the old one-entry layout (before
+    the model was recorded: it came from the AMD EPYC machine) becomes that model's entry."""
+    if not path.exists():
+        return {}
+    data: dict[str, Any] = json.loads(path.read_text())
+    if "date" in data and "machine" in data:
+        data["machine"].setdefault("cpu_model", OLD_MODEL)
+        data["machine"].setdefault(
+            "note", "(That run recorded no CPU model; it ran on the AMD EPYC development VM.)")
+        return {OLD_MODEL: data}
+    return data
+
+
+OLD_MODEL = "AMD EPYC"
 
 
 def write_doc(text: str, path: Path) -> None:
@@ -441,94 +630,171 @@ def write_doc(text: str, path: Path) -> None:
     path.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
 
 
+PARTS = ("swarm", "numpy", "naive", "batched", "vmas", "robot", "bandwidth", "memory",
+         "firststep")
+
+
+def _numbers(text: str) -> list[int]:
+    return [int(float(v)) for v in text.split(",") if v.strip()]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, few repeats")
     ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement")
+    ap.add_argument("--sizes", type=_numbers, default=None,
+                    help="one-swarm sizes, e.g. 1e4,1e5,1e6 (default 1e2 ... 1e6)")
+    ap.add_argument("--batches", type=_numbers, default=None,
+                    help="numbers of 10-robot swarms, e.g. 1e4 (default 1e2 ... 1e5)")
+    ap.add_argument("--dtypes", default="float64,float32", help="float64,float32")
+    ap.add_argument("--only", default=",".join(PARTS),
+                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default all)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results.json")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md")
     ap.add_argument("--no-doc", action="store_true", help="do not touch docs/performance.md")
     args = ap.parse_args(argv)
     quick = args.quick
     repeats = args.repeats or (3 if quick else 7)
+    parts = {p.strip() for p in args.only.split(",") if p.strip()}
+    unknown = parts - set(PARTS)
+    if unknown:
+        ap.error(f"unknown parts {sorted(unknown)}; choose from {', '.join(PARTS)}")
+    dtypes = [np.dtype(d.strip()) for d in args.dtypes.split(",") if d.strip()]
     prefer_workqueue()
-    sizes = [100, 1000, 10_000, 100_000] + ([] if quick else [1_000_000])
-    batches = [100, 1000, 10_000] + ([] if quick else [100_000])
+    sizes = args.sizes or ([100, 1000, 10_000, 100_000] + ([] if quick else [1_000_000]))
+    batches = args.batches or ([100, 1000, 10_000] + ([] if quick else [100_000]))
+    model = cpu_model()
     res: dict[str, Any] = {
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "quick": quick,
         "repeats": repeats,
+        "command": "python benchmarks/bench.py" + (
+            " " + " ".join(argv if argv is not None else sys.argv[1:])
+            if (argv if argv is not None else sys.argv[1:]) else ""),
     }
 
     def say(msg: str) -> None:
         print(msg, flush=True)
 
-    say("one swarm ...")
-    res["one_swarm"] = []
-    for dtype in (np.float64, np.float32):
-        for n in sizes:
-            r = bench_fast(n, dtype, repeats)
-            res["one_swarm"].append(r)
-            say(f"  N={n:>8} {r['dtype']} {r['path']:5s} {fmt(r['agent_steps_per_s'])} /s")
-    nthreads = numba.get_num_threads()
+    say(f"CPU: {model} ({os.cpu_count()} cores)")
     res["machine"] = {
         "cpus": os.cpu_count(), "cpu": platform.processor() or platform.machine(),
-        "numba": numba.__version__, "numpy": np.__version__,
-        "threading_layer": numba.threading_layer(), "threads": nthreads,
+        "cpu_model": model, "numba": numba.__version__, "numpy": np.__version__,
+        "threading_layer": "?", "threads": numba.get_num_threads(),
         "python": platform.python_version(),
     }
-    say("NumPy + cKDTree reference ...")
-    res["numpy_ckdtree"] = []
-    for n in sizes[:4] if quick else sizes:
-        r = bench_numpy(n, max(1, repeats // (3 if n >= 1e6 else 1)))
-        res["numpy_ckdtree"].append(r)
-        say(f"  N={n:>8} {fmt(r['agent_steps_per_s'])} /s")
-    say("naive Python loop ...")
-    res["naive_python"] = [bench_naive(n, 1 if n > 100 else repeats)
-                           for n in ([100] if quick else [100, 300])]
-    say(f"  {fmt(res['naive_python'][-1]['agent_steps_per_s'])} /s")
-    say("batched ...")
-    res["batched"] = []
-    for dtype in (np.float64, np.float32):
-        for B in batches:
-            r = bench_batched(B, dtype, repeats)
-            res["batched"].append(r)
-            say(f"  B={B:>7} x 10 {r['dtype']} {fmt(r['agent_steps_per_s'])} /s")
-    say("VMAS dispersion ...")
-    vm: list[dict[str, Any]] | str = []
-    for envs in ([100, 1000] if quick else [100, 1000, 10_000]):
-        r2 = bench_vmas(envs, max(1, repeats // 2))
-        if isinstance(r2, str):
-            vm = r2
-            break
-        assert isinstance(vm, list)
-        vm.append(r2)
-        say(f"  envs={envs} {fmt(r2['agent_steps_per_s'])} /s")
-    if isinstance(vm, str):
-        say(f"  {vm}")
-    res["vmas_dispersion"] = vm
-    say("robot call ...")
-    res["robot_call"] = bench_robot_call(repeats)
-    say(f"  {res['robot_call']['fast_us']:.2f} us")
-    say("memory bandwidth ...")
-    res["bandwidth"] = bench_bandwidth(repeats, n=(1 << 23) if quick else (1 << 25))
-    bw = res["bandwidth"]["triad_bytes_per_s"]
-    res["roof"] = {
-        np.dtype(d).name: {"bytes_per_agent_step": bytes_per_agent_step(d),
-                           "agent_steps_per_s": bw / bytes_per_agent_step(d)}
-        for d in (np.float64, np.float32)
-    }
-    say(f"  triad {bw / 1e9:.1f} GB/s")
-    say("peak memory ...")
-    n_mem = 100_000 if quick else 1_000_000
-    res["memory"] = [bench_memory(n_mem, d) for d in (np.float64, np.float32)]
-    text = table(res)
+    if "swarm" in parts and "numpy" in parts:
+        say("one swarm, float64, side by side with NumPy + cKDTree ...")
+        res["side_by_side"] = []
+        for n in sizes:
+            r = bench_side_by_side(n, max(1, repeats // (3 if n >= 1e6 else 1)))
+            res["side_by_side"].append(r)
+            say(f"  N={n:>8} NumPy {fmt(r['numpy_agent_steps_per_s'])} /s, compiled "
+                f"{fmt(r['compiled_agent_steps_per_s'])} /s: {r['ratio']:.1f}x")
+    if "swarm" in parts:
+        say("one swarm ...")
+        res["one_swarm"] = []
+        for dtype in dtypes:
+            if dtype == np.float64 and "side_by_side" in res:
+                res["one_swarm"] += [
+                    {"n": r["n"], "dtype": "float64", "path": "cells" if r["n"] > 64 else
+                     "dense", "s_per_step": r["compiled_s_per_step"],
+                     "agent_steps_per_s": r["compiled_agent_steps_per_s"]}
+                    for r in res["side_by_side"]]
+                continue
+            for n in sizes:
+                r = bench_fast(n, dtype, repeats)
+                res["one_swarm"].append(r)
+                say(f"  N={n:>8} {r['dtype']} {r['path']:5s} {fmt(r['agent_steps_per_s'])} /s")
+    if "numpy" in parts:
+        res["numpy_ckdtree"] = [
+            {"n": r["n"], "s_per_step": r["numpy_s_per_step"],
+             "agent_steps_per_s": r["numpy_agent_steps_per_s"]}
+            for r in res.get("side_by_side", [])]
+        if not res["numpy_ckdtree"]:
+            say("NumPy + cKDTree reference ...")
+            for n in sizes:
+                r = bench_numpy(n, max(1, repeats // (3 if n >= 1e6 else 1)))
+                res["numpy_ckdtree"].append(r)
+                say(f"  N={n:>8} {fmt(r['agent_steps_per_s'])} /s")
+    res["machine"]["threading_layer"] = _layer()
+    if "naive" in parts:
+        say("naive Python loop ...")
+        res["naive_python"] = [bench_naive(n, 1 if n > 100 else repeats)
+                               for n in ([100] if quick else [100, 300])]
+        say(f"  {fmt(res['naive_python'][-1]['agent_steps_per_s'])} /s")
+    if "batched" in parts:
+        say("batched ...")
+        res["batched"] = []
+        for dtype in dtypes:
+            for B in batches:
+                r = bench_batched(B, dtype, repeats)
+                res["batched"].append(r)
+                say(f"  B={B:>7} x 10 {r['dtype']} {fmt(r['agent_steps_per_s'])} /s")
+    if "vmas" in parts:
+        say("VMAS dispersion ...")
+        vm: list[dict[str, Any]] | str = []
+        for envs in ([100, 1000] if quick else [100, 1000, 10_000]):
+            r2 = bench_vmas(envs, max(1, repeats // 2))
+            if isinstance(r2, str):
+                vm = r2
+                break
+            assert isinstance(vm, list)
+            vm.append(r2)
+            say(f"  envs={envs} {fmt(r2['agent_steps_per_s'])} /s")
+        if isinstance(vm, str):
+            say(f"  {vm}")
+        res["vmas_dispersion"] = vm
+    if "robot" in parts:
+        say("robot call ...")
+        res["robot_call"] = bench_robot_call(repeats)
+        say(f"  {res['robot_call']['fast_us']:.2f} us")
+    if "bandwidth" in parts:
+        say("memory bandwidth ...")
+        res["bandwidth"] = bench_bandwidth(repeats, n=(1 << 23) if quick else (1 << 25))
+        bw = res["bandwidth"]["triad_bytes_per_s"]
+        cp = res["bandwidth"]["numpy_copy_bytes_per_s"]
+        res["roof"] = {
+            d.name: {"bytes_per_agent_step": bytes_per_agent_step(d),
+                     "agent_steps_per_s": bw / bytes_per_agent_step(d),
+                     "copy_agent_steps_per_s": cp / bytes_per_agent_step(d)}
+            for d in dtypes
+        }
+        say(f"  triad {bw / 1e9:.1f} GB/s, NumPy copy {cp / 1e9:.1f} GB/s")
+        for name, roof in res["roof"].items():
+            say(f"  {name}: ~{roof['bytes_per_agent_step']:.0f} bytes/agent-step -> roof "
+                f"{fmt(roof['agent_steps_per_s'])} (triad), "
+                f"{fmt(roof['copy_agent_steps_per_s'])} (copy) agent-steps/s")
+    if "memory" in parts:
+        say("peak memory ...")
+        n_mem = 100_000 if quick else 1_000_000
+        res["memory"] = [bench_memory(n_mem, d) for d in dtypes]
+    if "firststep" in parts:
+        n_first = 100_000 if quick else 1_000_000
+        say(f"first step of {n_first} robots, fresh process, empty then warm Numba cache ...")
+        res["first_step"] = bench_first_step(n_first)
+        fst = res["first_step"]
+        if isinstance(fst, str):
+            say(f"  {fst}")
+        else:
+            say(f"  cold {fst['cold']['to_first_step_s']:.1f} s, "
+                f"warm {fst['warm']['to_first_step_s']:.1f} s")
+    entries = load_entries(args.out)
+    entries[model] = res
+    text = report(entries)
     print()
-    print(text)
-    args.out.write_text(json.dumps(res, indent=2))
+    print(table(res))
+    args.out.write_text(json.dumps(entries, indent=2) + "\n")
     if not args.no_doc:
         write_doc(text, args.doc)
     return 0
+
+
+def _layer() -> str:
+    try:
+        return str(numba.threading_layer())
+    except ValueError:  # no parallel kernel has run yet
+        return "none started"
 
 
 if __name__ == "__main__":
