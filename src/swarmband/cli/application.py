@@ -20,7 +20,7 @@ import typer
 from typer.core import TyperGroup
 
 import swarmband
-from swarmband.cli import errors, field, list_cmd, params, plot, run
+from swarmband.cli import errors, field, list_cmd, params, plot, run, sweep
 
 #: The commands, each a ``register(app)`` function of its own module.
 COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
@@ -29,6 +29,7 @@ COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
     params.register,
     plot.register,
     field.register,
+    sweep.register,
 )
 
 

@@ -1,0 +1,177 @@
+"""``swarmband sweep SCENARIO --out DIR [--grid KEY=V1,V2,...]... [--seeds 0-99] ...``.
+
+Every combination of the grid's values times every seed, on Dask (a local cluster of this
+machine's cores, or ``--scheduler ADDRESS``): see :mod:`swarmband.sweep`. What it
+guarantees:
+
+- Every grid value and combination is checked against the scenario before anything runs
+  (exit 2, one line, nothing written).
+- ``DIR`` is new, empty, or this same sweep begun earlier: then only the missing runs run.
+  A ``DIR`` holding another sweep (scenario, grid, seeds or ``--set``) is refused (exit 2).
+- Ctrl-C or SIGTERM cancels the runs left, keeps the finished ones (``DIR/parts``), writes
+  ``runs.parquet`` and the summary of what is in, and exits 130 / 143; the same command
+  resumes.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from swarmband.cli import signals
+from swarmband.cli.errors import PROG, InputError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from swarmband.sweep import SweepPlan, SweepProgress
+
+
+def _stop() -> bool:
+    return signals.received() is not None
+
+
+def _run(
+    plan: SweepPlan, show_progress: bool, console: Console, **options: Any
+) -> Any:
+    """Run the plan, with a progress bar on stderr when it is a terminal."""
+    if not show_progress:
+        return plan.run(stop=_stop, **options)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (
+        TextColumn("[bold]sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs, {task.fields[failed]} failed"),
+        TimeElapsedColumn(),
+        TextColumn("left"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("sweep", total=None, failed=0)
+
+        def tick(s: SweepProgress) -> None:
+            bar.update(task, completed=s.done, total=s.total, failed=s.failed)
+
+        return plan.run(stop=_stop, progress=tick, **options)
+
+
+def sweep(
+    scenario: Annotated[
+        str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
+    ],
+    out: Annotated[
+        str,
+        typer.Option(
+            "--out",
+            "-o",
+            help="The sweep's folder: new, empty, or this same sweep begun earlier (resumed).",
+        ),
+    ],
+    grid: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--grid",
+            help="A scenario key and the values to sweep: section.key=V1,V2,... (repeatable; "
+            "every combination runs).",
+        ),
+    ] = None,
+    seeds: Annotated[
+        str, typer.Option("--seeds", help="The seeds of each cell: 0-99, 0,3,7 or 5.")
+    ] = "0-9",
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a scenario key in every run: section.key=value."),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Run on an existing Dask scheduler (e.g. tcp://host:8786)."
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", min=1, help="Processes of the local cluster (default: cores)."),
+    ] = None,
+    keep_runs: Annotated[
+        bool,
+        typer.Option("--keep-runs", help="Also write each run's folder under DIR/runs/."),
+    ] = False,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="Draw DIR/figures/.")
+    ] = True,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print only the sweep folder's path.")
+    ] = False,
+) -> None:
+    """Run a scenario over a grid of parameter values and seeds on Dask."""
+    from rich.console import Console
+
+    from swarmband.sweep import plan_sweep
+
+    if not out.strip():
+        raise InputError("must not be empty: name the sweep's folder", source="--out")
+    if workers is not None and scheduler is not None:
+        raise InputError("applies to the local cluster only; not with --scheduler",
+                         source="--workers")  # fmt: skip
+    plan = plan_sweep(scenario, out, list(grid or []), seeds, list(overrides or []))
+    for w in plan.warnings:
+        cells = "" if not plan.spec.grid else f" (cells: {'; '.join(w.cells)})"
+        typer.echo(f"{PROG}: warning: {scenario}: {w.key}: {w.message}{cells}", err=True)
+    signals.check()  # interrupted while checking: nothing was written
+    err = Console(stderr=True)
+    df = _run(
+        plan, err.is_terminal and not quiet, err,
+        workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
+    )  # fmt: skip
+    attrs = df.attrs
+    path = Path(out)
+    total = len(plan.spec.runs())
+    failed = int((df["status"] == "error").sum()) if len(df) else 0
+    if quiet:
+        typer.echo(str(path))
+    else:
+        _report(path, len(df), total, attrs, failed)
+    if attrs.get("interrupted") or _stop():
+        typer.echo(
+            f"{PROG}: interrupted: {len(df)} of {total} runs are in {path}; the same command "
+            "runs the rest",
+            err=True,
+        )
+        signals.mark_reported()
+        raise typer.Exit(signals.exit_code())
+
+
+def _report(out: Path, n_in: int, total: int, attrs: dict[str, Any], failed: int) -> None:
+    from rich.console import Console
+
+    con = Console(file=sys.stdout, highlight=False, markup=False)
+    earlier = attrs.get("reused", 0)
+    ran = n_in - earlier
+    con.print(
+        f"{n_in} of {total} runs in {out}: {ran} ran now, {earlier} from an earlier call, "
+        f"{failed} failed",
+        soft_wrap=True,
+    )
+    for name in ("runs.parquet", "summary.md", "summary.json"):
+        if (out / name).exists():
+            con.print(f"  {out / name}", soft_wrap=True)
+    figs = out / "figures"
+    if figs.is_dir():
+        for p in sorted(figs.iterdir()):
+            con.print(f"  figure: {p}", soft_wrap=True)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("sweep", help="Run a scenario over a grid of values and seeds on Dask.")(sweep)

@@ -1,0 +1,412 @@
+"""``run_sweep``: every grid cell x seed of a scenario on Dask, resumable, into one folder.
+
+1. :func:`plan_sweep` checks everything before any run: the grid's and seeds' form, the
+   folder (new, empty, or the same sweep begun earlier), and every grid value and every
+   combination of them against the scenario (each loaded and built as a run would be).
+   Nothing is created on disk until it has passed.
+2. :meth:`SweepPlan.run` writes ``sweep.toml``, reads back the runs finished earlier
+   (``parts/``), submits the others to the cluster, and keeps each result as it arrives.
+   A run that fails is recorded with its error; the others go on. ``stop()`` (the command
+   line's Ctrl-C / SIGTERM) cancels what is left: the next call runs only that.
+3. ``runs.parquet``, ``summary.json`` and ``summary.md`` are written from the parts, at the
+   end and on a stop; when every run is in, the figures too (the distributions, and the
+   snapshots of each cell's worst seed, run again on the cluster to draw it).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from swarmband.errors import InvalidInput
+from swarmband.scenarios import ScenarioError
+from swarmband.sweep import report, store
+from swarmband.sweep.cluster import distributed, open_client
+from swarmband.sweep.spec import SWEEP_FILE, Run, SweepError, SweepSpec, make_spec, value_text
+from swarmband.sweep.tasks import one_line, run_one, snapshot_png
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+# Dask's client and futures (typed as Any: see swarmband.sweep.cluster.distributed).
+Client = Any
+Future = Any
+
+#: Seconds between looks at ``stop()`` while no result arrives.
+POLL = 0.1
+RUNS = "runs"
+
+
+@dataclass
+class SweepProgress:
+    """Where a sweep stands, as given to its ``progress`` callback.
+
+    Attributes:
+        total: runs in the sweep.
+        done: runs finished (this call's and those read back from an earlier one).
+        failed: of those, the runs recorded with an error.
+        reused: runs read back from an earlier call (not run again).
+        submitted: runs this call gave to the cluster.
+    """
+
+    total: int
+    done: int = 0
+    failed: int = 0
+    reused: int = 0
+    submitted: int = 0
+
+
+@dataclass
+class Notice:
+    """A warning about the scenario for some grid cells: its key, what it says, and the
+    cells it applies to."""
+
+    key: str
+    message: str
+    cells: list[str] = field(default_factory=list)
+
+
+def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
+    """The sweep begun earlier in ``out`` (None for a new or empty folder).
+
+    Raises:
+        SweepError: ``out`` is a file, a folder of something else, or holds another sweep.
+    """
+    if str(out) in ("", "."):
+        raise SweepError(f"--out {str(out)!r}: must name a folder for the sweep")
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise SweepError(f"--out {out}: exists and is not a folder; choose another --out")
+    if not out.is_dir():
+        return None
+    f = out / SWEEP_FILE
+    if not f.is_file():
+        if any(out.iterdir()):
+            raise SweepError(
+                f"--out {out}: exists and is not a sweep folder (it has no {SWEEP_FILE}); "
+                "choose another --out"
+            )
+        return None
+    try:
+        old = SweepSpec.from_toml(f.read_text(encoding="utf-8"))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise SweepError(f"--out {out}: cannot read its {SWEEP_FILE} ({e})") from None
+    diffs = old.differences(spec)
+    if diffs:
+        raise SweepError(
+            f"--out {out}: holds another sweep: {'; '.join(diffs)}; choose another --out "
+            "(or the same settings, to resume it)"
+        )
+    return old
+
+
+def _grid_error(err: InvalidInput, item: str) -> ScenarioError:
+    """A scenario error caused by grid values, naming them as ``--grid``."""
+    if isinstance(err, ScenarioError):
+        return ScenarioError(f"--grid {item}", err.key, err.message, err.at)
+    return ScenarioError(f"--grid {item}", "", " ".join(str(err).split()))
+
+
+def validate(spec: SweepSpec) -> list[Notice]:
+    """Load and build the scenario with every grid value, and every combination of them, as
+    its runs will (:func:`swarmband.workflow.prepare`), without running anything.
+
+    Returns:
+        The scenario's warnings (dR_avoid above the bound (29), ...), with their cells.
+
+    Raises:
+        ScenarioError: the scenario or ``--set`` is at fault (as ``swarmband run`` says it),
+            or a grid value or combination (named as ``--grid KEY=VALUE``).
+    """
+    from swarmband.workflow import prepare
+
+    seed = spec.seeds[0]
+    base = prepare(spec.scenario, spec.overrides, seed)  # the scenario and --set alone
+    told: dict[tuple[str, str], Notice] = {}
+
+    def note(plan_warnings: list[Any], where: str) -> None:
+        for w in plan_warnings:
+            told.setdefault((w.key, w.message), Notice(w.key, w.message)).cells.append(where)
+
+    for key, values in spec.grid.items():  # each value alone: the error names it exactly
+        for v in values:
+            try:
+                prepare(spec.scenario, {**spec.overrides, key: v}, seed)
+            except InvalidInput as e:
+                raise _grid_error(e, f"{key}={value_text(v)}") from None
+    cells = spec.cells()
+    if not spec.grid:
+        note(base.warnings, "(no grid)")
+    for cell in cells if spec.grid else []:  # then together (checks across keys)
+        try:
+            plan = prepare(spec.scenario, spec.run_overrides(cell), seed)
+        except InvalidInput as e:
+            together = " ".join(f"{k}={value_text(v)}" for k, v in cell.values.items())
+            raise _grid_error(e, together) from None
+        note(plan.warnings, cell.label)
+    return list(told.values())
+
+
+@dataclass
+class SweepPlan:
+    """A sweep checked and ready to run (see :func:`plan_sweep`).
+
+    Attributes:
+        spec: its settings (those of the folder, when it resumes one).
+        out: its folder.
+        warnings: what the scenario should be told, per grid cell.
+        resuming: whether ``out`` holds this sweep begun earlier.
+    """
+
+    spec: SweepSpec
+    out: Path
+    warnings: list[Notice]
+    resuming: bool
+
+    def run(
+        self,
+        *,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        keep_runs: bool = False,
+        figures: bool = True,
+        progress: Callable[[SweepProgress], None] | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> pd.DataFrame:
+        """Run what is missing and write the results (see :func:`run_sweep`)."""
+        spec, out = self.spec, self.out
+        should_stop = stop if stop is not None else (lambda: False)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / store.PARTS).mkdir(exist_ok=True)
+        if not (out / SWEEP_FILE).is_file():
+            store.write_atomic(out / SWEEP_FILE, spec.to_toml().encode())
+        if keep_runs:
+            (out / RUNS).mkdir(exist_ok=True)
+        done = store.read_parts(out, spec)
+        runs = spec.runs()
+        todo = [r for r in runs if r.name not in done]
+        state = SweepProgress(
+            total=len(runs), done=len(done), reused=len(done),
+            failed=sum(1 for b in done.values() if b["status"] == "error"),
+        )  # fmt: skip
+        tell = progress if progress is not None else (lambda s: None)
+        tell(state)
+        stopped = False
+        drawn: list[Path] = []
+        if (todo or figures) and not should_stop():
+            with open_client(workers, scheduler) as client:
+                stopped = should_stop() or self._submit(
+                    client, todo, done, state, tell, should_stop, keep_runs
+                )
+                complete = len(done) == len(runs)
+                if complete and figures and not stopped:
+                    stopped = self._snapshots(client, done, should_stop, drawn)
+        else:
+            stopped = should_stop()
+        complete = len(done) == len(runs)
+        table = store.build_table(spec, done)
+        store.write_table(out, table)
+        df = table.to_pandas()
+        report.write_summary(out, report.summarise(spec, df, complete=complete))
+        if complete and figures:
+            fig = report.distributions_figure(spec, df)
+            (out / report.FIGURES).mkdir(exist_ok=True)
+            fig.savefig(out / report.FIGURES / report.DISTRIBUTIONS, dpi=report.DPI)
+        df.attrs.update(
+            out=str(out), submitted=state.submitted, reused=state.reused, complete=complete,
+            interrupted=stopped, figures=[str(p) for p in drawn],
+        )  # fmt: skip
+        return df
+
+    def _submit(
+        self,
+        client: Client,
+        todo: list[Run],
+        done: dict[str, dict[str, Any]],
+        state: SweepProgress,
+        tell: Callable[[SweepProgress], None],
+        should_stop: Callable[[], bool],
+        keep_runs: bool,
+    ) -> bool:
+        """Run ``todo`` on the cluster, keeping each result as it arrives; True if stopped."""
+        spec, out = self.spec, self.out
+        futures: dict[Future, Run] = {}
+        for r in todo:
+            run_dir = str((out / RUNS / r.name).absolute()) if keep_runs else None
+            fut = client.submit(
+                run_one, spec.scenario, spec.run_overrides(r.cell), r.seed, run_dir, pure=False
+            )
+            futures[fut] = r
+        state.submitted = len(futures)
+        tell(state)
+        pending = distributed().as_completed(list(futures))
+        try:
+            while not pending.is_empty():
+                if should_stop():
+                    return True
+                batch = pending.next_batch(block=False)
+                if not batch:
+                    time.sleep(POLL)
+                    continue
+                for fut in batch:
+                    record = _record(fut)
+                    if record is None:  # cancelled (a scheduler lost it): left missing
+                        continue
+                    r = futures[fut]
+                    store.write_part(out, r, record)
+                    done[r.name] = {**record, "seed": r.seed}
+                    state.done += 1
+                    state.failed += record["status"] == "error"
+                    tell(state)
+                    if should_stop():
+                        return True
+            return False
+        finally:
+            left = [f for f in futures if not f.done()]
+            if left:  # stopped or failed: nothing more is wanted from the cluster
+                client.cancel(left)
+
+    def _snapshots(
+        self,
+        client: Client,
+        done: dict[str, dict[str, Any]],
+        should_stop: Callable[[], bool],
+        drawn: list[Path],
+    ) -> bool:
+        """Draw each cell's worst seed (run again on the cluster); True if stopped."""
+        import pandas as pd
+
+        spec, folder = self.spec, self.out / report.FIGURES
+        folder.mkdir(exist_ok=True)
+        runs = {r.name: r for r in spec.runs()}
+        df = pd.DataFrame([
+            {"cell": runs[n].cell.name, "seed": runs[n].seed, "status": b["status"],
+             report.WORST_BY: _nan(b.get("metrics", {}).get(report.WORST_BY))}
+            for n, b in done.items()
+        ])  # fmt: skip
+        futures: dict[Future, Path] = {}
+        for cell in spec.cells():
+            seed = report.worst_seed(df[df["cell"] == cell.name])
+            if seed is None:
+                continue
+            name = Path(spec.scenario).name
+            title = f"{name}: {cell.label}, seed {seed} (worst {report.WORST_BY})"
+            fut = client.submit(
+                snapshot_png, spec.scenario, spec.run_overrides(cell), seed, title, pure=False
+            )
+            futures[fut] = folder / f"worst-{cell.name}.png"
+        try:
+            for fut, path in futures.items():
+                while not fut.done():
+                    if should_stop():
+                        return True
+                    time.sleep(POLL)
+                if fut.status == "finished":  # a failed redraw is left out, the data stays
+                    store.write_atomic(path, fut.result())
+                    drawn.append(path)
+            return False
+        finally:
+            left = [f for f in futures if not f.done()]
+            if left:
+                client.cancel(left)
+
+
+def _nan(v: Any) -> float:
+    return float("nan") if v is None else float(v)
+
+
+def _record(fut: Future) -> dict[str, Any] | None:
+    """A finished future's record; a task that raised (its worker died, say) as an error."""
+    if fut.status == "finished":
+        record: dict[str, Any] = fut.result()
+        return record
+    if fut.status == "error":
+        exc = fut.exception()
+        return {
+            "status": "error",
+            "error": f"the task failed on the cluster: {one_line(exc)}",
+            "metrics": {},
+            "elapsed_s": None,
+        }
+    return None
+
+
+def plan_sweep(
+    scenario: str,
+    out: str | Path,
+    grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
+    seeds: str | int | Sequence[int] = (0,),
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+) -> SweepPlan:
+    """Check a sweep before running anything (nothing is written): the settings' form, the
+    folder, and every grid value and combination against the scenario.
+
+    Raises:
+        SweepError: a malformed grid, seed list or ``--set``; a folder that is not this
+            sweep's.
+        ScenarioError: a scenario, ``--set`` or grid value that is not valid.
+    """
+    spec = make_spec(scenario, grid, seeds, overrides)
+    out = Path(out)
+    old = _check_folder(out, spec)
+    if old is not None:
+        spec = old  # the folder's order of cells and seeds
+    warnings = validate(spec)
+    return SweepPlan(spec, out, warnings, resuming=old is not None)
+
+
+def run_sweep(
+    scenario: str,
+    out: str | Path,
+    grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
+    seeds: str | int | Sequence[int] = (0,),
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep_runs: bool = False,
+    figures: bool = True,
+    progress: Callable[[SweepProgress], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> pd.DataFrame:
+    """Run a scenario for every combination of the grid's values and every seed, on Dask.
+
+    >>> df = run_sweep("paper-circle", "sweeps/n", grid={"swarm.n_robots": [5, 10]},
+    ...                seeds="0-9", overrides={"sim.duration": 30})  # doctest: +SKIP
+
+    Args:
+        scenario: a built-in name or a scenario file.
+        out: the sweep's folder: new, empty, or this same sweep begun earlier (then only
+            the runs it lacks are run).
+        grid: ``{"section.key": [values]}`` (or ``["KEY=V1,V2", ...]`` as ``--grid``).
+        seeds: ``"0-99"``, ``"0,3,7"``, ``5`` or a list of seeds.
+        overrides: ``{"section.key": value}`` for every run (or ``["KEY=VALUE", ...]``).
+        workers: processes of the local cluster (this machine's cores by default).
+        scheduler: the address of an existing Dask scheduler to run on instead; the
+            scenario file and (with ``keep_runs``) ``out`` must be at the same paths on
+            its workers.
+        keep_runs: also write each run's folder, ``out/runs/<cell>-seed<k>/`` (data and
+            metrics; ``swarmband plot`` draws its figures).
+        figures: draw ``out/figures/`` when every run is in.
+        progress: called with a :class:`SweepProgress` as runs finish.
+        stop: polled while runs are out; True cancels what is left (kept runs stay on
+            disk, and the next call runs the rest).
+
+    Returns:
+        ``runs.parquet`` as a DataFrame: one row per finished run. ``df.attrs`` holds
+        ``submitted`` (runs given to the cluster by this call), ``reused`` (read back from
+        an earlier call), ``complete``, ``interrupted``, ``out`` and ``figures``.
+
+    Raises:
+        SweepError, ScenarioError: bad input (see :func:`plan_sweep`), before any run;
+            both ``workers`` and ``scheduler``; a scheduler that cannot be reached.
+    """
+    if workers is not None and scheduler is not None:
+        raise SweepError("--workers: applies to the local cluster only; not with --scheduler")
+    plan = plan_sweep(scenario, out, grid, seeds, overrides)
+    return plan.run(
+        workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
+        progress=progress, stop=stop,
+    )  # fmt: skip
