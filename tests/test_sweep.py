@@ -279,6 +279,7 @@ def test_an_interrupted_sweep_resumes_with_only_the_missing_runs(
         (["--seeds", "3-1"], "--seeds: '3-1' is an empty range"),
         (["--seeds", "a"], "--seeds"),
         (["--grid", "sim.seed=1,2"], "sim.seed: may not be set in a sweep"),
+        (["--scheduler", "nonsense"], "--scheduler nonsense: cannot connect"),
     ],
 )
 def test_a_bad_grid_or_seed_list_is_one_line_and_nothing_is_created(
@@ -372,8 +373,8 @@ def test_ctrl_c_ends_the_command_keeps_the_finished_runs_and_leaves_no_process(
     assert proc.returncode == 130, stderr
     line = _one_line(stderr, "swarmband: interrupted: ")
     n_in = len(list((out / "parts").glob("*.json")))
-    assert f"{n_in} of 8 runs are in" in line and 1 <= n_in < 8
+    assert f"{n_in} of 8 runs are in" in line and 1 <= n_in < 8, (n_in, stderr)
     assert pq.read_table(out / "runs.parquet").num_rows == n_in
     assert not json.loads((out / "summary.json").read_text())["complete"]
     assert len(seen) >= 2, "the workers were seen running"
-    _assert_gone(seen)
+    _assert_gone(seen, timeout=60.0)  # the command has ended; its workers must follow

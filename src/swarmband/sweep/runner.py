@@ -178,12 +178,6 @@ class SweepPlan:
         """Run what is missing and write the results (see :func:`run_sweep`)."""
         spec, out = self.spec, self.out
         should_stop = stop if stop is not None else (lambda: False)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / store.PARTS).mkdir(exist_ok=True)
-        if not (out / SWEEP_FILE).is_file():
-            store.write_atomic(out / SWEEP_FILE, spec.to_toml().encode())
-        if keep_runs:
-            (out / RUNS).mkdir(exist_ok=True)
         done = store.read_parts(out, spec)
         runs = spec.runs()
         todo = [r for r in runs if r.name not in done]
@@ -196,7 +190,8 @@ class SweepPlan:
         stopped = False
         drawn: list[Path] = []
         if (todo or figures) and not should_stop():
-            with open_client(workers, scheduler) as client:
+            with open_client(workers, scheduler) as client:  # connected before DIR is made
+                self._make_folder(keep_runs)
                 stopped = should_stop() or self._submit(
                     client, todo, done, state, tell, should_stop, keep_runs
                 )
@@ -204,6 +199,7 @@ class SweepPlan:
                 if complete and figures and not stopped:
                     stopped = self._snapshots(client, done, should_stop, drawn)
         else:
+            self._make_folder(keep_runs)
             stopped = should_stop()
         complete = len(done) == len(runs)
         table = store.build_table(spec, done)
@@ -219,6 +215,15 @@ class SweepPlan:
             interrupted=stopped, figures=[str(p) for p in drawn],
         )  # fmt: skip
         return df
+
+    def _make_folder(self, keep_runs: bool) -> None:
+        """Create the sweep's folder, its ``parts/`` (and ``runs/``) and ``sweep.toml``."""
+        out = self.out
+        (out / store.PARTS).mkdir(parents=True, exist_ok=True)
+        if not (out / SWEEP_FILE).is_file():
+            store.write_atomic(out / SWEEP_FILE, self.spec.to_toml().encode())
+        if keep_runs:
+            (out / RUNS).mkdir(exist_ok=True)
 
     def _submit(
         self,
