@@ -41,13 +41,14 @@ from swarmband.kernels._core import (
     vehicle_params,
 )
 from swarmband.kernels._dense import (
+    avoid_of,
     coincident_term,
     exact_term,
     is_rare,
     sense_params,
     small_d2,
 )
-from swarmband.kernels._jit import FASTMATH, c, inline, kernel, parallel_kernel
+from swarmband.kernels._jit import FASTMATH, block, c, inline, kernel, parallel_kernel
 from swarmband.kernels._pack import MODEL_HOLONOMIC
 
 Arr = Any
@@ -213,7 +214,7 @@ def _scatter_state(key: Arr, slots: Arr, x: Arr, y: Arr, th: Arr, v: Arr, ids: A
 
 
 def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
-                 small: Any, ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any]:
+                 small: Any, ap: Any) -> tuple[Any, Any, Any]:
     """The repulsion on one robot from the band entries ``a .. a + cnt``, masked.
 
     The loop runs to a multiple of 8 (reading up to 7 entries past the range, masked out, and
@@ -270,7 +271,7 @@ def _fits(bx: Arr, a: int, m: int) -> bool:
 @inline
 def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1: int,
                bx: Arr, by: Arr, lo: Any, hi: Any, small: Any,
-               ap: tuple[Any, Any, Any]) -> tuple[Any, Any, Any, Any, Any]:
+               ap: Any) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
     the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
     m = (max(c0, c1) + 7) // 8 * 8
@@ -319,7 +320,7 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
 def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1: int,
                x2: Any, y2: Any, a2: int, c2: int, x3: Any, y3: Any, a3: int, c3: int,
                bx: Arr, by: Arr, lo: Any, hi: Any, small: Any,
-               ap: tuple[Any, Any, Any]) -> tuple[Any, ...]:
+               ap: Any) -> tuple[Any, ...]:
     """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
     leave registers for four chains; float64 spills with four)."""
     m = (max(max(c0, c1), max(c2, c3)) + 7) // 8 * 8
@@ -390,7 +391,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
 
 @inline
 def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
-                small: Any, sp: tuple[Any, ...], ids: Arr, tie: Arr) -> tuple[Any, Any]:
+                small: Any, sp: Any, ids: Arr, tie: Arr) -> tuple[Any, Any]:
     """The exact terms of the entries of robot s's range that :func:`is_rare` flags.
 
     Entries at a zero offset are the robot itself and any robot at its very position; where
@@ -423,7 +424,7 @@ def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: 
 
 
 @inline
-def _coincident_terms(s: int, x: Arr, y: Arr, others: int, sp: tuple[Any, ...], ids: Arr,
+def _coincident_terms(s: int, x: Arr, y: Arr, others: int, sp: Any, ids: Arr,
                       tie: Arr) -> tuple[float, float]:
     """The tie-break pushes (E23) on robot s from the ``others`` robots at its very position.
 
@@ -448,13 +449,13 @@ def _coincident_terms(s: int, x: Arr, y: Arr, others: int, sp: tuple[Any, ...], 
     return ax, ay
 
 
-@inline
-def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, boff: Arr,
-               bx: Arr, by: Arr,
-               grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
-               model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
-               bbox: Arr) -> None:
-    """One synchronous step of a swarm through its bands (see the module docstring).
+def _cells_block_py(blk: int, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr,
+                    boff: Arr, bx: Arr, by: Arr,
+                    grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
+                    model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr,
+                    ov: Arr, bbox: Arr) -> None:
+    """Block ``blk`` (the robots from ``blk * BLOCK`` on) of one synchronous step of a swarm
+    through its bands (see the module docstring).
 
     Args:
         x, y, th, v: ``[n]`` the state (float64 or float32), any order (cell order is faster).
@@ -473,130 +474,134 @@ def _cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, b
     """
     n = x.shape[0]
     x0, y0, inv_h, inv_w, ncy, nfx, k = grid
-    nblk = (n + BLOCK - 1) // BLOCK
     fp = formation_params(pk, 0)
     sp = sense_params(pk, 0)
-    ap = (sp[3], sp[4], sp[5])
-    lo = sp[0]
-    hi = sp[1]
+    ap = avoid_of(sp)
+    lo = sp.cut2_lo
+    hi = sp.cut2_hi
     vp = vehicle_params(veh)
-    for blk in prange(nblk):
-        s0 = blk * BLOCK
-        m = min(n, s0 + BLOCK) - s0
-        zero = c(0.0, x[s0])
-        small = small_d2(zero)
-        ux = np.empty(m, dtype=x.dtype)
-        uy = np.empty(m, dtype=x.dtype)
-        # (a) formation terms
-        for t in range(m):
-            ux[t], uy[t] = formation_velocity(x[s0 + t], y[s0 + t], fp)
-        # (b) repulsion over each robot's band range, four (float32) or two robots at a time
-        t4 = 0
-        if c(1e-300, zero) == zero:  # float32 (a constant: LLVM drops the dead branch)
-            t4 = m // 4 * 4
-            for t in range(0, t4, 4):
-                s = s0 + t
-                qa = key[s]
-                qb = key[s + 1]
-                qc = key[s + 2]
-                qd = key[s + 3]
-                a0 = boff[qa - k]
-                a1 = boff[qb - k]
-                a2 = boff[qc - k]
-                a3 = boff[qd - k]
-                c0 = boff[qa + k + 1] - a0
-                c1 = boff[qb + k + 1] - a1
-                c2 = boff[qc + k + 1] - a2
-                c3 = boff[qd + k + 1] - a3
-                r4 = _band_sum4(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1,
-                                x[s + 2], y[s + 2], a2, c2, x[s + 3], y[s + 3], a3, c3,
-                                bx, by, lo, hi, small, ap)
-                if r4[8] > 4:  # (each robot meets its own entry once)
-                    for u in range(4):
-                        qq = key[s + u]
-                        aa = boff[qq - k]
-                        rx, ry = _rare_terms(s + u, x, y, bx, by, aa, boff[qq + k + 1] - aa,
-                                             lo, hi, small, sp, ids, tie)
-                        ux[t + u] += rx
-                        uy[t + u] += ry
-                ux[t] += r4[0]
-                uy[t] += r4[1]
-                ux[t + 1] += r4[2]
-                uy[t + 1] += r4[3]
-                ux[t + 2] += r4[4]
-                uy[t + 2] += r4[5]
-                ux[t + 3] += r4[6]
-                uy[t + 3] += r4[7]
-        for t in range(t4, m - 1, 2):
+    s0 = blk * BLOCK
+    m = min(n, s0 + BLOCK) - s0
+    zero = c(0.0, x[s0])
+    small = small_d2(zero)
+    ux = np.empty(m, dtype=x.dtype)
+    uy = np.empty(m, dtype=x.dtype)
+    # (a) formation terms
+    for t in range(m):
+        ux[t], uy[t] = formation_velocity(x[s0 + t], y[s0 + t], fp)
+    # (b) repulsion over each robot's band range, four (float32) or two robots at a time
+    t4 = 0
+    if c(1e-300, zero) == zero:  # float32 (a constant: LLVM drops the dead branch)
+        t4 = m // 4 * 4
+        for t in range(0, t4, 4):
             s = s0 + t
-            q0 = key[s]
-            a0 = boff[q0 - k]
-            c0 = boff[q0 + k + 1] - a0
-            q1 = key[s + 1]
-            a1 = boff[q1 - k]
-            c1 = boff[q1 + k + 1] - a1
-            ax0, ay0, ax1, ay1, rare = _band_sum2(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1,
-                                                  c1, bx, by, lo, hi, small, ap)
-            if rare > 2:  # pairs at the sensing radius, tiny or zero offsets besides their own
-                rx, ry = _rare_terms(s, x, y, bx, by, a0, c0, lo, hi, small, sp, ids, tie)
-                ax0 += rx
-                ay0 += ry
-                rx, ry = _rare_terms(s + 1, x, y, bx, by, a1, c1, lo, hi, small, sp, ids, tie)
-                ax1 += rx
-                ay1 += ry
+            qa = key[s]
+            qb = key[s + 1]
+            qc = key[s + 2]
+            qd = key[s + 3]
+            a0 = boff[qa - k]
+            a1 = boff[qb - k]
+            a2 = boff[qc - k]
+            a3 = boff[qd - k]
+            c0 = boff[qa + k + 1] - a0
+            c1 = boff[qb + k + 1] - a1
+            c2 = boff[qc + k + 1] - a2
+            c3 = boff[qd + k + 1] - a3
+            ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare = _band_sum4(
+                x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1, x[s + 2], y[s + 2], a2, c2,
+                x[s + 3], y[s + 3], a3, c3, bx, by, lo, hi, small, ap)
+            if rare > 4:  # (each robot meets its own entry once)
+                for u in range(4):
+                    qq = key[s + u]
+                    aa = boff[qq - k]
+                    rx, ry = _rare_terms(s + u, x, y, bx, by, aa, boff[qq + k + 1] - aa,
+                                         lo, hi, small, sp, ids, tie)
+                    ux[t + u] += rx
+                    uy[t + u] += ry
             ux[t] += ax0
             uy[t] += ay0
             ux[t + 1] += ax1
             uy[t + 1] += ay1
-        if (m - t4) % 2:
-            t = m - 1
-            s = s0 + t
-            q = key[s]
-            a = boff[q - k]
-            cnt = boff[q + k + 1] - a
-            ax, ay, rare = _band_sum(x[s], y[s], bx, by, a, cnt, lo, hi, small, ap)
-            if rare > 1:
-                rx, ry = _rare_terms(s, x, y, bx, by, a, cnt, lo, hi, small, sp, ids, tie)
-                ax += rx
-                ay += ry
-            ux[t] += ax
-            uy[t] += ay
-        # (c) integration (one loop per model: vectorisable), new keys, bounding box
-        if model < 0:
-            for t in range(m):
-                ox[s0 + t] = ux[t] + ffx
-                oy[s0 + t] = uy[t] + ffy
-            bbox[blk, 0] = np.inf
-            bbox[blk, 1] = -np.inf
-            bbox[blk, 2] = np.inf
-            bbox[blk, 3] = -np.inf
-            continue
-        if model == MODEL_HOLONOMIC:
-            for t in range(m):
-                s = s0 + t
-                ox[s], oy[s], oth[s], ov[s] = holonomic(x[s], y[s], th[s], ux[t] + ffx,
-                                                        uy[t] + ffy, vp, dt)
-        else:
-            for t in range(m):
-                s = s0 + t
-                ox[s], oy[s], oth[s], ov[s] = unicycle(x[s], y[s], th[s], v[s], ux[t] + ffx,
-                                                       uy[t] + ffy, vp, dt)
-        bx0 = np.inf
-        bx1 = -np.inf
-        by0 = np.inf
-        by1 = -np.inf
+            ux[t + 2] += ax2
+            uy[t + 2] += ay2
+            ux[t + 3] += ax3
+            uy[t + 3] += ay3
+    for t in range(t4, m - 1, 2):
+        s = s0 + t
+        q0 = key[s]
+        a0 = boff[q0 - k]
+        c0 = boff[q0 + k + 1] - a0
+        q1 = key[s + 1]
+        a1 = boff[q1 - k]
+        c1 = boff[q1 + k + 1] - a1
+        ax0, ay0, ax1, ay1, rare = _band_sum2(x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1,
+                                              c1, bx, by, lo, hi, small, ap)
+        if rare > 2:  # pairs at the sensing radius, tiny or zero offsets besides their own
+            rx, ry = _rare_terms(s, x, y, bx, by, a0, c0, lo, hi, small, sp, ids, tie)
+            ax0 += rx
+            ay0 += ry
+            rx, ry = _rare_terms(s + 1, x, y, bx, by, a1, c1, lo, hi, small, sp, ids, tie)
+            ax1 += rx
+            ay1 += ry
+        ux[t] += ax0
+        uy[t] += ay0
+        ux[t + 1] += ax1
+        uy[t + 1] += ay1
+    if (m - t4) % 2:
+        t = m - 1
+        s = s0 + t
+        q = key[s]
+        a = boff[q - k]
+        cnt = boff[q + k + 1] - a
+        ax, ay, rare = _band_sum(x[s], y[s], bx, by, a, cnt, lo, hi, small, ap)
+        if rare > 1:
+            rx, ry = _rare_terms(s, x, y, bx, by, a, cnt, lo, hi, small, sp, ids, tie)
+            ax += rx
+            ay += ry
+        ux[t] += ax
+        uy[t] += ay
+    # (c) integration (one loop per model: vectorisable), new keys, bounding box
+    if model < 0:
         for t in range(m):
-            nx = ox[s0 + t]
-            ny = oy[s0 + t]
-            key[s0 + t] = key_of(nx, ny, x0, y0, inv_h, inv_w, ncy, nfx, k)
-            bx0 = min(bx0, np.float64(nx))
-            bx1 = max(bx1, np.float64(nx))
-            by0 = min(by0, np.float64(ny))
-            by1 = max(by1, np.float64(ny))
-        bbox[blk, 0] = bx0
-        bbox[blk, 1] = bx1
-        bbox[blk, 2] = by0
-        bbox[blk, 3] = by1
+            ox[s0 + t] = ux[t] + ffx
+            oy[s0 + t] = uy[t] + ffy
+        bbox[blk, 0] = np.inf
+        bbox[blk, 1] = -np.inf
+        bbox[blk, 2] = np.inf
+        bbox[blk, 3] = -np.inf
+        return
+    if model == MODEL_HOLONOMIC:
+        for t in range(m):
+            s = s0 + t
+            ox[s], oy[s], oth[s], ov[s] = holonomic(x[s], y[s], th[s], ux[t] + ffx,
+                                                    uy[t] + ffy, vp, dt)
+    else:
+        for t in range(m):
+            s = s0 + t
+            ox[s], oy[s], oth[s], ov[s] = unicycle(x[s], y[s], th[s], v[s], ux[t] + ffx,
+                                                   uy[t] + ffy, vp, dt)
+    bx0 = np.inf
+    bx1 = -np.inf
+    by0 = np.inf
+    by1 = -np.inf
+    for t in range(m):
+        nx = ox[s0 + t]
+        ny = oy[s0 + t]
+        key[s0 + t] = key_of(nx, ny, x0, y0, inv_h, inv_w, ncy, nfx, k)
+        bx0 = min(bx0, np.float64(nx))
+        bx1 = max(bx1, np.float64(nx))
+        by0 = min(by0, np.float64(ny))
+        by1 = max(by1, np.float64(ny))
+    bbox[blk, 0] = bx0
+    bbox[blk, 1] = bx1
+    bbox[blk, 2] = by0
+    bbox[blk, 3] = by1
+
+_cells_block = inline(_cells_block_py)
+_cells_block_call = block(_cells_block_py)
+""":func:`_cells_block_py` as a function of its own: the thread-pool loop only calls it
+(Numba's parallel passes over the whole block inlined into the loop took minutes to
+compile), while the serial loop inlines it (called, the serial step ran about 20 % slower)."""
 
 
 @parallel_kernel
@@ -675,9 +680,10 @@ def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, bo
                grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
                bbox: Arr) -> None:
-    """:func:`_cells_step` on Numba's thread pool (``prange`` loops in parallel)."""
-    _cells_step(x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox,
-                oy, oth, ov, bbox)
+    """One step (:func:`_cells_block_py`) on Numba's thread pool, a block per task."""
+    for blk in prange((x.shape[0] + BLOCK - 1) // BLOCK):
+        _cells_block_call(blk, x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model,
+                          dt, ffx, ffy, ox, oy, oth, ov, bbox)
 
 
 @kernel
@@ -686,9 +692,11 @@ def cells_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: 
                       grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                       model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr,
                       bbox: Arr) -> None:
-    """:func:`_cells_step` on the calling thread (no thread-pool launch: small problems)."""
-    _cells_step(x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt, ffx, ffy, ox,
-                oy, oth, ov, bbox)
+    """One step (:func:`_cells_block_py`) on the calling thread (no thread-pool launch:
+    small problems)."""
+    for blk in range((x.shape[0] + BLOCK - 1) // BLOCK):
+        _cells_block(blk, x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt,
+                     ffx, ffy, ox, oy, oth, ov, bbox)
 
 
 class Kernels:

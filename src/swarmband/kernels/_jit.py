@@ -52,6 +52,12 @@ def parallel_kernel(fn: F) -> F:
     )
 
 
+def block(fn: F) -> F:
+    """A cached serial function that a thread-pool loop calls (not inlined into it: Numba's
+    parallel passes over a large inlined body take minutes to compile)."""
+    return cast(F, numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn))
+
+
 def inline(fn: F) -> F:
     """A helper inlined into the kernels that call it (Numba IR inlining)."""
     return cast(F, numba.njit(inline="always", error_model="numpy", fastmath=FASTMATH)(fn))
