@@ -92,28 +92,44 @@ def _table(parallel: bool) -> None:
         *out)
 
 
-#: Every variant, heaviest first (the parallel ones compile longest).
-TASKS: dict[str, Callable[[], None]] = {
-    "cells-parallel-f64": lambda: _swarm(np.float64, "cells", parallel=True),
-    "batched-parallel-f64": lambda: _batched(np.float64, True),
-    "cells-f64": lambda: _swarm(np.float64, "cells", parallel=False),
-    "cells-f32": lambda: _swarm(np.float32, "cells", parallel=False),
-    "dense-f64": lambda: _swarm(np.float64, "dense"),
-    "dense-f32": lambda: _swarm(np.float32, "dense"),
-    "batched-f64": lambda: _batched(np.float64, False),
-    "batched-f32": lambda: _batched(np.float32, False),
-    "robot": _robot,
-    "engine": _engine,
-    "table-parallel": lambda: _table(True),
-    "table": lambda: _table(False),
+def _dense_and_engine() -> None:
+    _swarm(np.float64, "dense")
+    _engine()  # (its repulsion and field calls use the float64 all-pairs kernel just compiled)
+
+
+#: Every variant, with its compile time in seconds measured from an empty cache (Intel Xeon
+#: @ 2.0 GHz, one process per core): the shares are dealt by it.
+TASKS: dict[str, tuple[float, Callable[[], None]]] = {
+    "cells-parallel-f64": (130.0, lambda: _swarm(np.float64, "cells", parallel=True)),
+    "cells-f64": (89.0, lambda: _swarm(np.float64, "cells", parallel=False)),
+    "cells-f32": (74.0, lambda: _swarm(np.float32, "cells", parallel=False)),
+    "batched-parallel-f64": (50.0, lambda: _batched(np.float64, True)),
+    "dense-f64": (41.0, _dense_and_engine),
+    "batched-f64": (28.0, lambda: _batched(np.float64, False)),
+    "batched-f32": (28.0, lambda: _batched(np.float32, False)),
+    "dense-f32": (22.0, lambda: _swarm(np.float32, "dense")),
+    "robot": (8.0, _robot),
+    "table-parallel": (2.0, lambda: _table(True)),
+    "table": (2.0, lambda: _table(False)),
 }
+
+
+def shares(jobs: int) -> list[list[str]]:
+    """The tasks dealt over ``jobs`` processes, longest first to the least loaded one."""
+    load = [0.0] * jobs
+    out: list[list[str]] = [[] for _ in range(jobs)]
+    for name, (cost, _) in sorted(TASKS.items(), key=lambda kv: -kv[1][0]):
+        k = load.index(min(load))
+        out[k].append(name)
+        load[k] += cost
+    return [s for s in out if s]
 
 
 def run_tasks(names: list[str], verbose: bool = False) -> None:
     """Run the named tasks in this process."""
     for name in names:
         t0 = time.perf_counter()
-        TASKS[name]()
+        TASKS[name][1]()
         if verbose:
             print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
@@ -129,14 +145,12 @@ def warm(jobs: int = 2, verbose: bool = False, timeout: float = 1800.0) -> None:
     if jobs == 1:
         run_tasks(names, verbose)
         return
-    # Heaviest first, dealt round-robin: the shares take about the same time.
-    shares = [names[k::jobs] for k in range(jobs)]
     cmd = [sys.executable, "-m", "swarmband.sim.warm", "--only"]
     env = {**os.environ, "NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS", "1")}
     procs = [
         subprocess.Popen([*cmd, ",".join(s), *(["--verbose"] if verbose else [])], env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for s in shares
+        for s in shares(jobs)
     ]
     failed = []
     for p in procs:
@@ -161,7 +175,11 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     if a.only:
-        run_tasks([n for n in a.only.split(",") if n], a.verbose)
+        names = [n for n in a.only.split(",") if n]
+        unknown = sorted(set(names) - set(TASKS))
+        if unknown:
+            ap.error(f"unknown task(s) {', '.join(unknown)}; known: {', '.join(TASKS)}")
+        run_tasks(names, a.verbose)
     else:
         warm(a.jobs, a.verbose)
         print(f"kernels compiled (or loaded from the cache) in "
