@@ -185,10 +185,17 @@ def desired_velocities(
         q, i, j = neighbours
         v = v + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     if obstacles.shape[0]:
-        d = own[:, None, :] - obstacles[None, :, :]
-        seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
-        v = v + pairwise_avoidance(own, obstacles, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp)
     return np.where(active[:, None], v, 0.0)
+
+
+def obstacle_avoidance(own: Array, obstacles: Array, sensing_radius: float, fp: Any) -> Array:
+    """The repulsion (26) of ``obstacles`` ``[k, 2]`` on each robot ``[n, 2]`` that senses them
+    within its radius, with each robot's S_avoid constants (``fp``: scalars or ``[n]``)."""
+    d = own[:, None, :] - obstacles[None, :, :]
+    seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
+    out: Array = pairwise_avoidance(own, obstacles, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    return out
 
 
 class NumpyStep:
@@ -304,9 +311,7 @@ class CompiledStep:
                 np.ascontiguousarray(kappa), rx, ry)
             v += np.stack([rx, ry], axis=-1)
         if snap.obstacles is not None and snap.obstacles.shape[0]:
-            d = own[:, None, :] - snap.obstacles[None, :, :]
-            seen = np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius
-            v += pairwise_avoidance(own, snap.obstacles, seen, alpha, dR, kappa)
+            v += obstacle_avoidance(own, snap.obstacles, sw.sensing_radius, fp)
         out: Array = np.where(active[:, None], v, 0.0)
         return out
 
