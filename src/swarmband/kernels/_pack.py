@@ -66,7 +66,7 @@ V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL, V_STOP = 0, 1, 2, 3, 
 N_VEHICLE = 6
 
 MODEL_HOLONOMIC, MODEL_UNICYCLE = 0, 1
-MODELS = {"holonomic": MODEL_HOLONOMIC, "unicycle": MODEL_UNICYCLE}
+MODELS = {"holonomic": MODEL_HOLONOMIC, "unicycle": MODEL_UNICYCLE}  # by a params' ``KIND``
 
 # The squared distance of two robots is exact to a few ulp; within this relative band around
 # the sensing radius the kernels decide ``hypot(dx, dy) <= radius`` exactly, as the reference.
@@ -265,10 +265,6 @@ def set_pose(packed: npt.NDArray[Any], center: ArrayLike, heading: ArrayLike | N
         packed[SIN] = np.sin(h)
 
 
-#: The vehicle models the fused kernels integrate, by ``KIND``.
-KINDS = ("holonomic", "unicycle")
-
-
 def pack_vehicle(
     params: VehicleLike | None = None, dtype: Any = np.float64
 ) -> tuple[int, npt.NDArray[Any]]:
@@ -281,7 +277,7 @@ def pack_vehicle(
         ValueError: another model, or per-robot values.
     """
     kind = "holonomic" if params is None else str(getattr(params, "KIND", ""))
-    if kind not in KINDS:
+    if kind not in MODELS:
         raise InvalidInput(
             f"the fast kernels support holonomic and unicycle robots, not {params!r}"
         )
@@ -296,5 +292,4 @@ def pack_vehicle(
                     "take one value for the whole swarm"
                 )
             out[k] = float(value)
-    model = MODEL_UNICYCLE if kind == "unicycle" else MODEL_HOLONOMIC
-    return model, out.astype(_as_dtype(dtype))
+    return MODELS[kind], out.astype(_as_dtype(dtype))

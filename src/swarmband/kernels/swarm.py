@@ -24,7 +24,7 @@ from swarmband.kernels._pack import (
     A_AVOID,
     DR_AVOID,
     KAPPA,
-    KINDS,
+    MODELS,
     N_PARAMS,
     V_GAIN,
     FormationLike,
@@ -348,7 +348,7 @@ def _fleet_vehicle(vehicle: FleetLike | Vehicle | None) -> Vehicle | None:
         return vehicle  # a params object (or None: holonomic)
     fleet = cast(FleetLike, vehicle)
     kinds = tuple(fleet.kinds)
-    if len(kinds) != 1 or kinds[0] not in KINDS:
+    if len(kinds) != 1 or kinds[0] not in MODELS:
         raise InvalidInput(
             f"the fast path needs a fleet of one model, holonomic or unicycle; got {kinds}"
         )
