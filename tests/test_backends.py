@@ -24,6 +24,11 @@ RUNS: dict[str, dict[str, object]] = {
     "field-ellipse": {"sim.duration": 20.0},  # Ackermann UGVs, lossy latent links, GPS noise
     "field-line": {"sim.duration": 20.0},  # a leader-follower line
     "paper-influx": {"sim.duration": 200.0, "sim.dt": 0.2},
+    # the even-spacing controller (window search, arc walls, per-robot formations)
+    "even-arc": {},
+    "even-circle": {},
+    "even-convoy": {"sim.duration": 40.0},
+    "even-influx": {"sim.duration": 200.0, "sim.dt": 0.2},
 }
 VARIANTS: dict[str, tuple[str, dict[str, object]]] = {
     # Ackermann vehicles with perfect links; failures with perfect links (the silent members

@@ -52,13 +52,22 @@ CLAIM_TESTS = {
     "paper-convoy": "test_convoy_ellipse_becomes_circular_in_the_turn",
     "field-ellipse": "test_table4_field_ellipse_holds_band_and_spacing",
     "field-line": "test_table4_field_line_ends_about_10_m_apart_in_a_line",
+    # the even-spacing controller's scenarios: their claims are tested in test_spacing.py
+    "even-circle": "test_spacing:test_the_untuned_circle_spreads_evenly_only_in_even_mode",
+    "even-arc": "test_spacing:test_an_even_arc_covers_the_share_asked_with_equal_gaps",
+    "even-influx": "test_spacing:test_the_ring_spreads_again_after_members_join_and_fail",
+    "even-convoy": "test_spacing:test_the_even_convoy_escort_settles_evenly_on_the_straight",
 }
 
 
 def test_every_builtin_scenario_has_a_claim_test() -> None:
+    import importlib
+
     assert set(S.builtin_names()) == set(CLAIM_TESTS)
     for test_name in CLAIM_TESTS.values():
-        assert callable(globals()[test_name])
+        module, _, name = test_name.rpartition(":")
+        where = vars(importlib.import_module(module)) if module else globals()
+        assert callable(where[name]), test_name
 
 
 # -- Table II: ellipse and circle ------------------------------------------------------------

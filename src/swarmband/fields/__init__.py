@@ -21,7 +21,12 @@ from swarmband.fields.frame import (
 )
 from swarmband.fields.limiting import n_perp, s_in, s_out, sgn, sigmoid, weight
 from swarmband.fields.params import FieldParams
-from swarmband.fields.perimeter import avoid_bound, ellipse_perimeter, ellipse_perimeter_exact
+from swarmband.fields.perimeter import (
+    avoid_bound,
+    ellipse_arc_length,
+    ellipse_perimeter,
+    ellipse_perimeter_exact,
+)
 
 __all__ = [
     "FieldParams",
@@ -32,6 +37,7 @@ __all__ = [
     "alpha_perp",
     "avoid_bound",
     "combined_field",
+    "ellipse_arc_length",
     "ellipse_perimeter",
     "ellipse_perimeter_exact",
     "elliptic_distance",

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from swarmband.fields._types import ArrayLike, FloatArray
+
 
 def ellipse_perimeter(a: float, b: float) -> float:
     """The perimeter approximation ``pi sqrt(2 (a^2 + b^2) - (a - b)^2 / 2)``, the intent of (29).
@@ -37,3 +41,29 @@ def avoid_bound(R_star: float, gamma: float, n_robots: int) -> float:
         n_robots: N, the number of members sharing the ellipse.
     """
     return ellipse_perimeter(R_star, gamma * R_star) / n_robots
+
+
+def ellipse_arc_length(theta: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """Arc length of the ellipse ``(a cos t, b sin t)`` from ``t = 0`` to ``t = theta``.
+
+    ``s(theta) = integral_0^theta sqrt(a^2 sin^2 t + b^2 cos^2 t) dt``, for any real theta
+    (increasing, ``s(theta + 2 pi) = s(theta) + P``). With ``m = 1 - (min/max)^2`` it is
+    ``b E(theta | m)`` when ``b >= a`` and ``a [E(theta - pi/2 | m) + E(m)]`` when ``a > b``.
+
+    Args:
+        theta: elliptic angles in radians, ``[...]``.
+        a: semi-axis along x (metres, > 0), scalar or broadcastable to ``theta``.
+        b: semi-axis along y (metres, > 0), the same.
+
+    Returns:
+        ``[...]`` arc lengths in metres.
+    """
+    from scipy.special import ellipe, ellipeinc
+
+    th = np.asarray(theta, dtype=np.float64)
+    a_, b_ = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    tall = b_ >= a_
+    m = 1.0 - np.where(tall, a_ / b_, b_ / a_) ** 2
+    s_tall = b_ * ellipeinc(th, m)
+    s_wide = a_ * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m))
+    return np.asarray(np.where(tall, s_tall, s_wide), dtype=np.float64)

@@ -18,6 +18,8 @@ pass per step:
 - :func:`repulsion`: the repulsion term alone (the robots among themselves), and
   :func:`table_repulsion`: the same where each robot has its own picture of the others (what
   it last heard over lossy, latent links);
+- :func:`spacing_correction`: the even-spacing controller's window offsets over the
+  sensing pairs (:mod:`swarmband.fields.even`);
 - :func:`engine_step`: one iteration of ``swarmband.sim.engine`` for perfect communication,
   to be swapped in for large runs; :func:`field`: ``control.swarm_velocity``.
 
@@ -38,6 +40,7 @@ from swarmband.kernels._pack import (
 )
 from swarmband.kernels.batch import BatchedSwarms, step_batched
 from swarmband.kernels.robot import pack_robot, robot_kernel, robot_kernel_ids, robot_velocity_fast
+from swarmband.kernels.spacing import spacing_correction
 from swarmband.kernels.swarm import (
     DENSE_LIMIT,
     EngineWorkspace,
@@ -75,6 +78,7 @@ __all__ = [
     "robot_kernel",
     "robot_kernel_ids",
     "robot_velocity_fast",
+    "spacing_correction",
     "step_batched",
     "table_repulsion",
     "table_repulsion_serial",

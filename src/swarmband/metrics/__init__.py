@@ -7,6 +7,7 @@ returns them all. Each function's docstring is its exact definition. Only robots
 a step take part in that step's metrics.
 """
 
+from swarmband.fields import ellipse_arc_length
 from swarmband.metrics.band import (
     DEFAULT_THRESHOLD,
     band_fraction,
@@ -29,7 +30,6 @@ from swarmband.metrics.separation import (
 from swarmband.metrics.spacing import (
     arc_positions,
     arc_spacing,
-    ellipse_arc_length,
     final_arc_spacing,
     front_fraction,
     gap_stats,

@@ -12,31 +12,10 @@ of the second kind.
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import ellipe, ellipeinc
 
-from swarmband.fields import ellipse_perimeter_exact
+from swarmband.fields import ellipse_arc_length, ellipse_perimeter_exact
 from swarmband.metrics._common import NAN, FloatArray, frame_at, step_index
 from swarmband.sim.trajectory import Trajectory
-
-
-def ellipse_arc_length(theta: FloatArray, a: float, b: float) -> FloatArray:
-    """Arc length of the ellipse ``(a cos t, b sin t)`` from ``t = 0`` to ``t = theta``.
-
-    ``s(theta) = integral_0^theta sqrt(a^2 sin^2 t + b^2 cos^2 t) dt``, for any real theta
-    (increasing, ``s(theta + 2 pi) = s(theta) + P``). With ``m = 1 - (min/max)^2`` it is
-    ``b E(theta | m)`` when ``b >= a`` and ``a [E(theta - pi/2 | m) + E(m)]`` when ``a > b``.
-
-    Args:
-        theta: elliptic angles in radians, any shape.
-        a: semi-axis along x (metres, > 0).
-        b: semi-axis along y (metres, > 0).
-    """
-    th = np.asarray(theta, dtype=np.float64)
-    if b >= a:
-        m = 1.0 - (a / b) ** 2
-        return np.asarray(b * ellipeinc(th, m), dtype=np.float64)
-    m = 1.0 - (b / a) ** 2
-    return np.asarray(a * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m)), dtype=np.float64)
 
 
 def arc_positions(traj: Trajectory, step: int = -1) -> tuple[FloatArray, float]:

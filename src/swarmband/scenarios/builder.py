@@ -16,6 +16,7 @@ from swarmband.sim import (
     CenterPath,
     CommsModel,
     Convoy,
+    EvenSpacing,
     FormationPlan,
     GPXError,
     LeaderFollower,
@@ -267,6 +268,7 @@ def build(
         perp_until=f.perp_until,
         flow=1.0 if f.flow == "front" else -1.0,
         dR_avoid_fill=f.dR_avoid_fill,
+        even=_even(sc),
     )
     swarm = Swarm(
         fleet=_fleet(sc, source),
@@ -315,3 +317,26 @@ def build(
     except ValueError as e:
         raise ScenarioError(source, "sim", str(e)) from None
     return spec
+
+
+def _even(sc: Scenario) -> EvenSpacing | None:
+    """The even-spacing settings of a scenario (``spacing = "even"``), None for the paper's.
+
+    Vehicles that cannot drive backwards (unicycles, cars) ride the ring: a circulation of
+    0.5 with a backward spacing command of at most 0.4, so that they always move forward.
+    Holonomic robots and arcs (whose ends are fixed) do not circulate.
+    """
+    f = sc.formation
+    if f.spacing != "even":
+        return None
+    arc = f.shape == "arc"
+    kinds = {sc.swarm.vehicle, *(g.vehicle for g in sc.swarm.groups)}
+    rides = not arc and kinds != {"holonomic"}
+    circ = f.circulation if f.circulation is not None else (0.5 if rides else 0.0)
+    return EvenSpacing(
+        neighbours=f.spacing_neighbours,
+        gain=f.spacing_gain,
+        circulation=circ,
+        reverse=0.8 * circ if circ > 0 else 1.0,
+        arc_fraction=(0.5 if f.arc_fraction is None else f.arc_fraction) if arc else None,
+    )

@@ -155,6 +155,12 @@ class FormationSection(_Section):
     flow: Literal["front", "back"] = "front"
     dR_avoid_fill: float | None = Field(default=None, gt=0, le=1.5)  # re-choose dR_avoid per step
     stages: list[Stage] = Field(default_factory=list)
+    # "paper": the field (28) as published (errata resolved); "even": docs/spacing.md
+    spacing: Literal["paper", "even"] = "paper"
+    arc_fraction: float | None = Field(default=None, gt=0, lt=1)  # even arcs; 0.5 by default
+    spacing_neighbours: int = Field(default=2, ge=1, le=8)  # m, per side
+    spacing_gain: float = Field(default=1.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
+    circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
 
     @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
     @classmethod
@@ -165,6 +171,27 @@ class FormationSection(_Section):
     @model_validator(mode="after")
     def _formation_valid(self) -> FormationSection:
         self.formation()  # cross-parameter checks (dR_in < R_star, kappa > 2 epsilon, circle)
+        if self.spacing == "even" and self.shape not in ("ellipse", "circle", "arc"):
+            raise ValueError(
+                f"spacing = 'even' is not allowed with shape = {self.shape!r}: must be "
+                "'ellipse', 'circle' or 'arc' (a line keeps the paper's field (30))"
+            )
+        even_keys = {
+            k: getattr(self, k)
+            for k in ("arc_fraction", "circulation")
+            if getattr(self, k) is not None
+        }
+        if self.spacing == "paper" and even_keys:
+            key = next(iter(even_keys))
+            raise ValueError(
+                f"{key} = {even_keys[key]!r} is not allowed with spacing = 'paper': "
+                "it belongs to the even-spacing controller (spacing = 'even')"
+            )
+        if self.arc_fraction is not None and self.shape != "arc":
+            raise ValueError(
+                f"arc_fraction = {self.arc_fraction!r} is not allowed with shape = "
+                f"{self.shape!r}: only an arc covers a share of the perimeter"
+            )
         for i, s in enumerate(self.stages):
             try:
                 self.formation().replace(**s.overrides())

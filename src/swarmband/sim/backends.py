@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
+from swarmband.fields.even import spacing_correction as reference_correction
 from swarmband.formations import Formation
 from swarmband.kernels import (
     EngineWorkspace,
@@ -38,10 +39,12 @@ from swarmband.kernels import (
     engine_step,
     fast_path_supported,
     repulsion,
+    spacing_correction,
     table_repulsion,
     table_repulsion_serial,
 )
 from swarmband.kernels._jit import PARALLEL_MIN
+from swarmband.sim.spacing import even_commands
 from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
@@ -132,19 +135,20 @@ def _table_mask(own: Array, heard: Heard, active: BoolArray, radius: float) -> B
 
 
 def reference_neighbours(
-    spec: Any, own: Array, active: BoolArray, heard: Heard
+    spec: Any, own: Array, active: BoolArray, heard: Heard, radius: float | None = None
 ) -> tuple[Any, ...]:
     """Who each robot senses, and where it believes they are, as :func:`desired_velocities`
     takes it: ``(q, mask)`` or, for a large swarm with perfect links, sparse pairs
     ``(positions, i, j)``. A member gone silent is still avoided, where it was last heard,
-    until the timeout."""
+    until the timeout. ``radius``: metres, the sensing radius unless given."""
     sw = spec.swarm
+    rad = sw.sensing_radius if radius is None else radius
     if not heard.shared:
-        return heard.positions, _table_mask(own, heard, active, sw.sensing_radius)
+        return heard.positions, _table_mask(own, heard, active, rad)
     q, seen = heard.positions, heard.fresh
     if spec.search == "dense" or (spec.search == "auto" and sw.n <= DENSE_LIMIT):
-        return q, sense_mask(q, sw.sensing_radius, seen) & active[:, None]
-    pos, i, j = kdtree_pairs(q, seen, sw.sensing_radius)
+        return q, sense_mask(q, rad, seen) & active[:, None]
+    pos, i, j = kdtree_pairs(q, seen, rad)
     keep = active[i]
     return pos, i[keep], j[keep]
 
@@ -174,19 +178,34 @@ def desired_velocities(
     Returns:
         ``[n, 2]``.
     """
-    fp = targets.fp
     v = field_by_shape(
-        own, targets.center, targets.heading, fp, perp=perp, flow=flow, line=targets.line
-    )
+        own, targets.center, targets.heading, targets.fp, perp=perp, flow=flow,
+        line=targets.line,
+    )  # fmt: skip
+    v = reference_repulsion(own, targets.fp, neighbours, obstacles, sensing_radius, v)
+    return np.where(active[:, None], v, 0.0)
+
+
+def reference_repulsion(
+    own: Array,
+    fp: Any,
+    neighbours: tuple[Any, ...],
+    obstacles: Array,
+    sensing_radius: float,
+    base: Array | float = 0.0,
+) -> Array:
+    """``base`` plus the repulsion (26) summed as in (28): from the sensed neighbours (as
+    :func:`desired_velocities` takes them), then from the obstacles, ``[n, 2]``."""
     if len(neighbours) == 2:
         q, mask = neighbours
-        v = v + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = base + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     else:
         q, i, j = neighbours
-        v = v + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     if obstacles.shape[0]:
         v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp)
-    return np.where(active[:, None], v, 0.0)
+    out: Array = v
+    return out
 
 
 def obstacle_avoidance(own: Array, obstacles: Array, sensing_radius: float, fp: Any) -> Array:
@@ -214,13 +233,24 @@ class NumpyStep:
         return self.move(state, self.commands(snap), snap)
 
     def commands(self, snap: Snapshot) -> Array:
-        """Every robot's field vector (28)/(30) (zero for inactive robots)."""
+        """Every robot's field vector (28)/(30), or the even mode's (zero for inactive
+        robots)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
-        return desired_velocities(
-            snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb, obstacles,
-            sw.sensing_radius,
+        even = spec.plan.even
+        if even is None:
+            return desired_velocities(
+                snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
+                obstacles, sw.sensing_radius,
+            )  # fmt: skip
+        rep = reference_repulsion(snap.fixes, snap.targets.fp, nb, obstacles, sw.sensing_radius)
+        tg = snap.targets
+        if tg.spacing_range != sw.sensing_radius:
+            nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
+        return even_commands(
+            even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
+            reference_correction,
         )  # fmt: skip
 
     def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
@@ -265,7 +295,8 @@ class CompiledStep:
     def step(self, state: Array, snap: Snapshot) -> Array:
         tg, heard = snap.targets, snap.heard
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
-        if not (self.fused and tg.uniform and heard.shared and not silent):
+        even = self.spec.plan.even is not None
+        if even or not (self.fused and tg.uniform and heard.shared and not silent):
             return self.reference.move(state, self.commands(snap), snap)
         spec, sw = self.spec, self.spec.swarm
         new: Array = engine_step(
@@ -279,16 +310,35 @@ class CompiledStep:
         return new
 
     def commands(self, snap: Snapshot) -> Array:
-        """Every robot's field vector (28)/(30), as :func:`desired_velocities`, with the pair
-        sums compiled."""
-        spec, sw, tg = self.spec, self.spec.swarm, snap.targets
+        """Every robot's field vector (28)/(30), as :func:`desired_velocities`, or the even
+        mode's, with the pair sums compiled."""
+        spec, tg = self.spec, snap.targets
+        even = spec.plan.even
+        if even is not None:
+            rep = self._repulsion(snap, np.zeros_like(snap.fixes))
+            nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
+            return even_commands(
+                even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
+                spacing_correction,
+            )  # fmt: skip
+        v = field_by_shape(
+            snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=spec.plan.flow,
+            line=tg.line,
+        )  # fmt: skip
+        out: Array = np.where(snap.active[:, None], self._repulsion(snap, v), 0.0)
+        return out
+
+    def _repulsion(self, snap: Snapshot, v: Array) -> Array:
+        """``v`` plus the repulsion (26) of every robot, summed as in (28) (added in place),
+        the pair sums compiled: the active robots among themselves, silent members until
+        the timeout (or what each robot heard, over lossy links), and the obstacles."""
+        sw, tg = self.spec.swarm, snap.targets
         own, active, heard, fp = snap.fixes, snap.active, snap.heard, tg.fp
         n = own.shape[0]
-        v = field_by_shape(
-            own, tg.center, tg.heading, fp, perp=snap.perp, flow=spec.plan.flow, line=tg.line
+        alpha, dR, kappa = (
+            np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
+            for x in (fp.alpha_avoid, fp.dR_avoid, fp.kappa)
         )
-        alpha, dR, kappa = (np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
-                            for x in (fp.alpha_avoid, fp.dR_avoid, fp.kappa))
         if heard.shared:
             idx = np.flatnonzero(active)
             if idx.size:
@@ -298,38 +348,53 @@ class CompiledStep:
                 q = heard.positions[silent]
                 d = own[:, None, :] - q[None, :, :]
                 seen = (np.hypot(d[..., 0], d[..., 1]) <= sw.sensing_radius) & active[:, None]
-                v += pairwise_avoidance(own, q, seen, alpha, dR, kappa,
-                                        p_ids=np.arange(n), q_ids=silent)
+                v += pairwise_avoidance(
+                    own, q, seen, alpha, dR, kappa, p_ids=np.arange(n), q_ids=silent
+                )
         else:
             mask = _table_mask(own, heard, active, sw.sensing_radius)
             rx, ry = np.empty(n), np.empty(n)
             q = heard.positions
             run = table_repulsion if n >= PARALLEL_MIN else table_repulsion_serial
-            run(np.ascontiguousarray(own[:, 0]), np.ascontiguousarray(own[:, 1]),
-                np.ascontiguousarray(q[..., 0]), np.ascontiguousarray(q[..., 1]), mask,
-                np.ascontiguousarray(alpha), np.ascontiguousarray(dR),
-                np.ascontiguousarray(kappa), rx, ry)
+            run(
+                np.ascontiguousarray(own[:, 0]),
+                np.ascontiguousarray(own[:, 1]),
+                np.ascontiguousarray(q[..., 0]),
+                np.ascontiguousarray(q[..., 1]),
+                mask,
+                np.ascontiguousarray(alpha),
+                np.ascontiguousarray(dR),
+                np.ascontiguousarray(kappa),
+                rx,
+                ry,
+            )
             v += np.stack([rx, ry], axis=-1)
         if snap.obstacles is not None and snap.obstacles.shape[0]:
             v += obstacle_avoidance(own, snap.obstacles, sw.sensing_radius, fp)
-        out: Array = np.where(active[:, None], v, 0.0)
-        return out
+        return v
 
-    def _among(self, p: Array, ids: npt.NDArray[np.intp], alpha: Array, dR: Array,
-               kappa: Array) -> Array:
+    def _among(
+        self, p: Array, ids: npt.NDArray[np.intp], alpha: Array, dR: Array, kappa: Array
+    ) -> Array:
         """The active robots' repulsion among themselves: one compiled pass per set of
         S_avoid constants (robots that know different member counts may hold different
         dR_avoid; each set's robots take the rows of its pass)."""
         sw = self.spec.swarm
-        sets, which = np.unique(np.stack([alpha, dR, kappa], axis=-1), axis=0,
-                                return_inverse=True)
+        sets, which = np.unique(np.stack([alpha, dR, kappa], axis=-1), axis=0, return_inverse=True)
         which = which.reshape(-1)
         out = np.empty_like(p)
         for g, (a, r, k) in enumerate(sets):
             ws = self.repel_workspace if len(sets) == 1 else EngineWorkspace()
-            u = repulsion(p, alpha_avoid=float(a), dR_avoid=float(r), kappa=float(k),
-                          sensing_radius=sw.sensing_radius, ids=ids, search=self.search,
-                          workspace=ws)
+            u = repulsion(
+                p,
+                alpha_avoid=float(a),
+                dR_avoid=float(r),
+                kappa=float(k),
+                sensing_radius=sw.sensing_radius,
+                ids=ids,
+                search=self.search,
+                workspace=ws,
+            )
             rows = which == g
             out[rows] = u[rows]
         return out
@@ -389,5 +454,6 @@ def choose_backend(spec: Any, compiled: bool) -> StepBackend:
         and spec.convoy is None
         and spec.leader_follower is None
         and fast_path_supported(spec.swarm.fleet)
+        and spec.plan.even is None
     )
     return ResidentStep(spec) if static else CompiledStep(spec, reference)

@@ -197,6 +197,7 @@ class Engine:
         # Robots that know different swarm sizes may steer to different formations.
         ka = known[active]
         inv: npt.NDArray[np.intp] | None = None
+        uniq: npt.NDArray[np.int64] = ka[:1]
         if ka.size == 0 or ka.min() == ka.max():  # the usual case: one formation for all
             forms = [self._formation(t, int(ka[0]) if ka.size else 1, shape)]
             major = 0
@@ -231,7 +232,19 @@ class Engine:
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
         uniform = inv is None and lf is None
-        return Targets(centers, headings, fp, line, forms[major], cvel, center, hdg, uniform)
+        wall: Array | float = math.inf
+        reach = spec.swarm.sensing_radius
+        even = spec.plan.even
+        if even is not None:
+            counts = [int(ka[0]) if ka.size else 1] if inv is None else [int(k) for k in uniq]
+            pairs = list(zip(forms, counts, strict=True))
+            reach = even.spacing_range([even.gap(f, k) for f, k in pairs], reach)
+            if even.arc_fraction is not None:
+                walls = np.array([even.walls(f, k) for f, k in pairs])
+                wall = float(walls[0]) if inv is None else walls[inv]
+        return Targets(
+            centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach
+        )
 
     # -- the run ------------------------------------------------------------------------
 

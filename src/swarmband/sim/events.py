@@ -16,6 +16,7 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams
 from swarmband.formations import Formation
+from swarmband.sim.spacing import EvenSpacing
 
 BoolArray = npt.NDArray[np.bool_]
 
@@ -64,6 +65,8 @@ class FormationPlan:
         dR_avoid_fill: when set, dR_avoid is re-chosen every step as this fraction of the
             corrected bound (29) for the members known (re-choosing parameters as the swarm
             or the ellipse changes); None keeps the given dR_avoid.
+        even: the even-spacing controller (``spacing = "even"``), which also caps dR_avoid
+            at a fraction of the even gap for the members known; None: the paper's (28).
     """
 
     base: Formation
@@ -73,6 +76,7 @@ class FormationPlan:
     perp_until: float | None = None
     flow: float = 1.0
     dR_avoid_fill: float | None = None
+    even: EvenSpacing | None = None
 
     def __post_init__(self) -> None:
         if self.dR_avoid_fill is not None and not (0 < self.dR_avoid_fill <= 1.5):
@@ -111,6 +115,8 @@ class FormationPlan:
         )
         if self.dR_avoid_fill is not None and n_known >= 1:
             f = f.replace(dR_avoid=self.dR_avoid_fill * f.dR_avoid_max(max(n_known, 1)))
+        if self.even is not None:
+            f = self.even.shaped(f, n_known)
         return f
 
     def perp_on(self, t: float) -> bool:

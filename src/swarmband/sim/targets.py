@@ -29,3 +29,7 @@ class Targets:
     # Every active robot steers to ``record`` (one formation, no leader-follower line); False
     # when robots that know different member counts steer to formations of their own.
     uniform: bool = True
+    # The even mode's arc walls: metres of arc from the front, scalar or [n] (inf: closed).
+    wall: Array | float = float("inf")
+    # The even mode: how far each robot listens for its spacing neighbours (metres).
+    spacing_range: float = float("inf")

@@ -97,6 +97,15 @@ def _dense_and_engine() -> None:
     _engine()  # (its repulsion and field calls use the float64 all-pairs kernel just compiled)
 
 
+def _spacing() -> None:
+    """The even-spacing controller's correction (with and without an arc's walls)."""
+    from swarmband.kernels import spacing_correction
+
+    i, d, tie = np.array([0, 1]), np.array([1.0, -1.0]), np.array([True, False])
+    spacing_correction(2, i, d, tie, 2, 5.0)
+    spacing_correction(2, i, d, tie, 2, 5.0, np.ones(2), np.ones(2))
+
+
 #: Every variant, with its compile time in seconds measured from an empty cache (Intel Xeon
 #: @ 2.0 GHz, one process per core): the shares are dealt by it.
 TASKS: dict[str, tuple[float, Callable[[], None]]] = {
@@ -111,6 +120,7 @@ TASKS: dict[str, tuple[float, Callable[[], None]]] = {
     "robot": (8.0, _robot),
     "table-parallel": (2.0, lambda: _table(True)),
     "table": (2.0, lambda: _table(False)),
+    "spacing": (6.0, _spacing),
 }
 
 

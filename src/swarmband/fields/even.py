@@ -1,0 +1,257 @@
+"""The even-spacing controller: the field (28) with a decentralised spacing term.
+
+The paper's method leaves the spacing to the repulsion (26) alone: robots settle where the
+repulsions balance, which leaves holes where neighbours sit beyond dR_avoid, and the
+repulsion's radial part pushes robots to the band's edges (two staggered rows). This module
+adds what a robot needs to spread evenly along the band, from its own position, the
+formation and the neighbours it senses (docs/spacing.md has the equations and figures):
+
+- **arc coordinate** ``s``: each point is projected on the R* ellipse by its elliptic angle
+  (as the ``spacing_cv`` metric does) and measured by arc length from the front point;
+- **spacing correction** ``Delta``: the mean of ``(a_k - b_k) / 2`` over the ``m`` nearest
+  sensed neighbours ahead (arc offsets ``a_1 <= ... <= a_m``) and behind (``b_k``) along the
+  band, i.e. the arc offset from the robot to the middle of its window. Zero for every
+  robot exactly when all gaps are equal. For an arc (``arc_fraction`` f of the perimeter),
+  the ends are mirrors: a wall half an even gap beyond each end reflects every neighbour,
+  so the end robots settle at ``+- f P / 2``;
+- **even field**: the band attraction ``W(r) n`` of (23), a centring spring to the R*
+  ellipse inside the band, the tangential command ``clip(k_s Delta) + c`` (c: a constant
+  circulation, for vehicles that cannot reverse), the paper's N_perp flow only for a robot
+  that senses nobody (the local form of Section V-A's "until equally dispersed"), and the
+  repulsion with its radial part removed inside the band (so it cannot make a second row).
+
+Arrays: ``[n]`` per robot, ``[K]`` per sensing pair ``(i_k, j_k)``: robot ``i_k`` senses
+``j_k``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.frame import (
+    elliptic_distance,
+    outward_normal,
+    tangent,
+    to_formation_frame,
+    to_world_frame,
+)
+from swarmband.fields.limiting import n_perp, sgn, weight
+from swarmband.fields.params import FieldParams
+from swarmband.fields.perimeter import ellipse_arc_length
+
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def ellipse_perimeters(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """The exact perimeters ``4 max(a, b) E(1 - (min/max)^2)``, elementwise (metres)."""
+    from scipy.special import ellipe
+
+    a_, b_ = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    hi, lo = np.maximum(a_, b_), np.minimum(a_, b_)
+    return np.asarray(4.0 * hi * ellipe(1.0 - (lo / hi) ** 2), dtype=np.float64)
+
+
+def arc_coordinate(
+    p: ArrayLike, center: ArrayLike, heading: ArrayLike, R_star: ArrayLike, gamma: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """``(s, P)``: each point's arc-length coordinate on the R* ellipse and its perimeter.
+
+    The point is projected by its elliptic angle ``theta = atan2(y / gamma, x)`` (formation
+    frame), and ``s`` is the arc length from the front point ``(R*, 0)`` counter-clockwise
+    (the direction of the band tangent of :func:`~swarmband.fields.tangent`), wrapped to
+    ``(-P/2, P/2]``: negative on the formation's right, positive on its left.
+
+    Args:
+        p: ``[n, 2]`` world positions.
+        center: ``[2]`` or ``[n, 2]``; heading: scalar or ``[n]``.
+        R_star, gamma: scalars or ``[n]``.
+
+    Returns:
+        ``s [n]`` and ``P`` (scalar or ``[n]``), metres.
+    """
+    pf = to_formation_frame(p, center, heading)
+    g = np.asarray(gamma, dtype=np.float64)
+    a = np.asarray(R_star, dtype=np.float64)
+    theta = np.arctan2(pf[..., 1] / g, pf[..., 0])
+    P = ellipse_perimeters(a, g * a)
+    s = ellipse_arc_length(np.mod(theta, 2.0 * np.pi), a, g * a)
+    return np.where(s > 0.5 * P, s - P, s), P
+
+
+def arc_offsets(
+    s_own: FloatArray, s_other: FloatArray, P: ArrayLike, closed: ArrayLike
+) -> FloatArray:
+    """How far along the band each sensed neighbour is from the robot: ``[K]`` metres.
+
+    On a closed ellipse the offset is wrapped to ``[-P/2, P/2)``; on an arc it is the plain
+    difference of the coordinates (the arc's back, opposite its front, is not crossed).
+    """
+    d = np.asarray(s_other, dtype=np.float64) - np.asarray(s_own, dtype=np.float64)
+    Pa = np.asarray(P, dtype=np.float64)
+    wrapped = np.mod(d + 0.5 * Pa, Pa) - 0.5 * Pa
+    return np.asarray(np.where(closed, wrapped, d), dtype=np.float64)
+
+
+def _nearest(owner: IntArray, dist: FloatArray, n: int, m: int) -> FloatArray:
+    """``[n, m]``: for each robot the m smallest of its distances, ascending (NaN-padded)."""
+    out = np.full((n, m), np.nan)
+    if owner.size == 0:
+        return out
+    order = np.lexsort((dist, owner))
+    o, d = owner[order], dist[order]
+    rank = np.arange(o.size) - np.searchsorted(o, o, side="left")
+    keep = rank < m
+    out[o[keep], rank[keep]] = d[keep]
+    return out
+
+
+def spacing_correction(
+    n: int,
+    i: ArrayLike,
+    d: ArrayLike,
+    tie: ArrayLike,
+    m: int,
+    cap: float,
+    wall_ahead: ArrayLike | None = None,
+    wall_behind: ArrayLike | None = None,
+) -> tuple[FloatArray, BoolArray]:
+    """``(Delta, lone)``: each robot's arc offset to the middle of its neighbour window.
+
+    With ``a_1 <= ... <= a_m`` the nearest arc offsets ahead (``d > 0``, or ``d == 0`` and
+    ``tie``: the coincident neighbour with the larger id counts as ahead) and ``b_k`` behind
+    (``-d``), and ``w = min(m, #ahead, #behind)``::
+
+        Delta = sum_{k < w} (a_k - b_k) / (2 w)
+
+    A robot that senses neighbours on one side only (the others are beyond its range) takes
+    a virtual one at ``cap`` on the empty side: ``Delta = +-max(cap - x_1, 0) / 2``. A robot
+    that senses nobody is ``lone`` (``Delta = 0``).
+
+    Arcs: ``wall_ahead [n]`` and ``wall_behind [n]`` are the distances along the band from
+    each robot to the walls (negative beyond them). Every sensed neighbour, and the robot
+    itself, is mirrored in each wall (``2 wall_ahead - d`` ahead, ``2 wall_behind + d``
+    behind), so that evenly spaced robots see evenly spaced images across the end. A robot
+    beyond a wall is sent back: ``Delta = +-cap``.
+
+    Args:
+        n: robots.
+        i: ``[K]`` the robot of each sensing pair.
+        d: ``[K]`` the neighbour's arc offset (:func:`arc_offsets`), metres.
+        tie: ``[K]`` booleans, for ``d == 0``: the neighbour counts as ahead.
+        m: neighbours per side, >= 1.
+        cap: metres, the range assumed on a side where nobody is sensed (> 0).
+        wall_ahead, wall_behind: ``[n]`` metres, or None for a closed ellipse.
+
+    Returns:
+        ``Delta [n]`` metres (positive: move ahead, counter-clockwise) and ``lone [n]``.
+    """
+    ii = np.asarray(i, dtype=np.intp)
+    dd = np.asarray(d, dtype=np.float64)
+    ahead = (dd > 0.0) | ((dd == 0.0) & np.asarray(tie, dtype=bool))
+    a_own, a_dist = [ii[ahead]], [dd[ahead]]
+    b_own, b_dist = [ii[~ahead]], [-dd[~ahead]]
+    if wall_ahead is not None and wall_behind is not None:
+        wa = np.asarray(wall_ahead, dtype=np.float64)
+        wb = np.asarray(wall_behind, dtype=np.float64)
+        everyone = np.arange(n, dtype=np.intp)
+        for own, off in ((ii, dd), (everyone, np.zeros(n))):
+            img_a = 2.0 * wa[own] - off  # ahead of the robot when > 0
+            img_b = 2.0 * wb[own] + off  # behind it when > 0
+            a_own.append(own[img_a > 0.0])
+            a_dist.append(img_a[img_a > 0.0])
+            b_own.append(own[img_b > 0.0])
+            b_dist.append(img_b[img_b > 0.0])
+    A = _nearest(np.concatenate(a_own), np.concatenate(a_dist), n, m)
+    B = _nearest(np.concatenate(b_own), np.concatenate(b_dist), n, m)
+    na, nb = np.sum(~np.isnan(A), axis=1), np.sum(~np.isnan(B), axis=1)
+    w = np.minimum(na, nb)
+    k = np.arange(m)[None, :]
+    both = k < w[:, None]
+    diff = np.where(both, np.nan_to_num(A) - np.nan_to_num(B), 0.0)
+    delta = np.sum(diff, axis=1) / np.maximum(2 * w, 1)
+    only_b = (w == 0) & (nb > 0)
+    only_a = (w == 0) & (na > 0)
+    delta = np.where(only_b, 0.5 * np.maximum(cap - np.nan_to_num(B[:, 0]), 0.0), delta)
+    delta = np.where(only_a, -0.5 * np.maximum(cap - np.nan_to_num(A[:, 0]), 0.0), delta)
+    lone = (na == 0) & (nb == 0)
+    if wall_ahead is not None and wall_behind is not None:
+        delta = np.where(wa < 0.0, -cap, np.where(wb < 0.0, cap, delta))
+        lone = lone & (wa >= 0.0) & (wb >= 0.0)
+    return np.asarray(delta, dtype=np.float64), np.asarray(lone, dtype=bool)
+
+
+def even_field(
+    p: ArrayLike,
+    center: ArrayLike,
+    heading: ArrayLike,
+    fp: FieldParams,
+    repulsion: ArrayLike,
+    delta: ArrayLike,
+    lone: ArrayLike,
+    *,
+    gain: float,
+    centring: float,
+    circulation: ArrayLike = 0.0,
+    reverse: float = 1.0,
+    perp: ArrayLike = 1.0,
+    flow: ArrayLike = 1.0,
+) -> FloatArray:
+    """The even-spacing field: (23)'s band attraction with a spacing term along the band.
+
+    In the formation frame, with n the outward normal, t the band tangent, W of (17),
+    ``beta = 1 - |W|`` (1 in the band, 0 far from it) and ``h`` dR_in inside R*, dR_out
+    outside::
+
+        v = [W - centring beta clip((r - R*) / h, -1, 1)] n
+            + [clip(gain Delta, -reverse, 1) + circulation
+               + lone perp flow SGN(y) N_perp(r)] t
+            + rho - beta (rho . n) n
+
+    with rho the repulsion (26) summed as in (28) (world frame, given). Inside the band the
+    repulsion keeps only its tangential part: the radial part is what pushes crowded robots
+    onto the band's edges.
+
+    Args:
+        p: ``[n, 2]`` positions; center, heading, fp: the formation terms (as in
+            :func:`~swarmband.fields.formation_field`).
+        repulsion: ``[n, 2]`` world-frame repulsion of each robot.
+        delta: ``[n]`` the spacing correction (metres, :func:`spacing_correction`).
+        lone: ``[n]`` robots that sense nobody (they keep the paper's N_perp flow).
+        gain: field units per metre of Delta (k_s, > 0).
+        centring: weight of the spring to the R* ellipse inside the band (>= 0).
+        circulation: a constant tangential command (field units, counter-clockwise).
+        reverse: the largest backward spacing command (field units, >= 0).
+        perp: the N_perp weight (0 off, 1 on, or ``[n]``); flow: +1 front, -1 back.
+
+    Returns:
+        ``[n, 2]`` world-frame field vectors.
+    """
+    pf = to_formation_frame(p, center, heading)
+    r = elliptic_distance(pf, fp.gamma)
+    nrm = outward_normal(pf, fp.gamma)
+    w = weight(r, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
+    beta = 1.0 - np.abs(w)
+    R = np.asarray(fp.R_star, dtype=np.float64)
+    h = np.where(r < R, np.asarray(fp.dR_in, dtype=np.float64), fp.dR_out)
+    radial = w - centring * beta * np.clip((r - R) / h, -1.0, 1.0)
+    lone_flow = (
+        np.asarray(lone, dtype=np.float64)
+        * np.asarray(perp, dtype=np.float64)
+        * np.asarray(flow, dtype=np.float64)
+        * sgn(pf[..., 1], fp.alpha_perp_out)
+        * n_perp(r, fp.R_star, fp.alpha_perp_in, fp.alpha_perp_out)
+    )
+    along = (
+        np.clip(gain * np.asarray(delta, dtype=np.float64), -reverse, 1.0)
+        + np.asarray(circulation, dtype=np.float64)
+        + lone_flow
+    )
+    v = to_world_frame(radial[..., None] * nrm + along[..., None] * tangent(nrm), heading)
+    rho = np.asarray(repulsion, dtype=np.float64)
+    n_world = to_world_frame(nrm, heading)
+    rho_n = np.sum(rho * n_world, axis=-1)
+    out: FloatArray = v + rho - (beta * rho_n)[..., None] * n_world
+    return out

@@ -1,0 +1,124 @@
+"""The even-spacing correction compiled: :func:`swarmband.fields.even.spacing_correction`.
+
+One serial pass over the sensing pairs keeps, per robot, the m nearest arc offsets ahead
+and behind in two small sorted rows (insertion), with the walls' images of an arc; the
+NumPy reference sorts all pairs instead. Both sum the same terms in the same order.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.errors import InvalidInput
+from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.kernels._jit import inline, kernel
+
+Arr = Any
+
+
+@inline
+def _insert(row: Arr, count: Arr, r: int, m: int, x: float) -> None:
+    """Put ``x`` into robot r's ascending row of at most m values."""
+    k = count[r]
+    if k == m and x >= row[r, m - 1]:
+        return
+    if k < m:
+        count[r] = k + 1
+        k += 1
+    j = k - 1
+    while j > 0 and row[r, j - 1] > x:
+        row[r, j] = row[r, j - 1]
+        j -= 1
+    row[r, j] = x
+
+
+@kernel
+def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb: Arr,
+                walls: bool, delta: Arr, lone: Arr) -> None:  # fmt: skip
+    A = np.empty((n, m))
+    B = np.empty((n, m))
+    na = np.zeros(n, dtype=np.int64)
+    nb = np.zeros(n, dtype=np.int64)
+    for k in range(i.shape[0]):
+        r, x = i[k], d[k]
+        if x > 0.0 or (x == 0.0 and tie[k]):
+            _insert(A, na, r, m, x)
+        else:
+            _insert(B, nb, r, m, -x)
+        if walls:
+            ia = 2.0 * wa[r] - x
+            ib = 2.0 * wb[r] + x
+            if ia > 0.0:
+                _insert(A, na, r, m, ia)
+            if ib > 0.0:
+                _insert(B, nb, r, m, ib)
+    if walls:
+        for r in range(n):
+            if 2.0 * wa[r] > 0.0:
+                _insert(A, na, r, m, 2.0 * wa[r])
+            if 2.0 * wb[r] > 0.0:
+                _insert(B, nb, r, m, 2.0 * wb[r])
+    for r in range(n):
+        w = min(na[r], nb[r])
+        acc = 0.0
+        for k in range(w):
+            acc += A[r, k] - B[r, k]
+        out = acc / max(2 * w, 1)
+        if w == 0 and nb[r] > 0:
+            out = 0.5 * max(cap[r] - B[r, 0], 0.0)
+        if w == 0 and na[r] > 0:
+            out = -0.5 * max(cap[r] - A[r, 0], 0.0)
+        alone = na[r] == 0 and nb[r] == 0
+        if walls:
+            if wa[r] < 0.0:
+                out = -cap[r]
+            elif wb[r] < 0.0:
+                out = cap[r]
+            alone = alone and wa[r] >= 0.0 and wb[r] >= 0.0
+        delta[r] = out
+        lone[r] = alone
+
+
+def spacing_correction(
+    n: int,
+    i: ArrayLike,
+    d: ArrayLike,
+    tie: ArrayLike,
+    m: int,
+    cap: ArrayLike,
+    wall_ahead: ArrayLike | None = None,
+    wall_behind: ArrayLike | None = None,
+) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """``(Delta [n], lone [n])`` as :func:`swarmband.fields.even.spacing_correction`,
+    compiled (one pass over the ``[K]`` pairs, O(K m)).
+
+    Raises:
+        InvalidInput (a ValueError): pairs of different lengths, a robot index outside
+            ``0 .. n - 1``, or m < 1.
+    """
+    ii = np.ascontiguousarray(i, dtype=np.int64)
+    dd = np.ascontiguousarray(d, dtype=np.float64)
+    tt = np.ascontiguousarray(tie, dtype=np.bool_)
+    if not (ii.ndim == dd.ndim == tt.ndim == 1 and ii.shape == dd.shape == tt.shape):
+        raise InvalidInput(
+            f"i, d and tie must be [K] arrays of one length, got {ii.shape}, {dd.shape}, {tt.shape}"
+        )
+    if m < 1:
+        raise InvalidInput(f"m = {m!r} is not allowed: must be >= 1 (neighbours per side)")
+    if ii.size and (ii.min() < 0 or ii.max() >= n):
+        raise InvalidInput(f"i must index robots 0 .. {n - 1}")
+    capa = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, dtype=np.float64), (n,)))
+    walls = wall_ahead is not None and wall_behind is not None
+    wa = np.ascontiguousarray(
+        np.broadcast_to(np.asarray(wall_ahead if walls else 0.0, dtype=np.float64), (n,))
+    )
+    wb = np.ascontiguousarray(
+        np.broadcast_to(np.asarray(wall_behind if walls else 0.0, dtype=np.float64), (n,))
+    )
+    delta = np.empty(n)
+    lone = np.empty(n, dtype=np.bool_)
+    _correction(n, ii, dd, tt, int(m), capa, wa, wb, walls, delta, lone)
+    return delta, lone

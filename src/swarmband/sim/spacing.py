@@ -1,0 +1,174 @@
+"""The even-spacing mode of a run (``[formation] spacing = "even"``): its settings, the gap
+it aims for, and every robot's command from one snapshot, for both step backends.
+
+The mathematics is :mod:`swarmband.fields.even`; this module gathers what it needs from a
+step: each robot's arc coordinate in its own formation, its sensed neighbours' (the same
+neighbours the repulsion uses, as each robot heard them), and the arc's walls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.errors import InvalidInput
+from swarmband.fields.even import arc_coordinate, arc_offsets, even_field
+from swarmband.formations import Formation
+
+Array = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+Correction = Callable[..., tuple[Array, BoolArray]]
+
+
+@dataclass(frozen=True)
+class EvenSpacing:
+    """The even-spacing controller's settings (docs/spacing.md).
+
+    Attributes:
+        neighbours: m, the neighbours per side a robot's window takes (>= 1).
+        gain: k_s, field units per metre of spacing error.
+        centring: weight of the spring to the R* ellipse inside the band.
+        circulation: a constant counter-clockwise command along the band (field units);
+            vehicles that cannot reverse (unicycles, cars) ride the ring with it.
+        reverse: the largest backward spacing command (field units).
+        safety: dR_avoid is at most this fraction of the even gap (the repulsion only keeps
+            robots from touching; the spacing term spreads them).
+        arc_fraction: for an arc, the share of the perimeter from the first robot to the
+            last, centred on the front; None for a closed ellipse.
+    """
+
+    neighbours: int = 2
+    gain: float = 1.0
+    centring: float = 0.5
+    circulation: float = 0.0
+    reverse: float = 1.0
+    safety: float = 0.5
+    arc_fraction: float | None = None
+
+    def __post_init__(self) -> None:
+        checks = {
+            "neighbours": (self.neighbours >= 1, "an integer >= 1"),
+            "gain": (math.isfinite(self.gain) and self.gain > 0, "> 0"),
+            "centring": (math.isfinite(self.centring) and self.centring >= 0, ">= 0"),
+            "circulation": (0 <= self.circulation < 1, "in [0, 1)"),
+            "reverse": (math.isfinite(self.reverse) and self.reverse >= 0, ">= 0"),
+            "safety": (0 < self.safety <= 1, "in (0, 1]"),
+        }
+        for key, (ok, allowed) in checks.items():
+            if not ok:
+                raise InvalidInput(
+                    f"formation.spacing_{key} = {getattr(self, key)!r} is not allowed: "
+                    f"must be {allowed}"
+                )
+        f = self.arc_fraction
+        if f is not None and not 0 < f < 1:
+            raise InvalidInput(f"formation.arc_fraction = {f!r} is not allowed: must be in (0, 1)")
+
+    def gap(self, f: Formation, n_known: int) -> float:
+        """The even gap (metres of arc) for n members: ``P / N`` around a closed ellipse,
+        ``arc_fraction P / (N - 1)`` along an arc."""
+        n = max(n_known, 1)
+        if self.arc_fraction is None:
+            return f.perimeter / n
+        return self.arc_fraction * f.perimeter / max(n - 1, 1)
+
+    def shaped(self, f: Formation, n_known: int) -> Formation:
+        """The formation with dR_avoid re-chosen for the members known: at most ``safety``
+        times the even gap."""
+        cap = self.safety * self.gap(f, n_known)
+        return f if f.dR_avoid <= cap else f.replace(dR_avoid=cap)
+
+    def spacing_range(self, gaps: list[float], sensing_radius: float) -> float:
+        """How far a robot listens for its spacing neighbours (metres): its sensing radius,
+        or ``m + 1`` even gaps where that is farther (members it hears over the radio)."""
+        return max(sensing_radius, (self.neighbours + 1) * max(gaps, default=0.0))
+
+    def walls(self, f: Formation, n_known: int) -> float:
+        """The arc's walls' distance from the front (metres of arc): half an even gap beyond
+        the end robots' places ``+- arc_fraction P / 2``; inf for a closed ellipse."""
+        if self.arc_fraction is None:
+            return math.inf
+        half = 0.5 * self.arc_fraction * f.perimeter
+        return half + (0.5 * self.gap(f, n_known) if n_known >= 2 else 0.0)
+
+
+def _per_robot(x: Any, n: int, tail: tuple[int, ...] = ()) -> Array:
+    return np.broadcast_to(np.asarray(x, dtype=np.float64), (n, *tail))
+
+
+def sensed_pairs(
+    neighbours: tuple[Any, ...],
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], Array]:
+    """``(i, j, q)``: every sensing pair (robot i senses j) and where i believes j is
+    (``[K, 2]``), from the reference neighbour search (dense mask, per-receiver table or
+    sparse pairs; see :func:`swarmband.sim.backends.reference_neighbours`)."""
+    if len(neighbours) == 2:
+        q, mask = neighbours
+        i, j = np.nonzero(mask)
+        pos = q[i, j] if q.ndim == 3 else q[j]
+        return i, j, pos
+    q, i, j = neighbours
+    return i, j, q[j]
+
+
+def even_commands(
+    even: EvenSpacing,
+    own: Array,
+    targets: Any,
+    perp: float,
+    flow: float,
+    active: BoolArray,
+    neighbours: tuple[Any, ...],
+    repulsion: Array,
+    correction: Correction,
+) -> Array:
+    """Every robot's even-spacing field vector from one snapshot (zero for inactive robots).
+
+    Args:
+        even: the settings.
+        own: ``[n, 2]`` each robot's own position.
+        targets: the step's :class:`~swarmband.sim.targets.Targets` (with ``wall``).
+        perp, flow: the paper's N_perp switch and flow direction (used by lone robots).
+        active: ``[n]``.
+        neighbours: whom each robot hears within ``targets.spacing_range`` (as the reference
+            neighbour search gives it).
+        repulsion: ``[n, 2]`` each robot's repulsion (robots and obstacles).
+        correction: :func:`swarmband.fields.even.spacing_correction` or its compiled twin.
+    """
+    n = own.shape[0]
+    fp = targets.fp
+    center, heading = targets.center, targets.heading
+    R, g = _per_robot(fp.R_star, n), _per_robot(fp.gamma, n)
+    c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
+    s_own, P = arc_coordinate(own, c, h, R, g)
+    i, j, q = sensed_pairs(neighbours)
+    s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
+    closed = even.arc_fraction is None
+    d = arc_offsets(s_own[i], s_q, P[i], closed)
+    cap = np.minimum(targets.spacing_range, 0.5 * P)
+    wall = None if closed else _per_robot(targets.wall, n)
+    delta, lone = correction(
+        n, i, d, j > i, even.neighbours, cap,
+        None if wall is None else wall - s_own, None if wall is None else wall + s_own,
+    )  # fmt: skip
+    v = even_field(
+        own, center, heading, fp, repulsion, delta, lone, gain=even.gain,
+        centring=even.centring, circulation=even.circulation, reverse=even.reverse,
+        perp=perp, flow=flow,
+    )  # fmt: skip
+    out: Array = np.where(active[:, None], v, 0.0)
+    return out
+
+
+def check_shape(shape: str) -> None:
+    """The even mode spreads robots along an ellipse, a circle or an arc."""
+    if shape not in ("ellipse", "circle", "arc"):
+        raise InvalidInput(
+            f"formation.spacing = 'even' is not allowed with shape = {shape!r}: "
+            "must be 'ellipse', 'circle' or 'arc' (a line keeps the paper's field (30))"
+        )

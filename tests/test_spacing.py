@@ -1,0 +1,248 @@
+"""The even-spacing controller: its correction term, its field, and the runs it promises."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import swarmband as sb
+from swarmband import kernels
+from swarmband.fields import weight
+from swarmband.fields.even import (
+    arc_coordinate,
+    arc_offsets,
+    ellipse_perimeters,
+    even_field,
+    spacing_correction,
+)
+from swarmband.fields.frame import outward_normal, to_formation_frame, to_world_frame
+from swarmband.formations import ellipse
+from swarmband.metrics import arc_spacing, spacing_cv
+from swarmband.scenarios import ScenarioError
+from swarmband.scenarios.registry import describe
+from swarmband.workflow import prepare
+
+CORRECTIONS = [spacing_correction, kernels.spacing_correction]
+
+
+def _ring_pairs(s: np.ndarray, P: float, reach: float) -> tuple[np.ndarray, ...]:
+    """Every pair within ``reach`` metres of arc on a closed ring of perimeter P."""
+    n = s.size
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    d = arc_offsets(s[i], s[j], P, True)
+    keep = np.abs(d) <= reach
+    return i[keep], j[keep], d[keep]
+
+
+@pytest.mark.parametrize("correction", CORRECTIONS)
+@pytest.mark.parametrize("m", [1, 2, 4])
+def test_an_evenly_spaced_ring_needs_no_correction(correction, m: int) -> None:
+    n, P = 12, 120.0
+    s = np.arange(n) * (P / n) + 3.0
+    i, j, d = _ring_pairs(s, P, reach=35.0)  # 3 neighbours a side in range
+    delta, lone = correction(n, i, d, j > i, m, 35.0)
+    np.testing.assert_allclose(delta, 0.0, atol=1e-12)
+    assert not lone.any()
+
+
+@pytest.mark.parametrize("correction", CORRECTIONS)
+def test_a_displaced_robot_is_sent_back_to_the_middle_of_its_neighbours(correction) -> None:
+    n, P = 10, 100.0
+    s = np.arange(n) * 10.0
+    s[4] += 3.0  # 3 m ahead of its place
+    i, j, d = _ring_pairs(s, P, reach=25.0)
+    delta, _ = correction(n, i, d, j > i, 1, 25.0)
+    assert delta[4] == pytest.approx(-3.0)  # back by 3 m: (7 - 13) / 2
+    assert delta[3] == pytest.approx(1.5) and delta[5] == pytest.approx(1.5)  # into the hole
+    assert np.all(delta[[0, 1, 2, 6, 7, 8, 9]] == 0.0)
+
+
+@pytest.mark.parametrize("correction", CORRECTIONS)
+def test_a_robot_with_nobody_ahead_moves_ahead_and_one_alone_is_lone(correction) -> None:
+    # robots 0 and 1 sense each other 4 m apart; robot 2 senses nobody
+    i, j, d = np.array([0, 1]), np.array([1, 0]), np.array([4.0, -4.0])
+    delta, lone = correction(3, i, d, j > i, 2, 10.0)
+    assert delta[1] == pytest.approx(3.0)  # a virtual neighbour at the range, 10 m: (10 - 4) / 2
+    assert delta[0] == pytest.approx(-3.0)
+    assert lone.tolist() == [False, False, True] and delta[2] == 0.0
+
+
+@pytest.mark.parametrize("correction", CORRECTIONS)
+@pytest.mark.parametrize("m", [1, 3])
+def test_an_arc_is_even_between_its_walls(correction, m: int) -> None:
+    n, half = 7, 30.0  # the robots from -30 to 30 m of arc, the walls half a gap beyond
+    gap = 2 * half / (n - 1)
+    s = np.linspace(-half, half, n)
+    wall = half + gap / 2
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    d = s[j] - s[i]
+    delta, lone = correction(n, i, d, j > i, m, 100.0, wall - s, wall + s)
+    np.testing.assert_allclose(delta, 0.0, atol=1e-12)
+    assert not lone.any()
+    # the end robot pulled in by 2 m is sent out again; one beyond a wall comes back
+    s2 = s.copy()
+    s2[-1] -= 2.0
+    s2[0] = -wall - 5.0
+    d2 = s2[j] - s2[i]
+    delta2, _ = correction(n, i, d2, j > i, m, 100.0, wall - s2, wall + s2)
+    assert delta2[-1] > 0.5
+    assert delta2[0] == 100.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(1, 30),
+    m=st.integers(1, 4),
+    seed=st.integers(0, 2**31 - 1),
+    walls=st.booleans(),
+    coincide=st.booleans(),
+)
+def test_the_compiled_correction_equals_the_reference(
+    n: int, m: int, seed: int, walls: bool, coincide: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(-50, 50, n)
+    if coincide and n > 2:
+        s[1] = s[0]  # a tie: decided by the ids
+    sense = rng.random((n, n)) < 0.6
+    np.fill_diagonal(sense, False)
+    i, j = np.nonzero(sense)
+    d = s[j] - s[i]
+    cap = rng.uniform(5, 60, n)
+    wa = wb = None
+    if walls:
+        wall = rng.uniform(20, 60)
+        wa, wb = wall - s, wall + s
+    ref = spacing_correction(n, i, d, j > i, m, cap, wa, wb)
+    got = kernels.spacing_correction(n, i, d, j > i, m, cap, wa, wb)
+    np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(got[1], ref[1])
+
+
+def test_the_compiled_correction_refuses_bad_pairs() -> None:
+    with pytest.raises(ValueError, match="one length"):
+        kernels.spacing_correction(3, [0, 1], [1.0], [True, False], 1, 5.0)
+    with pytest.raises(ValueError, match="index robots"):
+        kernels.spacing_correction(2, [0, 2], [1.0, 1.0], [True, False], 1, 5.0)
+    with pytest.raises(ValueError, match="m = 0"):
+        kernels.spacing_correction(2, [0], [1.0], [True], 0, 5.0)
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.3, 2.0])
+def test_arc_coordinate_runs_counter_clockwise_from_the_front(gamma: float) -> None:
+    R, c, phi = 10.0, np.array([5.0, -2.0]), 0.7
+    theta = np.linspace(-np.pi + 1e-3, np.pi, 9)
+    pf = np.stack([R * np.cos(theta), gamma * R * np.sin(theta)], axis=-1)
+    p = to_world_frame(pf, phi) + c
+    s, P = arc_coordinate(p, c, phi, R, gamma)
+    assert float(P) == pytest.approx(float(ellipse_perimeters(R, gamma * R)))
+    assert np.all(np.diff(s) > 0)  # increasing with the angle
+    assert s[theta.size // 2] == pytest.approx(0.0, abs=1e-9) or np.any(np.abs(s) < P / 8)
+    assert np.all(np.abs(s) <= P / 2 + 1e-9)
+
+
+def test_even_field_keeps_only_the_tangential_repulsion_on_the_band() -> None:
+    f = ellipse(R_star=20.0, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=5.0)
+    fp = f.field_params()
+    theta = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    on = np.stack([20 * np.cos(theta), 10 * np.sin(theta)], axis=-1)
+    rho = np.tile([0.3, -0.4], (16, 1))
+    v = even_field(on, (0.0, 0.0), 0.0, fp, rho, np.zeros(16), np.zeros(16, bool),
+                   gain=1.0, centring=0.5)  # fmt: skip
+    n = outward_normal(to_formation_frame(on, (0.0, 0.0), 0.0), 0.5)
+    np.testing.assert_allclose(np.sum(v * n, axis=-1), 0.0, atol=1e-9)  # no radial push
+    # far outside, the band pulls in and the repulsion is whole
+    far = on * 3.0
+    v_far = even_field(far, (0.0, 0.0), 0.0, fp, rho, np.zeros(16), np.zeros(16, bool),
+                       gain=1.0, centring=0.5)  # fmt: skip
+    n_far = outward_normal(to_formation_frame(far, (0.0, 0.0), 0.0), 0.5)
+    w = weight(3 * 20.0, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
+    assert w < -0.99
+    np.testing.assert_allclose(
+        np.sum(v_far * n_far, axis=-1), w + np.sum(rho * n_far, axis=-1), atol=1e-6
+    )
+
+
+def test_even_field_moves_along_the_band_by_the_correction_clipped() -> None:
+    f = ellipse(R_star=20.0, gamma=1.0, dR_in=2.0, dR_out=2.0, dR_avoid=5.0)
+    p = np.array([[20.0, 0.0], [20.0, 0.0], [20.0, 0.0]])
+    delta = np.array([0.25, 50.0, -50.0])
+    v = even_field(p, (0.0, 0.0), 0.0, f.field_params(), np.zeros((3, 2)), delta,
+                   np.zeros(3, bool), gain=2.0, centring=0.5, circulation=0.1,
+                   reverse=0.4)  # fmt: skip
+    # at the front point the counter-clockwise tangent is +y
+    np.testing.assert_allclose(v[:, 0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(v[:, 1], [0.5 + 0.1, 1.0 + 0.1, -0.4 + 0.1])
+
+
+def _metrics(name: str, **overrides: object) -> dict[str, float]:
+    return sb.simulate(name, overrides).metrics
+
+
+def test_the_untuned_circle_spreads_evenly_only_in_even_mode() -> None:
+    # the issue's 25 unicycles nobody tuned; the paper's field leaves rows and holes
+    even = _metrics("even-circle", **{"sim.duration": 90.0, "sim.record_every": 0})
+    paper = _metrics(
+        "even-circle",
+        **{"sim.duration": 90.0, "sim.record_every": 0, "formation.spacing": "paper"},
+    )
+    assert even["spacing_cv"] <= 0.05 and even["band_fraction_final"] == 1.0
+    assert even["collisions"] == 0
+    assert paper["spacing_cv"] > 0.2
+
+
+def test_an_even_arc_covers_the_share_asked_with_equal_gaps() -> None:
+    r = sb.simulate("even-arc", {"swarm.n_robots": 8, "formation.arc_fraction": 0.4,
+                                 "sim.duration": 150.0})  # fmt: skip
+    gaps = np.sort(arc_spacing(r.trajectory, -1))
+    P = gaps.sum()
+    assert (P - gaps[-1]) / P == pytest.approx(0.4, abs=0.02)
+    assert gaps[:-1].max() / gaps[:-1].min() <= 1.2
+    assert r.metrics["collisions"] == 0
+
+
+def test_the_ring_spreads_again_after_members_join_and_fail() -> None:
+    r = sb.simulate("even-influx", {"sim.dt": 0.1, "sim.duration": 230.0})
+    tr = r.trajectory
+    for t in (120.0, 230.0):  # 60 s after the join (t = 60) and 70 s after the failures
+        k = int(np.argmin(np.abs(tr.t - t)))
+        assert spacing_cv(tr, k) <= 0.05, t
+    assert r.metrics["collisions"] == 0
+
+
+def test_the_even_convoy_escort_settles_evenly_on_the_straight() -> None:
+    # the convoy turns at x = 260 m (about t = 250 s): the claim is for the straight
+    r = sb.simulate("even-convoy", {"sim.duration": 150.0})
+    m = r.metrics
+    assert m["time_to_band"] <= 120.0
+    assert m["spacing_cv"] <= 0.05 and m["band_fraction_final"] == 1.0
+    assert m["collisions"] == 0 and m["min_separation"] >= 2.0
+
+
+def test_the_paper_scenarios_keep_the_papers_field() -> None:
+    names = [name for name, _ in describe()]
+    assert {"even-arc", "even-circle", "even-convoy", "even-influx"} <= set(names)
+    for name in names:
+        even = prepare(name).spec.plan.even
+        assert (even is None) == name.startswith(("paper-", "field-")), name
+
+
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        ({"formation.shape": "line", "formation.gamma": 0.1}, "spacing = 'even' is not allowed"),
+        ({"formation.spacing": "paper", "formation.arc_fraction": 0.5}, "arc_fraction"),
+        ({"formation.arc_fraction": 1.5}, "arc_fraction"),
+        ({"formation.spacing_neighbours": 0}, "spacing_neighbours"),
+        ({"formation.spacing": "tidy"}, "spacing"),
+        ({"formation.circulation": math.nan}, "circulation"),
+    ],
+)
+def test_bad_even_settings_are_one_line_errors(overrides: dict[str, object], match: str) -> None:
+    with pytest.raises(ScenarioError, match=match) as err:
+        sb.simulate("even-circle", {"sim.duration": 1.0, **overrides})
+    assert "\n" not in str(err.value)
