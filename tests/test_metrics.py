@@ -427,6 +427,10 @@ def test_all_metrics_names_and_types() -> None:
         "spacing_cv",
         "front_fraction",
         "center_lag",
+        "time_to_band_all",
+        "arc_gap_ratio",
+        "arc_coverage",
+        "respread_time",
     }
     assert type(m["collisions"]) is int and m["collisions"] == 0
     for k, v in m.items():

@@ -16,8 +16,10 @@ from swarmband.metrics.band import (
     settle_index,
     settled_steps,
     time_to_band,
+    time_to_band_all,
 )
 from swarmband.metrics.center import center_lag, center_offset, centroid
+from swarmband.metrics.respread import EVEN_CV, respread_time
 from swarmband.metrics.separation import (
     Contact,
     collisions,
@@ -28,6 +30,9 @@ from swarmband.metrics.separation import (
     separation_per_step,
 )
 from swarmband.metrics.spacing import (
+    arc_coverage,
+    arc_gap_ratio,
+    arc_gaps_along,
     arc_positions,
     arc_spacing,
     final_arc_spacing,
@@ -39,9 +44,13 @@ from swarmband.metrics.summary import METRIC_NAMES, all_metrics
 
 __all__ = [
     "DEFAULT_THRESHOLD",
+    "EVEN_CV",
     "METRIC_NAMES",
     "Contact",
     "all_metrics",
+    "arc_coverage",
+    "arc_gap_ratio",
+    "arc_gaps_along",
     "arc_positions",
     "arc_spacing",
     "band_fraction",
@@ -59,9 +68,11 @@ __all__ = [
     "member_distances",
     "min_separation",
     "min_separation_all",
+    "respread_time",
     "separation_per_step",
     "settle_index",
     "settled_steps",
     "spacing_cv",
     "time_to_band",
+    "time_to_band_all",
 ]

@@ -89,6 +89,14 @@ def settle_index(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> int 
     return int(np.argmax(suffix))
 
 
+def time_to_band_all(traj: Trajectory) -> float:
+    """``time_to_band_all``: the first time after which every active robot stays in the band
+    until the end of the run (:func:`time_to_band` with a threshold of 100 %). NaN when one
+    robot is out of the band at the last recorded step ("never")."""
+    k = settle_index(traj, 1.0)
+    return NAN if k is None else float(traj.t[k])
+
+
 def time_to_band(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> float:
     """``time_to_band``: the first time after which at least ``threshold`` of the active robots
     stay in the band until the end of the run.

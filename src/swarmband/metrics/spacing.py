@@ -109,3 +109,39 @@ def front_fraction(traj: Trajectory, step: int = -1) -> float:
         return NAN
     x = frame_at(traj, k)[:, 0]
     return float(np.count_nonzero(act & (x > 0.0)) / np.count_nonzero(act))
+
+
+def arc_gaps_along(traj: Trajectory, step: int = -1) -> FloatArray:
+    """The gaps of :func:`arc_spacing` at ``step`` less the largest one (an arc's empty
+    stretch), in order around the ellipse from the robot after that stretch."""
+    gaps = arc_spacing(traj, step)
+    if gaps.size < 2:
+        return np.zeros(0)
+    k = int(np.argmax(gaps))
+    return np.asarray(np.roll(gaps, -(k + 1))[:-1], dtype=np.float64)
+
+
+def arc_gap_ratio(traj: Trajectory, step: int = -1) -> float:
+    """``arc_gap_ratio``: the largest over the smallest of :func:`arc_gaps_along` at ``step``
+    (default: the end), 1 for evenly spaced robots along an arc. NaN with fewer than three
+    active robots, or when two of them sit at one point."""
+    if traj.n_steps == 0:
+        return NAN
+    g = arc_gaps_along(traj, step)
+    if g.size < 2 or float(g.min()) <= 0.0:
+        return NAN
+    return float(g.max() / g.min())
+
+
+def arc_coverage(traj: Trajectory, step: int = -1) -> float:
+    """``arc_coverage``: the share of the perimeter from the first robot to the last along the
+    ellipse, ``1 - largest gap / P``, at ``step`` (default: the end). An arc's
+    ``arc_fraction`` is what it aims for; evenly spaced robots all round give ``1 - 1/N``.
+    NaN with fewer than two active robots."""
+    if traj.n_steps == 0:
+        return NAN
+    gaps = arc_spacing(traj, step)
+    if gaps.size < 2:
+        return NAN
+    P = float(gaps.sum())
+    return float(1.0 - gaps.max() / P) if P > 0 else NAN

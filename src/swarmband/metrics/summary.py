@@ -5,8 +5,9 @@ from __future__ import annotations
 from swarmband.metrics._common import NAN
 from swarmband.metrics.band import DEFAULT_THRESHOLD, band_fraction_final, settle_index
 from swarmband.metrics.center import center_lag
+from swarmband.metrics.respread import respread_time
 from swarmband.metrics.separation import _nanmin, _scan
-from swarmband.metrics.spacing import front_fraction, spacing_cv
+from swarmband.metrics.spacing import arc_coverage, arc_gap_ratio, front_fraction, spacing_cv
 from swarmband.sim.trajectory import Trajectory
 
 #: The stable metric names, in the order :func:`all_metrics` returns them.
@@ -19,6 +20,10 @@ METRIC_NAMES: tuple[str, ...] = (
     "spacing_cv",
     "front_fraction",
     "center_lag",
+    "time_to_band_all",
+    "arc_gap_ratio",
+    "arc_coverage",
+    "respread_time",
 )
 
 
@@ -32,6 +37,7 @@ def all_metrics(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> dict[
     The pairwise distances are computed in a single pass over the steps.
     """
     k = settle_index(traj, threshold)
+    k_all = settle_index(traj, 1.0)
     sep, n_contacts = _scan(traj)
     return {
         "band_fraction_final": band_fraction_final(traj),
@@ -42,4 +48,8 @@ def all_metrics(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> dict[
         "spacing_cv": spacing_cv(traj),
         "front_fraction": front_fraction(traj),
         "center_lag": center_lag(traj, threshold),
+        "time_to_band_all": NAN if k_all is None else float(traj.t[k_all]),
+        "arc_gap_ratio": arc_gap_ratio(traj),
+        "arc_coverage": arc_coverage(traj),
+        "respread_time": respread_time(traj),
     }

@@ -40,6 +40,10 @@ WORST: dict[str, str | None] = {
     "spacing_cv": "max",
     "front_fraction": None,
     "center_lag": "max",
+    "time_to_band_all": "max",
+    "arc_gap_ratio": "max",
+    "arc_coverage": None,
+    "respread_time": "max",
 }
 #: The metric whose worst seed a cell's snapshots show.
 WORST_BY = "spacing_cv"
