@@ -1,13 +1,17 @@
-"""``swarmband sweep SCENARIO --out DIR [--grid KEY=V1,V2,...]... [--seeds 0-99] ...``.
+"""``swarmband sweep SCENARIO --out DIR [--grid KEY=V1,V2,...]... [--seeds 0-99] [--goal EXPR]...``.
 
 Every combination of the grid's values times every seed, on Dask (a local cluster of this
 machine's cores, or ``--scheduler ADDRESS``): see :mod:`swarmband.sweep`. What it
 guarantees:
 
-- Every grid value and combination is checked against the scenario before anything runs
-  (exit 2, one line, nothing written).
+- Every grid value and combination, and every ``--goal`` (``METRIC<=NUMBER``, ``>=``,
+  ``==``, the metric one of :data:`swarmband.metrics.METRIC_NAMES`), is checked before
+  anything runs (exit 2, one line, nothing written).
 - ``DIR`` is new, empty, or this same sweep begun earlier: then only the missing runs run.
-  A ``DIR`` holding another sweep (scenario, grid, seeds or ``--set``) is refused (exit 2).
+  A ``DIR`` holding another sweep (scenario, grid, seeds or ``--set``) is refused (exit 2);
+  other goals are not another sweep: they replace the recorded ones and the summary's.
+- The summary says per cell whether each goal holds (every successful run meets it),
+  ``incomplete`` (failed or missing runs), and how many runs meet it.
 - Ctrl-C or SIGTERM cancels the runs left, keeps the finished ones (``DIR/parts``), writes
   ``runs.parquet`` and the summary of what is in, and exits 130 / 143; the same command
   resumes.
@@ -94,6 +98,15 @@ def sweep(
         list[str] | None,
         typer.Option("--set", help="Override a scenario key in every run: section.key=value."),
     ] = None,
+    goal: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--goal",
+            help="What every run of a cell should achieve: METRIC<=NUMBER, METRIC>=NUMBER or "
+            "METRIC==NUMBER, e.g. spacing_cv<=0.05 (repeatable; METRIC: a metric column of "
+            "runs.parquet). The summary says per cell which goals hold.",
+        ),
+    ] = None,
     scheduler: Annotated[
         str | None,
         typer.Option(
@@ -125,7 +138,9 @@ def sweep(
     if workers is not None and scheduler is not None:
         raise InputError("applies to the local cluster only; not with --scheduler",
                          source="--workers")  # fmt: skip
-    plan = plan_sweep(scenario, out, list(grid or []), seeds, list(overrides or []))
+    plan = plan_sweep(
+        scenario, out, list(grid or []), seeds, list(overrides or []), goals=list(goal or [])
+    )
     for w in plan.warnings:
         cells = "" if not plan.spec.grid else f" (cells: {'; '.join(w.cells)})"
         typer.echo(f"{PROG}: warning: {scenario}: {w.key}: {w.message}{cells}", err=True)
@@ -143,6 +158,7 @@ def sweep(
         typer.echo(str(path))
     else:
         _report(path, len(df), total, attrs, failed)
+        _report_goals(attrs)
     if attrs.get("interrupted") or _stop():
         typer.echo(
             f"{PROG}: interrupted: {len(df)} of {total} runs are in {path}; the same command "
@@ -171,6 +187,19 @@ def _report(out: Path, n_in: int, total: int, attrs: dict[str, Any], failed: int
     if figs.is_dir():
         for p in sorted(figs.iterdir()):
             con.print(f"  figure: {p}", soft_wrap=True)
+
+
+def _report_goals(attrs: dict[str, Any]) -> None:
+    """One line on the goals: in how many cells they all hold, are missed, are undecided."""
+    goals, cells = attrs.get("goals") or [], attrs.get("all_hold") or {}
+    if not goals:
+        return
+    held = sum(1 for v in cells.values() if v is True)
+    missed = sum(1 for v in cells.values() if v is False)
+    undecided = len(cells) - held - missed
+    text = f"goals ({', '.join(goals)}): all hold in {held} of {len(cells)} cells"
+    text += f", missed in {missed}" + (f", incomplete in {undecided}" if undecided else "")
+    typer.echo(text + " (summary.md)")
 
 
 def register(app: typer.Typer) -> None:

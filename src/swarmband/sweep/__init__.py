@@ -8,12 +8,14 @@
 Every combination of the grid's values (a cell) runs once per seed, as a Dask task that
 calls :func:`swarmband.simulate` and returns the run's metrics. The folder gets
 ``runs.parquet`` (one row per run), ``sweep.toml`` (what it holds), ``summary.json`` and
-``summary.md`` (per cell: runs, failures, mean and worst of each metric) and ``figures/``;
+``summary.md`` (per cell: runs, failures, mean and worst of each metric, and which goals
+hold, ``goals=["spacing_cv<=0.05", "collisions<=0"]``) and ``figures/``;
 ``parts/`` keeps each run as it finishes, so that a sweep stopped at any point resumes
 where it was. Modules: :mod:`~swarmband.sweep.spec` (settings, ``sweep.toml``),
 :mod:`~swarmband.sweep.runner` (checking and running), :mod:`~swarmband.sweep.tasks` (what
 a worker runs), :mod:`~swarmband.sweep.cluster` (the Dask client), :mod:`~swarmband.sweep.store`
-(parts and ``runs.parquet``), :mod:`~swarmband.sweep.report` (summary and figures).
+(parts and ``runs.parquet``), :mod:`~swarmband.sweep.report` (summary and figures),
+:mod:`~swarmband.sweep.goals` (which goals hold per cell).
 
 Needs Dask distributed (``pip install 'swarmband[sweep]'``), imported only when a sweep
 runs. A script that starts a local cluster must guard its work with
@@ -23,9 +25,12 @@ runs. A script that starts a local cluster must guard its work with
 from swarmband.sweep.runner import Notice, SweepPlan, SweepProgress, plan_sweep, run_sweep, validate
 from swarmband.sweep.spec import (
     Cell,
+    Goal,
     Run,
     SweepError,
     SweepSpec,
+    parse_goal,
+    parse_goals,
     parse_grid_item,
     parse_seeds,
     parse_set_item,
@@ -33,12 +38,15 @@ from swarmband.sweep.spec import (
 
 __all__ = [
     "Cell",
+    "Goal",
     "Notice",
     "Run",
     "SweepError",
     "SweepPlan",
     "SweepProgress",
     "SweepSpec",
+    "parse_goal",
+    "parse_goals",
     "parse_grid_item",
     "parse_seeds",
     "parse_set_item",

@@ -1,15 +1,17 @@
 """``run_sweep``: every grid cell x seed of a scenario on Dask, resumable, into one folder.
 
-1. :func:`plan_sweep` checks everything before any run: the grid's and seeds' form, the
-   folder (new, empty, or the same sweep begun earlier), and every grid value and every
-   combination of them against the scenario (each loaded and built as a run would be).
-   Nothing is created on disk until it has passed.
+1. :func:`plan_sweep` checks everything before any run: the grid's, seeds' and goals'
+   form, the folder (new, empty, or the same sweep begun earlier; its goals may differ,
+   they change no run), and every grid value and every combination of them against the
+   scenario (each loaded and built as a run would be). Nothing is created on disk until
+   it has passed.
 2. :meth:`SweepPlan.run` writes ``sweep.toml``, reads back the runs finished earlier
    (``parts/``), submits the others to the cluster, and keeps each result as it arrives.
    A run that fails is recorded with its error; the others go on. ``stop()`` (the command
    line's Ctrl-C / SIGTERM) cancels what is left: the next call runs only that.
-3. ``runs.parquet``, ``summary.json`` and ``summary.md`` are written from the parts, at the
-   end and on a stop; when every run is in, the figures too (the distributions, and the
+3. ``runs.parquet``, ``summary.json`` and ``summary.md`` (with which goals hold per cell,
+   :mod:`~swarmband.sweep.goals`) are written from the parts, at the end and on a stop;
+   when every run is in, the figures too (the distributions, and the
    snapshots of each cell's worst seed, run again on the cluster to draw it).
 """
 
@@ -17,15 +19,24 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from swarmband.errors import InvalidInput
 from swarmband.scenarios import ScenarioError
+from swarmband.sweep import goals as goals_report
 from swarmband.sweep import report, store
 from swarmband.sweep.cluster import distributed, open_client
-from swarmband.sweep.spec import SWEEP_FILE, Run, SweepError, SweepSpec, make_spec, value_text
+from swarmband.sweep.spec import (
+    SWEEP_FILE,
+    GoalsArg,
+    Run,
+    SweepError,
+    SweepSpec,
+    make_spec,
+    value_text,
+)
 from swarmband.sweep.tasks import one_line, run_one, snapshot_png
 
 if TYPE_CHECKING:
@@ -73,7 +84,8 @@ def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
     """The sweep begun earlier in ``out`` (None for a new or empty folder).
 
     Raises:
-        SweepError: ``out`` is a file, a folder of something else, or holds another sweep.
+        SweepError: ``out`` is a file, a folder of something else, or holds another sweep
+            (other goals do not make another sweep: they change no run).
     """
     if str(out) in ("", "."):
         raise SweepError(f"--out {str(out)!r}: must name a folder for the sweep")
@@ -158,12 +170,15 @@ class SweepPlan:
         out: its folder.
         warnings: what the scenario should be told, per grid cell.
         resuming: whether ``out`` holds this sweep begun earlier.
+        goals_changed: whether it resumes one whose ``sweep.toml`` records other goals
+            (they are replaced there, and the summary judges the new ones).
     """
 
     spec: SweepSpec
     out: Path
     warnings: list[Notice]
     resuming: bool
+    goals_changed: bool = False
 
     def run(
         self,
@@ -205,7 +220,9 @@ class SweepPlan:
         table = store.build_table(spec, done)
         store.write_table(out, table)
         df = table.to_pandas()
-        report.write_summary(out, report.summarise(spec, df, complete=complete))
+        summary = report.summarise(spec, df, complete=complete)
+        summary = goals_report.add_goals(summary, spec, df)
+        goals_report.write_summary(out, summary)
         if complete and figures:
             fig = report.distributions_figure(spec, df)
             (out / report.FIGURES).mkdir(exist_ok=True)
@@ -213,14 +230,17 @@ class SweepPlan:
         df.attrs.update(
             out=str(out), submitted=state.submitted, reused=state.reused, complete=complete,
             interrupted=stopped, figures=[str(p) for p in drawn],
+            goals=list(summary["goals"]),
+            all_hold={c["cell"]: c["all_hold"] for c in summary["cells"]},
         )  # fmt: skip
         return df
 
     def _make_folder(self, keep_runs: bool) -> None:
-        """Create the sweep's folder, its ``parts/`` (and ``runs/``) and ``sweep.toml``."""
+        """Create the sweep's folder, its ``parts/`` (and ``runs/``) and ``sweep.toml`` (written
+        again when the goals changed)."""
         out = self.out
         (out / store.PARTS).mkdir(parents=True, exist_ok=True)
-        if not (out / SWEEP_FILE).is_file():
+        if self.goals_changed or not (out / SWEEP_FILE).is_file():
             store.write_atomic(out / SWEEP_FILE, self.spec.to_toml().encode())
         if keep_runs:
             (out / RUNS).mkdir(exist_ok=True)
@@ -344,22 +364,29 @@ def plan_sweep(
     grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
     seeds: str | int | Sequence[int] = (0,),
     overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    goals: GoalsArg = None,
 ) -> SweepPlan:
     """Check a sweep before running anything (nothing is written): the settings' form, the
-    folder, and every grid value and combination against the scenario.
+    goals, the folder, and every grid value and combination against the scenario.
+
+    ``goals``: ``["spacing_cv<=0.05", ...]`` as ``--goal`` (see
+    :func:`swarmband.sweep.spec.parse_goals` for the other forms). A folder that holds this
+    sweep with other goals is resumed: the plan's goals replace them.
 
     Raises:
-        SweepError: a malformed grid, seed list or ``--set``; a folder that is not this
-            sweep's.
+        SweepError: a malformed grid, seed list, ``--set`` or goal (or a goal's unknown
+            metric); a folder that is not this sweep's.
         ScenarioError: a scenario, ``--set`` or grid value that is not valid.
     """
-    spec = make_spec(scenario, grid, seeds, overrides)
+    spec = make_spec(scenario, grid, seeds, overrides, goals)
     out = Path(out)
     old = _check_folder(out, spec)
-    if old is not None:
-        spec = old  # the folder's order of cells and seeds
+    changed = False
+    if old is not None:  # the folder's order of cells and seeds, this call's goals
+        changed = [g.expr for g in old.goals] != [g.expr for g in spec.goals]
+        spec = replace(old, goals=spec.goals)
     warnings = validate(spec)
-    return SweepPlan(spec, out, warnings, resuming=old is not None)
+    return SweepPlan(spec, out, warnings, resuming=old is not None, goals_changed=changed)
 
 
 def run_sweep(
@@ -368,6 +395,7 @@ def run_sweep(
     grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
     seeds: str | int | Sequence[int] = (0,),
     overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    goals: GoalsArg = None,
     *,
     workers: int | None = None,
     scheduler: str | None = None,
@@ -388,6 +416,12 @@ def run_sweep(
         grid: ``{"section.key": [values]}`` (or ``["KEY=V1,V2", ...]`` as ``--grid``).
         seeds: ``"0-99"``, ``"0,3,7"``, ``5`` or a list of seeds.
         overrides: ``{"section.key": value}`` for every run (or ``["KEY=VALUE", ...]``).
+        goals: what every run of a cell should achieve, ``["spacing_cv<=0.05",
+            "collisions<=0", "time_to_band<=60"]`` (``METRIC<=NUMBER``, ``>=`` or ``==``;
+            or ``[("spacing_cv", "<=", 0.05)]``, ``{"spacing_cv": ("<=", 0.05)}``). The
+            summary says per cell whether each holds (every successful run meets it; NaN
+            does not), or ``incomplete`` (failed or missing runs), and how many runs meet
+            it. Recorded in ``sweep.toml``; other goals resume the folder and replace them.
         workers: processes of the local cluster (this machine's cores by default).
         scheduler: the address of an existing Dask scheduler to run on instead; the
             scenario file and (with ``keep_runs``) ``out`` must be at the same paths on
@@ -402,7 +436,9 @@ def run_sweep(
     Returns:
         ``runs.parquet`` as a DataFrame: one row per finished run. ``df.attrs`` holds
         ``submitted`` (runs given to the cluster by this call), ``reused`` (read back from
-        an earlier call), ``complete``, ``interrupted``, ``out`` and ``figures``.
+        an earlier call), ``complete``, ``interrupted``, ``out``, ``figures``, ``goals``
+        (their expressions) and ``all_hold`` (``{cell: True | False | None}``, None when
+        the cell is incomplete or there are no goals).
 
     Raises:
         SweepError, ScenarioError: bad input (see :func:`plan_sweep`), before any run;
@@ -410,7 +446,7 @@ def run_sweep(
     """
     if workers is not None and scheduler is not None:
         raise SweepError("--workers: applies to the local cluster only; not with --scheduler")
-    plan = plan_sweep(scenario, out, grid, seeds, overrides)
+    plan = plan_sweep(scenario, out, grid, seeds, overrides, goals)
     return plan.run(
         workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
         progress=progress, stop=stop,

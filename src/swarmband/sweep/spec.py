@@ -1,10 +1,11 @@
-"""What a sweep runs: the scenario, the grid of overrides, the seeds; and ``sweep.toml``.
+"""What a sweep runs: the scenario, the grid of overrides, the seeds; its goals; ``sweep.toml``.
 
 A sweep is every combination of the grid's values (a *cell*) times every seed. A cell's runs
 are named ``<cell>-seed<k>``, the name of its part file (``parts/<name>.json``) and, with
 ``--keep-runs``, of its run folder (``runs/<name>/``). ``sweep.toml`` records what the folder
 holds, so that a second call with the same settings resumes it and one with other settings
-is refused.
+is refused. Its goals (``--goal spacing_cv<=0.05``, :class:`Goal`) are recorded there too,
+but they change no run: a call with other goals resumes the folder and replaces them.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 import tomli_w
 
+from swarmband import metrics
 from swarmband.errors import InvalidInput
 from swarmband.scenarios import builtin_names, builtin_text
 from swarmband.scenarios.loader import parse_override
@@ -35,7 +37,173 @@ _RESERVED = {"sim.seed": "the seed comes from --seeds"}
 
 
 class SweepError(InvalidInput):
-    """Bad input to a sweep (its grid, seeds, overrides or folder): one line."""
+    """Bad input to a sweep (its grid, seeds, overrides, goals or folder): one line."""
+
+
+#: A goal's comparisons, as written in ``--goal``.
+GOAL_OPS = ("<=", ">=", "==")
+_GOAL_FORM = "expected METRIC<=NUMBER, METRIC>=NUMBER or METRIC==NUMBER (e.g. spacing_cv<=0.05)"
+_GOAL_RE = re.compile(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|==)\s*(\S*)\s*")
+_NUMBER_RE = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+@dataclass(frozen=True)
+class Goal:
+    """What every run of a cell should achieve: ``metric op value``, e.g. ``spacing_cv<=0.05``.
+
+    A run meets it when its metric compares so with ``value`` (``==`` exactly); an undefined
+    metric (NaN: ``time_to_band`` when the swarm never settled) meets no goal.
+
+    Attributes:
+        metric: a name of :data:`swarmband.metrics.METRIC_NAMES`.
+        op: ``"<="``, ``">="`` or ``"=="``.
+        value: the number compared with.
+        number: the number as written (``0.05``), for :attr:`expr`.
+    """
+
+    metric: str
+    op: str
+    value: float
+    number: str
+
+    @property
+    def expr(self) -> str:
+        """The goal as ``--goal`` writes it, without spaces: ``spacing_cv<=0.05``."""
+        return f"{self.metric}{self.op}{self.number}"
+
+    def meets(self, x: float) -> bool:
+        """Whether one run's value meets the goal (NaN never does)."""
+        if math.isnan(x):
+            return False
+        if self.op == "<=":
+            return x <= self.value
+        if self.op == ">=":
+            return x >= self.value
+        return x == self.value
+
+
+def _metric_names() -> tuple[str, ...]:
+    """The metrics a goal may name, read when it is checked (never a copy of the list)."""
+    return tuple(metrics.METRIC_NAMES)
+
+
+def _check_metric(name: str, where: str, known: Sequence[str] | None) -> None:
+    names = _metric_names() if known is None else tuple(known)
+    if name not in names:
+        raise SweepError(f"{where}: {name!r} is not a metric; METRIC is one of {', '.join(names)}")
+
+
+def parse_goal(item: str, *, known: Sequence[str] | None = None) -> Goal:
+    """``"METRIC<=NUMBER"``, ``"METRIC>=NUMBER"`` or ``"METRIC==NUMBER"`` (``--goal``) -> a
+    :class:`Goal`; spaces around the parts are allowed.
+
+    Args:
+        item: the goal's text.
+        known: the metrics allowed (default: :data:`swarmband.metrics.METRIC_NAMES`, read
+            now).
+
+    Raises:
+        SweepError: not that form, a number that is not a finite decimal number, or a
+            metric that is not one of ``known``; one line, naming the goal and what is
+            allowed.
+    """
+    where = f"--goal {item!r}"
+    if _GOAL_RE.fullmatch(item) is None:
+        names = ", ".join(_metric_names() if known is None else known)
+        raise SweepError(f"{where}: {_GOAL_FORM}, METRIC one of {names}")
+    goal = _split_goal(item)
+    _check_metric(goal.metric, where, known)
+    return goal
+
+
+def _split_goal(item: str) -> Goal:
+    """A goal's parts, its metric not checked.
+
+    Raises:
+        SweepError: not the form ``METRIC<=NUMBER`` (``>=``, ``==``), or not a number.
+    """
+    where = f"--goal {item!r}"
+    m = _GOAL_RE.fullmatch(item)
+    if m is None:
+        raise SweepError(f"{where}: {_GOAL_FORM}")
+    name, op, number = m.groups()
+    if not _NUMBER_RE.fullmatch(number):
+        raise SweepError(f"{where}: {number!r} is not a number; {_GOAL_FORM}")
+    value = float(number)
+    if not math.isfinite(value):  # 1e999
+        raise SweepError(f"{where}: {number!r} is not a finite number; {_GOAL_FORM}")
+    return Goal(name, op, value, number)
+
+
+def _goal_of(metric: Any, op: Any, value: Any) -> Goal:
+    """A goal given as ``(metric, op, number)``."""
+    where = f"--goal {(metric, op, value)!r}"
+    if not isinstance(metric, str):
+        raise SweepError(f"{where}: the metric must be a name; {_GOAL_FORM}")
+    if op not in GOAL_OPS:
+        raise SweepError(f"{where}: {op!r} is not allowed: the comparison is <=, >= or ==")
+    _check_metric(metric, where, None)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SweepError(f"{where}: {value!r} is not a number; {_GOAL_FORM}")
+    if not math.isfinite(value):
+        raise SweepError(f"{where}: {value!r} is not a finite number; {_GOAL_FORM}")
+    number = str(value) if isinstance(value, int) else repr(float(value))
+    return Goal(metric, str(op), float(value), number)
+
+
+#: What a caller may give as a sweep's goals (see :func:`parse_goals`).
+GoalsArg = str | Goal | Mapping[str, Sequence[Any]] | Sequence[Any] | None
+
+
+def parse_goals(goals: GoalsArg) -> tuple[Goal, ...]:
+    """A sweep's goals from what a caller gives, checked before anything runs.
+
+    Accepted: ``["spacing_cv<=0.05", "collisions<=0"]`` (as ``--goal``), one such string,
+    ``[("spacing_cv", "<=", 0.05), ...]``, ``{"spacing_cv": ("<=", 0.05), ...}``, or
+    :class:`Goal` objects; None or empty for no goals.
+
+    Raises:
+        SweepError: a malformed goal, an unknown metric, or the same goal twice.
+    """
+    if goals is None:
+        return ()
+    items: list[Any]
+    if isinstance(goals, str | Goal):
+        items = [goals]
+    elif isinstance(goals, Mapping):
+        items = []
+        for k, v in goals.items():
+            if isinstance(v, str) or not isinstance(v, Sequence) or len(v) != 2:
+                raise SweepError(
+                    f"--goal {k!r}: give {{metric: (op, number)}}, e.g. "
+                    "{'spacing_cv': ('<=', 0.05)}, got " + repr(v)
+                )
+            items.append((k, *v))
+    elif isinstance(goals, Sequence):
+        items = list(goals)
+    else:
+        raise SweepError(f"goals: {goals!r} is not allowed: give a list of METRIC<=NUMBER strings")
+    out: dict[tuple[str, str, float], Goal] = {}
+    for item in items:
+        if isinstance(item, Goal):
+            _check_metric(item.metric, f"--goal {item.expr!r}", None)
+            goal = item
+        elif isinstance(item, str):
+            goal = parse_goal(item)
+        elif isinstance(item, tuple | list) and len(item) == 3:
+            goal = _goal_of(*item)
+        else:
+            raise SweepError(
+                f"goals: {item!r} is not allowed: give METRIC<=NUMBER strings (or "
+                "(metric, op, number) tuples)"
+            )
+        key = (goal.metric, goal.op, goal.value)
+        if key in out:
+            first = out[key].expr
+            again = "" if first == goal.expr else f" (as {first!r})"
+            raise SweepError(f"--goal {goal.expr!r}: given twice{again}; give each goal once")
+        out[key] = goal
+    return tuple(out.values())
 
 
 @dataclass(frozen=True)
@@ -81,6 +249,9 @@ class SweepSpec:
         seeds: the seeds, each run once per cell.
         overrides: ``{"section.key": value}`` applied to every run (``--set``).
         digest: SHA-256 of the scenario's text, so that an edited file is not resumed.
+        goals: what every run of a cell should achieve, judged in the summary. They change
+            no run: :meth:`differences` ignores them, and a sweep resumed with other goals
+            records those.
     """
 
     scenario: str
@@ -88,6 +259,7 @@ class SweepSpec:
     seeds: list[int]
     overrides: dict[str, Any] = field(default_factory=dict)
     digest: str = ""
+    goals: tuple[Goal, ...] = ()
 
     def cells(self) -> list[Cell]:
         """Every combination of the grid's values (one cell, with no values, for no grid)."""
@@ -115,11 +287,13 @@ class SweepSpec:
             "scenario_sha256": self.digest,
             "seeds": list(self.seeds),
             "overrides": dict(self.overrides),
+            "goals": [g.expr for g in self.goals],
             "grid": {k: list(v) for k, v in self.grid.items()},
         }
         head = (
             "# swarmband sweep: what this folder holds. The same command resumes it; one with\n"
-            "# another scenario, grid, seeds or --set is refused.\n"
+            "# another scenario, grid, seeds or --set is refused. Other --goal values resume\n"
+            "# it too (goals change no run): they replace the goals here and the summary.\n"
         )
         return head + tomli_w.dumps(data)
 
@@ -132,11 +306,13 @@ class SweepSpec:
             seeds=[int(s) for s in data["seeds"]],
             overrides=dict(data.get("overrides", {})),
             digest=str(data.get("scenario_sha256", "")),
+            goals=_recorded_goals(data.get("goals", [])),
         )
 
     def differences(self, other: SweepSpec) -> list[str]:
         """What differs between two sweeps' settings (empty: the same sweep). The order of
-        the grid's keys and values and of the seeds does not matter."""
+        the grid's keys and values and of the seeds does not matter; nor do the goals
+        (they change no run)."""
         out = []
         if self.scenario != other.scenario:
             out.append(f"scenario {other.scenario!r} (it holds {self.scenario!r})")
@@ -149,6 +325,19 @@ class SweepSpec:
         if _canonical(self.overrides) != _canonical(other.overrides):
             out.append(f"--set {_set_text(other.overrides)} (it holds {_set_text(self.overrides)})")
         return out
+
+
+def _recorded_goals(items: Any) -> tuple[Goal, ...]:
+    """The goals ``sweep.toml`` records, read as written. Any metric name is taken (one
+    recorded before a metric was renamed) and an entry that cannot be read is left out:
+    the goals change no run, and a call that resumes the folder gives its own."""
+    out = []
+    for item in items if isinstance(items, list) else []:
+        try:
+            out.append(_split_goal(str(item)))
+        except SweepError:
+            continue
+    return tuple(out)
 
 
 def value_text(v: Any) -> str:
@@ -315,14 +504,16 @@ def make_spec(
     grid: Mapping[str, Sequence[Any]] | Sequence[str] | None,
     seeds: str | int | Sequence[int],
     overrides: Mapping[str, Any] | Sequence[str] | None,
+    goals: GoalsArg = None,
 ) -> SweepSpec:
     """The sweep's settings from what a caller gives (mappings, or the command line's
     ``KEY=...`` strings), checked for form; the values are checked against the scenario by
-    :func:`swarmband.sweep.validate`.
+    :func:`swarmband.sweep.validate`. ``goals``: as :func:`parse_goals` takes them.
 
     Raises:
-        SweepError: a malformed grid, seed list or override; a key in both the grid and
-            ``--set``; ``sim.seed`` (it comes from the seeds); too many runs.
+        SweepError: a malformed grid, seed list, override or goal (or a goal's unknown
+            metric); a key in both the grid and ``--set``; ``sim.seed`` (it comes from the
+            seeds); too many runs.
     """
     g: dict[str, list[Any]] = {}
     if isinstance(grid, str):
@@ -363,8 +554,9 @@ def make_spec(
     n_runs = math.prod(len(v) for v in g.values()) * len(seed_list)
     if n_runs > MAX_RUNS:
         raise SweepError(f"the sweep has {n_runs:,} runs, at most {MAX_RUNS:,} are allowed")
+    goal_list = parse_goals(goals)
     name, digest = scenario_identity(scenario)
-    return SweepSpec(name, g, seed_list, o, digest)
+    return SweepSpec(name, g, seed_list, o, digest, goal_list)
 
 
 def scenario_identity(scenario: str) -> tuple[str, str]:
