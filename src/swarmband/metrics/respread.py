@@ -20,8 +20,8 @@ def respread_time(traj: Trajectory, cv: float = EVEN_CV) -> float:
     A change is a recorded step whose set of active robots differs from the step before
     (robots joined or failed since). Each change is measured up to the next one (or the
     end); NaN when the formation is not whole again before the next change or the end
-    ("never") or nobody is ever active; 0 for a run whose membership never changes (nothing to spread again). The
-    resolution is that of the recorded steps.
+    ("never") or nobody is ever active; 0 for a run whose membership never changes (nothing
+    to spread again). The resolution is that of the recorded steps.
     """
     act = np.asarray(traj.active, dtype=np.bool_)
     if traj.n_steps == 0 or not act.any():
