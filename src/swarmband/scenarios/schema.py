@@ -158,8 +158,8 @@ class FormationSection(_Section):
     # "paper": the field (28) as published (errata resolved); "even": docs/spacing.md
     spacing: Literal["paper", "even"] = "paper"
     arc_fraction: float | None = Field(default=None, gt=0, lt=1)  # even arcs; 0.5 by default
-    spacing_neighbours: int = Field(default=2, ge=1, le=8)  # m, per side
-    spacing_gain: float = Field(default=1.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
+    spacing_neighbours: int = Field(default=4, ge=1, le=8)  # m, per side
+    spacing_gain: float = Field(default=2.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
 
     @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")

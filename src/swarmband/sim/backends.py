@@ -316,7 +316,13 @@ class CompiledStep:
         even = spec.plan.even
         if even is not None:
             rep = self._repulsion(snap, np.zeros_like(snap.fixes))
-            nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
+            heard = snap.heard
+            if heard.shared:  # the pairs from a k-d tree at every size (not an [n, n] mask)
+                pos, i, j = kdtree_pairs(heard.positions, heard.fresh, tg.spacing_range)
+                keep = snap.active[i]
+                nb: tuple[Any, ...] = (pos, i[keep], j[keep])
+            else:
+                nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
             return even_commands(
                 even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
                 spacing_correction,

@@ -42,8 +42,8 @@ class EvenSpacing:
             last, centred on the front; None for a closed ellipse.
     """
 
-    neighbours: int = 2
-    gain: float = 1.0
+    neighbours: int = 4
+    gain: float = 2.0
     centring: float = 0.5
     circulation: float = 0.0
     reverse: float = 1.0
