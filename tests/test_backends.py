@@ -13,13 +13,11 @@ from swarmband.scenarios.registry import describe
 from swarmband.workflow import prepare
 
 # Every built-in scenario, shortened (the comparison is of the step, not of the claim); the
-# influx keeps its join (60 s) and its failures (160 s) at a coarser step.
+# influx keeps its join (60 s) and its failures (160 s) at a coarser step. A built-in scenario
+# not named here (one added later) is compared too, over SHORT: give it an entry only where 8 s
+# does not reach what its step does differently.
 SHORT = {"sim.duration": 8.0}
 RUNS: dict[str, dict[str, object]] = {
-    "paper-arc": {},
-    "paper-circle": {},
-    "paper-ellipse": {},
-    "paper-ellipse-table": {},
     "paper-convoy": {"sim.duration": 40.0},
     "field-ellipse": {"sim.duration": 20.0},  # Ackermann UGVs, lossy latent links, GPS noise
     "field-line": {"sim.duration": 20.0},  # a leader-follower line
@@ -44,11 +42,16 @@ def _run(name: str, **overrides: object) -> sb.RunResult:
     return sb.simulate(name, {**SHORT, **overrides})
 
 
+BUILTINS = sorted(name for name, _ in describe())
+
+
 def test_every_builtin_is_compared() -> None:
-    assert set(RUNS) == {name for name, _ in describe()}
+    assert set(RUNS) <= set(BUILTINS), "an entry for a scenario that is not built in"
+    assert not set(VARIANTS) & set(BUILTINS)
+    assert all(VARIANTS[v][0] in BUILTINS for v in VARIANTS)
 
 
-@pytest.mark.parametrize("case", [*RUNS, *VARIANTS])
+@pytest.mark.parametrize("case", [*BUILTINS, *VARIANTS])
 def test_every_builtin_gives_the_reference_run_on_the_compiled_backend(case: str) -> None:
     name, extra = VARIANTS.get(case, (case, RUNS.get(case, {})))
     ref = _run(name, **{"sim.kernel": "numpy", **extra})
