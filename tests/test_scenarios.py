@@ -24,6 +24,15 @@ from swarmband.sim import Trajectory
 # dt = 0.1 s, record every 0.2 s: the same record step as the defaults of these scenarios,
 # measured to give the same claim values (time_to_band, gaps, switch times) as dt = 0.05.
 FAST = ("sim.dt=0.1", "sim.record_every=2")
+# The compiled step: the reference run to 1e-8 m (test_backends) and 2-7 times faster for the
+# runs of 10-40 robots without communication noise, where auto takes the NumPy step. Measured:
+# paper-arc seeds 0-3, 8 (400 s), paper-convoy seed 0 (560 s), paper-ellipse, paper-circle and
+# paper-ellipse-table seed 15 (60 s) within 2e-11 m of the NumPy step's positions throughout.
+# The golden metrics and the determinism tests keep the default (auto) step.
+COMPILED = ("sim.kernel=numba",)
+# Tests that read the same cached runs go to the same worker under `pytest -n` (--dist
+# loadgroup in pyproject.toml): each run is made once.
+ELLIPSE_RUNS = pytest.mark.xdist_group("paper-ellipse-runs")
 
 
 def simulate(name: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Trajectory:
@@ -73,6 +82,7 @@ def test_every_builtin_scenario_has_a_claim_test() -> None:
 # -- Table II: ellipse and circle ------------------------------------------------------------
 
 
+@ELLIPSE_RUNS
 @pytest.mark.parametrize("name", ["paper-ellipse", "paper-circle"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
@@ -83,7 +93,7 @@ def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
     seeds 0-39; largest arc gap <= 1.06 x perimeter / n; min_separation >= 0.8 dR_avoid
     (>= 0.71 over seeds 0-39); front_fraction 0.5-0.6.
     """
-    tr = run(name, seed)
+    tr = run(name, seed, COMPILED)
     f = tr.formation
     assert tr.n_robots == 10
     assert tr.t[-1] >= 45.0
@@ -109,10 +119,11 @@ def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
     ),
 )
 def test_table2_ellipse_in_band_by_45_s_on_the_slow_seeds() -> None:
-    late = {seed: M.time_to_band(run("paper-ellipse", seed)) for seed in (10, 15, 16, 20)}
+    late = {seed: M.time_to_band(run("paper-ellipse", seed, COMPILED)) for seed in (10, 15, 16, 20)}
     assert all(t <= 45.0 for t in late.values()), late
 
 
+@ELLIPSE_RUNS
 def test_table2_ellipse_as_printed_is_in_band_but_uneven() -> None:
     """Table II's dR_avoid = 4.4 m as printed: in the band quickly, but bunched up.
 
@@ -121,14 +132,14 @@ def test_table2_ellipse_as_printed_is_in_band_but_uneven() -> None:
     same seeds: <= 0.064), band_fraction_final 1, no collisions.
     """
     for seed in (0, 1, 2):
-        tr = run("paper-ellipse-table", seed)
+        tr = run("paper-ellipse-table", seed, COMPILED)
         assert np.all(tr.formation["dR_avoid"] == 4.4)
         assert M.band_fraction_final(tr) == 1.0
         assert M.time_to_band(tr) <= 45.0
         assert M.collisions(tr) == 0
         cv = M.spacing_cv(tr)
         assert cv > 0.3, f"seed {seed}: spacing_cv {cv:.3f} - the printed dR_avoid spreads evenly?"
-        assert cv > 5.0 * M.spacing_cv(run("paper-ellipse", seed))
+        assert cv > 5.0 * M.spacing_cv(run("paper-ellipse", seed, COMPILED))
 
 
 # -- Table II: arc ----------------------------------------------------------------------------
@@ -142,7 +153,7 @@ def test_table2_arc_gathers_at_the_front_dR_avoid_apart(seed: int) -> None:
     arc gaps between neighbours 6.27-7.31 m = 1.05-1.22 dR_avoid (dR_avoid = 6 m), one empty
     gap of ~568 m; time_to_band 42-48 s.
     """
-    tr = run("paper-arc", seed, FAST)
+    tr = run("paper-arc", seed, FAST + COMPILED)
     dR = float(tr.formation["dR_avoid"][-1])
     assert M.front_fraction(tr) == 1.0
     assert M.band_fraction_final(tr) == 1.0
@@ -156,7 +167,7 @@ def test_table2_arc_gathers_at_the_front_dR_avoid_apart(seed: int) -> None:
 
 def test_table2_arc_gathered_by_the_end_on_the_slow_seeds() -> None:
     for seed in (3, 8):
-        tr = run("paper-arc", seed, FAST)
+        tr = run("paper-arc", seed, FAST + COMPILED)
         gaps = arc_gaps_without_largest(tr)
         assert np.all(gaps <= 1.6 * float(tr.formation["dR_avoid"][-1])), (seed, gaps)
 
@@ -222,7 +233,7 @@ def test_convoy_ellipse_becomes_circular_in_the_turn() -> None:
     band_fraction_final 1, no collisions; vehicles within 0.48 (R* - dR_in) of the centre;
     robots >= 8.5 m from the vehicles after 5 s (>= 3.19 m at t = 0, seeds 0 and 3).
     """
-    tr = run("paper-convoy", 0)
+    tr = run("paper-convoy", 0, COMPILED)
     t, f, veh = tr.t, tr.formation, tr.obstacles
     assert tr.n_robots == 40 and veh.shape[1] == 3
     g = f["gamma"]
@@ -281,13 +292,16 @@ def test_table4_field_ellipse_holds_band_and_spacing(seed: int) -> None:
     """4 Ackermann UGVs with noisy GPS (sigma 1 m, 5 % loss) hold a 7 m circle around a
     centre that moves as a function of time, staying dR_avoid apart.
 
-    Not shortened: dt = 0.1 lowers the separation (seed 0: 4.64 m against 5.78 m).
-    Measured (seeds 0-4, dt 0.05): band_fraction_final 1, time_to_band 10-37 s (155 s for
+    dt not coarsened: dt = 0.1 lowers the separation (seed 0: 4.64 m against 5.78 m). The
+    first 240 s of the 420 s (every value below is reached by then): seeds 0, 1 at 240 s,
+    time_to_band 11.0, 11.8 s, band fraction 1 after 60 s, separation after 60 s >= 1.69
+    dR_avoid, centre 75 m away, center_lag 0.19-0.30 R*.
+    Measured (seeds 0-4, dt 0.05, 420 s): band_fraction_final 1, time_to_band 10-37 s (155 s for
     seed 3, one robot at r = 11.01 m > R_out = 11 m at a corner), min_separation after
     time_to_band 5.41-6.34 m = 1.08-1.27 dR_avoid, separation after 60 s >= 5.84 m, no
     collisions, centre 80 m away at the end, center_lag 1.5-2.8 m.
     """
-    tr = run("field-ellipse", seed)
+    tr = run("field-ellipse", seed, ("sim.duration=240",))
     f = tr.formation
     dR = float(f["dR_avoid"][-1])
     assert M.band_fraction_final(tr) == 1.0
