@@ -57,8 +57,11 @@ TILTED = Formation(R_star=24.0, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=4.4,
 # --- robot_velocity == swarm_velocity ----------------------------------------------------------
 
 
-@pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("n", [1, 2, 9, 30])
+# 48 settings a seed (shapes, radii, perp, flow, obstacles, switches): six seeds for the small
+# swarms, two for 30 robots (each of them 30 robots compared a setting).
+@pytest.mark.parametrize(
+    ("n", "seed"), [(n, seed) for n in (1, 2, 9) for seed in range(6)] + [(30, 0), (30, 1)]
+)
 def test_robot_and_swarm_controllers_agree(seed, n):
     """(28), (30): each robot's own computation equals its row of the batched one to 1e-12."""
     rng = np.random.default_rng(1000 * seed + n)

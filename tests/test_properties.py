@@ -32,7 +32,8 @@ pytestmark = pytest.mark.filterwarnings("error")
 
 PROFILE = settings(max_examples=150, deadline=None,
                    suppress_health_check=[HealthCheck.too_slow])
-SLOW_PROFILE = settings(max_examples=100, deadline=None,
+# Up to 20000 Euler steps an example (about 0.2 s each): 40 examples (each shape, perp on and off).
+SLOW_PROFILE = settings(max_examples=40, deadline=None,
                         suppress_health_check=[HealthCheck.too_slow])
 
 
