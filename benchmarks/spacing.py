@@ -10,7 +10,8 @@ Every row of the table is one or more ``swarmband sweep`` runs (the equivalent c
 each is printed) into ``--out`` (default ``sweeps/spacing``); a sweep interrupted and started
 again runs only what it lacks. The table, with the cells that miss a goal and their worst
 values, is written to ``benchmarks/spacing-results.json`` and into ``docs/spacing.md``
-between the ``spacing:begin`` / ``spacing:end`` markers, with the CPU model and the time.
+between the ``spacing:begin`` / ``spacing:end`` markers, with the CPU model and the time
+(``--quick``: ``spacing-results-quick.json`` and the ``spacing-quick`` markers).
 
 The cases (the goals of the issue that asked for the even mode):
 
@@ -48,11 +49,20 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from swarmband.fields import ellipse_perimeter_exact  # noqa: E402
 from swarmband.sweep import run_sweep  # noqa: E402
+from swarmband.sweep.cluster import open_client  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "spacing-results.json"
 DOC = ROOT / "docs" / "spacing.md"
-BEGIN, END = "<!-- spacing:begin -->", "<!-- spacing:end -->"
+
+
+def results_path(quick: bool) -> Path:
+    return HERE / ("spacing-results-quick.json" if quick else "spacing-results.json")
+
+
+def markers(quick: bool) -> tuple[str, str]:
+    """The doc's markers of the table: the quick table has its own."""
+    name = "spacing-quick" if quick else "spacing"
+    return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
 GAP = 6.0  # metres of perimeter per robot
 SHAPES = {"circle": 1.0, "ellipse 0.3": 0.3, "ellipse 0.5": 0.5, "ellipse 0.8": 0.8}
 
@@ -113,29 +123,31 @@ def ring(n: int, gamma: float, vehicle: str, seeds: int, big: bool) -> Sweep:
 
 
 def rows() -> list[Row]:
-    out = []
-    for vehicle, seeds in (("holonomic", 100), ("unicycle", 20), ("ackermann", 20)):
+    """The table's rows, the cheapest first (a run cut short has measured the most rows)."""
+    flux = ["respread_time<=60", "collisions<=0"]
+    out = [
+        Row("arc", "arc, arc_fraction 0.5, N = 10, 25", [
+            Sweep("arc", str(HERE / "spacing" / "arc.toml"), {}, 100,
+                  ["time_to_band_all<=60", "arc_gap_ratio<=1.2", "collisions<=0"],
+                  grid={"swarm.n_robots": [10, 25]}),
+        ]),
+        Row("influx", "influx / outflux", [
+            Sweep("influx", "even-influx", {"sim.dt": 0.1}, 100, flux),
+            Sweep("outflux", str(HERE / "spacing" / "outflux.toml"), {}, 100, flux),
+        ]),
+        Row("convoy", "convoy, 40 robots", [
+            Sweep("convoy", "even-convoy", {"sim.duration": 200.0}, 100,
+                  ["time_to_band_all<=120", "spacing_cv<=0.05", "collisions<=0",
+                   "min_separation>=2"]),
+        ]),
+    ]  # fmt: skip
+    for vehicle, seeds in (("unicycle", 20), ("ackermann", 20), ("holonomic", 100)):
         sweeps = [ring(n, g, vehicle, seeds, False)
                   for g in SHAPES.values() for n in (5, 10, 25, 50)]  # fmt: skip
         out.append(Row(f"ring-{vehicle}", f"circle and ellipse, N = 5-50, {vehicle}", sweeps))
     for vehicle in ("holonomic", "unicycle"):
         sweeps = [ring(n, g, vehicle, 20, True) for g in SHAPES.values() for n in (100, 200)]
         out.append(Row(f"big-{vehicle}", f"circle and ellipse, N = 100, 200, {vehicle}", sweeps))
-    flux = ["respread_time<=60", "collisions<=0"]
-    out.append(Row("influx", "influx / outflux", [
-        Sweep("influx", "even-influx", {"sim.dt": 0.1}, 100, flux),
-        Sweep("outflux", str(HERE / "spacing" / "outflux.toml"), {}, 100, flux),
-    ]))  # fmt: skip
-    out.append(Row("convoy", "convoy, 40 robots", [
-        Sweep("convoy", "even-convoy", {"sim.duration": 200.0}, 100,
-              ["time_to_band_all<=120", "spacing_cv<=0.05", "collisions<=0",
-               "min_separation>=2"]),
-    ]))  # fmt: skip
-    out.append(Row("arc", "arc, arc_fraction 0.5, N = 10, 25", [
-        Sweep("arc", str(HERE / "spacing" / "arc.toml"), {}, 100,
-              ["time_to_band_all<=60", "arc_gap_ratio<=1.2", "collisions<=0"],
-              grid={"swarm.n_robots": [10, 25]}),
-    ]))  # fmt: skip
     return out
 
 
@@ -194,7 +206,8 @@ def table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def write_doc(text: str) -> None:
+def write_doc(text: str, quick: bool) -> None:
+    BEGIN, END = markers(quick)
     doc = DOC.read_text(encoding="utf-8")
     if BEGIN not in doc or END not in doc:
         print(f"{DOC}: no {BEGIN} / {END} markers; table not written", file=sys.stderr)
@@ -216,13 +229,11 @@ def main(argv: list[str] | None = None) -> int:
     chosen = [r for r in rows() if not a.only or r.key in a.only.split(",")]
     if a.only and not chosen:
         ap.error(f"--only: no row named {a.only!r}")
-    from dask.distributed import LocalCluster
-
     t0 = time.perf_counter()
     results: dict[str, Any] = {"cpu": cpu_model(), "date": datetime.date.today().isoformat(),
                                "jobs": a.jobs, "quick": a.quick, "rows": []}  # fmt: skip
-    with LocalCluster(n_workers=a.jobs, threads_per_worker=1, host="127.0.0.1",
-                      dashboard_address=None, processes=True) as cluster:  # fmt: skip
+    with open_client(workers=a.jobs) as client:  # one local cluster for every sweep
+        address = str(client.scheduler.address)
         for row in chosen:
             entry: dict[str, Any] = {"key": row.key, "case": row.case, "totals": {},
                                      "misses": [], "missed_cells": [], "commands": []}  # fmt: skip
@@ -232,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"[{time.perf_counter() - t0:7.0f} s] {command(s, out, seeds)}", flush=True)
                 entry["commands"].append(command(s, out, seeds))
                 run_sweep(s.scenario, out, grid=s.grid, seeds=f"0-{seeds - 1}",
-                          overrides=s.overrides, goals=s.goals, scheduler=cluster.scheduler_address,
+                          overrides=s.overrides, goals=s.goals, scheduler=address,
                           figures=False)  # fmt: skip
                 summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
                 totals, misses = cell_lines(summary, s.goals)
@@ -246,11 +257,11 @@ def main(argv: list[str] | None = None) -> int:
                     entry["missed_cells"].append(f"{s.key} ({len(misses)} goal(s))")
             results["rows"].append(entry)
     results["elapsed_min"] = (time.perf_counter() - t0) / 60.0
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    results_path(a.quick).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
     text = table(results)
     print(text)
     if not a.no_doc and not a.only:
-        write_doc(text)
+        write_doc(text, a.quick)
     return 0 if not any(r["misses"] for r in results["rows"]) else 1
 
 
