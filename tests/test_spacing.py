@@ -246,3 +246,15 @@ def test_bad_even_settings_are_one_line_errors(overrides: dict[str, object], mat
     with pytest.raises(ScenarioError, match=match) as err:
         sb.simulate("even-circle", {"sim.duration": 1.0, **overrides})
     assert "\n" not in str(err.value)
+
+
+def test_a_mixed_fleet_spreads_evenly_and_rides_the_ring() -> None:
+    groups = [{"count": 10, "vehicle": "holonomic"}, {"count": 10, "vehicle": "unicycle"},
+              {"count": 5, "vehicle": "ackermann"}]  # fmt: skip
+    r = sb.simulate("even-circle", {"sim.duration": 90.0, "sim.record_every": 0,
+                                    "swarm.groups": groups})  # fmt: skip
+    even = r.spec.plan.even
+    assert even is not None and even.circulation > 0 and even.reverse < even.circulation
+    m = r.metrics
+    assert m["spacing_cv"] <= 0.05 and m["band_fraction_final"] == 1.0
+    assert m["collisions"] == 0
