@@ -30,9 +30,6 @@ FAST = ("sim.dt=0.1", "sim.record_every=2")
 # paper-ellipse-table seed 15 (60 s) within 2e-11 m of the NumPy step's positions throughout.
 # The golden metrics and the determinism tests keep the default (auto) step.
 COMPILED = ("sim.kernel=numba",)
-# Tests that read the same cached runs go to the same worker under `pytest -n` (--dist
-# loadgroup in pyproject.toml): each run is made once.
-ELLIPSE_RUNS = pytest.mark.xdist_group("paper-ellipse-runs")
 
 
 def simulate(name: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Trajectory:
@@ -82,7 +79,6 @@ def test_every_builtin_scenario_has_a_claim_test() -> None:
 # -- Table II: ellipse and circle ------------------------------------------------------------
 
 
-@ELLIPSE_RUNS
 @pytest.mark.parametrize("name", ["paper-ellipse", "paper-circle"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
@@ -123,7 +119,6 @@ def test_table2_ellipse_in_band_by_45_s_on_the_slow_seeds() -> None:
     assert all(t <= 45.0 for t in late.values()), late
 
 
-@ELLIPSE_RUNS
 def test_table2_ellipse_as_printed_is_in_band_but_uneven() -> None:
     """Table II's dR_avoid = 4.4 m as printed: in the band quickly, but bunched up.
 
