@@ -360,6 +360,10 @@ GOLDEN_PAPER_ELLIPSE_SEED0 = {
     "spacing_cv": (0.0286, 0.015),
     "front_fraction": (0.6, 0.0),
     "center_lag": (0.5621, 0.15),
+    "time_to_band_all": (26.0, 2.0),
+    "arc_gap_ratio": (1.0775, 0.05),
+    "arc_coverage": (0.8938, 0.01),
+    "respread_time": (0.0, 0.0),  # nobody joins or fails
 }
 
 
