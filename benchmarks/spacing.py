@@ -178,8 +178,8 @@ def cell_lines(summary: dict[str, Any], goals: list[str]) -> tuple[dict[str, Any
                               g.startswith(m + ">") or g.startswith(m + "="))  # fmt: skip
                 st = c["metrics"][metric]
                 worst = st["worst"] if st["worst"] is not None else "never"
-                misses.append(f"{g}: {res['met']}/{res['runs']} (worst {worst}, seed "
-                              f"{st['worst_seed']}, mean {st['mean']})")  # fmt: skip
+                misses.append(f"{g}: {res['met']}/{res['runs']} (worst {fmt(worst)}, seed "
+                              f"{st['worst_seed']}, mean {fmt(st['mean'])})")  # fmt: skip
     return totals, misses
 
 
@@ -189,6 +189,8 @@ def fmt(x: Any) -> str:
 
 def table(results: dict[str, Any]) -> str:
     quick = " (--quick: a fifth of the seeds)" if results["quick"] else ""
+    if not results.get("complete", True):
+        quick += f"; {len(results['rows'])} rows measured so far"
     lines = [f"Measured {results['date']} on {results['cpu']}, {results['jobs']} processes, "
              f"{results['elapsed_min']:.0f} min{quick}.",
              "", "| case | goal | cells holding | runs meeting it | worst cell |",
@@ -215,6 +217,13 @@ def write_doc(text: str, quick: bool) -> None:
     head, rest = doc.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
     DOC.write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}", encoding="utf-8")
+
+
+def publish(results: dict[str, Any], quick: bool, no_doc: bool) -> None:
+    """Write the results' JSON and, unless ``no_doc``, the table into docs/spacing.md."""
+    results_path(quick).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    if not no_doc:
+        write_doc(table(results), quick)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -256,12 +265,11 @@ def main(argv: list[str] | None = None) -> int:
                 if misses:
                     entry["missed_cells"].append(f"{s.key} ({len(misses)} goal(s))")
             results["rows"].append(entry)
-    results["elapsed_min"] = (time.perf_counter() - t0) / 60.0
-    results_path(a.quick).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
-    text = table(results)
-    print(text)
-    if not a.no_doc and not a.only:
-        write_doc(text, a.quick)
+            # kept after every row: a run cut short leaves the rows it measured
+            results["elapsed_min"] = (time.perf_counter() - t0) / 60.0
+            results["complete"] = len(results["rows"]) == len(chosen) and not a.only
+            publish(results, a.quick, a.no_doc or bool(a.only))
+    print(table(results))
     return 0 if not any(r["misses"] for r in results["rows"]) else 1
 
 
