@@ -283,6 +283,13 @@ def test_other_goals_resume_the_folder_and_replace_the_recorded_ones(tmp_path: P
     assert cell["goals"]["collisions<=0"] == {"holds": None, "met": 0, "runs": 0}
     assert df.attrs["goals"] == summary["goals"] and df.attrs["all_hold"] == {"c0": None}
 
+    # Resumed without goals, the recorded ones stay; an explicit [] clears them.
+    kept = plan_sweep("paper-circle", out, seeds=[0, 1], overrides=SHORT)
+    assert kept.resuming and not kept.goals_changed
+    assert [g.expr for g in kept.spec.goals] == ["collisions<=0", "time_to_band<=60"]
+    cleared = plan_sweep("paper-circle", out, seeds=[0, 1], overrides=SHORT, goals=[])
+    assert cleared.goals_changed and cleared.spec.goals == ()
+
     # Goals loosen no other check: other seeds are still another sweep.
     with pytest.raises(SweepError, match="holds another sweep: seeds 0-2"):
         plan_sweep("paper-circle", out, seeds="0-2", overrides=SHORT, goals=["collisions<=0"])

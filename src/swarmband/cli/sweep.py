@@ -139,7 +139,8 @@ def sweep(
         raise InputError("applies to the local cluster only; not with --scheduler",
                          source="--workers")  # fmt: skip
     plan = plan_sweep(
-        scenario, out, list(grid or []), seeds, list(overrides or []), goals=list(goal or [])
+        scenario, out, list(grid or []), seeds, list(overrides or []),
+        goals=list(goal) if goal else None,  # none given: a resumed sweep keeps its goals
     )
     for w in plan.warnings:
         cells = "" if not plan.spec.grid else f" (cells: {'; '.join(w.cells)})"

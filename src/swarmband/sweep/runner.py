@@ -371,7 +371,8 @@ def plan_sweep(
 
     ``goals``: ``["spacing_cv<=0.05", ...]`` as ``--goal`` (see
     :func:`swarmband.sweep.spec.parse_goals` for the other forms). A folder that holds this
-    sweep with other goals is resumed: the plan's goals replace them.
+    sweep with other goals is resumed: the plan's goals replace them (None, the default,
+    keeps the recorded goals; ``[]`` clears them).
 
     Raises:
         SweepError: a malformed grid, seed list, ``--set`` or goal (or a goal's unknown
@@ -383,6 +384,8 @@ def plan_sweep(
     old = _check_folder(out, spec)
     changed = False
     if old is not None:  # the folder's order of cells and seeds, this call's goals
+        if goals is None:  # none given: the recorded goals stay
+            spec = replace(spec, goals=old.goals)
         changed = [g.expr for g in old.goals] != [g.expr for g in spec.goals]
         spec = replace(old, goals=spec.goals)
     warnings = validate(spec)
