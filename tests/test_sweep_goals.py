@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import psutil
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
@@ -26,6 +25,7 @@ from swarmband.cli import app
 from swarmband.sweep import Goal, SweepError, SweepSpec, parse_goal, parse_goals, plan_sweep
 from swarmband.sweep import goals as goals_mod
 from swarmband.sweep import report as report_mod
+from test_sweep import _descendants
 
 runner = CliRunner()
 SHORT: dict[str, Any] = {"sim.duration": 2.0, "sim.dt": 0.1}
@@ -307,17 +307,6 @@ def test_a_recorded_goal_that_cannot_be_read_does_not_block_the_folder() -> None
 # -- a real sweep through the command line ------------------------------------------------------
 
 
-def _children() -> set[int]:
-    out = set()
-    for p in psutil.Process().children(recursive=True):
-        try:
-            if "resource_tracker" not in " ".join(p.cmdline()):
-                out.add(p.pid)
-        except psutil.Error:
-            pass
-    return out
-
-
 def _expected(rows: list[dict[str, Any]], goal: Goal, n: int) -> dict[str, Any]:
     mine = [r for r in rows if r["swarm.n_robots"] == n and r["status"] == "ok"]
     met = sum(1 for r in mine if goal.meets(math.nan if r[goal.metric] is None
@@ -330,7 +319,7 @@ def test_the_command_says_which_goals_hold_per_cell(tmp_path: Path) -> None:
     base = ["sweep", "paper-circle", "--out", str(out), "--grid", "swarm.n_robots=4,6",
             "--seeds", "0-1", "--set", "sim.duration=5", "--no-figures"]  # fmt: skip
     goals = ["spacing_cv<=0.55", "collisions<=0", "time_to_band<=60"]
-    before = _children()
+    before = _descendants()
     res = runner.invoke(app, [*base, "--workers", "1", *[a for g in goals for a in ("--goal", g)]])
     assert res.exit_code == 0, res.output
     assert "4 of 4 runs" in res.stdout and "goals (spacing_cv<=0.55, " in res.stdout
@@ -382,6 +371,6 @@ def test_the_command_says_which_goals_hold_per_cell(tmp_path: Path) -> None:
     assert not fresh.exists()
 
     deadline = time.monotonic() + 30  # the local cluster's worker has ended with it
-    while _children() - before and time.monotonic() < deadline:
+    while _descendants() - before and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _children() - before
+    assert not _descendants() - before

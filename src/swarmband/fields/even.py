@@ -39,19 +39,10 @@ from swarmband.fields.frame import (
 )
 from swarmband.fields.limiting import n_perp, sgn, weight
 from swarmband.fields.params import FieldParams
-from swarmband.fields.perimeter import ellipse_arc_length
+from swarmband.fields.perimeter import ellipse_arc_length, ellipse_perimeters
 
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
-
-
-def ellipse_perimeters(a: ArrayLike, b: ArrayLike) -> FloatArray:
-    """The exact perimeters ``4 max(a, b) E(1 - (min/max)^2)``, elementwise (metres)."""
-    from scipy.special import ellipe
-
-    a_, b_ = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    hi, lo = np.maximum(a_, b_), np.minimum(a_, b_)
-    return np.asarray(4.0 * hi * ellipe(1.0 - (lo / hi) ** 2), dtype=np.float64)
 
 
 def arc_coordinate(

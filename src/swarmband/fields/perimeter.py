@@ -26,10 +26,16 @@ def ellipse_perimeter(a: float, b: float) -> float:
 
 def ellipse_perimeter_exact(a: float, b: float) -> float:
     """The exact perimeter ``4 a E(1 - b^2 / a^2)`` (complete elliptic integral, a >= b)."""
+    return float(ellipse_perimeters(a, b))
+
+
+def ellipse_perimeters(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """:func:`ellipse_perimeter_exact` elementwise: ``4 max(a, b) E(1 - (min/max)^2)``."""
     from scipy.special import ellipe  # SciPy's special functions cost 0.4 s to import
 
-    a, b = max(a, b), min(a, b)
-    return float(4.0 * a * ellipe(1.0 - (b / a) ** 2))
+    a_, b_ = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    hi, lo = np.maximum(a_, b_), np.minimum(a_, b_)
+    return np.asarray(4.0 * hi * ellipe(1.0 - (lo / hi) ** 2), dtype=np.float64)
 
 
 def avoid_bound(R_star: float, gamma: float, n_robots: int) -> float:
