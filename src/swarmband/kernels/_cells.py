@@ -31,6 +31,7 @@ from typing import Any
 import numba
 import numpy as np
 from numba import prange
+from numba.extending import overload
 
 from swarmband.kernels._core import (
     formation_params,
@@ -389,7 +390,8 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
     return ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare
 
 
-@inline
+@block  # (called, not inlined: it runs for rare pairs only, and Numba's IR inlining of it
+# at its four sites took a third of the step's compile time)
 def _rare_terms(s: int, x: Arr, y: Arr, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, hi: Any,
                 small: Any, sp: Any, ids: Arr, tie: Arr) -> tuple[Any, Any]:
     """The exact terms of the entries of robot s's range that :func:`is_rare` flags.
@@ -449,7 +451,73 @@ def _coincident_terms(s: int, x: Arr, y: Arr, others: int, sp: Any, ids: Arr,
     return ax, ay
 
 
-def _cells_block_py(blk: int, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr,
+def _quads(s0: int, m: int, x: Arr, y: Arr, key: Arr, boff: Arr, k: int, bx: Arr, by: Arr,
+           lo: Any, hi: Any, small: Any, ap: Any, sp: Any, ids: Arr, tie: Arr, ux: Arr,
+           uy: Arr) -> int:
+    """The repulsion on a block's robots four at a time, added to ``ux, uy``; returns how
+    many it did (a multiple of 4): float32 only, whose 8-lane vectors leave registers for
+    four chains (float64 spills with four, and does none here). Chosen when the kernel is
+    typed, so that a float64 kernel neither types nor compiles the four-robot loop (about
+    a sixth of its compile time)."""
+    raise NotImplementedError("compiled only (swarmband.kernels)")
+
+
+@overload(_quads, inline="always", jit_options={"error_model": "numpy", "fastmath": FASTMATH})
+def _quads_impl(s0: Any, m: Any, x: Any, y: Any, key: Any, boff: Any, k: Any, bx: Any, by: Any,
+                lo: Any, hi: Any, small: Any, ap: Any, sp: Any, ids: Any, tie: Any, ux: Any,
+                uy: Any) -> Any:
+    if x.dtype.bitwidth != 32:
+
+        def none(s0: Any, m: Any, x: Any, y: Any, key: Any, boff: Any, k: Any, bx: Any,
+                 by: Any, lo: Any, hi: Any, small: Any, ap: Any, sp: Any, ids: Any, tie: Any,
+                 ux: Any, uy: Any) -> Any:
+            return 0
+
+        return none
+
+    def four(s0: Any, m: Any, x: Any, y: Any, key: Any, boff: Any, k: Any, bx: Any, by: Any,
+             lo: Any, hi: Any, small: Any, ap: Any, sp: Any, ids: Any, tie: Any, ux: Any,
+             uy: Any) -> Any:
+        t4 = m // 4 * 4
+        for t in range(0, t4, 4):
+            s = s0 + t
+            qa = key[s]
+            qb = key[s + 1]
+            qc = key[s + 2]
+            qd = key[s + 3]
+            a0 = boff[qa - k]
+            a1 = boff[qb - k]
+            a2 = boff[qc - k]
+            a3 = boff[qd - k]
+            c0 = boff[qa + k + 1] - a0
+            c1 = boff[qb + k + 1] - a1
+            c2 = boff[qc + k + 1] - a2
+            c3 = boff[qd + k + 1] - a3
+            ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare = _band_sum4(
+                x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1, x[s + 2], y[s + 2], a2, c2,
+                x[s + 3], y[s + 3], a3, c3, bx, by, lo, hi, small, ap)
+            if rare > 4:  # (each robot meets its own entry once)
+                for u in range(4):
+                    qq = key[s + u]
+                    aa = boff[qq - k]
+                    rx, ry = _rare_terms(s + u, x, y, bx, by, aa, boff[qq + k + 1] - aa,
+                                         lo, hi, small, sp, ids, tie)
+                    ux[t + u] += rx
+                    uy[t + u] += ry
+            ux[t] += ax0
+            uy[t] += ay0
+            ux[t + 1] += ax1
+            uy[t + 1] += ay1
+            ux[t + 2] += ax2
+            uy[t + 2] += ay2
+            ux[t + 3] += ax3
+            uy[t + 3] += ay3
+        return t4
+
+    return four
+
+
+def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr,
                     boff: Arr, bx: Arr, by: Arr,
                     grid: tuple[float, float, float, float, int, int, int], pk: Arr, veh: Arr,
                     model: int, dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr,
@@ -490,42 +558,7 @@ def _cells_block_py(blk: int, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
     for t in range(m):
         ux[t], uy[t] = formation_velocity(x[s0 + t], y[s0 + t], fp)
     # (b) repulsion over each robot's band range, four (float32) or two robots at a time
-    t4 = 0
-    if c(1e-300, zero) == zero:  # float32 (a constant: LLVM drops the dead branch)
-        t4 = m // 4 * 4
-        for t in range(0, t4, 4):
-            s = s0 + t
-            qa = key[s]
-            qb = key[s + 1]
-            qc = key[s + 2]
-            qd = key[s + 3]
-            a0 = boff[qa - k]
-            a1 = boff[qb - k]
-            a2 = boff[qc - k]
-            a3 = boff[qd - k]
-            c0 = boff[qa + k + 1] - a0
-            c1 = boff[qb + k + 1] - a1
-            c2 = boff[qc + k + 1] - a2
-            c3 = boff[qd + k + 1] - a3
-            ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare = _band_sum4(
-                x[s], y[s], a0, c0, x[s + 1], y[s + 1], a1, c1, x[s + 2], y[s + 2], a2, c2,
-                x[s + 3], y[s + 3], a3, c3, bx, by, lo, hi, small, ap)
-            if rare > 4:  # (each robot meets its own entry once)
-                for u in range(4):
-                    qq = key[s + u]
-                    aa = boff[qq - k]
-                    rx, ry = _rare_terms(s + u, x, y, bx, by, aa, boff[qq + k + 1] - aa,
-                                         lo, hi, small, sp, ids, tie)
-                    ux[t + u] += rx
-                    uy[t + u] += ry
-            ux[t] += ax0
-            uy[t] += ay0
-            ux[t + 1] += ax1
-            uy[t + 1] += ay1
-            ux[t + 2] += ax2
-            uy[t + 2] += ay2
-            ux[t + 3] += ax3
-            uy[t + 3] += ay3
+    t4 = _quads(s0, m, x, y, key, boff, k, bx, by, lo, hi, small, ap, sp, ids, tie, ux, uy)
     for t in range(t4, m - 1, 2):
         s = s0 + t
         q0 = key[s]
@@ -682,8 +715,10 @@ def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, bo
                bbox: Arr) -> None:
     """One step (:func:`_cells_block_py`) on Numba's thread pool, a block per task."""
     for blk in prange((x.shape[0] + BLOCK - 1) // BLOCK):
-        _cells_block_call(blk, x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model,
-                          dt, ffx, ffy, ox, oy, oth, ov, bbox)
+        # (blk as int64: prange's index is unsigned, and the block compiled for a second
+        # integer type took as long again)
+        _cells_block_call(np.int64(blk), x, y, th, v, ids, tie, key, boff, bx, by, grid, pk,
+                          veh, model, dt, ffx, ffy, ox, oy, oth, ov, bbox)
 
 
 @kernel

@@ -27,7 +27,7 @@ from swarmband.kernels._core import (
     unicycle,
     vehicle_params,
 )
-from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
+from swarmband.kernels._jit import block, c, inline, kernel, parallel_kernel
 from swarmband.kernels._pack import (
     A_AVOID,
     CUT2_HI,
@@ -79,7 +79,7 @@ def avoid_of(sp: Any) -> Any:
     return AvoidTerms(sp.kappa, sp.alpha, sp.dR_avoid)
 
 
-@inline
+@block  # (called, not inlined, as coincident_term: the rare path, compiled once)
 def exact_term(xi: Any, yi: Any, xj: Any, yj: Any, sp: Any) -> tuple[float, float]:
     """:func:`exact_pair` in float64 for inputs of any float type (``sp`` from
     :func:`sense_params`)."""
@@ -88,7 +88,7 @@ def exact_term(xi: Any, yi: Any, xj: Any, yj: Any, sp: Any) -> tuple[float, floa
                       np.float64(sp.kappa))
 
 
-@inline
+@block
 def coincident_term(me: Any, other: Any, sp: Any) -> tuple[float, float]:
     """The push on robot ``me`` from robot ``other`` at its very position (E23), float64:
     ``S_avoid(0) tie_direction(me, other)``, as ``fields.pairwise_avoidance`` with ids

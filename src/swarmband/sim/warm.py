@@ -106,21 +106,22 @@ def _spacing() -> None:
     spacing_correction(2, i, d, tie, 2, 5.0, np.ones(2), np.ones(2))
 
 
-#: Every variant, with its compile time in seconds measured from an empty cache (Intel Xeon
-#: @ 2.0 GHz, one process per core): the shares are dealt by it.
+#: Every variant, with its compile time in seconds measured from an empty cache, the tasks
+#: in this order in one process (Intel Xeon @ 2.0 GHz, the other core busy): the shares are
+#: dealt by it.
 TASKS: dict[str, tuple[float, Callable[[], None]]] = {
-    "cells-parallel-f64": (130.0, lambda: _swarm(np.float64, "cells", parallel=True)),
-    "cells-f64": (89.0, lambda: _swarm(np.float64, "cells", parallel=False)),
-    "cells-f32": (74.0, lambda: _swarm(np.float32, "cells", parallel=False)),
-    "batched-parallel-f64": (50.0, lambda: _batched(np.float64, True)),
-    "dense-f64": (41.0, _dense_and_engine),
-    "batched-f64": (28.0, lambda: _batched(np.float64, False)),
-    "batched-f32": (28.0, lambda: _batched(np.float32, False)),
-    "dense-f32": (22.0, lambda: _swarm(np.float32, "dense")),
-    "robot": (8.0, _robot),
-    "table-parallel": (2.0, lambda: _table(True)),
-    "table": (2.0, lambda: _table(False)),
-    "spacing": (6.0, _spacing),
+    "batched-parallel-f64": (168.0, lambda: _batched(np.float64, True)),
+    "cells-f32": (109.0, lambda: _swarm(np.float32, "cells", parallel=False)),
+    "cells-parallel-f64": (107.0, lambda: _swarm(np.float64, "cells", parallel=True)),
+    "dense-f64": (94.0, _dense_and_engine),
+    "batched-f64": (64.0, lambda: _batched(np.float64, False)),
+    "cells-f64": (58.0, lambda: _swarm(np.float64, "cells", parallel=False)),
+    "batched-f32": (42.0, lambda: _batched(np.float32, False)),
+    "dense-f32": (24.0, lambda: _swarm(np.float32, "dense")),
+    "robot": (11.0, _robot),
+    "spacing": (11.0, _spacing),
+    "table-parallel": (4.0, lambda: _table(True)),
+    "table": (3.0, lambda: _table(False)),
 }
 
 
