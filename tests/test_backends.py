@@ -133,3 +133,25 @@ def test_formations_of_their_own_and_silent_members_are_computed_compiled() -> N
     assert np.all(fast[~active] == 0.0)
     gone = real(dataclasses.replace(snap, heard=sim.Heard(last, fresh & active)))
     assert np.abs(gone - ref).max() > 1e-3, "the silent member made no difference"
+
+
+def test_a_run_on_the_reference_backend_never_imports_numba() -> None:
+    """The kernels (and Numba, about a second to import) load only when a compiled backend
+    is chosen: a small run, and the command line's start, do without them."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, swarmband as sb\n"
+        "r = sb.simulate('paper-circle', overrides={'sim.duration': 1.0, 'sim.kernel': 'numpy'})\n"
+        "assert r.metrics['collisions'] == 0\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba'"
+        " or m.startswith('swarmband.kernels')))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.strip() == "[]", done.stdout
+    code = "import sys, swarmband.cli.application\nprint('numba' in sys.modules)\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.strip() == "False"

@@ -73,9 +73,36 @@ def trajectory_columns(traj: Trajectory) -> dict[str, np.ndarray[Any, Any]]:
     }
 
 
+_ARROW_TYPES = {
+    np.dtype(np.float64): pa.float64(),
+    np.dtype(np.float32): pa.float32(),
+    np.dtype(np.int64): pa.int64(),
+    np.dtype(np.int32): pa.int32(),
+}
+
+
+def _arrow_column(a: np.ndarray[Any, Any]) -> pa.Array:
+    """One numeric or boolean column as an Arrow array, without a copy of the numbers.
+
+    (``pa.array`` would do the same, but it imports pandas, where installed, to check what
+    its input is: one to two seconds of every run's writing.) NaN stays NaN, as there.
+    """
+    a = np.ascontiguousarray(a).reshape(-1)
+    if a.dtype == np.bool_:
+        bits = np.packbits(a, bitorder="little")
+        return pa.Array.from_buffers(pa.bool_(), a.size, [None, pa.py_buffer(bits)])
+    return pa.Array.from_buffers(_ARROW_TYPES[a.dtype], a.size, [None, pa.py_buffer(a)])
+
+
+def arrow_table(columns: dict[str, np.ndarray[Any, Any]]) -> pa.Table:
+    """The columns (each ``[rows]``: float64/32, int64/32 or bool) as an Arrow table."""
+    return pa.Table.from_arrays([_arrow_column(v) for v in columns.values()],
+                                names=list(columns))
+
+
 def write_trajectory(path: Path, traj: Trajectory) -> None:
     """trajectory.parquet: long format, one row per (recorded step, robot)."""
-    table = pa.table(trajectory_columns(traj))
+    table = arrow_table(trajectory_columns(traj))
     meta = {k: str(traj.meta[k]) for k in _META_KEYS if k in traj.meta}
     meta["vehicle_radius"] = json.dumps(np.asarray(traj.vehicle_radius).tolist())
     table = table.replace_schema_metadata({f"swarmband.{k}": v for k, v in meta.items()})
@@ -92,7 +119,7 @@ def write_formation(path: Path, traj: Trajectory) -> None:
         for j in range(obs.shape[1]):
             cols[f"obs{j}_x"] = obs[:, j, 0]
             cols[f"obs{j}_y"] = obs[:, j, 1]
-    _atomic_write(path, lambda p: pq.write_table(pa.table(cols), p))
+    _atomic_write(path, lambda p: pq.write_table(arrow_table(cols), p))
 
 
 def write_data(folder: str | Path, traj: Trajectory, scenario_toml: str) -> Path:

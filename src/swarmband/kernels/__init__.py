@@ -28,6 +28,7 @@ Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pac
 """
 
 from swarmband.kernels._dense import table_repulsion, table_repulsion_serial
+from swarmband.kernels._jit import PARALLEL_MIN
 from swarmband.kernels._pack import (
     N_PARAMS,
     FormationLike,
@@ -57,6 +58,7 @@ from swarmband.kernels.swarm import (
 __all__ = [
     "DENSE_LIMIT",
     "N_PARAMS",
+    "PARALLEL_MIN",
     "BatchedSwarms",
     "EngineWorkspace",
     "FastSwarm",

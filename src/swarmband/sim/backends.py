@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -33,22 +33,23 @@ from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.even import spacing_correction as reference_correction
 from swarmband.formations import Formation
-from swarmband.kernels import (
-    EngineWorkspace,
-    FastSwarm,
-    engine_step,
-    fast_path_supported,
-    repulsion,
-    spacing_correction,
-    table_repulsion,
-    table_repulsion_serial,
-)
-from swarmband.kernels._jit import PARALLEL_MIN
 from swarmband.sim.spacing import even_commands
 from swarmband.sim.targets import Targets
 
+if TYPE_CHECKING:
+    from swarmband.kernels import FastSwarm
+
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+
+def _kernels() -> Any:
+    """:mod:`swarmband.kernels`, imported by the compiled backends only: Numba and the
+    kernels take about a second to import, which a run on the reference backend (and every
+    start of the command line) need not pay."""
+    import swarmband.kernels
+
+    return swarmband.kernels
 
 #: ``sim.search`` -> the compiled kernels' neighbour search.
 COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
@@ -287,10 +288,11 @@ class CompiledStep:
     def __init__(self, spec: Any, reference: NumpyStep) -> None:
         self.spec = spec
         self.reference = reference
-        self.workspace = EngineWorkspace()
-        self.repel_workspace = EngineWorkspace()
+        self.k = _kernels()
+        self.workspace = self.k.EngineWorkspace()
+        self.repel_workspace = self.k.EngineWorkspace()
         self.search = COMPILED_SEARCH[spec.search]
-        self.fused = fast_path_supported(spec.swarm.fleet)
+        self.fused = self.k.fast_path_supported(spec.swarm.fleet)
 
     def step(self, state: Array, snap: Snapshot) -> Array:
         tg, heard = snap.targets, snap.heard
@@ -299,7 +301,7 @@ class CompiledStep:
         if even or not (self.fused and tg.uniform and heard.shared and not silent):
             return self.reference.move(state, self.commands(snap), snap)
         spec, sw = self.spec, self.spec.swarm
-        new: Array = engine_step(
+        new: Array = self.k.engine_step(
             state, tg.record, spec.dt, sw.fleet, center=tg.record_center,
             heading=tg.record_heading, sensing_radius=sw.sensing_radius, perp=snap.perp,
             flow=spec.plan.flow, active=snap.active,
@@ -325,7 +327,7 @@ class CompiledStep:
                 nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
             return even_commands(
                 even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-                spacing_correction,
+                self.k.spacing_correction,
             )  # fmt: skip
         v = field_by_shape(
             snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=spec.plan.flow,
@@ -361,7 +363,8 @@ class CompiledStep:
             mask = _table_mask(own, heard, active, sw.sensing_radius)
             rx, ry = np.empty(n), np.empty(n)
             q = heard.positions
-            run = table_repulsion if n >= PARALLEL_MIN else table_repulsion_serial
+            k = self.k
+            run = k.table_repulsion if n >= k.PARALLEL_MIN else k.table_repulsion_serial
             run(
                 np.ascontiguousarray(own[:, 0]),
                 np.ascontiguousarray(own[:, 1]),
@@ -390,8 +393,8 @@ class CompiledStep:
         which = which.reshape(-1)
         out = np.empty_like(p)
         for g, (a, r, k) in enumerate(sets):
-            ws = self.repel_workspace if len(sets) == 1 else EngineWorkspace()
-            u = repulsion(
+            ws = self.repel_workspace if len(sets) == 1 else self.k.EngineWorkspace()
+            u = self.k.repulsion(
                 p,
                 alpha_avoid=float(a),
                 dR_avoid=float(r),
@@ -427,7 +430,7 @@ class ResidentStep:
         if self.swarm is None:
             vehicle = sw.fleet.params(sw.fleet.kinds[0])
             assert isinstance(vehicle, HolonomicParams | UnicycleParams)
-            self.swarm = FastSwarm(
+            self.swarm = _kernels().FastSwarm(
                 state, here, vehicle=vehicle, sensing_radius=sw.sensing_radius,
                 perp=snap.perp, flow=spec.plan.flow, search=self.search,
             )  # fmt: skip
@@ -459,7 +462,7 @@ def choose_backend(spec: Any, compiled: bool) -> StepBackend:
         and spec.comms.perfect_links
         and spec.convoy is None
         and spec.leader_follower is None
-        and fast_path_supported(spec.swarm.fleet)
+        and _kernels().fast_path_supported(spec.swarm.fleet)
         and spec.plan.even is None
     )
     return ResidentStep(spec) if static else CompiledStep(spec, reference)
