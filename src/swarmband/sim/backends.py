@@ -51,6 +51,7 @@ def _kernels() -> Any:
 
     return swarmband.kernels
 
+
 #: ``sim.search`` -> the compiled kernels' neighbour search.
 COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
     "auto": "auto",
