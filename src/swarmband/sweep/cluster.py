@@ -99,7 +99,9 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             # LocalCluster's dashboard_address=None still leaves the scheduler's HTTP server
             # on port 8787: on a free loopback port instead, and without the dashboard.
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
+            # (CRITICAL: at ERROR, a worker whose scheduler closes under it on Ctrl-C logs a
+            # heartbeat traceback on a loaded machine; a failed run is recorded by the sweep)
+            silence_logs=logging.CRITICAL,
             env={"NUMBA_NUM_THREADS": numba_threads},
         )
     try:
