@@ -339,4 +339,5 @@ def _even(sc: Scenario) -> EvenSpacing | None:
         circulation=circ,
         reverse=0.8 * circ if circ > 0 else 1.0,
         arc_fraction=(0.5 if f.arc_fraction is None else f.arc_fraction) if arc else None,
+        clearance=f.clearance,
     )

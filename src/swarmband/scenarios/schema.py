@@ -161,6 +161,8 @@ class FormationSection(_Section):
     spacing_neighbours: int = Field(default=4, ge=1, le=8)  # m, per side
     spacing_gain: float = Field(default=2.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
+    # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius + 0.4
+    clearance: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
 
     @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
     @classmethod
@@ -178,7 +180,7 @@ class FormationSection(_Section):
             )
         even_keys = {
             k: getattr(self, k)
-            for k in ("arc_fraction", "circulation")
+            for k in ("arc_fraction", "circulation", "clearance")
             if getattr(self, k) is not None
         }
         if self.spacing == "paper" and even_keys:

@@ -33,7 +33,7 @@ from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.even import spacing_correction as reference_correction
 from swarmband.formations import Formation
-from swarmband.sim.spacing import even_commands
+from swarmband.sim.spacing import Guard, even_commands
 from swarmband.sim.targets import Targets
 
 if TYPE_CHECKING:
@@ -230,13 +230,17 @@ class NumpyStep:
         self.spec = spec
         self.gain = np.reshape(spec.swarm.gain, (-1, 1))
         self._no_obstacles = np.zeros((0, 2))
+        even = spec.plan.even
+        self.guard = (
+            None if even is None else Guard.of(even, spec.swarm.fleet, spec.swarm.vehicle_radius)
+        )
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        return self.move(state, self.commands(snap), snap)
+        return self.move(state, self.commands(snap, state), snap)
 
-    def commands(self, snap: Snapshot) -> Array:
+    def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
         """Every robot's field vector (28)/(30), or the even mode's (zero for inactive
-        robots)."""
+        robots; with its contact guard where the ``state`` ``[n, 4]`` is given)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
@@ -252,7 +256,7 @@ class NumpyStep:
             nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
         return even_commands(
             even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-            reference_correction,
+            reference_correction, self.guard, None if state is None else state[:, 2],
         )  # fmt: skip
 
     def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
@@ -300,7 +304,7 @@ class CompiledStep:
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
         even = self.spec.plan.even is not None
         if even or not (self.fused and tg.uniform and heard.shared and not silent):
-            return self.reference.move(state, self.commands(snap), snap)
+            return self.reference.move(state, self.commands(snap, state), snap)
         spec, sw = self.spec, self.spec.swarm
         new: Array = self.k.engine_step(
             state, tg.record, spec.dt, sw.fleet, center=tg.record_center,
@@ -312,9 +316,9 @@ class CompiledStep:
         )  # fmt: skip
         return new
 
-    def commands(self, snap: Snapshot) -> Array:
+    def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
         """Every robot's field vector (28)/(30), as :func:`desired_velocities`, or the even
-        mode's, with the pair sums compiled."""
+        mode's (guarded where the ``state`` is given), with the pair sums compiled."""
         spec, tg = self.spec, snap.targets
         even = spec.plan.even
         if even is not None:
@@ -328,7 +332,8 @@ class CompiledStep:
                 nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
             return even_commands(
                 even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-                self.k.spacing_correction,
+                self.k.spacing_correction, self.reference.guard,
+                None if state is None else state[:, 2],
             )  # fmt: skip
         v = field_by_shape(
             snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=spec.plan.flow,

@@ -25,7 +25,7 @@ from swarmband.sim.backends import Heard, Snapshot, StepBackend, choose_backend
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
-from swarmband.sim.events import FormationPlan, Membership, stack_params
+from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
 from swarmband.sim.recorder import Recorder
 from swarmband.sim.resources import check_memory
 from swarmband.sim.targets import Targets
@@ -384,9 +384,28 @@ class Engine:
         left = ~active & self._was_active
         if t > 0 and joined.any():
             self.log.append(f"t = {t:.2f} s: robots {np.nonzero(joined)[0].tolist()} joined")
+            self._place_joiners(t, joined, active)
         if left.any():
             self.log.append(f"t = {t:.2f} s: robots {np.nonzero(left)[0].tolist()} failed")
         self._was_active = active
+
+    def _place_joiners(self, t: float, joined: BoolArray, active: BoolArray) -> None:
+        """Move each robot joining at ``t`` off any member standing where it was to appear
+        (closer than the start spacing, 4 vehicle radii: :func:`clear_spot`)."""
+        sw = self.spec.swarm
+        gap = 4.0 * float(np.max(sw.vehicle_radius, initial=0.0))
+        placed = active & ~joined
+        for i in np.nonzero(joined)[0]:
+            p = self.state[i, :2].copy()
+            spot = clear_spot(p, self.state[placed, :2], gap)
+            if not np.array_equal(spot, p):
+                self.state[i, :2] = spot
+                d = float(np.hypot(*(spot - p)))
+                self.log.append(
+                    f"t = {t:.2f} s: robot {i} joined {d:.2f} m from its start: "
+                    "a member stood there"
+                )
+            placed[i] = True
 
 
 def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Trajectory:

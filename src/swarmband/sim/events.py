@@ -128,3 +128,28 @@ def stack_params(formations: list[Formation], index: npt.NDArray[np.intp]) -> Fi
     cols = list(zip(*(f.field_params() for f in formations), strict=True))
     arrs = [np.asarray(c, dtype=np.float64)[index] for c in cols]
     return FieldParams(*arrs)
+
+
+def clear_spot(
+    p: npt.NDArray[np.float64], others: npt.NDArray[np.float64], gap: float
+) -> npt.NDArray[np.float64]:
+    """Where a joining robot appears: ``p`` ``[2]`` itself when nobody of ``others``
+    ``[m, 2]`` is closer than ``gap`` metres, else the first clear point on rings of radius
+    ``gap, 2 gap, ...`` around it (8 k points on the k-th ring, from +x counter-clockwise).
+
+    A member that joins drives in from wherever it was; it cannot appear on top of a member
+    that happens to stand at the start position drawn for it. Deterministic (no draw), so a
+    run stays reproducible.
+    """
+    if others.shape[0] == 0 or gap <= 0:
+        return p
+    for k in range(0, 64):
+        count = max(8 * k, 1)
+        ang = 2.0 * np.pi * np.arange(count) / count
+        cand = p + k * gap * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        d = np.hypot(cand[:, None, 0] - others[None, :, 0], cand[:, None, 1] - others[None, :, 1])
+        ok = np.nonzero(np.all(d >= gap, axis=1))[0]
+        if ok.size:
+            out: npt.NDArray[np.float64] = cand[ok[0]]
+            return out
+    return p

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
 from swarmband.fields.even import arc_coordinate, arc_offsets, even_field
+from swarmband.fields.guard import contact_guard
 from swarmband.formations import Formation
 
 Array = npt.NDArray[np.float64]
@@ -40,6 +41,11 @@ class EvenSpacing:
             robots from touching; the spacing term spreads them).
         arc_fraction: for an arc, the share of the perimeter from the first robot to the
             last, centred on the front; None for a closed ellipse.
+        clearance: the centre distance the contact guard keeps between robots (metres,
+            :mod:`swarmband.fields.guard`); None: twice the largest vehicle radius plus
+            :data:`MARGIN`.
+        guard_rate: the guard's decay rate (1/s): how fast a robot may close on the
+            clearance.
     """
 
     neighbours: int = 4
@@ -49,6 +55,8 @@ class EvenSpacing:
     reverse: float = 1.0
     safety: float = 0.5
     arc_fraction: float | None = None
+    clearance: float | None = None
+    guard_rate: float = 1.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -58,6 +66,7 @@ class EvenSpacing:
             "circulation": (0 <= self.circulation < 1, "in [0, 1)"),
             "reverse": (math.isfinite(self.reverse) and self.reverse >= 0, ">= 0"),
             "safety": (0 < self.safety <= 1, "in (0, 1]"),
+            "guard_rate": (math.isfinite(self.guard_rate) and self.guard_rate > 0, "> 0"),
         }
         for key, (ok, allowed) in checks.items():
             if not ok:
@@ -65,6 +74,9 @@ class EvenSpacing:
                     f"formation.spacing_{key} = {getattr(self, key)!r} is not allowed: "
                     f"must be {allowed}"
                 )
+        c = self.clearance
+        if c is not None and not (math.isfinite(c) and c > 0):
+            raise InvalidInput(f"formation.clearance = {c!r} is not allowed: must be > 0 (metres)")
         f = self.arc_fraction
         if f is not None and not 0 < f < 1:
             raise InvalidInput(f"formation.arc_fraction = {f!r} is not allowed: must be in (0, 1)")
@@ -97,6 +109,63 @@ class EvenSpacing:
         return half + (0.5 * self.gap(f, n_known) if n_known >= 2 else 0.0)
 
 
+#: The default clearance's margin over touching (metres): room for what a robot heard being a
+#: comms period old, and for one step's motion.
+MARGIN = 0.4
+#: How far from touching a steered robot stops (metres): what it moves in a step at crawl.
+CONTACT_MARGIN = 0.1
+#: The closing speed left to a steered robot inside the clearance (m/s): it must move to turn.
+CRAWL = 0.2
+
+
+@dataclass(frozen=True)
+class Guard:
+    """What the contact guard needs of the fleet (:func:`swarmband.fields.guard.contact_guard`).
+
+    Attributes:
+        clearance: the centre distance kept (metres).
+        contact: the centre distance no steered robot closes below (touching plus
+            :data:`CONTACT_MARGIN`, metres).
+        touch: twice the largest vehicle radius (metres): robots closer touch.
+        rate: the decay rate (1/s).
+        gain: ``[n]`` m/s per field unit.
+        brake: ``[n]`` braking limits (m/s^2; inf where the speed is the command).
+        steered: ``[n]`` robots that move along their heading (unicycles, cars).
+        turn_radius: ``[n]`` smallest turning radii (m; 0 where a robot turns on the spot).
+    """
+
+    clearance: float
+    contact: float
+    touch: float
+    rate: float
+    gain: Array
+    brake: Array
+    steered: BoolArray
+    turn_radius: Array
+
+    @classmethod
+    def of(cls, even: EvenSpacing, fleet: Any, vehicle_radius: Any) -> Guard:
+        """The guard for a fleet (:class:`swarmband.dynamics.Fleet`) and its radii ``[n]``."""
+        n = fleet.n
+        brake = np.full(n, np.inf)
+        steered = np.zeros(n, dtype=bool)
+        turn = np.zeros(n)
+        for model in fleet.kinds:
+            idx = fleet.indices(model)
+            if model != "holonomic":
+                steered[idx] = True
+            group = fleet.params(model)
+            if hasattr(group, "max_accel"):
+                brake[idx] = group.per_robot("max_accel", idx.size)
+            if hasattr(group, "min_turn_radius"):
+                turn[idx] = np.broadcast_to(group.min_turn_radius, (idx.size,))
+        touch = 2.0 * float(np.max(vehicle_radius, initial=0.0))
+        c = touch + MARGIN if even.clearance is None else even.clearance
+        contact = min(touch + CONTACT_MARGIN, 0.75 * c)
+        gain = np.asarray(fleet.gain, np.float64)
+        return cls(c, contact, touch, even.guard_rate, gain, brake, steered, turn)
+
+
 def _per_robot(x: Any, n: int, tail: tuple[int, ...] = ()) -> Array:
     return np.broadcast_to(np.asarray(x, dtype=np.float64), (n, *tail))
 
@@ -126,6 +195,8 @@ def even_commands(
     neighbours: tuple[Any, ...],
     repulsion: Array,
     correction: Correction,
+    guard: Guard | None = None,
+    heading_now: Array | None = None,
 ) -> Array:
     """Every robot's even-spacing field vector from one snapshot (zero for inactive robots).
 
@@ -139,6 +210,8 @@ def even_commands(
             neighbour search gives it).
         repulsion: ``[n, 2]`` each robot's repulsion (robots and obstacles).
         correction: :func:`swarmband.fields.even.spacing_correction` or its compiled twin.
+        guard: the contact guard's settings, None for none.
+        heading_now: ``[n]`` the robots' headings (rad), for the guard's steered robots.
     """
     n = own.shape[0]
     fp = targets.fp
@@ -161,6 +234,14 @@ def even_commands(
         centring=even.centring, circulation=even.circulation, reverse=even.reverse,
         perp=perp, flow=flow,
     )  # fmt: skip
+    if guard is not None:
+        v = contact_guard(
+            v, own, i, q, gain=guard.gain, clearance=guard.clearance, contact=guard.contact,
+            touch=guard.touch,
+            rate=guard.rate, crawl=CRAWL, brake=guard.brake, steered=guard.steered,
+            turn_radius=guard.turn_radius,
+            heading=np.zeros(n) if heading_now is None else heading_now,
+        )  # fmt: skip
     out: Array = np.where(active[:, None], v, 0.0)
     return out
 

@@ -1,0 +1,156 @@
+"""The contact guard of the even mode: a closing-speed limit on sensed neighbours.
+
+Not in the paper. Its repulsion (26) is a field of bounded strength summed with a bounded
+attraction, so two robots driving out of a crowd (random headings, cars that cannot turn on
+the spot) can still touch. The guard is a discrete barrier on the distance ``d`` to each
+sensed neighbour: a robot may close on it at no more than::
+
+    a(d) = min(rate (d - c), sqrt(2 brake max(d - c, 0)))      (m/s)
+
+with ``c`` the clearance (the centre distance it keeps), ``rate`` the barrier's decay rate
+and ``brake`` the robot's braking limit (``inf`` for robots whose speed is their command).
+``a`` is negative inside the clearance: a holonomic robot there backs away. Both robots of a
+pair obey it, so ``d - c`` shrinks at most like ``exp(-2 rate t)`` and never reaches 0 while
+``2 rate dt < 1``. Far from every neighbour ``a`` is large and the guard does nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmband.fields._types import ArrayLike, FloatArray
+
+#: The smallest share of a steered robot's command the guard leaves: enough that the
+#: command keeps its direction (the vehicle turns towards it), too little to move it.
+FLOOR = 1e-4
+
+
+#: Passes of the closing-component removal (a crowd needs more than one).
+PASSES = 4
+
+
+def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayLike) -> FloatArray:
+    """``a(d)``, the largest closing speed on a neighbour at distance ``d`` (m/s, ``[K]``).
+
+    Args:
+        d: ``[K]`` distances (m).
+        clearance: c, scalar or ``[K]`` (m).
+        rate: the barrier's decay rate (1/s, > 0).
+        brake: scalar or ``[K]`` braking limits (m/s^2; ``inf``: the speed is the command).
+    """
+    gap = np.asarray(d, dtype=np.float64) - np.asarray(clearance, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # inf * 0 where a car stands at the clearance
+        stop = np.sqrt(2.0 * np.asarray(brake, dtype=np.float64) * np.maximum(gap, 0.0))
+    out: FloatArray = np.minimum(rate * gap, np.nan_to_num(stop, nan=0.0))
+    return out
+
+
+def contact_guard(
+    v: ArrayLike,
+    p: ArrayLike,
+    i: ArrayLike,
+    q: ArrayLike,
+    *,
+    gain: ArrayLike,
+    clearance: float,
+    contact: float,
+    touch: float,
+    rate: float,
+    crawl: float,
+    brake: ArrayLike,
+    steered: ArrayLike,
+    heading: ArrayLike,
+    turn_radius: ArrayLike = 0.0,
+) -> FloatArray:
+    """Each robot's field vector with its closing speed on every sensed neighbour limited.
+
+    With ``u`` the unit vector from robot i to a neighbour it senses at ``q`` (``d`` away)
+    and ``a`` the :func:`closing_limit`:
+
+    - a holonomic robot moves along its command, at ``gain |v|``: the part of ``v`` that
+      closes faster than ``a`` is removed, ``v -= max(gain v.u - a, 0) / gain u``, summed
+      over its neighbours (it still slides past them);
+    - a steered robot (unicycle, car) moves along its heading ``e`` and must move to turn:
+      inside the clearance it may still close at ``crawl`` m/s, falling to 0 at ``contact``
+      (``a_s = max(a, crawl clip((d - contact) / (clearance - contact), 0, 1))``). The part of
+      its command closing faster than ``a_s`` is removed as above (so that it steers away),
+      and the command is scaled so that ``gain |v| (e.u) <= a_s`` for every neighbour ahead
+      (``e.u > 0``), never below :data:`FLOOR` of itself (it keeps its direction).
+
+    Args:
+        v: ``[n, 2]`` field vectors (world frame).
+        p: ``[n, 2]`` each robot's own position.
+        i: ``[K]`` the robot of each sensing pair.
+        q: ``[K, 2]`` where that robot believes the neighbour is.
+        gain: scalar or ``[n]``, m/s per field unit.
+        clearance: the centre distance kept (m, > contact).
+        contact: the centre distance no steered robot closes below (m, > touch).
+        touch: the centre distance at which two robots touch (m, > 0): a car may turn away
+            from a neighbour where the turn keeps it farther than this.
+        rate: the barrier's decay rate (1/s, > 0).
+        crawl: the closing speed left to steered robots inside the clearance (m/s, >= 0).
+        brake: scalar or ``[n]`` braking limits (m/s^2, ``inf`` for none).
+        steered: ``[n]`` booleans, robots that move along their heading.
+        heading: ``[n]`` headings (rad; used for steered robots).
+        turn_radius: scalar or ``[n]``, each robot's smallest turning radius (m; 0 for
+            robots that turn on the spot).
+
+    Returns:
+        ``[n, 2]`` guarded field vectors (a new array).
+    """
+    out = np.array(v, dtype=np.float64)
+    n = out.shape[0]
+    rows = np.asarray(i, dtype=np.intp)
+    if rows.size == 0:
+        return out
+    off = np.asarray(q, dtype=np.float64) - np.asarray(p, dtype=np.float64)[rows]
+    d = np.hypot(off[:, 0], off[:, 1])
+    near = d > 0.0  # a neighbour at the very position gives no direction to guard
+    rows, off, d = rows[near], off[near], d[near]
+    u = off / d[:, None]
+    g = np.broadcast_to(np.asarray(gain, dtype=np.float64), (n,))[rows]
+    brk = np.broadcast_to(np.asarray(brake, dtype=np.float64), (n,))[rows]
+    steer = np.broadcast_to(np.asarray(steered, dtype=bool), (n,))[rows]
+    # A steered robot's distance is the closest it comes when it turns away at its smallest
+    # radius R: the circle of radius R tangent to its heading, on the side away from the
+    # neighbour, passes sqrt(d^2 + 2 d b R + R^2) - R from it, b = sqrt(1 - (e.u)^2) (d
+    # itself for robots that turn on the spot, or with the neighbour behind).
+    th_all = np.asarray(heading, dtype=np.float64)
+    ahead_all = np.cos(th_all[rows]) * u[:, 0] + np.sin(th_all[rows]) * u[:, 1]
+    R_all = np.broadcast_to(np.asarray(turn_radius, dtype=np.float64), (n,))[rows]
+    b = np.where(ahead_all > 0.0, np.sqrt(np.maximum(1.0 - ahead_all**2, 0.0)), 1.0)
+    d_turn = np.where(steer, np.sqrt(d**2 + 2.0 * d * b * R_all + R_all**2) - R_all, d)
+    a = np.where(
+        steer, closing_limit(d_turn, contact, rate, brk), closing_limit(d, clearance, rate, brk)
+    )
+    # The excess closing component, removed pair by pair (summed), a few passes: in a crowd
+    # what one pair removes can push the robot at another.
+    for _ in range(PASSES):
+        excess = np.maximum(g * np.sum(out[rows] * u, axis=1) - a, 0.0)
+        if not np.any(excess > 0.0):
+            break
+        np.add.at(out, rows, -(excess / g)[:, None] * u)
+    if not np.any(steer):
+        return out
+    r, us, ast, gs = rows[steer], u[steer], a[steer], g[steer]
+    ahead, R, turn = ahead_all[steer], R_all[steer], d_turn[steer]
+    e = np.stack([np.cos(th_all[r]), np.sin(th_all[r])], axis=1)
+    # A car inside the clearance facing a neighbour turns away at crawl, along the
+    # perpendicular on its heading's side, where that turn does not touch.
+    threat = np.where((turn < clearance) & (ahead > 0.0) & (R > 0.0) & (turn > touch), ahead, 0.0)
+    worst = np.zeros(n)
+    np.maximum.at(worst, r, threat)
+    escape = (threat > 0.0) & (threat == worst[r])
+    if np.any(escape):
+        side = e[escape] - ahead[escape, None] * us[escape]
+        side /= np.maximum(np.hypot(side[:, 0], side[:, 1]), 1e-12)[:, None]
+        out[r[escape]] = (crawl / gs[escape])[:, None] * side
+    # Then one scale each, the tightest over the neighbours ahead (the escape's own excepted).
+    closing = gs * np.hypot(out[r, 0], out[r, 1]) * ahead
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where((closing > ast) & (closing > 0.0), np.maximum(ast, 0.0) / closing, 1.0)
+    share = np.where(escape, 1.0, share)
+    scale = np.ones(n)
+    np.minimum.at(scale, r, np.maximum(share, FLOOR))
+    out *= scale[:, None]
+    return out

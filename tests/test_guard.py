@@ -1,0 +1,144 @@
+"""The even mode's contact guard (swarmband.fields.guard) and joiners kept off members."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import swarmband as sb
+from swarmband.fields.guard import FLOOR, closing_limit, contact_guard
+from swarmband.scenarios import ScenarioError
+from swarmband.sim.events import clear_spot
+
+RING = str(Path(__file__).resolve().parents[1] / "benchmarks" / "spacing" / "ring.toml")
+HOLO = {"steered": np.zeros(2, bool), "heading": np.zeros(2), "brake": np.inf}
+
+
+def _guard(v, p, *, gain=2.0, clearance=1.0, contact=0.7, touch=0.6, rate=1.0, crawl=0.2,
+           **kw):  # fmt: skip
+    """Every robot senses every other (all pairs)."""
+    n = p.shape[0]
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    kw = {**HOLO, **kw} if n == 2 else {"steered": np.zeros(n, bool), "heading": np.zeros(n),
+                                          "brake": np.inf, **kw}  # fmt: skip
+    return contact_guard(v, p, i, p[j], gain=gain, clearance=clearance, contact=contact,
+                         touch=touch, rate=rate, crawl=crawl, **kw)  # fmt: skip
+
+
+def test_the_closing_limit_is_zero_at_the_clearance_negative_inside_and_bounded_by_braking():
+    d = np.array([0.5, 1.0, 1.5, 11.0])
+    a = closing_limit(d, 1.0, 1.0, np.inf)
+    assert a[1] == 0.0 and a[0] == pytest.approx(-0.5) and a[2] == pytest.approx(0.5)
+    braked = closing_limit(d, 1.0, 1.0, 2.0)  # sqrt(2 * 2 * 10) = 6.3 < 10
+    assert braked[3] == pytest.approx(math.sqrt(40.0)) and braked[2] == pytest.approx(0.5)
+
+
+def test_two_holonomic_robots_driven_at_each_other_stop_at_the_clearance_and_slide_on():
+    dt, gain = 0.1, 2.0
+    for side, lo, hi in ((0.0, 1.0, 1.05), (0.2, 1.0, 3.0)):  # head on; robot 0 also sideways
+        p = np.array([[0.0, 0.0], [3.0, 0.0]])
+        v = np.array([[1.0, side], [-1.0, 0.0]])
+        closest = np.inf
+        for _ in range(300):
+            p = p + dt * gain * _guard(v, p)
+            closest = min(closest, float(np.hypot(*(p[1] - p[0]))))
+        assert lo - 1e-9 <= closest < hi  # it closes to the clearance, never below
+        assert p[0, 1] >= 300 * dt * gain * side - 1e-9  # the sideways part is kept
+
+
+def test_a_neighbour_far_away_or_moving_off_leaves_the_command_alone():
+    p = np.array([[0.0, 0.0], [20.0, 0.0]])
+    v = np.array([[1.0, 0.5], [1.0, -0.3]])  # robot 1 drives away from robot 0
+    np.testing.assert_array_equal(_guard(v, p), v)
+
+
+def test_a_steered_robot_facing_a_neighbour_slows_along_its_command_direction():
+    p = np.array([[0.0, 0.0], [2.0, 0.0]])
+    v = np.array([[0.0, 1.0], [0.0, 0.0]])  # robot 0 heads at robot 1, its command is +y
+    out = _guard(v, p, steered=np.array([True, False]), heading=np.array([0.3, 0.0]),
+                 turn_radius=0.0)  # fmt: skip
+    a = closing_limit(np.array([2.0]), 0.7, 1.0, np.inf)[0]  # contact: turns on the spot
+    assert 2.0 * np.hypot(*out[0]) * math.cos(0.3) <= a + 1e-12
+    assert out[0, 0] == 0.0 and out[0, 1] > 0  # same direction, slower
+    # nose to nose inside the contact distance: stopped, but not below the floor
+    near = _guard(v, np.array([[0.0, 0.0], [0.65, 0.0]]), steered=np.array([True, False]),
+                  heading=np.array([0.0, 0.0]))  # fmt: skip
+    assert np.hypot(*near[0]) == pytest.approx(FLOOR, rel=0.01)
+
+
+def test_a_car_inside_the_clearance_turns_away_on_its_headings_side_at_crawl():
+    # a car 0.9 m from a neighbour 30 degrees off its nose to the left: it can turn right
+    ang = math.radians(30.0)
+    p = np.array([[0.0, 0.0], [0.9 * math.cos(ang), 0.9 * math.sin(ang)]])
+    v = np.array([[0.0, 1.0], [0.0, 0.0]])  # the field sends it left, past the neighbour
+    out = _guard(v, p, steered=np.array([True, False]), heading=np.array([0.0, 0.0]),
+                 turn_radius=np.array([0.6, 0.0]), brake=2.0)  # fmt: skip
+    u = (p[1] - p[0]) / 0.9
+    assert float(out[0] @ u) == pytest.approx(0.0, abs=1e-12)  # perpendicular to the neighbour
+    assert out[0, 1] < 0  # on the heading's side (right), not through the neighbour
+    assert 2.0 * np.hypot(*out[0]) == pytest.approx(0.2)  # crawl
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(2, 7),
+    seed=st.integers(0, 10_000),
+)
+def test_holonomic_robots_on_random_commands_never_touch(n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    p = np.stack([np.arange(n) * 1.5, np.zeros(n)], axis=1) + rng.uniform(-0.2, 0.2, (n, 2))
+    target = rng.uniform(-3, 3, (n, 2))  # each drives to a point, through the others
+    closest = np.inf
+    for _ in range(150):
+        v = np.clip(target - p, -1.5, 1.5)
+        p = p + 0.1 * 2.0 * _guard(v, p)
+        d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+        closest = min(closest, float(d[~np.eye(n, dtype=bool)].min()))
+    assert closest >= 0.6  # never closer than touching (two vehicle radii of 0.3 m)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_cars_driving_out_of_a_crowded_start_do_not_touch(seed: int) -> None:
+    # ten cars in an 8.6 m square around the centre of a gamma 0.3 ring: without the guard
+    # these seeds touched in the first 2 s (docs/spacing.md)
+    r = sb.simulate(RING, {
+        "swarm.n_robots": 10, "swarm.vehicle": "ackermann", "formation.shape": "ellipse",
+        "formation.gamma": 0.3, "formation.R_star": 13.699, "formation.dR_avoid": 5.4,
+        "init.spread": 4.11, "sim.duration": 60.0, "sim.record_every": 1,
+    }, seed=seed)  # fmt: skip
+    assert r.metrics["collisions"] == 0
+    assert r.metrics["min_separation_all"] >= 0.6
+
+
+def test_a_joining_robot_appears_clear_of_the_members() -> None:
+    others = np.array([[0.1, 0.0], [5.0, 5.0]])
+    spot = clear_spot(np.array([0.0, 0.0]), others, 1.2)
+    assert np.hypot(*(others - spot).T).min() >= 1.2
+    assert np.hypot(*spot) == pytest.approx(1.2)  # on the first ring
+    free = np.array([3.0, 0.0])
+    np.testing.assert_array_equal(clear_spot(free, others, 1.2), free)
+
+
+def test_the_influx_joiner_that_appeared_on_a_member_now_joins_beside_it() -> None:
+    r = sb.simulate("even-influx", {"sim.dt": 0.1, "sim.duration": 70.0}, seed=8)
+    assert r.metrics["collisions"] == 0
+    assert any("joined" in line and "a member stood there" in line for line in r.log)
+
+
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        ({"formation.clearance": 0.0}, "clearance"),
+        ({"formation.clearance": math.inf}, "clearance"),
+        ({"formation.spacing": "paper", "formation.clearance": 1.0}, "clearance"),
+    ],
+)
+def test_bad_clearances_are_one_line_errors(overrides: dict[str, object], match: str) -> None:
+    with pytest.raises(ScenarioError, match=match) as err:
+        sb.simulate("even-circle", {"sim.duration": 1.0, **overrides})
+    assert "\n" not in str(err.value)
