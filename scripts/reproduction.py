@@ -66,13 +66,16 @@ def _line(tr: Trajectory) -> dict[str, float]:
 
 
 EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
-    ("paper-ellipse", "Table II ellipse, Fig. 10",
+    ("paper-ellipse", "Table II ellipse, Fig. 10 (as printed, dR_avoid = 4.4 m)",
      "10 robots in the band by t = 45 s, no collisions, spread around the ellipse",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "spacing_cv"], _std),
-    ("paper-ellipse-table", "Table II ellipse as printed",
-     "(same claim, with the printed dR_avoid = 4.4 m)",
+    ("tuned-ellipse", "Table II ellipse, dR_avoid re-chosen: 10.5 m",
+     "(the same claim)",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "spacing_cv"], _std),
-    ("paper-circle", "Table II circle, Fig. 11", "10 robots evenly on the circle R* = 12 m",
+    ("paper-circle", "Table II circle, Fig. 11 (as printed, dR_avoid = 3 m)",
+     "10 robots evenly on the circle R* = 12 m",
+     ["band_fraction_final", "time_to_band", "collisions", "spacing_cv"], _std),
+    ("tuned-circle", "Table II circle, dR_avoid re-chosen: 6.8 m", "(the same claim)",
      ["band_fraction_final", "time_to_band", "collisions", "spacing_cv"], _std),
     ("paper-arc", "Table II arc, Fig. 12",
      "robots gather on the front of a circle of R* = 100 m, spaced by dR_avoid",
@@ -147,12 +150,13 @@ in brackets. Metric names are those of DESIGN.md (see `swarmband.metrics`).
 NOTES = """
 ## Where the paper's own parameters do not give the claimed behaviour
 
-- **Ellipse and circle spacing (Table II).** With the printed dR_avoid (4.4 m for the ellipse,
-  3 m for the circle) every robot reaches the band and none collide, but the spread is uneven
-  (`paper-ellipse-table`: spacing_cv about 0.6): the repulsion, half-strength at dR_avoid and
+- **Ellipse and circle spacing (Table II).** `paper-ellipse` and `paper-circle` run the
+  printed parameters (what `swarmband params` shows). With the printed dR_avoid (4.4 m for
+  the ellipse, 3 m for the circle) every robot reaches the band and none collide, but the
+  spread is uneven: the repulsion, half-strength at dR_avoid and
   negligible beyond 2 dR_avoid, does not reach neighbours that are perimeter / N = 11.6 m apart,
   so robots stay where they landed once N_perp is switched off. An even ring needs dR_avoid
-  close to the bound (29) itself; `paper-ellipse` and `paper-circle` use 90 % of it (10.5 m,
+  close to the bound (29) itself; `tuned-ellipse` and `tuned-circle` use 90 % of it (10.5 m,
   6.8 m) and the N_perp switch-off of Section V-A at t = 20 s, and the spread becomes even
   (spacing_cv about 0.02). The price: the stronger repulsion slows the last robot to arrive
   when it must squeeze in between robots already in the band; over seeds 0-39, 36 runs have

@@ -26,8 +26,8 @@ from swarmband.sim import Trajectory
 FAST = ("sim.dt=0.1", "sim.record_every=2")
 # The compiled step: the reference run to 1e-8 m (test_backends) and 2-7 times faster for the
 # runs of 10-40 robots without communication noise, where auto takes the NumPy step. Measured:
-# paper-arc seeds 0-3, 8 (400 s), paper-convoy seed 0 (560 s), paper-ellipse, paper-circle and
-# paper-ellipse-table seed 15 (60 s) within 2e-11 m of the NumPy step's positions throughout.
+# paper-arc seeds 0-3, 8 (400 s), paper-convoy seed 0 (560 s), tuned-ellipse, tuned-circle and
+# paper-ellipse seed 15 (60 s) within 2e-11 m of the NumPy step's positions throughout.
 # The golden metrics and the determinism tests keep the default (auto) step.
 COMPILED = ("sim.kernel=numba",)
 
@@ -50,9 +50,10 @@ def arc_gaps_without_largest(tr: Trajectory) -> np.ndarray:
 
 # Every built-in scenario must have a claim test below: a scenario added without one fails here.
 CLAIM_TESTS = {
-    "paper-ellipse": "test_table2_ellipse_and_circle_settle_evenly",
-    "paper-circle": "test_table2_ellipse_and_circle_settle_evenly",
-    "paper-ellipse-table": "test_table2_ellipse_as_printed_is_in_band_but_uneven",
+    "paper-ellipse": "test_table2_ellipse_and_circle_as_printed_are_in_band_but_uneven",
+    "paper-circle": "test_table2_ellipse_and_circle_as_printed_are_in_band_but_uneven",
+    "tuned-ellipse": "test_table2_ellipse_and_circle_settle_evenly",
+    "tuned-circle": "test_table2_ellipse_and_circle_settle_evenly",
     "paper-arc": "test_table2_arc_gathers_at_the_front_dR_avoid_apart",
     "paper-influx": "test_table3_influx_and_failure_switch_R_star",
     "paper-convoy": "test_convoy_ellipse_becomes_circular_in_the_turn",
@@ -79,10 +80,11 @@ def test_every_builtin_scenario_has_a_claim_test() -> None:
 # -- Table II: ellipse and circle ------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["paper-ellipse", "paper-circle"])
+@pytest.mark.parametrize("name", ["tuned-ellipse", "tuned-circle"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
-    """10 robots from random starts: all in the band by 45 s, no collisions, spread evenly.
+    """10 robots from random starts: all in the band by 45 s, no collisions, spread evenly,
+    with dR_avoid re-chosen near the bound (29) (the printed values do not spread them).
 
     Measured (full 60 s runs, dt 0.05): time_to_band 13.0-29.5 s (ellipse) and 15.5-31.1 s
     (circle) for seeds 0-3; spacing_cv <= 0.034 (ellipse), <= 0.013 (circle), <= 0.064 over
@@ -108,33 +110,62 @@ def test_table2_ellipse_and_circle_settle_evenly(name: str, seed: int) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "paper-ellipse misses 'all robots in the band by t = 45 s' for seeds 10, 15, 16, 20 "
+        "tuned-ellipse misses 'all robots in the band by t = 45 s' for seeds 10, 15, 16, 20 "
         "(4 of seeds 0-39): time_to_band = 47.2, 55.8, 47.6, 54.7 s; the last robot out of "
         "the band creeps in slowly from just outside R_out = 26 m (elliptic r = 26.0-26.3 m "
         "at t = 45 s)"
     ),
 )
 def test_table2_ellipse_in_band_by_45_s_on_the_slow_seeds() -> None:
-    late = {seed: M.time_to_band(run("paper-ellipse", seed, COMPILED)) for seed in (10, 15, 16, 20)}
+    late = {seed: M.time_to_band(run("tuned-ellipse", seed, COMPILED)) for seed in (10, 15, 16, 20)}
     assert all(t <= 45.0 for t in late.values()), late
 
 
-def test_table2_ellipse_as_printed_is_in_band_but_uneven() -> None:
-    """Table II's dR_avoid = 4.4 m as printed: in the band quickly, but bunched up.
+@pytest.mark.parametrize(
+    ("name", "printed", "tuned"), [("paper-ellipse", 4.4, "tuned-ellipse"),
+                                   ("paper-circle", 3.0, "tuned-circle")]
+)  # fmt: skip
+def test_table2_ellipse_and_circle_as_printed_are_in_band_but_uneven(
+    name: str, printed: float, tuned: str
+) -> None:
+    """Table II's dR_avoid as printed (4.4 m, 3 m): in the band quickly, but bunched up.
 
-    This is why paper-ellipse uses dR_avoid = 10.5 m (near the bound (29), 11.6 m).
-    Measured (seeds 0-15): time_to_band 7.1-15.1 s, spacing_cv 0.50-1.46 (paper-ellipse,
-    same seeds: <= 0.064), band_fraction_final 1, no collisions.
+    This is why tuned-ellipse and tuned-circle re-choose dR_avoid near the bound (29) (11.6 m,
+    7.5 m). Measured (ellipse, seeds 0-15): time_to_band 7.1-15.1 s, spacing_cv 0.50-1.46
+    (tuned-ellipse, same seeds: <= 0.064), band_fraction_final 1, no collisions.
     """
     for seed in (0, 1, 2):
-        tr = run("paper-ellipse-table", seed, COMPILED)
-        assert np.all(tr.formation["dR_avoid"] == 4.4)
+        tr = run(name, seed, COMPILED)
+        assert np.all(tr.formation["dR_avoid"] == printed)
         assert M.band_fraction_final(tr) == 1.0
         assert M.time_to_band(tr) <= 45.0
         assert M.collisions(tr) == 0
         cv = M.spacing_cv(tr)
         assert cv > 0.3, f"seed {seed}: spacing_cv {cv:.3f} - the printed dR_avoid spreads evenly?"
-        assert cv > 5.0 * M.spacing_cv(run("paper-ellipse", seed, COMPILED))
+        assert cv > 5.0 * M.spacing_cv(run(tuned, seed, COMPILED))
+
+
+def test_the_papers_names_run_the_printed_parameters() -> None:
+    """One name, one formation: what ``swarmband params NAME`` shows (the paper's tables)
+    is what ``swarmband run NAME`` runs, for every built-in name that has a table."""
+    from swarmband.cli.resolve import known_names, resolve_after, resolve_formation
+    from swarmband.formations import PRESETS
+
+    keys = ("shape", "R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
+    assert set(PRESETS) <= set(S.builtin_names())
+    for name in known_names():
+        shown, _, _ = resolve_formation(name)
+        sc = S.load(name).scenario
+        ran = sc.formation.formation()
+        assert {k: getattr(shown, k) for k in keys} == {k: getattr(ran, k) for k in keys}, name
+        after = resolve_after(name)
+        if after is not None:  # Table III's second row is the scenario's stage
+            stage = ran.replace(**sc.formation.stages[0].overrides())
+            assert after[0].R_star == stage.R_star and after[1] == sc.formation.stages[0].n_robots
+        if name in PRESETS and name != "paper-influx":  # the influx starts with 5 of its 10
+            assert PRESETS[name].n_robots == sc.swarm.n_robots, name
+    tuned = [n for n in S.builtin_names() if n.startswith("tuned-")]
+    assert tuned and all(n not in PRESETS for n in tuned)
 
 
 # -- Table II: arc ----------------------------------------------------------------------------
@@ -349,9 +380,9 @@ def test_table4_field_line_ends_about_10_m_apart_in_a_line(
 
 # -- golden metrics and determinism --------------------------------------------------------
 
-# paper-ellipse, seed 0, the full scenario (60 s, dt 0.05), as measured; the tolerances catch a
+# tuned-ellipse, seed 0, the full scenario (60 s, dt 0.05), as measured; the tolerances catch a
 # change of behaviour but not the last digits of floating point.
-GOLDEN_PAPER_ELLIPSE_SEED0 = {
+GOLDEN_TUNED_ELLIPSE_SEED0 = {
     "band_fraction_final": (1.0, 0.0),
     "time_to_band": (26.0, 2.0),
     "min_separation": (10.4525, 0.3),
@@ -367,10 +398,10 @@ GOLDEN_PAPER_ELLIPSE_SEED0 = {
 }
 
 
-def test_golden_metrics_paper_ellipse_seed0() -> None:
-    m = M.all_metrics(run("paper-ellipse", 0))
-    assert set(m) == set(GOLDEN_PAPER_ELLIPSE_SEED0)
-    for key, (value, tol) in GOLDEN_PAPER_ELLIPSE_SEED0.items():
+def test_golden_metrics_tuned_ellipse_seed0() -> None:
+    m = M.all_metrics(run("tuned-ellipse", 0))
+    assert set(m) == set(GOLDEN_TUNED_ELLIPSE_SEED0)
+    for key, (value, tol) in GOLDEN_TUNED_ELLIPSE_SEED0.items():
         assert math.isclose(m[key], value, rel_tol=0.0, abs_tol=tol + 1e-9), (key, m[key], value)
 
 

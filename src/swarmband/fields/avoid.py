@@ -247,3 +247,54 @@ def sparse_avoidance(
         axis=-1,
     )
 
+
+def edge_avoidance(
+    p: ArrayLike,
+    centres: ArrayLike,
+    radii: ArrayLike,
+    mask: ArrayLike,
+    alpha_avoid: ArrayLike,
+    dR_avoid: ArrayLike,
+    kappa: ArrayLike,
+    obstacle_kappa: ArrayLike | None = None,
+) -> FloatArray:
+    """The repulsion (26) of round obstacles, with r_avoid of (24) measured to their edge.
+
+    ``sum_k mask_ik S_avoid(max(|p_i - c_k| - rho_k, 0)) (p_i - c_k) / |p_i - c_k|``.
+
+    Section IV-C: "tuning kappa and alpha_avoid ensures that the collision avoidance field
+    dominates near an obstacle"; with the members' kappa (1 in every table) the push at the
+    edge only balances the band attraction, so an obstacle may carry its own kappa.
+
+    The paper's obstacle is a point ``(x_co, y_co)``; a large one (Section VI) is a disc of
+    radius rho, and a robot keeps dR_avoid from its edge, not its centre (for rho = 0 this is
+    :func:`pairwise_avoidance`). A robot at the very centre has no direction to be pushed
+    along and gets nothing from that obstacle.
+
+    Args:
+        p: the robots, ``[n, 2]``.
+        centres: the obstacles' centres, ``[k, 2]``.
+        radii: ``[k]`` their radii (m, >= 0).
+        mask: ``[n, k]`` booleans, True where robot i senses obstacle k.
+        alpha_avoid, dR_avoid, kappa: scalars or ``[n]``.
+        obstacle_kappa: ``[k]`` each obstacle's kappa, NaN (or None for all) where the
+            robot's own applies.
+
+    Returns:
+        ``[n, 2]`` repulsion vectors.
+    """
+    p = np.asarray(p, dtype=np.float64)
+    c = np.asarray(centres, dtype=np.float64)
+    if obstacle_kappa is not None:
+        own = np.broadcast_to(_per_robot(kappa), (p.shape[0], c.shape[0]))
+        ok = np.asarray(obstacle_kappa, dtype=np.float64)[None, :]
+        kappa = np.where(np.isnan(ok), own, ok)
+    d = p[:, None, :] - c[None, :, :]
+    dist = np.hypot(d[..., 0], d[..., 1])
+    edge = np.maximum(dist - np.asarray(radii, dtype=np.float64)[None, :], 0.0)
+    k = np.asarray(kappa, dtype=np.float64)
+    k = k if k.ndim == 2 else _per_robot(k)
+    w = s_avoid(edge, _per_robot(alpha_avoid), _per_robot(dR_avoid), k)
+    live = np.asarray(mask, dtype=bool) & (dist > 0.0)
+    out: FloatArray = np.einsum("nm,nmk->nk", np.where(live, w, 0.0), unit(d))
+    return out

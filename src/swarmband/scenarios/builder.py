@@ -21,6 +21,7 @@ from swarmband.sim import (
     GPXError,
     LeaderFollower,
     Membership,
+    Obstacles,
     ParameterChange,
     RunSpec,
     Swarm,
@@ -185,12 +186,12 @@ def _spread_out(
     spread: float,
     min_gap: float,
     keep_off: np.ndarray[Any, np.dtype[np.float64]],
-    clearance: float,
+    clearance: np.ndarray[Any, np.dtype[np.float64]],
 ) -> np.ndarray[Any, np.dtype[np.float64]]:
     """Uniform starting points in the square of half-width ``spread`` around each anchor,
     redrawn where two robots would start closer than ``min_gap`` (or a robot within
-    ``clearance`` of an obstacle), so that nobody starts in a collision. Vectorised
-    rejection with a k-d tree, a few rounds at most."""
+    ``clearance`` ``[k]`` of an obstacle ``keep_off`` ``[k, 2]``), so that nobody starts in
+    a collision. Vectorised rejection with a k-d tree, a few rounds at most."""
     n = anchor.shape[0]
     pos = anchor + rng.uniform(-spread, spread, (n, 2))
     if spread == 0.0:
@@ -200,8 +201,8 @@ def _spread_out(
         pairs = cKDTree(pos).query_pairs(min_gap, output_type="ndarray")
         bad[pairs[:, 1]] = True  # move the later robot of each close pair
         if keep_off.shape[0]:
-            near = cKDTree(keep_off).query_ball_point(pos, clearance)
-            bad |= np.array([len(x) > 0 for x in near], dtype=bool)
+            off = pos[:, None, :] - keep_off[None, :, :]
+            bad |= np.any(np.hypot(off[..., 0], off[..., 1]) < clearance[None, :], axis=1)
         if not bad.any():
             break
         pos[bad] = anchor[bad] + rng.uniform(-spread, spread, (int(bad.sum()), 2))
@@ -229,6 +230,7 @@ def build(
     n = sc.swarm.n_robots
     center, frame_meta = _center(sc, source, base)
     convoy, convoy_meta = _convoy(sc, source, base)
+    obstacles = _obstacles(sc)
     join = np.zeros(n)
     fail = np.full(n, np.inf)
     changes: list[ParameterChange] = []
@@ -250,10 +252,14 @@ def build(
             v0, _ = convoy.positions(join)
             anchor = v0.mean(axis=1)
             keep_off = v0[0]  # the convoy's vehicles at the start
-            clearance = convoy.vehicle_radius + 2.0 * sc.swarm.vehicle_radius
+            clearance = np.full(v0.shape[1], convoy.vehicle_radius + 2.0 * sc.swarm.vehicle_radius)
         else:
             anchor = np.array([center.position(float(tj)) for tj in join])
-            keep_off, clearance = np.zeros((0, 2)), 0.0
+            keep_off, clearance = np.zeros((0, 2)), np.zeros(0)
+        if obstacles is not None:  # nobody starts inside an obstacle
+            keep_off = np.concatenate([keep_off, obstacles.position])
+            edge = obstacles.radius + 2.0 * sc.swarm.vehicle_radius
+            clearance = np.concatenate([clearance, edge])
         init = _spread_out(
             rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius, keep_off, clearance
         )
@@ -308,6 +314,7 @@ def build(
             comms=comms,
             convoy=convoy,
             convoy_margin=sc.convoy.margin if sc.convoy else 10.0,
+            obstacles=obstacles,
             leader_follower=lf,
             search=sc.sim.search,
             kernel=sc.sim.kernel,
@@ -317,6 +324,20 @@ def build(
     except ValueError as e:
         raise ScenarioError(source, "sim", str(e)) from None
     return spec
+
+
+def _obstacles(sc: Scenario) -> Obstacles | None:
+    """The scenario's ``[[obstacles]]``, None for none."""
+    if not sc.obstacles:
+        return None
+    return Obstacles(
+        position=np.array([o.position for o in sc.obstacles], dtype=np.float64),
+        velocity=np.array([o.velocity for o in sc.obstacles], dtype=np.float64),
+        radius=np.array([o.radius for o in sc.obstacles], dtype=np.float64),
+        kappa=np.array(
+            [np.nan if o.kappa is None else o.kappa for o in sc.obstacles], dtype=np.float64
+        ),
+    )
 
 
 def _even(sc: Scenario) -> EvenSpacing | None:

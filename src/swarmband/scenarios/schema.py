@@ -331,6 +331,16 @@ class Event(_Section):
         return self
 
 
+class ObstacleSection(_Section):
+    """A round obstacle (``[[obstacles]]``): avoided with S_avoid from its edge."""
+
+    position: Point  # m, world frame, at t = 0
+    radius: float = Field(default=0.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)  # m
+    velocity: Point = (0.0, 0.0)  # m/s: a moving obstacle, at a constant velocity
+    # kappa of (25) for this obstacle; None: the formation's
+    kappa: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
+
+
 class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
@@ -373,6 +383,7 @@ class Scenario(_Section):
     events: list[Event] = Field(default_factory=list)
     convoy: ConvoySection | None = None
     leader_follower: LeaderFollowerSection | None = None
+    obstacles: list[ObstacleSection] = Field(default_factory=list, max_length=10_000)
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:

@@ -16,6 +16,7 @@ from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.engine import Engine, LeaderFollower, RunSpec, Swarm, simulate
 from swarmband.sim.events import FormationPlan, Membership, ParameterChange
 from swarmband.sim.gpx import GPXError, LocalFrame, gpx_path
+from swarmband.sim.obstacles import Obstacles
 from swarmband.sim.spacing import EvenSpacing
 from swarmband.sim.targets import Targets
 from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory
@@ -36,6 +37,7 @@ __all__ = [
     "Membership",
     "Network",
     "NumpyStep",
+    "Obstacles",
     "ParameterChange",
     "ResidentStep",
     "RunSpec",

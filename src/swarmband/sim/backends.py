@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
+from swarmband.fields.avoid import edge_avoidance
 from swarmband.fields.even import spacing_correction as reference_correction
 from swarmband.formations import Formation
 from swarmband.sim.spacing import Guard, even_commands
@@ -94,6 +95,8 @@ class Snapshot:
     perp: float
     obstacles: Array | None  # [k, 2]
     heard: Heard
+    obstacle_radii: Array | None = None  # [k]; None: every obstacle a point
+    obstacle_kappa: Array | None = None  # [k]; NaN (or None): the robots' kappa
 
 
 class StepBackend(Protocol):
@@ -164,6 +167,8 @@ def desired_velocities(
     neighbours: tuple[Any, ...],
     obstacles: Array,
     sensing_radius: float,
+    radii: Array | None = None,
+    kappa: Array | None = None,
 ) -> Array:
     """Every robot's field vector of (28)/(30) from one snapshot.
 
@@ -176,6 +181,8 @@ def desired_velocities(
             ``(positions [n, 2], i [P], j [P])``.
         obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
         sensing_radius: metres.
+        radii: ``[k]`` the obstacles' radii (None: points); kappa: ``[k]`` their own kappa
+            (NaN: the robots').
 
     Returns:
         ``[n, 2]``.
@@ -184,7 +191,9 @@ def desired_velocities(
         own, targets.center, targets.heading, targets.fp, perp=perp, flow=flow,
         line=targets.line,
     )  # fmt: skip
-    v = reference_repulsion(own, targets.fp, neighbours, obstacles, sensing_radius, v)
+    v = reference_repulsion(
+        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa
+    )  # fmt: skip
     return np.where(active[:, None], v, 0.0)
 
 
@@ -195,9 +204,12 @@ def reference_repulsion(
     obstacles: Array,
     sensing_radius: float,
     base: Array | float = 0.0,
+    radii: Array | None = None,
+    kappa: Array | None = None,
 ) -> Array:
     """``base`` plus the repulsion (26) summed as in (28): from the sensed neighbours (as
-    :func:`desired_velocities` takes them), then from the obstacles, ``[n, 2]``."""
+    :func:`desired_velocities` takes them), then from the obstacles (of ``radii``),
+    ``[n, 2]``."""
     if len(neighbours) == 2:
         q, mask = neighbours
         v = base + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
@@ -205,17 +217,33 @@ def reference_repulsion(
         q, i, j = neighbours
         v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     if obstacles.shape[0]:
-        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp)
+        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa)
     out: Array = v
     return out
 
 
-def obstacle_avoidance(own: Array, obstacles: Array, sensing_radius: float, fp: Any) -> Array:
+def obstacle_avoidance(
+    own: Array,
+    obstacles: Array,
+    sensing_radius: float,
+    fp: Any,
+    radii: Array | None = None,
+    kappa: Array | None = None,
+) -> Array:
     """The repulsion (26) of ``obstacles`` ``[k, 2]`` on each robot ``[n, 2]`` that senses them
-    within its radius, with each robot's S_avoid constants (``fp``: scalars or ``[n]``)."""
+    within its radius, with each robot's S_avoid constants (``fp``: scalars or ``[n]``); with
+    ``radii`` ``[k]``, from their edges, with their own ``kappa`` ``[k]`` where not NaN
+    (:func:`~swarmband.fields.avoid.edge_avoidance`)."""
     d = own[:, None, :] - obstacles[None, :, :]
-    seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
-    out: Array = pairwise_avoidance(own, obstacles, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+    dist = np.hypot(d[..., 0], d[..., 1])
+    if radii is not None:
+        seen = dist - radii[None, :] <= sensing_radius
+        return edge_avoidance(
+            own, obstacles, radii, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, kappa
+        )  # fmt: skip
+    out: Array = pairwise_avoidance(
+        own, obstacles, dist <= sensing_radius, fp.alpha_avoid, fp.dR_avoid, fp.kappa
+    )
     return out
 
 
@@ -248,9 +276,12 @@ class NumpyStep:
         if even is None:
             return desired_velocities(
                 snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
-                obstacles, sw.sensing_radius,
+                obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
             )  # fmt: skip
-        rep = reference_repulsion(snap.fixes, snap.targets.fp, nb, obstacles, sw.sensing_radius)
+        rep = reference_repulsion(
+            snap.fixes, snap.targets.fp, nb, obstacles, sw.sensing_radius,
+            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa,
+        )  # fmt: skip
         tg = snap.targets
         if tg.spacing_range != sw.sensing_radius:
             nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
@@ -303,7 +334,9 @@ class CompiledStep:
         tg, heard = snap.targets, snap.heard
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
         even = self.spec.plan.even is not None
-        if even or not (self.fused and tg.uniform and heard.shared and not silent):
+        # The fused kernel avoids the convoy's vehicles only (points of the robots' kappa).
+        discs = snap.obstacle_radii is not None
+        if even or discs or not (self.fused and tg.uniform and heard.shared and not silent):
             return self.reference.move(state, self.commands(snap, state), snap)
         spec, sw = self.spec, self.spec.swarm
         new: Array = self.k.engine_step(
@@ -385,7 +418,9 @@ class CompiledStep:
             )
             v += np.stack([rx, ry], axis=-1)
         if snap.obstacles is not None and snap.obstacles.shape[0]:
-            v += obstacle_avoidance(own, snap.obstacles, sw.sensing_radius, fp)
+            v += obstacle_avoidance(
+                own, snap.obstacles, sw.sensing_radius, fp, snap.obstacle_radii, snap.obstacle_kappa
+            )  # fmt: skip
         return v
 
     def _among(
@@ -456,7 +491,7 @@ class ResidentStep:
 def choose_backend(spec: Any, compiled: bool) -> StepBackend:
     """The backend of a run, chosen once: the reference unless ``compiled``; resident where
     nothing per robot changes (all robots active throughout, exact positions, perfect links,
-    no convoy) and the fleet is one holonomic or unicycle model."""
+    no convoy, no obstacles) and the fleet is one holonomic or unicycle model."""
     reference = NumpyStep(spec)
     if not compiled:
         return reference
@@ -467,6 +502,7 @@ def choose_backend(spec: Any, compiled: bool) -> StepBackend:
         and spec.comms.gps_sigma == 0.0
         and spec.comms.perfect_links
         and spec.convoy is None
+        and spec.obstacles is None
         and spec.leader_follower is None
         and _kernels().fast_path_supported(spec.swarm.fleet)
         and spec.plan.even is None

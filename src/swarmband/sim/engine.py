@@ -26,6 +26,7 @@ from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
+from swarmband.sim.obstacles import Obstacles
 from swarmband.sim.recorder import Recorder
 from swarmband.sim.resources import check_memory
 from swarmband.sim.targets import Targets
@@ -82,6 +83,7 @@ class RunSpec:
     comms: CommsModel = field(default_factory=CommsModel)
     convoy: Convoy | None = None
     convoy_margin: float = 10.0
+    obstacles: Obstacles | None = None
     leader_follower: LeaderFollower | None = None
     search: Search = "auto"
     kernel: Kernel = "auto"
@@ -303,9 +305,12 @@ class Engine:
         steps = spec.steps
         # Every record_every-th step and always the final one (record_every = 0: only that);
         # an interruption records the step it stopped at as well (one slot more).
-        rec = Recorder(
-            spec.recorded_steps + 1, sw.n, spec.convoy.n_vehicles if spec.convoy is not None else 0
-        )
+        n_veh = spec.convoy.n_vehicles if spec.convoy is not None else 0
+        obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
+        rec = Recorder(spec.recorded_steps + 1, sw.n, n_veh + (obs.k if obs is not None else 0))
+        # The convoy's vehicles are points to avoid; the scenario's obstacles have radii.
+        radii = None if obs is None else np.concatenate([np.zeros(n_veh), obs.radius])
+        kappas = None if obs is None else np.concatenate([np.full(n_veh, np.nan), obs.kappa])
         veh_all = veh_hdg = None
         if spec.convoy is not None:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
@@ -333,6 +338,9 @@ class Engine:
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
+                if obs is not None:  # after the convoy shaped the formation from its vehicles
+                    here = obs.at(t)
+                    vehicles = here if vehicles is None else np.concatenate([vehicles, here])
                 perp = 1.0 if spec.plan.perp_on(t) else 0.0
                 if perp_state is not None and perp != perp_state:
                     self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
@@ -354,7 +362,7 @@ class Engine:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
                 self.state = backend.step(
-                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard)
+                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard, radii, kappas)
                 )
                 k_state = k + 1
                 if progress is not None:
