@@ -18,6 +18,7 @@ import numpy as np
 import swarmband
 import swarmband.scenarios as S
 from swarmband.metrics import all_metrics, final_arc_spacing, member_distances
+from swarmband.metrics.center import center_offset
 from swarmband.sim import Trajectory
 from swarmband.workflow import simulate
 
@@ -44,6 +45,16 @@ def _influx(tr: Trajectory) -> dict[str, float]:
     return {"R* -> 24 at (s)": up[0] if up else math.nan,
             "R* -> 12 at (s)": down[0] if down else math.nan,
             "R* at end (m)": float(R[-1])}
+
+
+def _obstacle(tr: Trajectory) -> dict[str, float]:
+    off = center_offset(tr)
+    d = np.hypot(*(tr.pos - tr.obstacles[:, :1, :]).transpose(2, 0, 1))
+    before, passing = (tr.t >= 60) & (tr.t < 140), (tr.t >= 180) & (tr.t < 260)
+    return {"centre offset before the disc, t 60-140 s (m)": float(off[before].mean()),
+            "centre offset passing it, t 180-260 s (m)": float(off[passing].mean()),
+            "centre offset from t = 340 s (m)": float(off[tr.t >= 340].mean()),
+            "closest robot to the disc's centre (m; radius 6)": float(d.min())}
 
 
 def _convoy(tr: Trajectory) -> dict[str, float]:
@@ -86,6 +97,9 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("paper-convoy", "Section V-C, Figs. 14-15",
      "40 robots surround a 3-vehicle convoy; the ellipse turns circular as the convoy bunches",
      ["band_fraction_final", "collisions", "spacing_cv"], _convoy),
+    ("obstacle-pass", "Section VI, observation 3 (a large static obstacle)",
+     "large static obstacles cause deviations of the swarm's centre from the formation's",
+     ["band_fraction_final", "collisions", "spacing_cv"], _obstacle),
     ("field-ellipse", "Table IV ellipse, Fig. 17",
      "4 Ackermann UGVs with GPS hold an ellipse around a moving centre, dR_avoid apart",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "center_lag"], _std),

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import swarmband as sb
+from swarmband import scenarios as S
 from swarmband.fields import pairwise_avoidance, s_avoid
 from swarmband.fields.avoid import edge_avoidance
 from swarmband.metrics.center import center_offset
-from swarmband import scenarios as S
 from swarmband.scenarios import ScenarioError
 
 FP = {"alpha_avoid": 1.2, "dR_avoid": 4.0, "kappa": 1.0}

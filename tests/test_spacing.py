@@ -226,9 +226,10 @@ def test_the_even_convoy_escort_settles_evenly_on_the_straight() -> None:
 def test_the_paper_scenarios_keep_the_papers_field() -> None:
     names = [name for name, _ in describe()]
     assert {"even-arc", "even-circle", "even-convoy", "even-influx"} <= set(names)
+    assert any(name.startswith(("paper-", "field-")) for name in names)
     for name in names:
         even = prepare(name).spec.plan.even
-        assert (even is None) == name.startswith(("paper-", "field-")), name
+        assert (even is None) == (not name.startswith("even-")), name
 
 
 @pytest.mark.parametrize(
@@ -258,3 +259,18 @@ def test_a_mixed_fleet_spreads_evenly_and_rides_the_ring() -> None:
     m = r.metrics
     assert m["spacing_cv"] <= 0.05 and m["band_fraction_final"] == 1.0
     assert m["collisions"] == 0
+
+
+def test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers() -> None:
+    """A quarter of an even ring of 20 fails at once (t = 60 s). Measured (seeds 0-2): the
+    even mode is whole and even again 5-7 s later (spacing_cv 0.000 at the end); the paper's
+    field on the same run ends with spacing_cv 1.03-1.11, its largest gap ~5 even gaps."""
+    for seed in (0, 1):
+        even = sb.simulate("even-holes", seed=seed)
+        tr = even.trajectory
+        assert even.metrics["respread_time"] <= 20.0 and spacing_cv(tr, -1) <= 0.01
+        assert even.metrics["collisions"] == 0
+        paper = sb.simulate("even-holes", {"formation.spacing": "paper"}, seed=seed)
+        gaps = arc_spacing(paper.trajectory, -1)
+        assert spacing_cv(paper.trajectory, -1) > 0.5
+        assert gaps.max() > 3.0 * gaps.mean()
