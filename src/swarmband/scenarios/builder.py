@@ -315,6 +315,7 @@ def build(
             convoy=convoy,
             convoy_margin=sc.convoy.margin if sc.convoy else 10.0,
             obstacles=obstacles,
+            center_broadcast=sc.center.broadcast,
             leader_follower=lf,
             search=sc.sim.search,
             kernel=sc.sim.kernel,

@@ -229,6 +229,8 @@ class CenterSection(_Section):
     start: Time = 0.0  # s of the recording to skip
     max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit; inf: none
     feedforward: bool = True  # add the centre's velocity to the field (Section VI-C's remedy)
+    # the centre over the radio at the comms period, latency and loss (Section VI-A)
+    broadcast: bool = False
 
     @field_validator("max_speed")
     @classmethod
@@ -397,6 +399,11 @@ class Scenario(_Section):
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
         self._check_formations()
+        if self.center.broadcast and (self.convoy is not None or self.leader_follower):
+            raise ValueError(
+                "center.broadcast = true is not allowed with [convoy] or [leader_follower]: "
+                "there the vehicles or the predecessor set the centre"
+            )
         if self.formation.shape == "leader_follower_line" and self.leader_follower is None:
             object.__setattr__(self, "leader_follower", LeaderFollowerSection())
         return self

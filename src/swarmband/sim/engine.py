@@ -27,6 +27,7 @@ from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
 from swarmband.sim.obstacles import Obstacles
+from swarmband.sim.radio import CenterRadio
 from swarmband.sim.recorder import Recorder
 from swarmband.sim.resources import check_memory
 from swarmband.sim.targets import Targets
@@ -84,6 +85,7 @@ class RunSpec:
     convoy: Convoy | None = None
     convoy_margin: float = 10.0
     obstacles: Obstacles | None = None
+    center_broadcast: bool = False  # the centre over the radio (Section VI-A), not exact
     leader_follower: LeaderFollower | None = None
     search: Search = "auto"
     kernel: Kernel = "auto"
@@ -124,6 +126,12 @@ class Engine:
         n = spec.swarm.n
         ss = np.random.SeedSequence(spec.seed)
         self.net = Network(spec.comms, n, np.random.default_rng(ss.spawn(1)[0]))
+        cm = spec.comms
+        self.radio = (
+            CenterRadio(n, cm.period, cm.latency, cm.loss,
+                        np.random.default_rng(np.random.SeedSequence([spec.seed, 7])))
+            if spec.center_broadcast else None
+        )  # fmt: skip
         self.state = np.zeros((n, 4))
         self.state[:, :2] = spec.swarm.init_pos
         self.state[:, 2] = spec.swarm.init_heading
@@ -196,6 +204,7 @@ class Engine:
             p = spec.center.position(t)
             center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
             vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
+        heard_center = self._heard_center(t) if self.radio is not None else None
         # Robots that know different swarm sizes may steer to different formations.
         ka = known[active]
         inv: npt.NDArray[np.intp] | None = None
@@ -233,7 +242,9 @@ class Engine:
             cvel[idx] = 0.0
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
-        uniform = inv is None and lf is None
+        if heard_center is not None:  # each robot steers to the centre it last received
+            centers, headings, cvel = heard_center
+        uniform = inv is None and lf is None and heard_center is None
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
         even = spec.plan.even
@@ -247,6 +258,20 @@ class Engine:
         return Targets(
             centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach
         )
+
+    def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
+        """``(centre [n, 2], heading [n], velocity [n, 2])`` of the newest centre broadcast
+        each robot has at time t, as the centre was when it was sent."""
+        assert self.radio is not None
+        path = self.spec.center
+        sent = self.radio.heard(t)
+        times, which = np.unique(sent, return_inverse=True)
+        moving = path.t.shape[0] > 1
+        c = np.array([path.position(float(s)) for s in times])
+        h = np.array([path.heading(float(s)) for s in times])
+        v = np.array([path.velocity(float(s)) if moving else np.zeros(2) for s in times])
+        which = which.reshape(-1)
+        return c[which], h[which], v[which]
 
     # -- the run ------------------------------------------------------------------------
 
