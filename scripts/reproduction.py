@@ -57,6 +57,15 @@ def _obstacle(tr: Trajectory) -> dict[str, float]:
             "closest robot to the disc's centre (m; radius 6)": float(d.min())}
 
 
+def _skinny(tr: Trajectory) -> dict[str, float]:
+    pf = tr.formation_frame()
+    x, y = pf[-1, :, 0], pf[-1, :, 1]
+    side = np.sign(y[np.argsort(x)])
+    return {"mean distance from the path at the end (m)": float(np.abs(y).mean()),
+            "share of neighbours on opposite sides": float(np.mean(side[1:] != side[:-1])),
+            "length of the line (m)": float(np.ptp(x))}
+
+
 def _convoy(tr: Trajectory) -> dict[str, float]:
     g = tr.formation["gamma"]
     return {"gamma on the straight (t < 150 s)": float(np.median(g[tr.t < 150])),
@@ -97,6 +106,9 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("paper-convoy", "Section V-C, Figs. 14-15",
      "40 robots surround a 3-vehicle convoy; the ellipse turns circular as the convoy bunches",
      ["band_fraction_final", "collisions", "spacing_cv"], _convoy),
+    ("skinny-line", "Section IV-C, (30), Fig. 9 (gamma 0.02)",
+     "a small gamma gives a zigzag line, a large one an offset line (run with gamma 0.3)",
+     ["band_fraction_final", "collisions"], _skinny),
     ("obstacle-pass", "Section VI, observation 3 (a large static obstacle)",
      "large static obstacles cause deviations of the swarm's centre from the formation's",
      ["band_fraction_final", "collisions", "spacing_cv"], _obstacle),

@@ -66,6 +66,7 @@ CLAIM_TESTS = {
     "even-convoy": "test_spacing:test_the_even_convoy_escort_settles_evenly_on_the_straight",
     "even-holes": "test_spacing:"
     "test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers",
+    "skinny-line": "test_the_skinny_ellipse_holds_a_line_whose_offset_grows_with_gamma",
     "obstacle-pass": "test_obstacles:"
     "test_the_formation_passes_a_large_obstacle_and_its_centre_strays_then_returns",
 }
@@ -444,3 +445,26 @@ def test_comms_noise_takes_effect_reproducibly() -> None:
     assert not np.array_equal(a.pos, b.pos), "gps_sigma / loss have no effect"
     c = simulate("field-ellipse", 0, base)
     assert np.array_equal(a.pos, c.pos)
+
+
+# -- Section IV-C: the skinny-ellipse line ------------------------------------------------
+
+
+@pytest.mark.parametrize("gamma", [0.02, 0.3])
+def test_the_skinny_ellipse_holds_a_line_whose_offset_grows_with_gamma(gamma: float) -> None:
+    """(30), Fig. 9: "if the gamma parameter is chosen to be small, the swarm members will
+    have a zigzag pattern ...; if chosen to be large, an offset line pattern". Measured
+    (seeds 0, 1, unicycles and cars alike): the robots settle in a staggered line along the
+    major axis, alternating sides (sign changes between neighbours 0.71-1.0), at
+    |y| = 0.65 B from the axis: 0.26 m for gamma 0.02 (a zigzag about the path), 3.7-4.4 m
+    for gamma 0.3 (two offset rows). No overshoot in time (the path is crossed at most
+    rarely in the last 100 s) with swarmband's vehicle models."""
+    tr = simulate("skinny-line", 0, (f"formation.gamma={gamma}",))
+    B = gamma * 20.0
+    pf = tr.formation_frame()
+    x, y = pf[-1, :, 0], pf[-1, :, 1]
+    assert 0.4 * B <= np.abs(y).mean() <= 0.9 * B
+    ys = y[np.argsort(x)]
+    assert np.mean(np.sign(ys[1:]) != np.sign(ys[:-1])) >= 0.7  # staggered, side to side
+    assert np.ptp(x) > 30.0  # along the major axis (2 R* = 40 m)
+    assert M.collisions(tr) == 0
