@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,6 +22,9 @@ from swarmband.metrics import all_metrics, final_arc_spacing, member_distances
 from swarmband.metrics.center import center_offset
 from swarmband.sim import Trajectory
 from swarmband.workflow import simulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import FIGURES, index_table  # noqa: E402  (the figures script beside this one)
 
 Measure = Callable[[Trajectory], dict[str, float]]
 
@@ -157,7 +161,12 @@ def main() -> None:
     head = HEADER.format(
         version=swarmband.__version__, seeds=args.seeds, seeds_last=args.seeds - 1
     )
-    text = head + "\n".join(rows) + "\n" + NOTES
+    figures = (
+        "\n## The paper's figures\n\nEvery figure of the paper that shows a result, drawn by "
+        "`.venv/bin/python scripts/figures.py` (seed 0) into `docs/figures/paper/`:\n\n"
+        + index_table(FIGURES, "figures/paper") + "\n"
+    )
+    text = head + "\n".join(rows) + "\n" + NOTES + figures
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {args.out}")
 
