@@ -24,7 +24,7 @@ from swarmband.sim import Trajectory
 from swarmband.workflow import simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from figures import FIGURES, index_table  # noqa: E402  (the figures script beside this one)
+from figures import FIGURES, index_table  # the figures script beside this one
 
 Measure = Callable[[Trajectory], dict[str, float]]
 
