@@ -221,6 +221,31 @@ NOTES = """
 - **Leader-follower line (Table IV).** The paper does not say how a beta robot follows its
   predecessor; swarmband pulls it with the line field (30) of a circle of R* = 10 m around the
   predecessor (pull in from outside only), so each beta trails about 10 m behind.
+- **The centre over the radio (Section VI-A).** "This coordinate is a function of time, which
+  all robots periodically receive": `field-ellipse` receives the centre as a broadcast
+  (`center.broadcast = true`) at its comms period (0.2 s), latency (0.1 s) and loss (5 %) and
+  steers to the newest one it has. At 0.5 m/s that costs little (center_lag within 0.05 m of
+  an exactly known centre on seeds 0-2); a radio 10 s apart with 2 s latency leaves the swarm
+  more than 2 m further behind (`tests/test_radio.py`).
+- **The skinny-ellipse line (Section IV-C, (30), Fig. 9).** The paper prints no parameters;
+  `skinny-line` takes 8 unicycles, R* = 20 m, dR_out = 1 m, dR_avoid 4.5 m on a centre moving
+  at 1 m/s. The robots settle along the major axis on alternate sides of it, about 0.65 B off
+  the path: with gamma 0.02 (B = 0.4 m) a line with a small zigzag, with gamma 0.3 (B = 6 m)
+  two offset rows, the paper's "offset line". The zigzag the paper attributes to overshooting
+  the path does not appear in time with swarmband's vehicle models: the robots hold their
+  side (no path crossings in the last 100 s, cars included).
+- **Obstacles (Section IV-C, Section VI observation 3).** `[[obstacles]]` are discs avoided
+  with S_avoid (25) measured from their edge (the paper's point obstacle is radius 0). With
+  the members' kappa = 1 the push at the edge only balances the band attraction and robots
+  enter a 6 m disc by about 1 m; Section IV-C's "tuning kappa ... ensures that the collision
+  avoidance field dominates", so an obstacle carries its own kappa (3 in `obstacle-pass`).
+  Passing such a disc on its band, the swarm's centroid leaves the formation centre by 8 m on
+  average (0.5 m before, 0.01 m after): the paper's "large static obstacles will also cause
+  deviations from the desired formation", measured.
+- **Holes (Section IV-C: a swarm small for its ring "may not uniformly be distributed").**
+  `even-holes` fails a quarter of an even ring of 20 at once: the paper's field leaves the
+  holes (spacing_cv about 1.1, the largest gap 5 even gaps); the even mode closes them in
+  5-7 s.
 """
 
 if __name__ == "__main__":
