@@ -105,6 +105,8 @@ def write_trajectory(path: Path, traj: Trajectory) -> None:
     table = arrow_table(trajectory_columns(traj))
     meta = {k: str(traj.meta[k]) for k in _META_KEYS if k in traj.meta}
     meta["vehicle_radius"] = json.dumps(np.asarray(traj.vehicle_radius).tolist())
+    if "obstacle_radii" in traj.meta:
+        meta["obstacle_radii"] = json.dumps([float(r) for r in traj.meta["obstacle_radii"]])
     table = table.replace_schema_metadata({f"swarmband.{k}": v for k, v in meta.items()})
     _atomic_write(path, lambda p: pq.write_table(table, p))
 
@@ -256,6 +258,13 @@ def read_run(folder: str | Path) -> Trajectory:
         raise RunFolderError(
             f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.vehicle_radius"
         ) from None
+    if "obstacle_radii" in meta:
+        try:
+            meta["obstacle_radii"] = [float(r) for r in json.loads(meta["obstacle_radii"])]
+        except (ValueError, TypeError):
+            raise RunFolderError(
+                f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.obstacle_radii"
+            ) from None
     form = {k: ft.column(k).to_numpy().astype(np.float64) for k in FORMATION_COLUMNS}
     k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
     obs = np.zeros((T, k_obs, 2))

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from matplotlib.patches import PathPatch
+from matplotlib.patches import Circle, PathPatch
 from matplotlib.path import Path as MplPath
 from matplotlib.patheffects import withStroke
 
@@ -71,6 +71,13 @@ class Scene:
         (self.obstacles,) = ax.plot([], [], ls="none", marker="s", ms=markersize * 1.5,
                                     color=OBSTACLE, mec="black", zorder=4,
                                     label="convoy vehicle")
+        # Discs (``[[obstacles]]`` with a radius) drawn to scale.
+        radii = [float(r) for r in traj.meta.get("obstacle_radii", [])]
+        self.discs = {j: Circle((np.nan, np.nan), r, facecolor=OBSTACLE, edgecolor="black",
+                                alpha=0.4, zorder=4, label="obstacle")
+                      for j, r in enumerate(radii) if r > 0}  # fmt: skip
+        for disc in self.discs.values():
+            ax.add_patch(disc)
         (self.inactive,) = ax.plot([], [], ls="none", marker="o", ms=markersize, mfc="none",
                                    mec=INACTIVE, mew=1.3, zorder=4,
                                    label="robot, inactive (not joined / failed)")
@@ -99,17 +106,23 @@ class Scene:
         self.robots.set_data(act[:, 0], act[:, 1])
         self.inactive.set_data(ina[:, 0], ina[:, 1])
         obs = obstacles_at(self.traj, k)
-        self.obstacles.set_data(obs[:, 0], obs[:, 1])
+        points = np.array([j not in self.discs for j in range(obs.shape[0])], dtype=bool)
+        self.obstacles.set_data(obs[points, 0], obs[points, 1])
+        for j, disc in self.discs.items():
+            if j < obs.shape[0]:
+                disc.center = (float(obs[j, 0]), float(obs[j, 1]))
         return [self.band, self.edges, self.rstar, self.path, self.center, self.obstacles,
-                self.inactive, self.robots]
+                *self.discs.values(), self.inactive, self.robots]
 
     def legend_handles(self, *, inactive: bool, obstacles: bool, path: bool) -> list[Any]:
         """The handles worth a legend entry (marks that appear somewhere in the figure)."""
         handles: list[Any] = [self.robots]
         if inactive:
             handles.append(self.inactive)
-        if obstacles:
+        if obstacles and len(self.discs) < np.asarray(self.traj.obstacles).shape[1]:
             handles.append(self.obstacles)
+        if obstacles and self.discs:
+            handles.append(next(iter(self.discs.values())))
         handles += [self.rstar, self.band, self.edges, self.center]
         if path:
             handles.append(self.path)

@@ -302,6 +302,9 @@ def build(
         **frame_meta,
         **convoy_meta,
     }
+    if obstacles is not None:  # for the figures: the convoy's vehicles first, then these
+        n_veh = convoy.n_vehicles if convoy is not None else 0
+        meta["obstacle_radii"] = [0.0] * n_veh + obstacles.radius.tolist()
     try:
         spec = RunSpec(
             swarm=swarm,
