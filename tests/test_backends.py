@@ -27,6 +27,9 @@ RUNS: dict[str, dict[str, object]] = {
     "even-circle": {},
     "even-convoy": {"sim.duration": 40.0},
     "even-influx": {"sim.duration": 200.0, "sim.dt": 0.2},
+    "even-holes": {"sim.duration": 70.0, "sim.dt": 0.2},  # the failures at 60 s
+    # the robots start beside the disc (its edge avoidance is NumPy in both, the rest not)
+    "obstacle-pass": {"sim.duration": 20.0, "center.waypoints": [[90.0, 0.0], [240.0, 0.0]]},
 }
 VARIANTS: dict[str, tuple[str, dict[str, object]]] = {
     # Ackermann vehicles with perfect links; failures with perfect links (the silent members
