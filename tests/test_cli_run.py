@@ -125,7 +125,7 @@ def test_run_formation_parquet(run_dir: Path) -> None:
     assert table.num_rows == 101
     assert np.all(table.column("R_star").to_numpy() == 24.0)
     assert np.all(table.column("gamma").to_numpy() == 0.5)
-    assert np.all(table.column("dR_avoid").to_numpy() == 10.5)
+    assert np.all(table.column("dR_avoid").to_numpy() == 4.4)  # Table II, as printed
     assert np.all(table.column("n_active").to_numpy() == 10)
 
 

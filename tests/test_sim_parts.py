@@ -420,7 +420,7 @@ def test_robots_steer_by_the_last_broadcast_they_heard(tmp_path: Path) -> None:
     perfect links and by 4.5 m from the one it takes alone.
     """
     stale = (*TWO, "comms.period=100", "comms.timeout=100")
-    spec = spec_of("paper-circle", stale)
+    spec = spec_of("tuned-circle", stale)
     eng = Engine(spec)
     a = eng.run()
     # robot 1 moved well away from where robot 0 believes it is
@@ -430,17 +430,17 @@ def test_robots_steer_by_the_last_broadcast_they_heard(tmp_path: Path) -> None:
     # robot 1 frozen after its broadcast at t = 0 (it fails at 0.05 s): robot 0 does the same
     frozen = simulate(
         with_extra(
-            tmp_path, "paper-circle", '[[events]]\ntime = 0.05\nkind = "fail"\nrobots = [1]\n'
+            tmp_path, "tuned-circle", '[[events]]\ntime = 0.05\nkind = "fail"\nrobots = [1]\n'
         ),
         stale,
     )
     assert np.all(frozen.pos[2:, 1] == frozen.pos[1, 1])
     np.testing.assert_array_equal(a.pos[:, 0], frozen.pos[:, 0])
     # the stale robot 1 does push robot 0 (alone it would go elsewhere) ...
-    alone = simulate("paper-circle", (*TWO, "swarm.n_robots=1", "init.positions=[[12.0, 0.0]]"))
+    alone = simulate("tuned-circle", (*TWO, "swarm.n_robots=1", "init.positions=[[12.0, 0.0]]"))
     assert np.abs(alone.pos[:, 0] - a.pos[:, 0]).max() > 1.0
     # ... and with perfect links robot 0 sees robot 1 move, and goes elsewhere too
-    live = run("paper-circle", TWO)
+    live = run("tuned-circle", TWO)
     assert np.abs(live.pos[:, 0] - a.pos[:, 0]).max() > 1.0
 
 
