@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -18,8 +19,12 @@ import numpy as np
 import swarmband
 import swarmband.scenarios as S
 from swarmband.metrics import all_metrics, final_arc_spacing, member_distances
+from swarmband.metrics.center import center_offset
 from swarmband.sim import Trajectory
 from swarmband.workflow import simulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import FIGURES, index_table  # the figures script beside this one
 
 Measure = Callable[[Trajectory], dict[str, float]]
 
@@ -46,6 +51,25 @@ def _influx(tr: Trajectory) -> dict[str, float]:
             "R* at end (m)": float(R[-1])}
 
 
+def _obstacle(tr: Trajectory) -> dict[str, float]:
+    off = center_offset(tr)
+    d = np.hypot(*(tr.pos - tr.obstacles[:, :1, :]).transpose(2, 0, 1))
+    before, passing = (tr.t >= 60) & (tr.t < 140), (tr.t >= 180) & (tr.t < 260)
+    return {"centre offset before the disc, t 60-140 s (m)": float(off[before].mean()),
+            "centre offset passing it, t 180-260 s (m)": float(off[passing].mean()),
+            "centre offset from t = 340 s (m)": float(off[tr.t >= 340].mean()),
+            "closest robot to the disc's centre (m; radius 6)": float(d.min())}
+
+
+def _skinny(tr: Trajectory) -> dict[str, float]:
+    pf = tr.formation_frame()
+    x, y = pf[-1, :, 0], pf[-1, :, 1]
+    side = np.sign(y[np.argsort(x)])
+    return {"mean distance from the path at the end (m)": float(np.abs(y).mean()),
+            "share of neighbours on opposite sides": float(np.mean(side[1:] != side[:-1])),
+            "length of the line (m)": float(np.ptp(x))}
+
+
 def _convoy(tr: Trajectory) -> dict[str, float]:
     g = tr.formation["gamma"]
     return {"gamma on the straight (t < 150 s)": float(np.median(g[tr.t < 150])),
@@ -66,13 +90,16 @@ def _line(tr: Trajectory) -> dict[str, float]:
 
 
 EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
-    ("paper-ellipse", "Table II ellipse, Fig. 10",
+    ("paper-ellipse", "Table II ellipse, Fig. 10 (as printed, dR_avoid = 4.4 m)",
      "10 robots in the band by t = 45 s, no collisions, spread around the ellipse",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "spacing_cv"], _std),
-    ("paper-ellipse-table", "Table II ellipse as printed",
-     "(same claim, with the printed dR_avoid = 4.4 m)",
+    ("tuned-ellipse", "Table II ellipse, dR_avoid re-chosen: 10.5 m",
+     "(the same claim)",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "spacing_cv"], _std),
-    ("paper-circle", "Table II circle, Fig. 11", "10 robots evenly on the circle R* = 12 m",
+    ("paper-circle", "Table II circle, Fig. 11 (as printed, dR_avoid = 3 m)",
+     "10 robots evenly on the circle R* = 12 m",
+     ["band_fraction_final", "time_to_band", "collisions", "spacing_cv"], _std),
+    ("tuned-circle", "Table II circle, dR_avoid re-chosen: 6.8 m", "(the same claim)",
      ["band_fraction_final", "time_to_band", "collisions", "spacing_cv"], _std),
     ("paper-arc", "Table II arc, Fig. 12",
      "robots gather on the front of a circle of R* = 100 m, spaced by dR_avoid",
@@ -83,6 +110,12 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("paper-convoy", "Section V-C, Figs. 14-15",
      "40 robots surround a 3-vehicle convoy; the ellipse turns circular as the convoy bunches",
      ["band_fraction_final", "collisions", "spacing_cv"], _convoy),
+    ("skinny-line", "Section IV-C, (30), Fig. 9 (gamma 0.02)",
+     "a small gamma gives a zigzag line, a large one an offset line (run with gamma 0.3)",
+     ["band_fraction_final", "collisions"], _skinny),
+    ("obstacle-pass", "Section VI, observation 3 (a large static obstacle)",
+     "large static obstacles cause deviations of the swarm's centre from the formation's",
+     ["band_fraction_final", "collisions", "spacing_cv"], _obstacle),
     ("field-ellipse", "Table IV ellipse, Fig. 17",
      "4 Ackermann UGVs with GPS hold an ellipse around a moving centre, dR_avoid apart",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "center_lag"], _std),
@@ -128,7 +161,12 @@ def main() -> None:
     head = HEADER.format(
         version=swarmband.__version__, seeds=args.seeds, seeds_last=args.seeds - 1
     )
-    text = head + "\n".join(rows) + "\n" + NOTES
+    figures = (
+        "\n## The paper's figures\n\nEvery figure of the paper that shows a result, drawn by "
+        "`.venv/bin/python scripts/figures.py` (seed 0) into `docs/figures/paper/`:\n\n"
+        + index_table(FIGURES, "figures/paper") + "\n"
+    )
+    text = head + "\n".join(rows) + "\n" + NOTES + figures
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {args.out}")
 
@@ -147,12 +185,13 @@ in brackets. Metric names are those of DESIGN.md (see `swarmband.metrics`).
 NOTES = """
 ## Where the paper's own parameters do not give the claimed behaviour
 
-- **Ellipse and circle spacing (Table II).** With the printed dR_avoid (4.4 m for the ellipse,
-  3 m for the circle) every robot reaches the band and none collide, but the spread is uneven
-  (`paper-ellipse-table`: spacing_cv about 0.6): the repulsion, half-strength at dR_avoid and
+- **Ellipse and circle spacing (Table II).** `paper-ellipse` and `paper-circle` run the
+  printed parameters (what `swarmband params` shows). With the printed dR_avoid (4.4 m for
+  the ellipse, 3 m for the circle) every robot reaches the band and none collide, but the
+  spread is uneven: the repulsion, half-strength at dR_avoid and
   negligible beyond 2 dR_avoid, does not reach neighbours that are perimeter / N = 11.6 m apart,
   so robots stay where they landed once N_perp is switched off. An even ring needs dR_avoid
-  close to the bound (29) itself; `paper-ellipse` and `paper-circle` use 90 % of it (10.5 m,
+  close to the bound (29) itself; `tuned-ellipse` and `tuned-circle` use 90 % of it (10.5 m,
   6.8 m) and the N_perp switch-off of Section V-A at t = 20 s, and the spread becomes even
   (spacing_cv about 0.02). The price: the stronger repulsion slows the last robot to arrive
   when it must squeeze in between robots already in the band; over seeds 0-39, 36 runs have
@@ -182,6 +221,31 @@ NOTES = """
 - **Leader-follower line (Table IV).** The paper does not say how a beta robot follows its
   predecessor; swarmband pulls it with the line field (30) of a circle of R* = 10 m around the
   predecessor (pull in from outside only), so each beta trails about 10 m behind.
+- **The centre over the radio (Section VI-A).** "This coordinate is a function of time, which
+  all robots periodically receive": `field-ellipse` receives the centre as a broadcast
+  (`center.broadcast = true`) at its comms period (0.2 s), latency (0.1 s) and loss (5 %) and
+  steers to the newest one it has. At 0.5 m/s that costs little (center_lag within 0.05 m of
+  an exactly known centre on seeds 0-2); a radio 10 s apart with 2 s latency leaves the swarm
+  more than 2 m further behind (`tests/test_radio.py`).
+- **The skinny-ellipse line (Section IV-C, (30), Fig. 9).** The paper prints no parameters;
+  `skinny-line` takes 8 unicycles, R* = 20 m, dR_out = 1 m, dR_avoid 4.5 m on a centre moving
+  at 1 m/s. The robots settle along the major axis on alternate sides of it, about 0.65 B off
+  the path: with gamma 0.02 (B = 0.4 m) a line with a small zigzag, with gamma 0.3 (B = 6 m)
+  two offset rows, the paper's "offset line". The zigzag the paper attributes to overshooting
+  the path does not appear in time with swarmband's vehicle models: the robots hold their
+  side (no path crossings in the last 100 s, cars included).
+- **Obstacles (Section IV-C, Section VI observation 3).** `[[obstacles]]` are discs avoided
+  with S_avoid (25) measured from their edge (the paper's point obstacle is radius 0). With
+  the members' kappa = 1 the push at the edge only balances the band attraction and robots
+  enter a 6 m disc by about 1 m; Section IV-C's "tuning kappa ... ensures that the collision
+  avoidance field dominates", so an obstacle carries its own kappa (3 in `obstacle-pass`).
+  Passing such a disc on its band, the swarm's centroid leaves the formation centre by 8 m on
+  average (0.5 m before, 0.01 m after): the paper's "large static obstacles will also cause
+  deviations from the desired formation", measured.
+- **Holes (Section IV-C: a swarm small for its ring "may not uniformly be distributed").**
+  `even-holes` fails a quarter of an even ring of 20 at once: the paper's field leaves the
+  holes (spacing_cv about 1.1, the largest gap 5 even gaps); the even mode closes them in
+  5-7 s.
 """
 
 if __name__ == "__main__":

@@ -229,6 +229,8 @@ class CenterSection(_Section):
     start: Time = 0.0  # s of the recording to skip
     max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit; inf: none
     feedforward: bool = True  # add the centre's velocity to the field (Section VI-C's remedy)
+    # the centre over the radio at the comms period, latency and loss (Section VI-A)
+    broadcast: bool = False
 
     @field_validator("max_speed")
     @classmethod
@@ -331,6 +333,16 @@ class Event(_Section):
         return self
 
 
+class ObstacleSection(_Section):
+    """A round obstacle (``[[obstacles]]``): avoided with S_avoid from its edge."""
+
+    position: Point  # m, world frame, at t = 0
+    radius: float = Field(default=0.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)  # m
+    velocity: Point = (0.0, 0.0)  # m/s: a moving obstacle, at a constant velocity
+    # kappa of (25) for this obstacle; None: the formation's
+    kappa: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
+
+
 class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
@@ -373,6 +385,7 @@ class Scenario(_Section):
     events: list[Event] = Field(default_factory=list)
     convoy: ConvoySection | None = None
     leader_follower: LeaderFollowerSection | None = None
+    obstacles: list[ObstacleSection] = Field(default_factory=list, max_length=10_000)
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:
@@ -386,6 +399,11 @@ class Scenario(_Section):
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
         self._check_formations()
+        if self.center.broadcast and (self.convoy is not None or self.leader_follower):
+            raise ValueError(
+                "center.broadcast = true is not allowed with [convoy] or [leader_follower]: "
+                "there the vehicles or the predecessor set the centre"
+            )
         if self.formation.shape == "leader_follower_line" and self.leader_follower is None:
             object.__setattr__(self, "leader_follower", LeaderFollowerSection())
         return self

@@ -26,6 +26,8 @@ from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
+from swarmband.sim.obstacles import Obstacles
+from swarmband.sim.radio import CenterRadio
 from swarmband.sim.recorder import Recorder
 from swarmband.sim.resources import check_memory
 from swarmband.sim.targets import Targets
@@ -82,6 +84,8 @@ class RunSpec:
     comms: CommsModel = field(default_factory=CommsModel)
     convoy: Convoy | None = None
     convoy_margin: float = 10.0
+    obstacles: Obstacles | None = None
+    center_broadcast: bool = False  # the centre over the radio (Section VI-A), not exact
     leader_follower: LeaderFollower | None = None
     search: Search = "auto"
     kernel: Kernel = "auto"
@@ -122,6 +126,12 @@ class Engine:
         n = spec.swarm.n
         ss = np.random.SeedSequence(spec.seed)
         self.net = Network(spec.comms, n, np.random.default_rng(ss.spawn(1)[0]))
+        cm = spec.comms
+        self.radio = (
+            CenterRadio(n, cm.period, cm.latency, cm.loss,
+                        np.random.default_rng(np.random.SeedSequence([spec.seed, 7])))
+            if spec.center_broadcast else None
+        )  # fmt: skip
         self.state = np.zeros((n, 4))
         self.state[:, :2] = spec.swarm.init_pos
         self.state[:, 2] = spec.swarm.init_heading
@@ -194,6 +204,7 @@ class Engine:
             p = spec.center.position(t)
             center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
             vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
+        heard_center = self._heard_center(t) if self.radio is not None else None
         # Robots that know different swarm sizes may steer to different formations.
         ka = known[active]
         inv: npt.NDArray[np.intp] | None = None
@@ -231,7 +242,9 @@ class Engine:
             cvel[idx] = 0.0
             line = np.ones(n, dtype=bool)
             line[alpha] = allf[0].is_line
-        uniform = inv is None and lf is None
+        if heard_center is not None:  # each robot steers to the centre it last received
+            centers, headings, cvel = heard_center
+        uniform = inv is None and lf is None and heard_center is None
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
         even = spec.plan.even
@@ -245,6 +258,20 @@ class Engine:
         return Targets(
             centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach
         )
+
+    def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
+        """``(centre [n, 2], heading [n], velocity [n, 2])`` of the newest centre broadcast
+        each robot has at time t, as the centre was when it was sent."""
+        assert self.radio is not None
+        path = self.spec.center
+        sent = self.radio.heard(t)
+        times, which = np.unique(sent, return_inverse=True)
+        moving = path.t.shape[0] > 1
+        c = np.array([path.position(float(s)) for s in times])
+        h = np.array([path.heading(float(s)) for s in times])
+        v = np.array([path.velocity(float(s)) if moving else np.zeros(2) for s in times])
+        which = which.reshape(-1)
+        return c[which], h[which], v[which]
 
     # -- the run ------------------------------------------------------------------------
 
@@ -303,9 +330,12 @@ class Engine:
         steps = spec.steps
         # Every record_every-th step and always the final one (record_every = 0: only that);
         # an interruption records the step it stopped at as well (one slot more).
-        rec = Recorder(
-            spec.recorded_steps + 1, sw.n, spec.convoy.n_vehicles if spec.convoy is not None else 0
-        )
+        n_veh = spec.convoy.n_vehicles if spec.convoy is not None else 0
+        obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
+        rec = Recorder(spec.recorded_steps + 1, sw.n, n_veh + (obs.k if obs is not None else 0))
+        # The convoy's vehicles are points to avoid; the scenario's obstacles have radii.
+        radii = None if obs is None else np.concatenate([np.zeros(n_veh), obs.radius])
+        kappas = None if obs is None else np.concatenate([np.full(n_veh, np.nan), obs.kappa])
         veh_all = veh_hdg = None
         if spec.convoy is not None:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
@@ -333,6 +363,9 @@ class Engine:
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
                 tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
+                if obs is not None:  # after the convoy shaped the formation from its vehicles
+                    here = obs.at(t)
+                    vehicles = here if vehicles is None else np.concatenate([vehicles, here])
                 perp = 1.0 if spec.plan.perp_on(t) else 0.0
                 if perp_state is not None and perp != perp_state:
                     self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
@@ -354,7 +387,7 @@ class Engine:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
                 self.state = backend.step(
-                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard)
+                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard, radii, kappas)
                 )
                 k_state = k + 1
                 if progress is not None:
