@@ -20,7 +20,7 @@ import typer
 from typer.core import TyperGroup
 
 import swarmband
-from swarmband.cli import errors, field, list_cmd, params, plot, run, sweep
+from swarmband.cli import errors, export, field, list_cmd, params, plot, run, swarm, sweep
 
 #: The commands, each a ``register(app)`` function of its own module.
 COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
@@ -28,8 +28,10 @@ COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
     run.register,
     params.register,
     plot.register,
+    export.register,
     field.register,
     sweep.register,
+    swarm.register,
 )
 
 

@@ -1,0 +1,183 @@
+"""``swarmband swarm`` (a scenario as processes on Zenoh) and ``swarmband agent`` (one robot).
+
+Both need the runtime extra (``pip install 'swarmband[runtime]'``: eclipse-zenoh, cryptography,
+foxglove-sdk). The swarm key of ``swarmband agent`` comes from ``SWARMBAND_SWARM_KEY_FILE`` or
+``SWARMBAND_SWARM_KEY``, never from an argument: a command line is readable by every user of the
+machine. See docs/runtime.md.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from swarmband.cli import signals
+from swarmband.cli.errors import PROG, InputError
+
+MCAP_FILE = "run.mcap"
+RUNTIME_FILE = "runtime.json"
+
+
+def _stop() -> bool:
+    return signals.received() is not None
+
+
+def swarm(
+    scenario: Annotated[
+        str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
+    ],
+    out: Annotated[
+        str, typer.Option("--out", "-o", help="The run folder to write: new, or empty.")
+    ],
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+    ] = None,
+    kill: Annotated[
+        list[str] | None,
+        typer.Option("--kill", help="SIGKILL a share of the agents: PERCENT%@TIME, e.g. 30%@60."),
+    ] = None,
+    loss: Annotated[
+        float | None,
+        typer.Option("--loss", help="Packet loss at each receiver, [0, 1) (default: comms.loss)."),
+    ] = None,
+    latency: Annotated[
+        float | None,
+        typer.Option("--latency", help="Seconds each message is held (default: comms.latency)."),
+    ] = None,
+    partition: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--partition", help="Cut robots off for a while: ROBOTS@START-END, 0-4@30-50."
+        ),
+    ] = None,
+    attack: Annotated[
+        list[str] | None,
+        typer.Option("--attack", help="Send COUNT bad messages of each kind at TIME: 1000@20."),
+    ] = None,
+    time_scale: Annotated[
+        float, typer.Option("--time-scale", help="Scenario seconds per wall second (1: real time).")
+    ] = 1.0,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="Draw the figures.")
+    ] = True,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace the run folder at --out, if there is one.")
+    ] = False,
+) -> None:
+    """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
+    centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
+    from swarmband.io import StagedFolder, check_out
+    from swarmband.io.mcap import write_mcap
+    from swarmband.runtime.faults import Attack, Faults, Kill
+    from swarmband.runtime.launch import SwarmOptions, run_swarm
+    from swarmband.runtime.link import Partition
+    from swarmband.workflow import prepare
+
+    if not out.strip():
+        raise InputError("must not be empty: name the run folder to write", source="--out")
+    out_path = Path(out)
+    check_out(out_path, force=force)
+    plan = prepare(scenario, list(overrides or []), seed)
+    n = plan.spec.swarm.n
+    faults = Faults(
+        kills=tuple(Kill.parse(k) for k in kill or []),
+        loss=loss,
+        latency=latency,
+        partitions=tuple(Partition.parse(p, n) for p in partition or []),
+        attacks=tuple(Attack.parse(a) for a in attack or []),
+    )
+    options = SwarmOptions(time_scale=time_scale, faults=faults)
+    if not (time_scale > 0):
+        raise InputError(f"--time-scale {time_scale!r} is not allowed: must be > 0")
+    signals.check()
+    stage = StagedFolder(out_path, force=force)
+    try:
+        typer.echo(
+            f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
+            f"{plan.spec.duration:g} s at x{time_scale:g}",
+            err=True,
+        )
+        done = run_swarm(plan, options, stop=_stop)
+        traj = done.result.trajectory
+        (stage.path / RUNTIME_FILE).write_text(
+            json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
+        )
+        if traj.n_steps:
+            write_mcap(stage.path / MCAP_FILE, traj)
+        done.result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
+    except BaseException:
+        stage.discard()
+        raise
+    m = done.result.metrics
+    typer.echo(str(out_path))
+    keys = ("band_fraction_final", "time_to_band", "spacing_cv", "collisions")
+    typer.echo("  " + ", ".join(f"{k} = {m[k]:.3g}" for k in keys if k in m))
+    rt = done.runtime
+    typer.echo(
+        f"  {rt['processes']} agent processes, {rt['deadline_miss_fraction']:.1%} of control "
+        f"deadlines missed, messages dropped: {sum(rt['drops'].values())}"
+    )
+    if done.result.interrupted or _stop():
+        typer.echo(f"{PROG}: interrupted: {out_path} holds what was recorded", err=True)
+        signals.mark_reported()
+        raise typer.Exit(signals.exit_code())
+
+
+def agent(
+    scenario: Annotated[
+        str, typer.Argument(help="The swarm's scenario (name or .toml), the same for every agent.")
+    ],
+    robot: Annotated[int, typer.Option("--robot", min=0, help="This robot's id.")],
+    connect: Annotated[
+        list[str] | None,
+        typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
+    ] = None,
+    listen: Annotated[
+        list[str] | None,
+        typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
+    ] = None,
+    swarm_name: Annotated[str, typer.Option("--swarm", help="The swarm's name.")] = "swarm",
+    epoch: Annotated[
+        float | None,
+        typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
+    ] = None,
+    time_scale: Annotated[
+        float, typer.Option("--time-scale", help="Scenario seconds per wall second.")
+    ] = 1.0,
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+    ] = None,
+    stats: Annotated[
+        Path | None, typer.Option("--stats", help="Write the agent's counters (JSON) here.")
+    ] = None,
+) -> None:
+    """Run one robot: its controller on Zenoh with the built-in simulated vehicle (a real
+    vehicle plugs in through swarmband.runtime.adapter; see docs/runtime.md). The swarm key
+    comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    from swarmband.runtime.agent import AgentConfig, run_agent
+    from swarmband.runtime.auth import SwarmKey
+    from swarmband.workflow import prepare
+
+    key = SwarmKey.from_env()
+    plan = prepare(scenario, list(overrides or []), seed)
+    cfg = AgentConfig(
+        robot=robot, swarm=swarm_name, connect=tuple(connect or ()),
+        listen=tuple(listen or ("tcp/127.0.0.1:0",)),
+        epoch=epoch if epoch is not None else time.time(), time_scale=time_scale,
+        stats=stats, seed=plan.spec.seed,
+    )  # fmt: skip
+    st = run_agent(plan.spec, cfg, key)
+    typer.echo(json.dumps({"robot": st.robot, "steps": st.steps, "ended": st.ended}))
+
+
+def register(app: typer.Typer) -> None:
+    app.command("swarm")(swarm)
+    app.command("agent")(agent)

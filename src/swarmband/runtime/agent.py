@@ -1,0 +1,301 @@
+"""One robot as one process: ``swarmband agent``.
+
+Every control period the agent reads its pose from its vehicle adapter, takes the messages
+that have arrived (through its :class:`~.link.Link`, then its :class:`~.inbox.Inbox`), decides
+with :class:`~.controller.RobotController` (the simulator's functions), drives, and broadcasts
+its state at the comms period. Membership needs no coordinator: a member is one whose
+liveliness token is up and who was heard within the comms timeout (Table III); a failure is
+noticed by whichever of the two ends first, and every agent re-chooses the formation from the
+members it believes alive.
+
+Time: scenario time ``t = (wall clock - epoch) * time_scale``; the launcher gives every agent
+the same epoch. Every loop ends: at the scenario's duration, at ``deadline`` (wall clock), or
+on SIGTERM / SIGINT.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+import secrets
+import signal
+import threading
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmband.errors import InvalidInput
+from swarmband.runtime.adapter import SimulatedVehicle, VehicleAdapter
+from swarmband.runtime.auth import SwarmKey
+from swarmband.runtime.controller import CenterFix, RobotController
+from swarmband.runtime.inbox import Inbox
+from swarmband.runtime.link import CENTER, Link, Partition
+from swarmband.runtime.messages import (
+    CenterState,
+    RobotState,
+    alive_key,
+    alive_pattern,
+    encode,
+    robot_of_key,
+    state_key,
+    swarm_pattern,
+)
+from swarmband.runtime.session import open_session
+from swarmband.sim import RunSpec
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """How one agent runs.
+
+    Attributes:
+        robot: its id in the scenario.
+        swarm: the swarm's name (the key expressions' second part).
+        connect, listen: Zenoh endpoints (the launcher's, on loopback, for ``swarmband swarm``).
+        epoch: wall-clock time (s since 1970) of scenario time 0; None: now.
+        time_scale: scenario seconds per wall-clock second (> 0).
+        rate: control steps per scenario second; None: 1 / sim.dt.
+        loss, latency, partitions: the radio faults injected on reception (:mod:`.link`).
+        deadline: wall-clock time at which the agent stops whatever happens; None: the
+            scenario's end plus 30 s.
+        stats: where to write the agent's counters (JSON) when it stops; None: nowhere.
+        seed: the seed of its GPS noise and losses (with the robot id).
+    """
+
+    robot: int
+    swarm: str = "swarm"
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+    epoch: float | None = None
+    time_scale: float = 1.0
+    rate: float | None = None
+    loss: float = 0.0
+    latency: float = 0.0
+    partitions: tuple[Partition, ...] = ()
+    deadline: float | None = None
+    stats: Path | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.time_scale) and self.time_scale > 0):
+            raise InvalidInput(f"time_scale = {self.time_scale!r} is not allowed: must be > 0")
+        if self.rate is not None and not (math.isfinite(self.rate) and self.rate > 0):
+            raise InvalidInput(f"rate = {self.rate!r} is not allowed: must be > 0 (Hz)")
+
+
+@dataclass
+class AgentStats:
+    """What an agent counted while it ran (written to ``stats`` as JSON)."""
+
+    robot: int
+    steps: int = 0
+    deadlines_missed: int = 0
+    broadcasts: int = 0
+    link_dropped: int = 0
+    drops: dict[str, int] = field(default_factory=dict)
+    accepted: int = 0
+    failures_noticed: list[tuple[int, float, str]] = field(default_factory=list)
+    cpu_s: float = 0.0
+    max_rss_mb: float = 0.0
+    ended: str = ""
+
+
+class Membership:
+    """Who this agent believes alive: liveliness token up and heard within the timeout."""
+
+    def __init__(self, me: int, timeout: float) -> None:
+        self.me = me
+        self.timeout = timeout
+        self.tokens: set[int] = set()
+        self.believed: set[int] = set()
+
+    def token(self, robot: int, up: bool) -> None:
+        if up:
+            self.tokens.add(robot)
+        else:
+            self.tokens.discard(robot)
+
+    def alive(self, heard_at: dict[int, float], now: float) -> set[int]:
+        """The members (self excluded) believed alive at scenario time ``now``, from when each
+        was last heard (scenario s)."""
+        return {
+            j for j, at in heard_at.items()
+            if j != self.me and j in self.tokens and now - at <= self.timeout
+        }  # fmt: skip
+
+
+class Agent:
+    """One robot: its controller, vehicle, radio and Zenoh session.
+
+    Args:
+        spec: the scenario's run (the same for every agent of the swarm).
+        cfg: how it runs.
+        key: the swarm key its messages are signed with.
+        vehicle: its vehicle; None: the scenario's simulated vehicle.
+    """
+
+    def __init__(
+        self, spec: RunSpec, cfg: AgentConfig, key: SwarmKey, vehicle: VehicleAdapter | None = None
+    ) -> None:
+        self.spec, self.cfg, self.key = spec, cfg, key
+        self.controller = RobotController(spec, cfg.robot)
+        ss = np.random.SeedSequence([cfg.seed, cfg.robot, 11])
+        gps_rng, link_rng = (np.random.default_rng(s) for s in ss.spawn(2))
+        self.vehicle: VehicleAdapter = vehicle if vehicle is not None else SimulatedVehicle(
+            spec.swarm.fleet, cfg.robot, self.controller.start_pose(), spec.comms.gps_sigma,
+            gps_rng,
+        )  # fmt: skip
+        self.link = Link(cfg.robot, cfg.loss, cfg.latency, cfg.partitions, link_rng)
+        sw = spec.swarm
+        self.inbox = Inbox(key, swarm=cfg.swarm, max_robots=sw.n, clock=time.time)
+        self.members = Membership(cfg.robot, spec.comms.timeout)
+        self.stats = AgentStats(cfg.robot)
+        self.epoch = cfg.epoch if cfg.epoch is not None else time.time()
+        self.period = 1.0 / cfg.rate if cfg.rate is not None else spec.dt  # scenario s
+        self.stop = threading.Event()
+        self._arrived: deque[tuple[float, bytes, str]] = deque()
+        self._tokens: deque[tuple[int, bool]] = deque()
+        self._heard_at: dict[int, float] = {}  # scenario time of the last accepted state
+        self._heard: dict[int, tuple[float, float, float]] = {}
+        self._center: CenterFix | None = None
+        self._incarnation = secrets.randbits(64)
+        self._seq = 0
+
+    # -- time -------------------------------------------------------------------------
+
+    def now(self) -> float:
+        """Scenario time (s)."""
+        return (time.time() - self.epoch) * self.cfg.time_scale
+
+    def _wall(self, t: float) -> float:
+        return self.epoch + t / self.cfg.time_scale
+
+    # -- Zenoh callbacks (Zenoh's threads: they only queue) ---------------------------
+
+    def _on_sample(self, sample: Any) -> None:
+        self._arrived.append((self.now(), bytes(sample.payload.to_bytes()), str(sample.key_expr)))
+
+    def _on_token(self, sample: Any) -> None:
+        rid = robot_of_key(str(sample.key_expr))
+        if rid is not None:
+            self._tokens.append((rid, str(sample.kind).endswith("PUT")))
+
+    # -- one control step ---------------------------------------------------------------
+
+    def _receive(self, t: float) -> None:
+        while self._tokens:
+            self.members.token(*self._tokens.popleft())
+        while self._arrived:
+            at, payload, key = self._arrived.popleft()
+            sender = robot_of_key(key)
+            self.link.offer(at, CENTER if sender is None else sender, payload, key)
+        for payload, key in self.link.deliver(t):
+            msg = self.inbox.accept(payload, key)
+            if isinstance(msg, RobotState) and msg.robot != self.cfg.robot:
+                self._heard_at[msg.robot] = t
+                self._heard[msg.robot] = (msg.x, msg.y, msg.heading)
+            elif isinstance(msg, CenterState):
+                self._center = CenterFix(msg.x, msg.y, msg.phi, msg.vx, msg.vy)
+
+    def _believed(self, t: float) -> dict[int, tuple[float, float, float]]:
+        alive = self.members.alive(self._heard_at, t)
+        for j in sorted(self.members.believed - alive):
+            why = "liveliness lost" if j not in self.members.tokens else "timeout"
+            self.stats.failures_noticed.append((j, round(t, 3), why))
+        self.members.believed = alive
+        return {j: self._heard[j] for j in alive}
+
+    def _broadcast(self, pub: Any, t: float) -> None:
+        p = self.vehicle.pose()
+        self._seq += 1
+        msg = RobotState(
+            self.cfg.robot, self._incarnation, self._seq, time.time(), p.x, p.y, p.heading, p.speed
+        )
+        pub.put(encode(msg, self.key))
+        self.stats.broadcasts += 1
+
+    def run(self) -> AgentStats:
+        """Run until the scenario's end, the deadline, or a stop; the stats."""
+        cfg, spec = self.cfg, self.spec
+        deadline = cfg.deadline if cfg.deadline is not None else self._wall(spec.duration) + 30.0
+        session = open_session(list(cfg.listen), list(cfg.connect))
+        token = pub = None
+        try:
+            session.declare_subscriber(swarm_pattern(cfg.swarm), self._on_sample)
+            session.liveliness().declare_subscriber(
+                alive_pattern(cfg.swarm), self._on_token, history=True
+            )
+            token = session.liveliness().declare_token(alive_key(cfg.swarm, cfg.robot))
+            pub = session.declare_publisher(state_key(cfg.swarm, cfg.robot))
+            self._loop(pub, deadline)
+        finally:
+            if token is not None:
+                token.undeclare()
+            session.close()
+        return self._finish()
+
+    def _loop(self, pub: Any, deadline: float) -> None:
+        spec, period = self.spec, self.period
+        bperiod = spec.comms.period if spec.comms.period > 0 else period
+        t = self.now()
+        k = max(0, math.ceil(t / period))  # the next control step
+        next_b = t
+        while not self.stop.is_set():
+            tick = k * period
+            if tick > spec.duration + 1e-9:
+                self.stats.ended = "duration"
+                return
+            wait = self._wall(tick) - time.time()
+            if time.time() >= deadline:
+                self.stats.ended = "deadline"
+                return
+            if wait > 0:
+                if self.stop.wait(min(wait, max(deadline - time.time(), 0.0))):
+                    break
+            elif wait < -period / self.cfg.time_scale:  # a whole period late: a deadline missed
+                self.stats.deadlines_missed += 1
+                k = max(k + 1, math.ceil(self.now() / period))
+                continue
+            t = tick
+            self._receive(t)
+            heard = self._believed(t)
+            d = self.controller.decide(t, self.vehicle.pose().array(), heard, self._center)
+            self.vehicle.command(d.u, period)
+            if t + 1e-9 >= next_b:
+                self._broadcast(pub, t)
+                next_b = t + bperiod
+            self.stats.steps += 1
+            k += 1
+        self.stats.ended = "stopped"
+
+    def _finish(self) -> AgentStats:
+        st = self.stats
+        st.link_dropped = self.link.dropped
+        st.drops = {k: v for k, v in self.inbox.report().items() if k != "accepted"}
+        st.accepted = self.inbox.report().get("accepted", 0)
+        ru = resource.getrusage(resource.RUSAGE_SELF)
+        st.cpu_s = ru.ru_utime + ru.ru_stime
+        st.max_rss_mb = ru.ru_maxrss / 1024.0
+        if self.cfg.stats is not None:
+            tmp = self.cfg.stats.with_suffix(".tmp")
+            tmp.write_text(json.dumps(asdict(st)) + "\n", encoding="utf-8")
+            os.replace(tmp, self.cfg.stats)
+        return st
+
+
+def run_agent(
+    spec: RunSpec, cfg: AgentConfig, key: SwarmKey, vehicle: VehicleAdapter | None = None
+) -> AgentStats:
+    """Run one agent in this process until it ends; SIGTERM and SIGINT stop it cleanly
+    (its liveliness token is withdrawn, its stats written)."""
+    agent = Agent(spec, cfg, key, vehicle)
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: agent.stop.set())
+    return agent.run()

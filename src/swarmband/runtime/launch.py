@@ -1,0 +1,325 @@
+"""``swarmband swarm``: a scenario as processes on this machine.
+
+One agent process per robot, started when the robot joins and SIGKILLed when the scenario (or
+``--kill``) has it fail; the centre publisher and the recorder in the launcher's own process;
+an attacker process for ``--attack``. Zenoh runs in peer mode on loopback only: the launcher
+listens on one port of 127.0.0.1, every process connects there, and gossip links the peers.
+
+Nothing outlives the launcher: every child is asked to die with it (``PR_SET_PDEATHSIG``),
+stops by itself at the scenario's end and at a wall-clock deadline, and is terminated, then
+killed, when the launcher stops (the end, an error, Ctrl-C or SIGTERM). Processes come from a
+fork server that imported the runtime once, so a joining robot starts in milliseconds.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmband.errors import InvalidInput
+from swarmband.runtime.agent import AgentConfig, run_agent
+from swarmband.runtime.attacker import Attacker
+from swarmband.runtime.auth import ENV_KEY_FILE, SwarmKey
+from swarmband.runtime.center import CenterPublisher
+from swarmband.runtime.controller import supported
+from swarmband.runtime.faults import Faults
+from swarmband.runtime.recorder import SwarmRecorder
+from swarmband.runtime.session import open_session
+from swarmband.sim import RunSpec
+from swarmband.workflow import Prepared, RunResult
+
+#: Wall seconds between the start of the processes and scenario time 0, per agent started.
+STARTUP_PER_AGENT = 0.05
+#: Wall seconds a process is given to stop after SIGTERM before it is killed.
+GRACE = 3.0
+
+
+@dataclass(frozen=True)
+class SwarmOptions:
+    """How ``swarmband swarm`` runs a scenario.
+
+    Attributes:
+        time_scale: scenario seconds per wall second (1: real time).
+        faults: what to inject.
+        swarm: the swarm's name on Zenoh.
+        port: the launcher's loopback port; None: a free one is tried at random.
+    """
+
+    time_scale: float = 1.0
+    faults: Faults = field(default_factory=Faults)
+    swarm: str = "swarm"
+    port: int | None = None
+
+
+@dataclass
+class SwarmRun:
+    """What a swarm run produced: the run result (its trajectory recorded from the messages)
+    and the runtime's own counters (``runtime.json`` in the run folder)."""
+
+    result: RunResult
+    runtime: dict[str, Any]
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (a no-op elsewhere)."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _agent_process(spec: RunSpec, cfg: AgentConfig, key_file: str) -> None:
+    _die_with_parent()
+    key = SwarmKey.from_file(key_file)
+    run_agent(spec, cfg, key)
+
+
+def _attacker_process(
+    swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, wait: float,
+    seed: int,
+) -> None:  # fmt: skip
+    _die_with_parent()
+    key = SwarmKey.from_file(key_file)
+    session = open_session(["tcp/127.0.0.1:0"], [connect])
+    try:
+        att = Attacker(session, swarm, n, key, seed)
+        stop = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        stop.wait(wait)  # listen first: a replay needs genuine messages
+        sent = att.flood(count, spread, stop)
+        print(json.dumps(dict(sent)), flush=True)
+        att.close()
+    finally:
+        session.close()
+
+
+def _context() -> Any:
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["swarmband.runtime.launch"])
+    return ctx
+
+
+def _open_hub(port: int | None, rng: np.random.Generator) -> tuple[Any, str]:
+    """The launcher's session, listening on a loopback port."""
+    tries = [port] if port is not None else [int(p) for p in rng.integers(20000, 60000, 20)]
+    last: Exception | None = None
+    for p in tries:
+        endpoint = f"tcp/127.0.0.1:{p}"
+        try:
+            return open_session([endpoint], []), endpoint
+        except InvalidInput as e:
+            last = e
+    raise InvalidInput(f"no loopback port to listen on ({last})")
+
+
+class Launcher:
+    """Runs one scenario as processes (see the module docstring)."""
+
+    def __init__(self, plan: Prepared, options: SwarmOptions, workdir: Path) -> None:
+        self.plan, self.opt, self.workdir = plan, options, workdir
+        spec = plan.spec
+        supported(spec)
+        self.spec = spec
+        self.n = spec.swarm.n
+        f = options.faults
+        self.loss = spec.comms.loss if f.loss is None else f.loss
+        self.latency = spec.comms.latency if f.latency is None else f.latency
+        for p in f.partitions:
+            if max(p.group) >= self.n:
+                raise InvalidInput(f"--partition: robots must be in 0..{self.n - 1}")
+        self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 23]))
+        self.procs: dict[int, Any] = {}
+        self.killed: dict[int, tuple[float, str]] = {}
+        self.log: list[str] = []
+        self.attack_sent: dict[str, int] = {}
+
+    def _wall(self, t: float) -> float:
+        return self.epoch + t / self.opt.time_scale
+
+    def now(self) -> float:
+        return (time.time() - self.epoch) * self.opt.time_scale
+
+    def _start_agent(self, ctx: Any, i: int, key_file: str, connect: str) -> None:
+        spec, opt = self.spec, self.opt
+        cfg = AgentConfig(
+            robot=i, swarm=opt.swarm, connect=(connect,), epoch=self.epoch,
+            time_scale=opt.time_scale, loss=self.loss, latency=self.latency,
+            partitions=opt.faults.partitions, deadline=self._wall(spec.duration) + 20.0,
+            stats=self.workdir / f"agent-{i}.json", seed=spec.seed,
+        )  # fmt: skip
+        p = ctx.Process(target=_agent_process, args=(spec, cfg, key_file), name=f"agent-{i}")
+        p.start()
+        self.procs[i] = p
+
+    def _kill(self, i: int, t: float, why: str) -> None:
+        p = self.procs.get(i)
+        if p is None or not p.is_alive() or i in self.killed:
+            return
+        os.kill(p.pid, signal.SIGKILL)
+        self.killed[i] = (t, why)
+        self.log.append(f"t = {t:.2f} s: robot {i} killed ({why})")
+
+    def run(self, stop: Callable[[], bool] | None = None) -> SwarmRun:
+        """Run the scenario; on ``stop()`` (checked every 50 ms) or KeyboardInterrupt, stop
+        every process and keep what was recorded (marked interrupted)."""
+        spec, opt, n = self.spec, self.opt, self.n
+        key = SwarmKey.generate()
+        key_file = self.workdir / "swarm.key"
+        key.write_file(key_file)  # mode 600, in the launcher's private temporary folder
+        os.environ[ENV_KEY_FILE] = str(key_file)
+        ctx = _context()
+        hub, endpoint = _open_hub(opt.port, self.rng)
+        join = spec.swarm.membership.join_time
+        fail = spec.swarm.membership.fail_time
+        starters = [i for i in range(n) if join[i] <= 0]
+        self.epoch = time.time() + 1.0 + STARTUP_PER_AGENT * len(starters)
+        recorder = SwarmRecorder(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
+        center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
+        interrupted = False
+        attackers: list[Any] = []
+        try:
+            recorder.start()
+            center.start()
+            for i in starters:
+                self._start_agent(ctx, i, str(key_file), endpoint)
+            pending = sorted((float(join[i]), i) for i in range(n) if join[i] > 0)
+            deaths = sorted((float(fail[i]), i) for i in range(n) if math.isfinite(fail[i]))
+            kills = sorted(opt.faults.kills, key=lambda k: k.time)
+            attacks = sorted(opt.faults.attacks, key=lambda a: a.time)
+            end_wall = self._wall(spec.duration) + 0.5
+            while time.time() < end_wall:
+                if stop is not None and stop():
+                    raise KeyboardInterrupt
+                t = self.now()
+                lead = 0.3 * opt.time_scale  # scenario s: a joiner starts just before its time
+                while pending and pending[0][0] - lead <= t:
+                    self._start_agent(ctx, pending.pop(0)[1], str(key_file), endpoint)
+                while deaths and deaths[0][0] <= t:
+                    self._kill(deaths.pop(0)[1], t, "the scenario's failure")
+                while kills and kills[0].time <= t:
+                    k = kills.pop(0)
+                    running = [i for i, p in self.procs.items()
+                               if p.is_alive() and i not in self.killed]  # fmt: skip
+                    m = round(k.fraction * len(running))
+                    for i in sorted(self.rng.choice(running, size=m, replace=False).tolist()):
+                        self._kill(int(i), t, f"--kill {k.fraction:.0%}@{k.time:g}")
+                while attacks and attacks[0].time <= t + 2.0 * opt.time_scale:
+                    a = attacks.pop(0)
+                    wait = max(self._wall(a.time) - time.time(), 0.0)
+                    pr = ctx.Process(
+                        target=_attacker_process,
+                        args=(opt.swarm, n, str(key_file), endpoint, a.count,
+                              a.spread / opt.time_scale, wait, spec.seed),
+                        name="attacker",
+                    )  # fmt: skip
+                    pr.start()
+                    attackers.append(pr)
+                    self.log.append(f"t = {a.time:.2f} s: attack of {a.count} of each bad kind")
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            interrupted = True
+            self.log.append(f"interrupted at t = {max(self.now(), 0.0):.2f} s")
+        finally:
+            center.close()
+            self._stop_all([*self.procs.values(), *attackers])
+            recorder.close()
+            hub.close()
+            with contextlib.suppress(OSError):
+                key_file.unlink()
+            os.environ.pop(ENV_KEY_FILE, None)
+        return self._result(recorder, interrupted)
+
+    def _stop_all(self, procs: list[Any]) -> None:
+        for p in procs:
+            if p.is_alive():
+                with contextlib.suppress(OSError):
+                    p.terminate()
+        end = time.time() + GRACE
+        for p in procs:
+            p.join(timeout=max(end - time.time(), 0.0))
+        for p in procs:
+            if p.is_alive():
+                with contextlib.suppress(OSError):
+                    p.kill()
+                p.join(timeout=GRACE)
+
+    def _result(self, recorder: SwarmRecorder, interrupted: bool) -> SwarmRun:
+        spec = self.spec
+        agents = {}
+        for i in range(self.n):
+            f = self.workdir / f"agent-{i}.json"
+            if f.is_file():
+                with contextlib.suppress(ValueError, OSError):
+                    agents[str(i)] = json.loads(f.read_text(encoding="utf-8"))
+        meta = dict(spec.meta)
+        log = sorted(
+            [*recorder.log, *self.log], key=lambda s: float(s.split()[2]) if s[:4] == "t = " else 0
+        )
+        meta.update(
+            seed=spec.seed, dt=spec.dt, record_every=spec.record_every, log=log,
+            interrupted=interrupted, steps_done=recorder.rec.count, runtime="processes",
+        )  # fmt: skip
+        traj = recorder.trajectory(meta)
+        steps = [a.get("steps", 0) for a in agents.values()]
+        missed = [a.get("deadlines_missed", 0) for a in agents.values()]
+        drops: dict[str, int] = {}
+        for a in agents.values():
+            for k, v in a.get("drops", {}).items():
+                drops[k] = drops.get(k, 0) + int(v)
+        runtime = {
+            "processes": len(self.procs),
+            "time_scale": self.opt.time_scale,
+            "faults": _faults_doc(self.opt.faults, self.loss, self.latency),
+            "killed": {str(i): {"t": t, "why": w} for i, (t, w) in self.killed.items()},
+            "control_steps": int(sum(steps)),
+            "deadlines_missed": int(sum(missed)),
+            "deadline_miss_fraction": float(sum(missed) / max(sum(steps) + sum(missed), 1)),
+            "drops": drops,
+            "recorder": {"messages": dict(recorder.messages), **recorder.inbox.report()},
+            "agents": agents,
+        }
+        result = RunResult(self.plan.loaded, spec, traj, list(log))
+        return SwarmRun(result, runtime)
+
+
+def _faults_doc(f: Faults, loss: float, latency: float) -> dict[str, Any]:
+    return {
+        "kills": [asdict(k) for k in f.kills],
+        "loss": loss,
+        "latency": latency,
+        "partitions": [
+            {"robots": sorted(p.group), "start": p.start, "end": p.end} for p in f.partitions
+        ],
+        "attacks": [asdict(a) for a in f.attacks],
+    }
+
+
+def run_swarm(
+    plan: Prepared, options: SwarmOptions | None = None, stop: Callable[[], bool] | None = None
+) -> SwarmRun:
+    """Run a prepared scenario as processes (see the module docstring).
+
+    Raises:
+        InvalidInput: what the runtime does not run (a convoy, a leader-follower line), a
+            partition naming robots the scenario lacks, no loopback port to listen on.
+    """
+    opt = options if options is not None else SwarmOptions()
+    with tempfile.TemporaryDirectory(prefix="swarmband-") as tmp:
+        os.chmod(tmp, 0o700)
+        return Launcher(plan, opt, Path(tmp)).run(stop)
+
+
+__all__ = ["SwarmOptions", "SwarmRun", "replace", "run_swarm"]

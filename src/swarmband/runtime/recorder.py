@@ -1,0 +1,153 @@
+"""The swarm's recorder: everything the robots broadcast, as the simulator's trajectory.
+
+It listens to every state and centre message of the swarm (through an
+:class:`~.inbox.Inbox` of its own, so forged or malformed messages never reach the record,
+and with no injected radio faults: it records what was sent) and, every recorded step of the
+scenario, keeps each robot's last broadcast pose. A robot is active in the record while its
+liveliness token is up and it was heard within the comms timeout, as the agents believe. The
+formation recorded is the one the scenario's plan gives for the members alive, around the
+centre broadcast last, so the run folder holds the same files, metrics and figures as a
+simulated run's.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from swarmband.runtime.auth import SwarmKey
+from swarmband.runtime.inbox import Inbox
+from swarmband.runtime.messages import (
+    CenterState,
+    RobotState,
+    alive_pattern,
+    robot_of_key,
+    swarm_pattern,
+)
+from swarmband.sim import RunSpec
+from swarmband.sim.recorder import Recorder
+from swarmband.sim.trajectory import Trajectory
+
+
+class SwarmRecorder:
+    """Records a swarm of processes into a :class:`~swarmband.sim.trajectory.Trajectory`.
+
+    Args:
+        session: an open Zenoh session.
+        spec: the run.
+        swarm: the swarm's name.
+        key: the swarm key.
+        epoch, time_scale: scenario time ``(wall - epoch) * time_scale``.
+    """
+
+    def __init__(
+        self, session: Any, spec: RunSpec, swarm: str, key: SwarmKey, epoch: float,
+        time_scale: float = 1.0,
+    ) -> None:  # fmt: skip
+        self.spec, self.epoch, self.scale = spec, epoch, time_scale
+        n = spec.swarm.n
+        self.n = n
+        self.inbox = Inbox(key, swarm=swarm, max_robots=n, clock=time.time)
+        self.every = spec.dt * max(spec.record_every, 1)
+        steps = math.floor(spec.duration / self.every + 1e-9) + 2
+        obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
+        self._obs = obs
+        self.rec = Recorder(steps, n, obs.k if obs is not None else 0)
+        self.state = np.zeros((n, 4))
+        self.state[:, :2] = spec.swarm.init_pos
+        self.state[:, 2] = spec.swarm.init_heading
+        self.heard_at = np.full(n, -math.inf)  # scenario time of each robot's last state
+        self.tokens: set[int] = set()
+        self.center = (float(spec.center.position(0.0)[0]), float(spec.center.position(0.0)[1]))
+        self.center_heading = float(spec.center.heading(0.0))
+        self.log: list[str] = []
+        self.stop = threading.Event()
+        self._lock = threading.Lock()
+        self._was: np.ndarray[Any, np.dtype[np.bool_]] = np.zeros(n, dtype=bool)
+        self.first_heard = np.full(n, math.nan)
+        self.messages: Counter[str] = Counter()
+        self._subs = [
+            session.declare_subscriber(swarm_pattern(swarm), self._on_sample),
+            session.liveliness().declare_subscriber(
+                alive_pattern(swarm), self._on_token, history=True
+            ),
+        ]
+        self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+
+    def now(self) -> float:
+        return (time.time() - self.epoch) * self.scale
+
+    def _on_sample(self, sample: Any) -> None:
+        msg = self.inbox.accept(bytes(sample.payload.to_bytes()), str(sample.key_expr))
+        t = self.now()
+        with self._lock:
+            if isinstance(msg, RobotState):
+                self.state[msg.robot] = (msg.x, msg.y, msg.heading, msg.speed)
+                self.heard_at[msg.robot] = t
+                if math.isnan(self.first_heard[msg.robot]):
+                    self.first_heard[msg.robot] = t
+                self.messages["state"] += 1
+            elif isinstance(msg, CenterState):
+                self.center = (msg.x, msg.y)
+                self.center_heading = msg.phi
+                self.messages["center"] += 1
+
+    def _on_token(self, sample: Any) -> None:
+        rid = robot_of_key(str(sample.key_expr))
+        if rid is None:
+            return
+        with self._lock:
+            if str(sample.kind).endswith("PUT"):
+                self.tokens.add(rid)
+            else:
+                self.tokens.discard(rid)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _sample(self, t: float) -> None:
+        spec = self.spec
+        with self._lock:
+            token = np.zeros(self.n, dtype=bool)
+            token[list(self.tokens)] = True
+            active = token & (t - self.heard_at <= spec.comms.timeout)
+            state = self.state.copy()
+            center, heading = self.center, self.center_heading
+        joined, left = active & ~self._was, ~active & self._was
+        if joined.any() and t > 0:
+            self.log.append(f"t = {t:.2f} s: robots {np.nonzero(joined)[0].tolist()} joined")
+        if left.any():
+            self.log.append(f"t = {t:.2f} s: robots {np.nonzero(left)[0].tolist()} failed")
+        self._was = active
+        state[~active, 3] = 0.0
+        f = spec.plan.formation(t, max(int(active.sum()), 1), center, heading)
+        obs = None if self._obs is None else self._obs.at(t)
+        self.rec.add(t, state, active, f, center, heading, obs)
+
+    def _run(self) -> None:
+        k = 0
+        end = self.spec.duration
+        while not self.stop.is_set() and self.rec.count < self.rec.t.shape[0] - 1:
+            t = min(k * self.every, end)
+            wait = self.epoch + t / self.scale - time.time()
+            if wait > 0 and self.stop.wait(wait):
+                return
+            self._sample(t)
+            if t >= end - 1e-9:
+                return
+            k += 1
+
+    def close(self) -> None:
+        self.stop.set()
+        self._thread.join(timeout=5.0)
+        for s in self._subs:
+            s.undeclare()
+
+    def trajectory(self, meta: dict[str, Any]) -> Trajectory:
+        """What was recorded so far."""
+        return self.rec.trajectory(self.spec.swarm.vehicle_radius, meta)
