@@ -149,6 +149,9 @@ def run(
     plan = prepare(scenario, list(overrides or []), seed)  # checks the memory it needs too
     for w in plan.warnings:
         _warn(plan.loaded.source, w.key, w.message)
+    fs = plan.loaded.scenario.faults
+    if fs is not None and (fs.kill or fs.partition or fs.attack):
+        _warn(plan.loaded.source, "faults", "applies to 'swarmband swarm' only: not simulated")
     err = Console(stderr=True)
     signals.check()  # interrupted during start-up: nothing computed, nothing to write
     # From here on a first signal ends the simulation at its next step, and what was

@@ -9,6 +9,7 @@ machine. See docs/runtime.md.
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Annotated
@@ -63,6 +64,10 @@ def swarm(
     time_scale: Annotated[
         float, typer.Option("--time-scale", help="Scenario seconds per wall second (1: real time).")
     ] = 1.0,
+    rate: Annotated[
+        float | None,
+        typer.Option("--rate", help="Control steps per scenario second (default: 1 / sim.dt)."),
+    ] = None,
     figures: Annotated[
         bool, typer.Option("--figures/--no-figures", help="Draw the figures.")
     ] = True,
@@ -76,7 +81,7 @@ def swarm(
     from swarmband.io.mcap import write_mcap
     from swarmband.runtime.faults import Attack, Faults, Kill
     from swarmband.runtime.launch import SwarmOptions, run_swarm
-    from swarmband.runtime.link import Partition
+    from swarmband.scenarios.faults import Partition
     from swarmband.workflow import prepare
 
     if not out.strip():
@@ -92,9 +97,11 @@ def swarm(
         partitions=tuple(Partition.parse(p, n) for p in partition or []),
         attacks=tuple(Attack.parse(a) for a in attack or []),
     )
-    options = SwarmOptions(time_scale=time_scale, faults=faults)
-    if not (time_scale > 0):
+    if not (time_scale > 0 and math.isfinite(time_scale)):
         raise InputError(f"--time-scale {time_scale!r} is not allowed: must be > 0")
+    if rate is not None and not (rate > 0 and math.isfinite(rate)):
+        raise InputError(f"--rate {rate!r} is not allowed: must be > 0 (Hz)")
+    options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate)
     signals.check()
     stage = StagedFolder(out_path, force=force)
     try:

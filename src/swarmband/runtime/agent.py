@@ -35,7 +35,7 @@ from swarmband.runtime.adapter import SimulatedVehicle, VehicleAdapter
 from swarmband.runtime.auth import SwarmKey
 from swarmband.runtime.controller import CenterFix, RobotController
 from swarmband.runtime.inbox import Inbox
-from swarmband.runtime.link import CENTER, Link, Partition
+from swarmband.runtime.link import CENTER, Link
 from swarmband.runtime.messages import (
     CenterState,
     RobotState,
@@ -47,6 +47,7 @@ from swarmband.runtime.messages import (
     swarm_pattern,
 )
 from swarmband.runtime.session import open_session
+from swarmband.scenarios.faults import Partition
 from swarmband.sim import RunSpec
 
 
@@ -65,6 +66,7 @@ class AgentConfig:
         deadline: wall-clock time at which the agent stops whatever happens; None: the
             scenario's end plus 30 s.
         stats: where to write the agent's counters (JSON) when it stops; None: nowhere.
+        start: scenario time (s) of its first control step (a member that joins later).
         seed: the seed of its GPS noise and losses (with the robot id).
     """
 
@@ -81,6 +83,7 @@ class AgentConfig:
     deadline: float | None = None
     stats: Path | None = None
     seed: int = 0
+    start: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_scale) and self.time_scale > 0):
@@ -244,8 +247,17 @@ class Agent:
         spec, period = self.spec, self.period
         bperiod = spec.comms.period if spec.comms.period > 0 else period
         t = self.now()
-        k = max(0, math.ceil(t / period))  # the next control step
-        next_b = t
+        start = max(self.cfg.start, 0.0)
+        k = max(math.ceil(start / period - 1e-9), math.ceil(t / period))  # the next step
+        if t < start and start == 0.0:
+            # Announce the start pose before t = 0, so that the first step (and the record
+            # at t = 0) finds every founding member; just before it, when the peers are up.
+            lead = self._wall(0.0) - 0.3 - time.time()
+            if lead > 0 and self.stop.wait(lead):
+                self.stats.ended = "stopped"
+                return
+            self._broadcast(pub, self.now())
+        next_b = -math.inf
         while not self.stop.is_set():
             tick = k * period
             if tick > spec.duration + 1e-9:

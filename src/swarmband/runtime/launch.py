@@ -36,7 +36,7 @@ from swarmband.runtime.attacker import Attacker
 from swarmband.runtime.auth import ENV_KEY_FILE, SwarmKey
 from swarmband.runtime.center import CenterPublisher
 from swarmband.runtime.controller import supported
-from swarmband.runtime.faults import Faults
+from swarmband.runtime.faults import Attack, Faults, Kill, Partition
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.runtime.session import open_session
 from swarmband.sim import RunSpec
@@ -57,12 +57,14 @@ class SwarmOptions:
         faults: what to inject.
         swarm: the swarm's name on Zenoh.
         port: the launcher's loopback port; None: a free one is tried at random.
+        rate: every agent's control steps per scenario second; None: 1 / sim.dt.
     """
 
     time_scale: float = 1.0
     faults: Faults = field(default_factory=Faults)
     swarm: str = "swarm"
     port: int | None = None
+    rate: float | None = None
 
 
 @dataclass
@@ -89,7 +91,7 @@ def _agent_process(spec: RunSpec, cfg: AgentConfig, key_file: str) -> None:
 
 def _attacker_process(
     swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, wait: float,
-    seed: int,
+    seed: int, report: str,
 ) -> None:  # fmt: skip
     _die_with_parent()
     key = SwarmKey.from_file(key_file)
@@ -100,7 +102,7 @@ def _attacker_process(
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
         stop.wait(wait)  # listen first: a replay needs genuine messages
         sent = att.flood(count, spread, stop)
-        print(json.dumps(dict(sent)), flush=True)
+        Path(report).write_text(json.dumps(dict(sent)) + "\n", encoding="utf-8")
         att.close()
     finally:
         session.close()
@@ -134,7 +136,8 @@ class Launcher:
         supported(spec)
         self.spec = spec
         self.n = spec.swarm.n
-        f = options.faults
+        f = with_scenario_faults(options.faults, plan)
+        self.opt = options = replace(options, faults=f)
         self.loss = spec.comms.loss if f.loss is None else f.loss
         self.latency = spec.comms.latency if f.latency is None else f.latency
         for p in f.partitions:
@@ -156,9 +159,10 @@ class Launcher:
         spec, opt = self.spec, self.opt
         cfg = AgentConfig(
             robot=i, swarm=opt.swarm, connect=(connect,), epoch=self.epoch,
-            time_scale=opt.time_scale, loss=self.loss, latency=self.latency,
+            time_scale=opt.time_scale, rate=opt.rate, loss=self.loss, latency=self.latency,
             partitions=opt.faults.partitions, deadline=self._wall(spec.duration) + 20.0,
             stats=self.workdir / f"agent-{i}.json", seed=spec.seed,
+            start=float(spec.swarm.membership.join_time[i]),
         )  # fmt: skip
         p = ctx.Process(target=_agent_process, args=(spec, cfg, key_file), name=f"agent-{i}")
         p.start()
@@ -222,7 +226,8 @@ class Launcher:
                     pr = ctx.Process(
                         target=_attacker_process,
                         args=(opt.swarm, n, str(key_file), endpoint, a.count,
-                              a.spread / opt.time_scale, wait, spec.seed),
+                              a.spread / opt.time_scale, wait, spec.seed + len(attackers),
+                              str(self.workdir / f"attacker-{len(attackers)}.json")),
                         name="attacker",
                     )  # fmt: skip
                     pr.start()
@@ -279,6 +284,11 @@ class Launcher:
         for a in agents.values():
             for k, v in a.get("drops", {}).items():
                 drops[k] = drops.get(k, 0) + int(v)
+        sent: dict[str, int] = {}
+        for f in sorted(self.workdir.glob("attacker-*.json")):
+            with contextlib.suppress(ValueError, OSError):
+                for k, v in json.loads(f.read_text(encoding="utf-8")).items():
+                    sent[k] = sent.get(k, 0) + int(v)
         runtime = {
             "processes": len(self.procs),
             "time_scale": self.opt.time_scale,
@@ -288,11 +298,26 @@ class Launcher:
             "deadlines_missed": int(sum(missed)),
             "deadline_miss_fraction": float(sum(missed) / max(sum(steps) + sum(missed), 1)),
             "drops": drops,
+            "attack_sent": sent,
             "recorder": {"messages": dict(recorder.messages), **recorder.inbox.report()},
             "agents": agents,
         }
         result = RunResult(self.plan.loaded, spec, traj, list(log))
         return SwarmRun(result, runtime)
+
+
+def with_scenario_faults(faults: Faults, plan: Prepared) -> Faults:
+    """``faults`` (the command line's) plus those of the scenario's ``[faults]`` section."""
+    sec = plan.loaded.scenario.faults
+    if sec is None:
+        return faults
+    n = plan.spec.swarm.n
+    return replace(
+        faults,
+        kills=(*(Kill.parse(k) for k in sec.kill), *faults.kills),
+        partitions=(*(Partition.parse(p, n) for p in sec.partition), *faults.partitions),
+        attacks=(*(Attack.parse(a) for a in sec.attack), *faults.attacks),
+    )
 
 
 def _faults_doc(f: Faults, loss: float, latency: float) -> dict[str, Any]:
@@ -322,4 +347,4 @@ def run_swarm(
         return Launcher(plan, opt, Path(tmp)).run(stop)
 
 
-__all__ = ["SwarmOptions", "SwarmRun", "replace", "run_swarm"]
+__all__ = ["SwarmOptions", "SwarmRun", "run_swarm", "with_scenario_faults"]

@@ -11,65 +11,17 @@ from __future__ import annotations
 
 import heapq
 import math
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from swarmband.errors import InvalidInput
+from swarmband.scenarios.faults import Partition
+
+__all__ = ["CENTER", "Link", "Partition"]
 
 #: The sender id of the centre publisher's messages.
 CENTER = -1
-
-
-@dataclass(frozen=True)
-class Partition:
-    """From ``start`` to ``end`` (scenario s) the robots of ``group`` and the rest (the centre
-    publisher among them) hear nothing from each other."""
-
-    group: frozenset[int]
-    start: float
-    end: float
-
-    def splits(self, a: int, b: int, t: float) -> bool:
-        """Whether a message from ``a`` to ``b`` is cut at time ``t``."""
-        return self.start <= t < self.end and ((a in self.group) != (b in self.group))
-
-    @staticmethod
-    def parse(text: str, n: int) -> Partition:
-        """``"0-4@30-50"``: robots 0..4 cut off from the others from t = 30 s to 50 s
-        (``"0,2,5@30-50"`` names robots one by one).
-
-        Raises:
-            InvalidInput: a malformed text, or a robot outside ``0..n-1``.
-        """
-        m = re.fullmatch(r"\s*([\d,\s-]+)@\s*([\d.]+)\s*-\s*([\d.]+)\s*", text)
-        if not m:
-            raise InvalidInput(
-                f"--partition {text!r} is not allowed: write ROBOTS@START-END, "
-                "e.g. 0-4@30-50 (robots 0 to 4 cut off from t = 30 s to 50 s)"
-            )
-        group: set[int] = set()
-        for part in m.group(1).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            lo, _, hi = part.partition("-")
-            try:
-                a, b = int(lo), int(hi or lo)
-            except ValueError:
-                raise InvalidInput(f"--partition {text!r}: {part!r} is not a robot range") from None
-            group.update(range(a, b + 1))
-        start, end = float(m.group(2)), float(m.group(3))
-        bad = sorted(i for i in group if not 0 <= i < n)
-        if not group or bad:
-            raise InvalidInput(
-                f"--partition {text!r}: robots must be in 0..{n - 1}"
-                + (f" (got {bad[0]})" if bad else "")
-            )
-        if not end > start:
-            raise InvalidInput(f"--partition {text!r}: the end must come after the start")
-        return Partition(frozenset(group), start, end)
 
 
 @dataclass

@@ -31,6 +31,7 @@ from swarmband.fields import ellipse_perimeter
 from swarmband.formations import Formation
 from swarmband.formations.formation import MAX_LENGTH
 from swarmband.scenarios.errors import num, shown
+from swarmband.scenarios.faults import Attack, Kill, Partition
 
 MAX_ROBOTS = 1_000_000  # the largest swarm run so far (examples/million.toml)
 MAX_STEPS = 1e9  # duration / dt
@@ -333,6 +334,24 @@ class Event(_Section):
         return self
 
 
+class FaultsSection(_Section):
+    """``[faults]``: what ``swarmband swarm`` injects into a run of processes (the simulator
+    warns that it does not): ``kill = ["30%@60"]``, ``partition = ["0-4@20-30"]``,
+    ``attack = ["1000@20"]``. Radio loss and latency are ``[comms]``'s, for both."""
+
+    kill: list[str] = Field(default_factory=list, max_length=100)
+    partition: list[str] = Field(default_factory=list, max_length=100)
+    attack: list[str] = Field(default_factory=list, max_length=100)
+
+    @model_validator(mode="after")
+    def _texts(self) -> FaultsSection:
+        for i, k in enumerate(self.kill):
+            Kill.parse(k, f"kill.{i}:")
+        for i, a in enumerate(self.attack):
+            Attack.parse(a, f"attack.{i}:")
+        return self
+
+
 class ObstacleSection(_Section):
     """A round obstacle (``[[obstacles]]``): avoided with S_avoid from its edge."""
 
@@ -386,6 +405,7 @@ class Scenario(_Section):
     convoy: ConvoySection | None = None
     leader_follower: LeaderFollowerSection | None = None
     obstacles: list[ObstacleSection] = Field(default_factory=list, max_length=10_000)
+    faults: FaultsSection | None = None
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:
@@ -399,6 +419,9 @@ class Scenario(_Section):
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
         self._check_formations()
+        if self.faults is not None:
+            for i, p in enumerate(self.faults.partition):
+                Partition.parse(p, n, f"faults.partition.{i}:")
         if self.center.broadcast and (self.convoy is not None or self.leader_follower):
             raise ValueError(
                 "center.broadcast = true is not allowed with [convoy] or [leader_follower]: "
