@@ -106,17 +106,20 @@ def faults() -> None:
     rt, m, traj = live.runtime, live.result.metrics, live.result.trajectory
     killed = {int(i) for i in rt["killed"]}
     timeout = live.result.spec.comms.timeout
-    late = []
+    late, unnoticed = [], {}
     for i, a in rt["agents"].items():
         if int(i) in killed:
             continue
         seen = {j: t for j, t, _ in a["failures_noticed"] if j in killed and t >= kill_t}
         late.append(max((seen.get(j, float("inf")) - kill_t for j in killed), default=0.0))
+        if set(seen) != killed:
+            unnoticed[i] = {"missing": sorted(killed - set(seen)), "noticed": a["failures_noticed"]}
     reform = _reform(traj, kill_t)
     save("faults", {
         "scenario": "even-circle", "overrides": ov, "kill": f"30%@{kill_t:g}", "loss": 0.2,
         "time_scale": 1.5, "rate_hz": 10.0, "killed": sorted(killed),
-        "slowest_notice_s": max(late), "timeout_s": timeout,
+        "slowest_notice_s": max(late), "timeout_s": timeout, "unnoticed": unnoticed,
+        "survivors_reporting": len(late),
         "reform_s": reform, "band_fraction_final": m["band_fraction_final"],
         "spacing_cv": m["spacing_cv"], "collisions": m["collisions"],
         "min_separation": m["min_separation"],

@@ -27,6 +27,20 @@ def _stop() -> bool:
     return signals.received() is not None
 
 
+def _need_runtime() -> None:
+    """A clear line, not an ImportError, where the runtime extra is not installed."""
+    import importlib.util
+
+    missing = [
+        m for m in ("zenoh", "cryptography", "foxglove") if importlib.util.find_spec(m) is None
+    ]
+    if missing:
+        raise InputError(
+            f"needs the runtime extra ({', '.join(missing)} not installed): "
+            "pip install 'swarmband[runtime]'"
+        )
+
+
 def swarm(
     scenario: Annotated[
         str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
@@ -77,6 +91,7 @@ def swarm(
 ) -> None:
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
     centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
+    _need_runtime()
     from swarmband.io import StagedFolder, check_out
     from swarmband.io.mcap import write_mcap
     from swarmband.runtime.faults import Attack, Faults, Kill
@@ -169,6 +184,7 @@ def agent(
     """Run one robot: its controller on Zenoh with the built-in simulated vehicle (a real
     vehicle plugs in through swarmband.runtime.adapter; see docs/runtime.md). The swarm key
     comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    _need_runtime()
     from swarmband.runtime.agent import AgentConfig, run_agent
     from swarmband.runtime.auth import SwarmKey
     from swarmband.workflow import prepare

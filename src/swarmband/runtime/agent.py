@@ -49,6 +49,7 @@ from swarmband.runtime.messages import (
 from swarmband.runtime.session import open_session
 from swarmband.scenarios.faults import Partition
 from swarmband.sim import RunSpec
+from swarmband.sim.events import clear_spot
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,7 @@ class AgentStats:
     cpu_s: float = 0.0
     max_rss_mb: float = 0.0
     ended: str = ""
+    placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
 
 
 class Membership:
@@ -237,6 +239,10 @@ class Agent:
             token = session.liveliness().declare_token(alive_key(cfg.swarm, cfg.robot))
             pub = session.declare_publisher(state_key(cfg.swarm, cfg.robot))
             self._loop(pub, deadline)
+            if self.stats.ended == "duration":
+                # Stay a member until the recorder has taken the final step (the launcher
+                # stops everyone just after it): a token withdrawn at the end is no failure.
+                self.stop.wait(min(2.0, max(deadline - time.time(), 0.0)))
         finally:
             if token is not None:
                 token.undeclare()
@@ -277,6 +283,8 @@ class Agent:
             t = tick
             self._receive(t)
             heard = self._believed(t)
+            if self.stats.steps == 0 and self.cfg.start > 0:
+                self._place(t, heard)
             d = self.controller.decide(t, self.vehicle.pose().array(), heard, self._center)
             self.vehicle.command(d.u, period)
             if t + 1e-9 >= next_b:
@@ -285,6 +293,19 @@ class Agent:
             self.stats.steps += 1
             k += 1
         self.stats.ended = "stopped"
+
+    def _place(self, t: float, heard: dict[int, tuple[float, float, float]]) -> None:
+        """A simulated robot that joins appears off any member standing where it was to
+        appear, as in the simulator (:func:`~swarmband.sim.events.clear_spot`)."""
+        v = self.vehicle
+        if not isinstance(v, SimulatedVehicle) or not heard:
+            return
+        gap = 4.0 * float(np.max(self.spec.swarm.vehicle_radius, initial=0.0))
+        p = v.state[0, :2].copy()
+        spot = clear_spot(p, np.array([h[:2] for h in heard.values()]), gap)
+        if not np.array_equal(spot, p):
+            v.state[0, :2] = spot
+            self.stats.placed = [round(float(spot[0]), 3), round(float(spot[1]), 3), round(t, 3)]
 
     def _finish(self) -> AgentStats:
         st = self.stats

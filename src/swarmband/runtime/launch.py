@@ -43,7 +43,7 @@ from swarmband.sim import RunSpec
 from swarmband.workflow import Prepared, RunResult
 
 #: Wall seconds between the start of the processes and scenario time 0, per agent started.
-STARTUP_PER_AGENT = 0.05
+STARTUP_PER_AGENT = 0.1
 #: Wall seconds a process is given to stop after SIGTERM before it is killed.
 GRACE = 3.0
 
@@ -189,6 +189,10 @@ class Launcher:
         join = spec.swarm.membership.join_time
         fail = spec.swarm.membership.fail_time
         starters = [i for i in range(n) if join[i] <= 0]
+        # The fork server imports the runtime once, before the clock starts.
+        warm = ctx.Process(target=_die_with_parent, name="warm-up")
+        warm.start()
+        warm.join(timeout=60.0)
         self.epoch = time.time() + 1.0 + STARTUP_PER_AGENT * len(starters)
         recorder = SwarmRecorder(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
         center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
@@ -208,7 +212,8 @@ class Launcher:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
                 t = self.now()
-                lead = 0.3 * opt.time_scale  # scenario s: a joiner starts just before its time
+                # A joiner's process starts a second early and waits for its join time.
+                lead = 1.0 * opt.time_scale
                 while pending and pending[0][0] - lead <= t:
                     self._start_agent(ctx, pending.pop(0)[1], str(key_file), endpoint)
                 while deaths and deaths[0][0] <= t:

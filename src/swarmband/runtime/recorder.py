@@ -70,6 +70,7 @@ class SwarmRecorder:
         self._lock = threading.Lock()
         self._was: np.ndarray[Any, np.dtype[np.bool_]] = np.zeros(n, dtype=bool)
         self.first_heard = np.full(n, math.nan)
+        self._shape: tuple[float, float, float] | None = None
         self.messages: Counter[str] = Counter()
         self._subs = [
             session.declare_subscriber(swarm_pattern(swarm), self._on_sample),
@@ -126,6 +127,13 @@ class SwarmRecorder:
         self._was = active
         state[~active, 3] = 0.0
         f = spec.plan.formation(t, max(int(active.sum()), 1), center, heading)
+        shape = (f.R_star, f.gamma, f.dR_avoid)
+        if self._shape is not None and shape != self._shape:
+            self.log.append(
+                f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, gamma = {f.gamma:g}, "
+                f"dR_avoid = {f.dR_avoid:.3g}"
+            )
+        self._shape = shape
         obs = None if self._obs is None else self._obs.at(t)
         self.rec.add(t, state, active, f, center, heading, obs)
 

@@ -9,6 +9,9 @@ from dataclasses import dataclass
 
 from swarmband.errors import InvalidInput
 
+#: A number as the fault texts write it: digits, with a decimal part or not.
+_NUM = r"\d+(?:\.\d+)?|\.\d+"
+
 
 @dataclass(frozen=True)
 class Kill:
@@ -24,7 +27,7 @@ class Kill:
         Raises:
             InvalidInput: a malformed text, or a share outside (0, 100] %.
         """
-        m = re.fullmatch(r"\s*([\d.]+)\s*%\s*@\s*([\d.]+)\s*", text)
+        m = re.fullmatch(rf"\s*({_NUM})\s*%\s*@\s*({_NUM})\s*", text)
         if not m:
             raise InvalidInput(
                 f"{where} {text!r} is not allowed: write PERCENT%@TIME, e.g. 30%@60 "
@@ -52,7 +55,7 @@ class Attack:
         Raises:
             InvalidInput: a malformed text.
         """
-        m = re.fullmatch(r"\s*(\d+)\s*@\s*([\d.]+)\s*", text)
+        m = re.fullmatch(rf"\s*(\d+)\s*@\s*({_NUM})\s*", text)
         if not m or int(m.group(1)) < 1:
             raise InvalidInput(
                 f"{where} {text!r} is not allowed: write COUNT@TIME, e.g. 1000@20 "
@@ -82,7 +85,7 @@ class Partition:
         Raises:
             InvalidInput: a malformed text, or a robot outside ``0..n-1``.
         """
-        m = re.fullmatch(r"\s*([\d,\s-]+)@\s*([\d.]+)\s*-\s*([\d.]+)\s*", text)
+        m = re.fullmatch(rf"\s*([\d,\s-]+)@\s*({_NUM})\s*-\s*({_NUM})\s*", text)
         if not m:
             raise InvalidInput(
                 f"{where} {text!r} is not allowed: write ROBOTS@START-END, "

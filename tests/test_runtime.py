@@ -1,0 +1,828 @@
+"""The process runtime: the controller against the simulator, the injected faults, the simulated
+vehicle, and whole swarms of processes on Zenoh (loopback only) with joins, failures, loss,
+partitions, bad messages, ``swarmband swarm`` and Ctrl-C. The message layer (messages, auth,
+inbox) is tested in test_runtime_messages.py."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import multiprocessing as mp
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import swarmband
+from swarmband.errors import InvalidInput
+from swarmband.io import read_run
+from swarmband.runtime.adapter import Pose, SimulatedVehicle, VehicleAdapter, desired_velocity
+from swarmband.runtime.agent import Agent, AgentConfig, Membership
+from swarmband.runtime.attacker import bad_messages
+from swarmband.runtime.auth import SwarmKey
+from swarmband.runtime.center import center_state
+from swarmband.runtime.controller import CenterFix, RobotController
+from swarmband.runtime.faults import ATTACK_KINDS, Attack, Faults, Kill
+from swarmband.runtime.inbox import Inbox
+from swarmband.runtime.link import CENTER, Link, Partition
+from swarmband.runtime.messages import RobotState, alive_key, encode, state_key
+from swarmband.runtime.recorder import SwarmRecorder
+from swarmband.sim import Engine
+from swarmband.sim.backends import Heard, NumpyStep, Snapshot
+from swarmband.workflow import prepare
+
+needs_zenoh = pytest.mark.skipif(
+    importlib.util.find_spec("zenoh") is None,
+    reason="the process runtime needs eclipse-zenoh (pip install 'swarmband[runtime]')",
+)
+KEY = SwarmKey(b"r" * 32)
+BUILTIN = Path(swarmband.__file__).parent / "scenarios" / "builtin"
+
+
+# -- 1. the controller is the simulator's ---------------------------------------------------
+
+
+def _perturbed_state(spec: Any, seed: int) -> np.ndarray:
+    """The scenario's start state, moved a little, with some speed."""
+    n = spec.swarm.n
+    rng = np.random.default_rng(seed)
+    state = Engine(spec).state.copy()
+    state[:, :2] += rng.normal(0.0, 1.0, (n, 2))
+    state[:, 2] += rng.normal(0.0, 0.3, n)
+    state[:, 3] = rng.uniform(0.0, 1.0, n)
+    return state
+
+
+def _simulator_commands(spec: Any, state: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot's command of one engine step with exact, perfect links (as Engine.run
+    builds its Snapshot), and the centre velocity fed forward."""
+    n = spec.swarm.n
+    eng = Engine(spec)
+    active = np.ones(n, dtype=bool)
+    fixes = state[:, :2].copy()
+    tg = eng.targets(t, fixes, active, np.full(n, n, dtype=np.int64), None)
+    perp = 1.0 if spec.plan.perp_on(t) else 0.0
+    snap = Snapshot(t, fixes, active, tg, perp, None, Heard(fixes, active))
+    u = NumpyStep(spec).commands(snap, state)
+    cv = np.broadcast_to(np.asarray(tg.center_velocity, dtype=np.float64).reshape(-1, 2), (n, 2))
+    return u, cv
+
+
+@pytest.mark.parametrize(
+    ("name", "t"),
+    [("paper-circle", 3.0), ("paper-circle", 25.0), ("even-circle", 4.0),
+     ("paper-influx", 10.0), ("even-influx", 10.0)],
+)  # fmt: skip
+def test_controller_agrees_with_the_simulator(name: str, t: float) -> None:
+    spec = prepare(name).spec
+    assert spec.feedforward
+    n = spec.swarm.n
+    state = _perturbed_state(spec, seed=len(name))
+    u_sim, cv = _simulator_commands(spec, state, t)
+    gain = np.broadcast_to(spec.swarm.gain, (n,))
+    path = spec.center
+    p = path.position(t)
+    v = path.velocity(t) if path.t.shape[0] > 1 else (0.0, 0.0)
+    exact = CenterFix(float(p[0]), float(p[1]), float(path.heading(t)), float(v[0]), float(v[1]))
+    for i in range(n):
+        ctl = RobotController(spec, i)
+        heard = {j: (state[j, 0], state[j, 1], state[j, 2]) for j in range(n) if j != i}
+        want = u_sim[i] + cv[i] / gain[i]
+        for center in (None, exact):
+            d = ctl.decide(t, state[i], heard, center)
+            assert d.n_known == n
+            assert np.allclose(d.u, want, rtol=1e-9, atol=1e-12), (name, i, d.u, want)
+    if name.endswith("influx"):  # a moving centre: the feedforward term is really there
+        assert np.linalg.norm(cv[0]) > 0.1
+
+
+def test_controller_steers_to_the_centre_it_heard() -> None:
+    spec = prepare("paper-circle").spec
+    ctl = RobotController(spec, 0)
+    own = ctl.start_pose()
+    here = ctl.decide(1.0, own, {}, CenterFix(0.0, 0.0, 0.0))
+    away = ctl.decide(1.0, own, {}, CenterFix(500.0, 0.0, 0.0))
+    assert not np.allclose(here.u, away.u)
+    assert away.u[0] > 0.5  # far from a centre 500 m east: it heads east
+    assert np.allclose(here.u, ctl.decide(1.0, own, {}, None).u)  # the path's centre is (0, 0)
+
+
+@pytest.mark.parametrize("name", ["paper-influx", "even-influx"])
+def test_fewer_members_known_choose_the_smaller_formation(name: str) -> None:
+    spec = prepare(name).spec
+    ctl = RobotController(spec, 2)
+    state = _perturbed_state(spec, seed=5)
+    everyone = {j: tuple(state[j, :3]) for j in range(10) if j != 2}
+    founders = {j: tuple(state[j, :3]) for j in range(5) if j != 2}
+    d10 = ctl.decide(20.0, state[2], everyone, None)
+    d5 = ctl.decide(20.0, state[2], founders, None)
+    d1 = ctl.decide(20.0, state[2], {}, None)
+    assert (d10.n_known, d10.R_star) == (10, 24.0)  # Table III after the influx
+    assert (d5.n_known, d5.R_star) == (5, 12.0)  # before it
+    assert (d1.n_known, d1.R_star) == (1, 12.0)
+    assert not np.allclose(d10.u, d5.u)
+    # Ids outside the swarm and the robot itself are not members.
+    d = ctl.decide(20.0, state[2], {**founders, 2: (0.0, 0.0, 0.0), 99: (1.0, 1.0, 0.0)}, None)
+    assert d.n_known == 5
+
+
+def test_controller_refuses_what_it_cannot_run() -> None:
+    spec = prepare("paper-circle").spec
+    with pytest.raises(InvalidInput, match="robot = 10"):
+        RobotController(spec, 10)
+    with pytest.raises(InvalidInput, match="convoy"):
+        RobotController(prepare("paper-convoy").spec, 0)
+    ctl = RobotController(spec, 3)
+    assert np.allclose(ctl.start_pose()[:2], spec.swarm.init_pos[3])
+    assert ctl.join_time() == 0.0 and ctl.fail_time() == math.inf
+    influx = prepare("paper-influx").spec
+    assert RobotController(influx, 7).join_time() == 60.0
+    assert RobotController(influx, 7).fail_time() == 160.0
+
+
+def test_center_state_follows_the_path() -> None:
+    spec = prepare("paper-influx").spec  # waypoints from (0, 0) east at 0.5 m/s
+    msg = center_state(spec, 10.0, seq=4)
+    assert msg.seq == 4
+    assert (msg.x, msg.y, msg.vx, msg.vy, msg.phi) == pytest.approx((5.0, 0.0, 0.5, 0.0, 0.0))
+
+
+# -- 2. radio faults and their texts -----------------------------------------------------
+
+
+def _drain(link: Link, t: float) -> list[bytes]:
+    return [p for p, _ in link.deliver(t)]
+
+
+def test_link_loss_rate_is_binomial() -> None:
+    n, loss = 20_000, 0.2
+    link = Link(0, loss=loss, rng=np.random.default_rng(7))
+    for k in range(n):
+        link.offer(0.0, 1, k.to_bytes(4, "big"), "k")
+    got = _drain(link, 0.0)
+    sd = math.sqrt(n * loss * (1 - loss))
+    assert abs(link.dropped - n * loss) < 5 * sd
+    assert len(got) + link.dropped == n
+    assert got == sorted(got)  # in order of arrival
+    lossless = Link(0, rng=np.random.default_rng(7))
+    for k in range(100):
+        lossless.offer(0.0, 1, bytes([k]), "k")
+    assert len(_drain(lossless, 0.0)) == 100 and lossless.dropped == 0
+
+
+def test_link_latency_holds_messages_until_due() -> None:
+    link = Link(0, latency=0.5)
+    link.offer(1.0, 1, b"a", "ka")
+    link.offer(1.2, 2, b"b", "kb")
+    assert link.deliver(1.0) == []
+    assert link.deliver(1.49) == []
+    assert link.deliver(1.5) == [(b"a", "ka")]
+    assert link.deliver(1.6) == []
+    assert link.deliver(10.0) == [(b"b", "kb")]
+    assert link.deliver(20.0) == [] and link.dropped == 0
+
+
+def test_partition_cuts_both_ways_only_inside_its_window() -> None:
+    p = Partition(frozenset({0, 1, 2}), 10.0, 20.0)
+    for t in (9.99, 20.0, 25.0):
+        assert not p.splits(0, 5, t) and not p.splits(5, 0, t)
+    for t in (10.0, 15.0, 19.99):
+        assert p.splits(0, 5, t) and p.splits(5, 0, t)
+        assert p.splits(CENTER, 1, t) and p.splits(2, CENTER, t)  # the centre is outside
+        assert not p.splits(0, 2, t) and not p.splits(2, 1, t)  # never within a side
+        assert not p.splits(5, 9, t) and not p.splits(CENTER, 7, t)
+    link = Link(1, partitions=(p,))
+    link.offer(15.0, 5, b"cut", "k")
+    link.offer(15.0, CENTER, b"cut", "k")
+    link.offer(15.0, 2, b"same side", "k")
+    link.offer(20.0, 5, b"after", "k")
+    link.offer(9.0, 5, b"before", "k")
+    assert _drain(link, 30.0) == [b"before", b"same side", b"after"]  # by time of arrival
+    assert link.dropped == 2
+
+
+@pytest.mark.parametrize("kw", [{"loss": 1.0}, {"loss": -0.1}, {"latency": -1.0},
+                                {"latency": math.nan}, {"latency": math.inf}])  # fmt: skip
+def test_link_arguments_validated(kw: dict[str, float]) -> None:
+    with pytest.raises(InvalidInput):
+        Link(0, **kw)
+
+
+def test_fault_texts_parse() -> None:
+    assert Kill.parse("30%@60") == Kill(0.3, 60.0)
+    assert Kill.parse(" 100 % @ 2.5 ") == Kill(1.0, 2.5)
+    assert Attack.parse("1000@20") == Attack(1000, 20.0)
+    assert Attack.parse("1@0").spread == 5.0
+    assert Partition.parse("0-4@30-50", 10) == Partition(frozenset(range(5)), 30.0, 50.0)
+    assert Partition.parse("0,2,5@30-50", 10).group == frozenset({0, 2, 5})
+    assert Partition.parse("1-2, 7@0-0.5", 10) == Partition(frozenset({1, 2, 7}), 0.0, 0.5)
+    assert Faults(loss=0.0, latency=0.0) == Faults(loss=0.0, latency=0.0)
+
+
+@pytest.mark.parametrize(
+    ("flag", "text"),
+    [("--kill", "130%@5"), ("--kill", "0%@5"), ("--kill", "30%"), ("--kill", "30@5"),
+     ("--kill", "30%@-1"), ("--kill", ""), ("--attack", "0@5"), ("--attack", "x@5"),
+     ("--attack", "10"), ("--attack", "-5@2"), ("--partition", "0-99@1-2"),
+     ("--partition", "x@1-2"), ("--partition", "0-2@3-2"), ("--partition", "0-2@3-3"),
+     ("--partition", "@1-2"), ("--partition", "0-2@1"), ("--partition", "10@1-2"),
+     ("--partition", "4-2@1-2")],
+)  # fmt: skip
+def test_fault_texts_rejected_naming_the_flag(flag: str, text: str) -> None:
+    parse = {
+        "--kill": Kill.parse,
+        "--attack": Attack.parse,
+        "--partition": lambda s: Partition.parse(s, 10),
+    }[flag]
+    with pytest.raises(InvalidInput) as e:
+        parse(text)
+    msg = str(e.value)
+    assert msg.startswith(flag) and "\n" not in msg
+
+
+@pytest.mark.parametrize(
+    ("flag", "text"),
+    [("--kill", "1.2.3%@5"), ("--attack", "5@1.2.3"), ("--partition", "0-2@1..2-3")],
+)
+def test_fault_texts_with_broken_numbers_rejected_naming_the_flag(flag: str, text: str) -> None:
+    parse = {
+        "--kill": Kill.parse,
+        "--attack": Attack.parse,
+        "--partition": lambda s: Partition.parse(s, 10),
+    }[flag]
+    with pytest.raises(InvalidInput, match=f"^{flag}"):
+        parse(text)
+
+
+@pytest.mark.parametrize("kw", [{"loss": 1.0}, {"loss": -0.5}, {"loss": math.nan},
+                                {"latency": -1.0}, {"latency": math.inf}])  # fmt: skip
+def test_faults_validated_naming_the_flag(kw: dict[str, float]) -> None:
+    with pytest.raises(InvalidInput) as e:
+        Faults(**kw)
+    assert str(e.value).startswith("--" + next(iter(kw)))
+
+
+def test_membership_needs_a_token_and_a_recent_message() -> None:
+    m = Membership(me=0, timeout=3.0)
+    heard = {0: 10.0, 1: 9.5, 2: 6.0, 3: 10.0, 4: 7.0}
+    assert m.alive(heard, 10.0) == set()  # no token at all
+    for j in (0, 1, 2, 4):
+        m.token(j, True)
+    # 0 is itself, 2 unheard for 4 s, 3 has no token, 4 exactly at the timeout.
+    assert m.alive(heard, 10.0) == {1, 4}
+    assert m.alive(heard, 10.01) == {1}
+    m.token(1, False)
+    assert m.alive(heard, 10.0) == {4}
+    m.token(3, True)
+    assert m.alive(heard, 10.0) == {3, 4}
+    assert m.alive({}, 10.0) == set()
+
+
+def _state_msg(robot: int, seq: int, x: float = 1.0, swarm: str = "swarm") -> tuple[bytes, str]:
+    msg = RobotState(robot, 1000 + robot, seq, time.time(), x, 2.0, 0.1, 0.5)
+    return encode(msg, KEY), state_key(swarm, robot)
+
+
+def test_agent_notices_a_cut_and_readmits_after_it() -> None:
+    """An agent's membership over its link, step by step (no Zenoh): robot 0 is cut off from
+    t = 2 s to 6 s; it takes the others for failed one timeout after it last heard them and
+    counts them again as soon as it hears them after the cut."""
+    spec = prepare("paper-circle").spec  # comms timeout 3 s
+    cut = Partition(frozenset({0}), 2.0, 6.0)
+    agent = Agent(spec, AgentConfig(robot=0, partitions=(cut,)), KEY)
+    for j in (1, 2):
+        agent._tokens.append((j, True))
+    believed: dict[float, set[int]] = {}
+    for k in range(21):
+        t = 0.5 * k
+        for j in (1, 2):
+            payload, where = _state_msg(j, k + 1, x=float(j))
+            agent._arrived.append((t, payload, where))
+        agent._receive(t)
+        believed[t] = set(agent._believed(t))
+    assert all(believed[t] == {1, 2} for t in believed if t < 5.0)  # last heard at 1.5 s
+    assert all(believed[t] == set() for t in believed if 5.0 <= t < 6.0)
+    assert all(believed[t] == {1, 2} for t in believed if t >= 6.0)  # re-admitted
+    assert agent.stats.failures_noticed == [(1, 5.0, "timeout"), (2, 5.0, "timeout")]
+    assert agent.link.dropped == 2 * 8  # 2.0 .. 5.5 s, both robots
+    assert agent._heard[2] == (2.0, 2.0, 0.1)
+    # A withdrawn token ends membership at once, whatever was heard.
+    agent._tokens.append((2, False))
+    agent._receive(10.5)
+    assert set(agent._believed(10.5)) == {1}
+    assert agent.stats.failures_noticed[-1] == (2, 10.5, "liveliness lost")
+
+
+# -- 3. the simulated vehicle --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["paper-circle", "even-circle", "field-line"])
+def test_simulated_vehicle_steps_as_the_fleet(name: str) -> None:
+    spec = prepare(name).spec
+    fleet, n, dt = spec.swarm.fleet, spec.swarm.n, spec.dt
+    rng = np.random.default_rng(3)
+    state = _perturbed_state(spec, seed=4)
+    vehicles = [SimulatedVehicle(fleet, i, state[i]) for i in range(n)]
+    assert all(isinstance(v, VehicleAdapter) for v in vehicles)
+    for _ in range(5):
+        u = rng.normal(0.0, 1.0, (n, 2))
+        state = fleet.step(state, u, dt)
+        for i, v in enumerate(vehicles):
+            v.command(u[i], dt)
+            assert np.allclose(v.state[0], state[i], rtol=1e-12, atol=1e-12), (name, i)
+    v = vehicles[1]
+    assert v.pose() == Pose(*(float(a) for a in state[1]))  # no GPS noise: exact
+    v.command(np.ones(2), 0.0)  # no time, no move
+    assert np.array_equal(v.state[0], state[1])
+    v.stop()
+    assert v.pose().speed == 0.0
+
+
+def test_simulated_vehicle_arguments_validated() -> None:
+    fleet = prepare("paper-circle").spec.swarm.fleet
+    with pytest.raises(InvalidInput, match="robot = 10"):
+        SimulatedVehicle(fleet, 10, np.zeros(4))
+    with pytest.raises(InvalidInput, match="finite"):
+        SimulatedVehicle(fleet, 0, np.array([0.0, math.nan, 0.0, 0.0]))
+
+
+def test_gps_noise_has_the_configured_sigma() -> None:
+    fleet = prepare("paper-circle").spec.swarm.fleet
+    sigma, n = 0.7, 4000
+    start = np.array([3.0, -4.0, 0.25, 1.5])
+    v = SimulatedVehicle(fleet, 0, start, gps_sigma=sigma, rng=np.random.default_rng(11))
+    poses = [v.pose() for _ in range(n)]
+    err = np.array([(p.x - 3.0, p.y + 4.0) for p in poses])
+    assert np.all(err.mean(axis=0) ** 2 < (5 * sigma / math.sqrt(n)) ** 2)
+    ratio = err.std(axis=0, ddof=1) / sigma  # sd of the ratio: 1 / sqrt(2 n) = 0.011
+    assert np.all(np.abs(ratio - 1.0) < 0.05), ratio
+    assert abs(np.corrcoef(err.T)[0, 1]) < 0.1
+    assert all(p.heading == 0.25 and p.speed == 1.5 for p in poses)  # noise on position only
+    assert np.array_equal(v.state[0], start)  # the truth is not moved by the noise
+
+
+def test_desired_velocity_is_limited_in_speed_not_direction() -> None:
+    assert np.allclose(desired_velocity(np.array([0.3, 0.4]), 2.0, 5.0), [0.6, 0.8])
+    v = desired_velocity(np.array([3.0, 4.0]), 2.0, 2.5)
+    assert np.allclose(v, [1.5, 2.0]) and math.isclose(float(np.hypot(*v)), 2.5)
+    assert np.allclose(desired_velocity(np.array([3.0, 4.0]), 1.0, 0.0), [3.0, 4.0])
+
+
+# -- the bad messages an attacker sends are counted by kind --------------------------------
+
+
+def test_every_bad_message_is_dropped_and_counted() -> None:
+    inbox = Inbox(KEY, swarm="swarm", max_robots=10)
+    genuine = [_state_msg(j, s) for j in range(3) for s in (1, 2)]
+    assert all(inbox.accept(p, k) is not None for p, k in genuine)
+    rng = np.random.default_rng(2)
+    counts = {}
+    for kind in ATTACK_KINDS:
+        before = dict(inbox.report())
+        msgs = bad_messages(kind, 60, "swarm", 10, KEY, genuine, rng)
+        assert len(msgs) == 60
+        assert all(inbox.accept(p, k) is None for p, k in msgs)
+        after = inbox.report()
+        counts[kind] = {k: after[k] - before[k] for k in after if after[k] != before[k]}
+    assert counts["forged"] == {"unauthenticated": 60}
+    assert set(counts["replayed"]) <= {"replayed", "stale"}
+    assert set(counts["malformed"]) <= {"malformed", "version", "unauthenticated"}
+    assert counts["out_of_range"] == {"out_of_range": 60}
+    assert all(sum(c.values()) == 60 for c in counts.values())
+    assert inbox.report()["accepted"] == len(genuine)
+
+
+# -- the recorder at the scenario's end ----------------------------------------------------
+
+
+class _Sample:
+    def __init__(self, key: str, payload: bytes = b"", kind: str = "SampleKind.PUT") -> None:
+        self.key_expr, self.kind = key, kind
+        self.payload = type("P", (), {"to_bytes": lambda _self: payload})()
+
+
+class _FakeSession:
+    """What SwarmRecorder asks of a Zenoh session; the callbacks are called by the test."""
+
+    def __init__(self) -> None:
+        self.on_sample: Any = None
+        self.on_token: Any = None
+
+    def declare_subscriber(self, _pattern: str, cb: Any, **_: Any) -> Any:
+        if self.on_sample is None:
+            self.on_sample = cb
+        else:
+            self.on_token = cb
+        return type("Sub", (), {"undeclare": lambda _self: None})()
+
+    def liveliness(self) -> _FakeSession:
+        return self
+
+
+def test_recorder_final_step_keeps_robots_that_ran_to_the_end() -> None:
+    spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
+    session = _FakeSession()
+    rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
+    for j in range(10):
+        session.on_token(_Sample(alive_key("swarm", j)))
+    for j in range(10):
+        session.on_sample(_Sample(*reversed(_state_msg(j, 1, x=float(j)))))
+    rec._sample(0.0)
+    for j in range(10):  # every agent's last step, at t = duration
+        session.on_sample(_Sample(*reversed(_state_msg(j, 2, x=float(j)))))
+    # An agent that ran to the end keeps its token until the launcher stops it, after the
+    # recorder's own last sample (Agent.run lingers): that sample finds everyone.
+    rec._sample(spec.duration)
+    session.on_token(_Sample(alive_key("swarm", 1), kind="SampleKind.DELETE"))
+    traj = rec.trajectory({})
+    assert traj.active.all()
+    assert not any("failed" in line for line in rec.log)
+    # A token withdrawn before a sample is a failure there.
+    rec._sample(spec.duration)
+    assert not rec.trajectory({}).active[-1, 1] and rec.trajectory({}).active[-1, 0]
+
+
+def test_recorder_sample_layout() -> None:
+    """The fake session above drives the recorder as Zenoh would (the test above relies on
+    it): its key expressions and sample kinds are the ones it listens for."""
+    spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
+    session = _FakeSession()
+    rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
+    for j in range(10):
+        session.on_token(_Sample(alive_key("swarm", j)))
+        session.on_sample(_Sample(*reversed(_state_msg(j, 1, x=float(j)))))
+    session.on_token(_Sample(alive_key("swarm", 4), kind="SampleKind.DELETE"))
+    session.on_sample(_Sample(state_key("swarm", 3), b"junk"))
+    rec._sample(0.0)
+    rec._sample(0.5)
+    traj = rec.trajectory({})
+    assert traj.active[0].tolist() == [j != 4 for j in range(10)]
+    assert np.allclose(traj.pos[0, :, 0], np.arange(10.0))
+    assert rec.inbox.report()["malformed"] == 1 and rec.messages["state"] == 10
+    assert rec.log == []
+
+
+# -- 4. swarms of processes ----------------------------------------------------------------
+
+
+def _proc_table() -> dict[int, tuple[int, str, str, bytes]]:
+    """pid -> (parent pid, state, start time, command line) of every process."""
+    out = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            cmd = (d / "cmdline").read_bytes()
+        except OSError:
+            continue
+        rest = stat[stat.rindex(")") + 2 :].split()
+        out[int(d.name)] = (int(rest[1]), rest[0], rest[19], cmd)
+    return out
+
+
+def _descendants(root: int) -> dict[int, tuple[int, str, str, bytes]]:
+    table = _proc_table()
+    found: dict[int, tuple[int, str, str, bytes]] = {}
+    frontier = [root]
+    while frontier:
+        parent = frontier.pop()
+        for pid, row in table.items():
+            if row[0] == parent and pid not in found:
+                found[pid] = row
+                frontier.append(pid)
+    return found
+
+
+#: Helpers multiprocessing keeps, idle, for the life of the process that started them.
+_MP_HELPERS = (b"multiprocessing.forkserver", b"multiprocessing.resource_tracker")
+
+
+def _leftovers(root: int) -> list[tuple[int, bytes]]:
+    """Live processes below ``root`` other than its own multiprocessing helpers (every agent,
+    forked by the fork server, is below it, not one of them)."""
+    desc = _descendants(root)
+    return [
+        (pid, row[3][:120])
+        for pid, row in desc.items()
+        if row[1] != "Z" and not (row[0] == root and any(h in row[3] for h in _MP_HELPERS))
+    ]
+
+
+def _no_process_left() -> None:
+    deadline = time.monotonic() + 10.0
+    while _leftovers(os.getpid()) or mp.active_children():
+        assert time.monotonic() < deadline, (_leftovers(os.getpid()), mp.active_children())
+        time.sleep(0.1)
+
+
+def _short_influx(tmp_path: Path) -> Path:
+    """paper-influx with the join at 5 s, the failure at 15 s, 25 s in all."""
+    text = (BUILTIN / "paper-influx.toml").read_text(encoding="utf-8")
+    for old, new in (("time = 60.0", "time = 5.0"), ("time = 160.0", "time = 15.0"),
+                     ("duration = 240.0", "duration = 25.0"),
+                     ('name = "paper-influx"', 'name = "short-influx"')):  # fmt: skip
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    path = tmp_path / "short-influx.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _run(plan: Any, faults: Faults | None = None, scale: float = 4.0) -> Any:
+    from swarmband.runtime.launch import SwarmOptions, run_swarm
+
+    t0 = time.monotonic()
+    done = run_swarm(plan, SwarmOptions(time_scale=scale, faults=faults or Faults()))
+    wall = time.monotonic() - t0
+    assert wall < plan.spec.duration / scale + 30.0, wall
+    _no_process_left()
+    return done
+
+
+def _survivors(done: Any) -> dict[int, dict[str, Any]]:
+    return {int(i): a for i, a in done.runtime["agents"].items()}
+
+
+def _received(a: dict[str, Any]) -> int:
+    return int(a["link_dropped"] + a["accepted"] + sum(a["drops"].values()))
+
+
+CIRCLE = 20.0  # s: paper-circle is in the band at 13.3 s
+
+
+@pytest.fixture(scope="module")
+def circle_run() -> Iterator[tuple[Any, Any]]:
+    """paper-circle, 20 s at x4, as processes and simulated."""
+    if importlib.util.find_spec("zenoh") is None:
+        pytest.skip("the process runtime needs eclipse-zenoh")
+    ov = {"sim.duration": CIRCLE}
+    yield _run(prepare("paper-circle", ov)), swarmband.simulate("paper-circle", ov)
+
+
+@needs_zenoh
+def test_swarm_of_processes_matches_the_simulator(circle_run: tuple[Any, Any]) -> None:
+    done, sim = circle_run
+    tr, ts = done.result.trajectory, sim.trajectory
+    assert np.allclose(tr.t, ts.t)
+    # Every robot active from the start (from the first step after t = 0 on a quiet machine;
+    # the launcher allows 1.5 s wall for the fork server and ten agents to start, so a busy
+    # one may start some late) to the end, the final step included.
+    everyone = tr.active.all(axis=1)
+    first = int(np.argmax(everyone))
+    assert tr.t[first] <= 2.0 and everyone[first:].all(), done.result.log
+    assert not tr.meta["interrupted"] and tr.meta["runtime"] == "processes"
+    m, s = done.result.metrics, sim.metrics
+    assert m["band_fraction_final"] == s["band_fraction_final"] == 1.0
+    assert m["time_to_band"] == pytest.approx(s["time_to_band"], rel=0.15)
+    assert m["collisions"] == s["collisions"] == 0
+    assert np.abs(tr.pos[-2] - ts.pos[-2]).max() < 5.0  # the same robots in the same places
+    rt = done.runtime
+    assert rt["processes"] == 10 and rt["killed"] == {}
+    assert rt["deadline_miss_fraction"] < 0.1
+    assert sum(rt["drops"].values()) == 0
+    assert sum(v for k, v in rt["recorder"].items() if k not in ("messages", "accepted")) == 0
+    agents = _survivors(done)
+    assert sorted(agents) == list(range(10))
+    steps = round(CIRCLE / 0.05) + 1
+    for a in agents.values():
+        assert a["ended"] == "duration"
+        assert a["link_dropped"] == 0 and sum(a["drops"].values()) == 0
+        assert a["steps"] + a["deadlines_missed"] <= steps
+        assert a["steps"] >= 0.8 * steps
+        assert a["failures_noticed"] == []  # nobody failed, not even at the end
+    # Everything broadcast reached the recorder.
+    assert rt["recorder"]["messages"]["state"] == sum(a["broadcasts"] for a in agents.values())
+
+
+@needs_zenoh
+def test_members_join_and_fail(tmp_path: Path) -> None:
+    plan = prepare(str(_short_influx(tmp_path)))
+    timeout = plan.spec.comms.timeout
+    done = _run(plan, scale=5.0)
+    rt, tr = done.runtime, done.result.trajectory
+    log = done.result.log
+    # The five join at 5 s: all at once on a quiet machine; a busy one may start one late
+    # (the launcher starts a joiner 0.3 s wall before its time), and founders started late
+    # show as joining in the first 2 s.
+    joined: set[int] = set()
+    for line in log:
+        if line.endswith("joined") and float(line.split()[2]) > 2.0:
+            assert 5.0 <= float(line.split()[2]) <= 5.0 + timeout, log
+            joined |= {int(x) for x in re.findall(r"\d+", line.split("robots")[1])}
+    assert joined == {5, 6, 7, 8, 9}, log
+    failed: set[int] = set()
+    for line in log:
+        if line.endswith(" failed") and float(line.split()[2]) < 25.0:
+            assert 15.0 <= float(line.split()[2]) <= 15.0 + timeout, log
+            failed |= {int(x) for x in re.findall(r"\d+", line.split("robots")[1])}
+    assert failed == {5, 6, 7, 8, 9}, log
+    assert sorted(int(i) for i in rt["killed"]) == [5, 6, 7, 8, 9]
+    kill_t = {int(i): k["t"] for i, k in rt["killed"].items()}
+    assert all(15.0 <= t < 16.0 for t in kill_t.values()), kill_t
+    agents = _survivors(done)
+    assert sorted(agents) == [0, 1, 2, 3, 4]  # a SIGKILLed agent writes no stats
+    for i, a in agents.items():
+        noticed = {j: t for j, t, _ in a["failures_noticed"] if j in kill_t}
+        assert sorted(noticed) == [5, 6, 7, 8, 9], (i, a["failures_noticed"])
+        for j, t in noticed.items():
+            assert kill_t[j] - 0.25 <= t <= kill_t[j] + timeout, (i, j, t, kill_t[j])
+        assert [j for j, _, _ in a["failures_noticed"] if j not in kill_t] == []
+    R = tr.formation["R_star"]
+    assert R[0] == 12.0 and R[-1] == 12.0, log  # five members: the 5-member formation
+    during = (tr.t > 5.0 + timeout + 1.0) & (tr.t < 15.0)
+    assert np.all(R[during] == 24.0) and tr.active[during].all(), log
+    assert not tr.active[tr.t < 4.5][:, 5:].any(), log
+    assert not tr.active[tr.t > 15.0 + timeout][:, 5:].any(), log
+    assert tr.active[(tr.t > 2.0) & (tr.t < 24.9)][:, :5].all(), log
+
+
+@needs_zenoh
+def test_packet_loss() -> None:
+    ov = {"sim.duration": CIRCLE}
+    done = _run(prepare("paper-circle", ov), Faults(loss=0.2))
+    assert done.runtime["faults"]["loss"] == 0.2
+    for i, a in _survivors(done).items():
+        n = _received(a)
+        assert n > 2000
+        sd = math.sqrt(n * 0.2 * 0.8)
+        assert abs(a["link_dropped"] - 0.2 * n) < 5 * sd, (i, a["link_dropped"], n)
+        assert sum(a["drops"].values()) == 0
+    assert done.result.metrics["band_fraction_final"] == 1.0
+    assert done.result.metrics["collisions"] == 0
+
+
+@needs_zenoh
+def test_partition_noticed_and_healed() -> None:
+    ov = {"sim.duration": CIRCLE}
+    plan = prepare("paper-circle", ov)
+    timeout = plan.spec.comms.timeout
+    side = {0, 1, 2}
+    start, end = 4.0, 8.0
+    done = _run(plan, Faults(partitions=(Partition(frozenset(side), start, end),)))
+    assert done.runtime["faults"]["partitions"] == [{"robots": [0, 1, 2], "start": 4.0, "end": 8.0}]
+    agents = _survivors(done)
+    assert sorted(agents) == list(range(10))
+    for i, a in agents.items():
+        other = set(range(10)) - side if i in side else side
+        timeouts = [(j, t) for j, t, why in a["failures_noticed"] if why == "timeout"]
+        assert {j for j, _ in timeouts} == other, (i, a["failures_noticed"])
+        assert len(timeouts) == len(other)  # each once: no second cut after the window
+        assert all(start + timeout - 0.3 <= t < end for _, t in timeouts), (i, timeouts)
+        # Cut for (end - start) s only: what the other side sent then (and the centre's).
+        per_sender = (end - start) / plan.spec.dt
+        expect = per_sender * (len(other) + (1 if i in side else 0))
+        assert 0.75 * expect <= a["link_dropped"] <= 1.1 * expect, (i, a["link_dropped"])
+    m = done.result.metrics
+    assert m["band_fraction_final"] == 1.0 and m["collisions"] == 0
+
+
+@needs_zenoh
+def test_bad_messages_dropped_by_every_agent(circle_run: tuple[Any, Any]) -> None:
+    ov = {"sim.duration": CIRCLE}
+    done = _run(prepare("paper-circle", ov), Faults(attacks=(Attack(200, 6.0),)))
+    rt = done.runtime
+    assert rt["faults"]["attacks"] == [{"count": 200, "time": 6.0, "spread": 5.0}]
+    assert "t = 6.00 s: attack of 200 of each bad kind" in done.result.log
+    sent = rt["attack_sent"]
+    assert sent == {k: 200 for k in ATTACK_KINDS}
+    agents = _survivors(done)
+    assert sorted(agents) == list(range(10))
+    genuine = rt["recorder"]["messages"]["state"] + rt["recorder"]["messages"]["center"]
+    for i, a in agents.items():
+        d = a["drops"]
+        assert sum(d.values()) >= sum(sent.values()), (i, d)
+        assert d["out_of_range"] >= sent["out_of_range"], (i, d)
+        assert d["replayed"] + d["stale"] >= sent["replayed"], (i, d)
+        bad_bytes = d["malformed"] + d["version"] + d["unauthenticated"]
+        assert bad_bytes >= sent["malformed"] + sent["forged"], (i, d)
+        assert a["accepted"] <= genuine  # never more than the robots and the centre sent
+        assert a["failures_noticed"] == [] or min(t for _, t, _ in a["failures_noticed"]) >= CIRCLE
+    # The recorder took in exactly what the robots broadcast, and dropped every bad one.
+    assert rt["recorder"]["messages"]["state"] == sum(a["broadcasts"] for a in agents.values())
+    dropped = sum(v for k, v in rt["recorder"].items() if k not in ("messages", "accepted"))
+    assert dropped == sum(sent.values())
+    tr = done.result.trajectory
+    assert np.all(np.isfinite(tr.pos)) and np.abs(tr.pos).max() < 100.0
+    assert not np.any(np.all(np.isclose(tr.pos, (1.0, 2.0)), axis=-1))  # the forged fix
+    clean = circle_run[0].result.metrics
+    m = done.result.metrics
+    assert m["band_fraction_final"] == clean["band_fraction_final"] == 1.0
+    assert m["collisions"] == 0
+
+
+# -- the command line ----------------------------------------------------------------------
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "swarmband", *args]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "MPLBACKEND": "Agg"}
+
+
+@needs_zenoh
+def test_cli_swarm_with_kill(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = _cli("swarm", "paper-circle", "--out", str(out), "--time-scale", "4",
+               "--set", "sim.duration=12", "--kill", "30%@6", "--no-figures")  # fmt: skip
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path, env=_env())
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    assert p.stdout.splitlines()[0] == str(out)
+    for name in ("metrics.json", "run.mcap", "runtime.json", "trajectory.parquet"):
+        assert (out / name).is_file(), name
+    assert (out / "run.mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
+    doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "complete"
+    rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
+    killed = sorted(int(i) for i in rt["killed"])
+    assert len(killed) == 3 and set(killed) <= set(range(10))
+    assert all(k["why"] == "--kill 30%@6" and 6.0 <= k["t"] < 7.0 for k in rt["killed"].values())
+    assert sorted(int(i) for i in rt["agents"]) == sorted(set(range(10)) - set(killed))
+    traj = read_run(out)
+    assert not traj.active[-1, killed].any()
+
+
+@needs_zenoh
+def test_cli_swarm_ctrl_c(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = _cli("swarm", "paper-circle", "--out", str(out), "--time-scale", "4",
+               "--set", "sim.duration=60", "--no-figures")  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=_env()
+    )
+    seen: dict[int, str] = {}  # every process below it, by pid, with its start time
+    try:
+        deadline = time.monotonic() + 40.0
+        while True:  # until the ten agents run (forked by its fork server)
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the agents never started"
+            below = _descendants(proc.pid)
+            seen.update((pid, row[2]) for pid, row in below.items())
+            if sum(row[0] != proc.pid for row in below.values()) >= 10:
+                break
+            time.sleep(0.05)
+        time.sleep(3.5)  # past t = 0 (2 s after the start), a few recorded steps
+        seen.update((pid, row[2]) for pid, row in _descendants(proc.pid).items())
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=20)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, (proc.returncode, stderr)
+    assert took < 20.0
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "interrupted"
+    traj = read_run(out)
+    assert 0 < traj.n_steps < 601 and traj.t[-1] < 60.0
+    rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
+    assert all(a["ended"] == "stopped" for a in rt["agents"].values())
+    deadline = time.monotonic() + 10.0
+    while True:  # none of them left (the same pid and start time, not a zombie)
+        table = _proc_table()
+        left = [p for p, st in seen.items() if p in table and table[p][2] == st
+                and table[p][1] != "Z"]  # fmt: skip
+        if not left:
+            break
+        assert time.monotonic() < deadline, [(p, table[p][3][:100]) for p in left]
+        time.sleep(0.1)
+    assert not list(tmp_path.glob("run.incomplete-*"))
+
+
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (["--kill", "130%@5"], "--kill"),
+        (["--partition", "0-99@1-2"], "--partition"),
+        (["--loss", "1.5"], "--loss"),
+        (["--latency", "-1"], "--latency"),
+        (["--attack", "0@5"], "--attack"),
+        (["--time-scale", "0"], "--time-scale"),
+        (["--kill", "1.2.3%@5"], "--kill"),
+    ],
+)
+def test_cli_swarm_bad_input(tmp_path: Path, args: list[str], flag: str) -> None:
+    out = tmp_path / "run"
+    cmd = _cli("swarm", "paper-circle", "--out", str(out), "--set", "sim.duration=5", *args)
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path, env=_env())
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert lines[0].startswith("swarmband: error: ") and flag in lines[0]
+    assert "agents of" not in p.stderr  # nothing started
+    assert list(tmp_path.iterdir()) == []  # no run folder, not even a staged one
