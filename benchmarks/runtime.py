@@ -98,7 +98,9 @@ def _reform(traj: Any, after: float) -> float:
 
 
 def faults() -> None:
-    """even-circle with 20 unicycles: 30 % killed at once at t = 100 s, 20 % packet loss."""
+    """even-circle with 20 unicycles: 30 % killed at once at t = 100 s, 20 % packet loss.
+    Re-formed: every active robot in the band again (``back_in_band_s``) and spacing_cv <=
+    0.05 (``respread_s``, the metric ``respread_time``), each from the kill."""
     ov = {"swarm.n_robots": 20, "sim.duration": 170.0}
     kill_t = 100.0
     live = swarm("even-circle", ov, 0, 1.5, rate=10.0,
@@ -120,12 +122,14 @@ def faults() -> None:
         "time_scale": 1.5, "rate_hz": 10.0, "killed": sorted(killed),
         "slowest_notice_s": max(late), "timeout_s": timeout, "unnoticed": unnoticed,
         "survivors_reporting": len(late),
-        "reform_s": reform, "band_fraction_final": m["band_fraction_final"],
+        "back_in_band_s": reform, "respread_s": m["respread_time"],
+        "band_fraction_final": m["band_fraction_final"],
         "spacing_cv": m["spacing_cv"], "collisions": m["collisions"],
         "min_separation": m["min_separation"],
         "deadline_miss_fraction": rt["deadline_miss_fraction"],
         "goal": {"notice_within_timeout": max(late) <= timeout,
-                 "reform_within_60s": reform <= 60, "spacing_cv_le_0.05": m["spacing_cv"] <= 0.05,
+                 "reform_within_60s": max(reform, m["respread_time"]) <= 60,
+                 "spacing_cv_le_0.05": m["spacing_cv"] <= 0.05,
                  "no_contacts": m["collisions"] == 0},
     })  # fmt: skip
 
@@ -168,6 +172,7 @@ def scale(sizes: tuple[int, ...] = (10, 20, 30, 40, 60, 80)) -> None:
             "n": n, "deadline_miss_fraction": rt["deadline_miss_fraction"],
             "cpu_s_per_agent_per_s": float(np.mean([a["cpu_s"] for a in ag])) / 20.0,
             "max_rss_mb_per_agent": float(np.mean([a["max_rss_mb"] for a in ag])),
+            "pss_mb_per_agent": float(np.mean([a.get("pss_mb", float("nan")) for a in ag])),
             "agents_reporting": len(ag),
         })  # fmt: skip
         print(rows[-1], flush=True)
@@ -181,10 +186,14 @@ def scale(sizes: tuple[int, ...] = (10, 20, 30, 40, 60, 80)) -> None:
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("which", choices=["agree", "faults", "attack", "scale", "all"])
+    ap.add_argument("--sizes", default="10,20,30,40,50,60,80", help="scale: the swarm sizes")
     a = ap.parse_args(argv)
     todo = ["agree", "faults", "attack", "scale"] if a.which == "all" else [a.which]
     for w in todo:
-        globals()[w]()
+        if w == "scale":
+            scale(tuple(int(x) for x in a.sizes.split(",")))
+        else:
+            globals()[w]()
 
 
 if __name__ == "__main__":

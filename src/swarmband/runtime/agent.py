@@ -107,6 +107,8 @@ class AgentStats:
     failures_noticed: list[tuple[int, float, str]] = field(default_factory=list)
     cpu_s: float = 0.0
     max_rss_mb: float = 0.0
+    pss_mb: float = math.nan  # its share of memory at the end (pages shared with the fork
+    # server counted once among the processes that share them); Linux only
     ended: str = ""
     placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
 
@@ -315,11 +317,24 @@ class Agent:
         ru = resource.getrusage(resource.RUSAGE_SELF)
         st.cpu_s = ru.ru_utime + ru.ru_stime
         st.max_rss_mb = ru.ru_maxrss / 1024.0
+        st.pss_mb = _pss_mb()
         if self.cfg.stats is not None:
             tmp = self.cfg.stats.with_suffix(".tmp")
             tmp.write_text(json.dumps(asdict(st)) + "\n", encoding="utf-8")
             os.replace(tmp, self.cfg.stats)
         return st
+
+
+def _pss_mb() -> float:
+    """This process's proportional set size (MB), from /proc; NaN where it cannot be read."""
+    try:
+        with open("/proc/self/smaps_rollup", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError):
+        pass
+    return math.nan
 
 
 def run_agent(

@@ -108,6 +108,8 @@ class Attacker:
 
     def flood(self, count: int, spread: float, stop: threading.Event) -> Counter[str]:
         """Send ``count`` of each kind over about ``spread`` wall seconds; what was sent."""
+        import zenoh
+
         with self._lock:
             heard = list(self.heard)
         batches = {
@@ -122,7 +124,11 @@ class Attacker:
                 break
             pub = self._pubs.get(where)
             if pub is None:
-                pub = self._pubs[where] = self.session.declare_publisher(where)
+                # Blocking, not dropping, when Zenoh's queue is full: every message is sent,
+                # so that every one can be counted at the receivers.
+                pub = self._pubs[where] = self.session.declare_publisher(
+                    where, congestion_control=zenoh.CongestionControl.BLOCK
+                )
             pub.put(payload)
             self.sent[kind] += 1
             if pause > 1e-4:
