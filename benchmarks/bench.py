@@ -53,8 +53,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numba  # noqa: E402
+from machine import cpu_model  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
 from swarmband.control import robot_velocity  # noqa: E402
@@ -88,8 +90,9 @@ def one_swarm(n: int, seed: int = 0) -> tuple[np.ndarray, Formation]:
     rng = np.random.default_rng(seed)
     pos = rng.uniform(-L / 2, L / 2, (n, 2))
     d = max(2.0, L / 20.0)
-    f = Formation(R_star=L / 4.0, gamma=0.5, dR_in=d, dR_out=d, dR_avoid=4.4, kappa=1.0,
-                  epsilon=1e-3)
+    f = Formation(
+        R_star=L / 4.0, gamma=0.5, dR_in=d, dR_out=d, dR_avoid=4.4, kappa=1.0, epsilon=1e-3
+    )
     return pos, f
 
 
@@ -112,8 +115,13 @@ def bench_fast(n: int, dtype: Any, repeats: int) -> dict[str, Any]:
     fs.step(DT)
     steps = max(1, min(50, int(2e6 // n)))
     t = best_of(lambda: fs.run(steps, DT), repeats) / steps
-    return {"n": n, "dtype": np.dtype(dtype).name, "path": fs.search, "s_per_step": t,
-            "agent_steps_per_s": n / t}
+    return {
+        "n": n,
+        "dtype": np.dtype(dtype).name,
+        "path": fs.search,
+        "s_per_step": t,
+        "agent_steps_per_s": n / t,
+    }
 
 
 def bench_batched(B: int, dtype: Any, repeats: int) -> dict[str, Any]:
@@ -126,8 +134,13 @@ def bench_batched(B: int, dtype: Any, repeats: int) -> dict[str, Any]:
     bs.step(DT)
     steps = max(1, min(50, int(2e6 // (B * n))))
     t = best_of(lambda: bs.run(steps, DT), repeats) / steps
-    return {"B": B, "n": n, "dtype": np.dtype(dtype).name, "s_per_step": t,
-            "agent_steps_per_s": B * n / t}
+    return {
+        "B": B,
+        "n": n,
+        "dtype": np.dtype(dtype).name,
+        "s_per_step": t,
+        "agent_steps_per_s": B * n / t,
+    }
 
 
 def bench_robot_call(repeats: int) -> dict[str, Any]:
@@ -234,8 +247,14 @@ def bench_vmas(num_envs: int, repeats: int) -> dict[str, Any] | str:
     except ImportError as e:
         return f"skipped: vmas is not installed ({e.name}); pip install .[bench]"
     torch.set_num_threads(max(1, os.cpu_count() or 1))
-    env = vmas.make_env(scenario="dispersion", num_envs=num_envs, device="cpu",
-                        continuous_actions=True, seed=0, n_agents=10)
+    env = vmas.make_env(
+        scenario="dispersion",
+        num_envs=num_envs,
+        device="cpu",
+        continuous_actions=True,
+        seed=0,
+        n_agents=10,
+    )
     env.reset()
     actions = [env.get_random_action(a) for a in env.agents]
 
@@ -245,9 +264,14 @@ def bench_vmas(num_envs: int, repeats: int) -> dict[str, Any] | str:
 
     run()
     t = best_of(run, repeats) / 5
-    return {"num_envs": num_envs, "agents": 10, "s_per_step": t,
-            "agent_steps_per_s": num_envs * 10 / t, "vmas": getattr(vmas, "__version__", "?"),
-            "torch": torch.__version__}
+    return {
+        "num_envs": num_envs,
+        "agents": 10,
+        "s_per_step": t,
+        "agent_steps_per_s": num_envs * 10 / t,
+        "vmas": getattr(vmas, "__version__", "?"),
+        "torch": torch.__version__,
+    }
 
 
 # --- the machine's memory-bandwidth roof -----------------------------------------------------
@@ -268,8 +292,11 @@ def bench_bandwidth(repeats: int, n: int = 1 << 25) -> dict[str, Any]:
     _triad(a, b, c, 3.0)
     t = best_of(lambda: _triad(a, b, c, 3.0), repeats)
     t_copy = best_of(lambda: np.copyto(a, b), repeats)
-    return {"triad_bytes_per_s": 3 * 8 * n / t, "numpy_copy_bytes_per_s": 2 * 8 * n / t_copy,
-            "array_mib": 8 * n / 2**20}
+    return {
+        "triad_bytes_per_s": 3 * 8 * n / t,
+        "numpy_copy_bytes_per_s": 2 * 8 * n / t_copy,
+        "array_mib": 8 * n / 2**20,
+    }
 
 
 def bytes_per_agent_step(dtype: Any) -> float:
@@ -331,9 +358,19 @@ def bench_memory(n: int, dtype: Any) -> dict[str, Any] | str:
     tracemalloc's peak of the allocations made for the run (NumPy arrays are traced), and
     the growth of the peak resident set over the process after imports and compilation."""
     out = subprocess.run(
-        [sys.executable, "-c", _MEMORY_PROBE, str(n), np.dtype(dtype).name, str(ROOT / "src"),
-         str(ROOT / "benchmarks")],
-        capture_output=True, text=True, check=False, timeout=1200,
+        [
+            sys.executable,
+            "-c",
+            _MEMORY_PROBE,
+            str(n),
+            np.dtype(dtype).name,
+            str(ROOT / "src"),
+            str(ROOT / "benchmarks"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=1200,
     )
     if out.returncode != 0:
         return f"failed: {out.stderr.strip().splitlines()[-1] if out.stderr else out.returncode}"
@@ -342,18 +379,6 @@ def bench_memory(n: int, dtype: Any) -> dict[str, Any] | str:
 
 
 # --- the machine ---------------------------------------------------------------------------
-
-
-def cpu_model() -> str:
-    """The CPU's model name from ``/proc/cpuinfo`` (else what ``platform`` knows)."""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 # --- side by side: the reference step and the compiled one -----------------------------------
@@ -374,10 +399,15 @@ def bench_side_by_side(n: int, repeats: int) -> dict[str, Any]:
     for _ in range(repeats):
         t_np = min(t_np, best_of(lambda: numpy_step(state, f, fp), 1))
         t_fast = min(t_fast, best_of(lambda: fs.run(steps, DT), 1) / steps)
-    return {"n": n, "numpy_s_per_step": t_np, "compiled_s_per_step": t_fast,
-            "numpy_agent_steps_per_s": n / t_np, "compiled_agent_steps_per_s": n / t_fast,
-            "ratio": t_np / t_fast, "threads": numba.get_num_threads() if fs.cells is not None
-            and fs.cells.parallel else 1}
+    return {
+        "n": n,
+        "numpy_s_per_step": t_np,
+        "compiled_s_per_step": t_fast,
+        "numpy_agent_steps_per_s": n / t_np,
+        "compiled_agent_steps_per_s": n / t_fast,
+        "ratio": t_np / t_fast,
+        "threads": numba.get_num_threads() if fs.cells is not None and fs.cells.parallel else 1,
+    }
 
 
 _FIRST_STEP_PROBE = r"""
@@ -414,9 +444,19 @@ def bench_first_step(n: int) -> dict[str, Any] | str:
         for name in ("cold", "warm"):
             t = time.perf_counter()
             r = subprocess.run(
-                [sys.executable, "-c", _FIRST_STEP_PROBE, str(n), str(ROOT / "src"),
-                 str(ROOT / "benchmarks")],
-                capture_output=True, text=True, check=False, timeout=1800, env=env,
+                [
+                    sys.executable,
+                    "-c",
+                    _FIRST_STEP_PROBE,
+                    str(n),
+                    str(ROOT / "src"),
+                    str(ROOT / "benchmarks"),
+                ],
+                capture_output=True,
+                text=True,
+                check=False,
+                timeout=1800,
+                env=env,
             )
             wall = time.perf_counter() - t
             if r.returncode != 0:
@@ -445,9 +485,14 @@ def side_by_side_rows(res: dict[str, Any]) -> list[dict[str, Any]]:
     for r in res.get("one_swarm", []):
         if r["dtype"] == "float64" and r["n"] in npy:
             t_np = npy[r["n"]]["s_per_step"]
-            rows.append({"n": r["n"], "numpy_agent_steps_per_s": r["n"] / t_np,
-                         "compiled_agent_steps_per_s": r["agent_steps_per_s"],
-                         "ratio": t_np / r["s_per_step"]})
+            rows.append(
+                {
+                    "n": r["n"],
+                    "numpy_agent_steps_per_s": r["n"] / t_np,
+                    "compiled_agent_steps_per_s": r["agent_steps_per_s"],
+                    "ratio": t_np / r["s_per_step"],
+                }
+            )
     return rows
 
 
@@ -457,10 +502,12 @@ def table(res: dict[str, Any]) -> str:
     add = lines.append
     m = res["machine"]
     model = m.get("cpu_model", m.get("cpu", "?"))
-    add(f"Measured {res['date']} on {model}, {m['cpus']} CPU cores, Numba {m['numba']} "
+    add(
+        f"Measured {res['date']} on {model}, {m['cpus']} CPU cores, Numba {m['numba']} "
         f"({m['threading_layer']} threads: {m['threads']}), NumPy {m['numpy']}"
         f"{', quick run' if res.get('quick') else ''}. Best of {res['repeats']} repeats."
-        + (f" Command: `{res['command']}`." if res.get("command") else ""))
+        + (f" Command: `{res['command']}`." if res.get("command") else "")
+    )
     if m.get("note"):
         add("")
         add(m["note"])
@@ -472,8 +519,10 @@ def table(res: dict[str, Any]) -> str:
         add("| N | NumPy+cKDTree agent-steps/s | compiled agent-steps/s | compiled / NumPy |")
         add("|---|---|---|---|")
         for r in sbs:
-            add(f"| {r['n']:.0e} | {fmt(r['numpy_agent_steps_per_s'])} | "
-                f"{fmt(r['compiled_agent_steps_per_s'])} | {fmt(r['ratio'])} |")
+            add(
+                f"| {r['n']:.0e} | {fmt(r['numpy_agent_steps_per_s'])} | "
+                f"{fmt(r['compiled_agent_steps_per_s'])} | {fmt(r['ratio'])} |"
+            )
         if res.get("side_by_side"):
             add("")
             add("(measured in alternation, repeat after repeat.)")
@@ -481,8 +530,10 @@ def table(res: dict[str, Any]) -> str:
         add("")
         add("#### One swarm (holonomic, ~8 neighbours each)")
         add("")
-        add("| N | path | float64 agent-steps/s | float32 agent-steps/s | NumPy+cKDTree | "
-            "float64 / NumPy | naive Python loop | float64 / naive |")
+        add(
+            "| N | path | float64 agent-steps/s | float32 agent-steps/s | NumPy+cKDTree | "
+            "float64 / NumPy | naive Python loop | float64 / naive |"
+        )
         add("|---|---|---|---|---|---|---|---|")
         naive = res.get("naive_python") or []
         naive_rate = naive[-1]["agent_steps_per_s"] if naive else float("nan")
@@ -494,17 +545,21 @@ def table(res: dict[str, Any]) -> str:
             n = r["n"]
             npy = numpy_by_n.get(n)
             f32 = f32_by_n.get(n)
-            add(f"| {n:.0e} | {r['path']} | {fmt(r['agent_steps_per_s'])} | "
+            add(
+                f"| {n:.0e} | {r['path']} | {fmt(r['agent_steps_per_s'])} | "
                 f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | "
                 f"{fmt(npy['agent_steps_per_s']) if npy else '-'} | "
                 f"{fmt(r['agent_steps_per_s'] / npy['agent_steps_per_s']) if npy else '-'} | "
                 f"{fmt(naive_rate) if naive else '-'} | "
-                f"{fmt(r['agent_steps_per_s'] / naive_rate) if naive else '-'} |")
+                f"{fmt(r['agent_steps_per_s'] / naive_rate) if naive else '-'} |"
+            )
         if naive:
             add("")
-            add(f"Naive per-robot Python loop: measured at N = "
+            add(
+                f"Naive per-robot Python loop: measured at N = "
                 f"{', '.join(str(r['n']) for r in naive)} (O(N^2) all-pairs check, reported per "
-                "agent-step at the largest).")
+                "agent-step at the largest)."
+            )
     if res.get("batched"):
         add("")
         add("#### Batched swarms of 10 robots")
@@ -521,62 +576,93 @@ def table(res: dict[str, Any]) -> str:
                 continue
             f32 = b32.get(r["B"])
             ratio = fmt(r["agent_steps_per_s"] / vm_rate) if vm_rate else "-"
-            add(f"| {r['B']:.0e} | {fmt(r['agent_steps_per_s'])} | "
-                f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | {ratio} |")
+            add(
+                f"| {r['B']:.0e} | {fmt(r['agent_steps_per_s'])} | "
+                f"{fmt(f32['agent_steps_per_s']) if f32 else '-'} | {ratio} |"
+            )
         if isinstance(vm, list) and vm:
             add("")
             for v in vm:
-                add(f"VMAS dispersion, 10 agents, {v['num_envs']} envs: "
+                add(
+                    f"VMAS dispersion, 10 agents, {v['num_envs']} envs: "
                     f"{fmt(v['agent_steps_per_s'])} agent-steps/s (vmas {v['vmas']}, "
-                    f"torch {v['torch']}).")
+                    f"torch {v['torch']})."
+                )
         elif isinstance(vm, str):
             add("")
             add(f"VMAS dispersion: {vm}")
     fst = res.get("first_step")
     if fst:
         add("")
-        add(f"#### First step of {fst['n']:.0e} robots in a fresh process" if isinstance(fst, dict)
-            else "#### First step in a fresh process")
+        add(
+            f"#### First step of {fst['n']:.0e} robots in a fresh process"
+            if isinstance(fst, dict)
+            else "#### First step in a fresh process"
+        )
         add("")
         if isinstance(fst, str):
             add(fst)
         else:
-            for name, what in (("cold", "empty Numba cache (everything compiles)"),
-                               ("warm", "the cache that run left")):
+            for name, what in (
+                ("cold", "empty Numba cache (everything compiles)"),
+                ("warm", "the cache that run left"),
+            ):
                 d = fst[name]
-                add(f"- {what}: {d['to_first_step_s']:.1f} s from the interpreter's start to the "
+                add(
+                    f"- {what}: {d['to_first_step_s']:.1f} s from the interpreter's start to the "
                     f"end of the first step (imports {d['import_s']:.1f} s, building the swarm "
                     f"{d['build_s']:.1f} s, first step {d['first_step_s']:.1f} s; second step "
-                    f"{d['second_step_s']:.2f} s).")
+                    f"{d['second_step_s']:.2f} s)."
+                )
     rc = res.get("robot_call")
     if rc:
         add("")
         add("#### One robot's controller call, 10 neighbours")
         add("")
-        add(f"`robot_velocity_fast`: {rc['fast_us']:.2f} us per call from Python; "
+        add(
+            f"`robot_velocity_fast`: {rc['fast_us']:.2f} us per call from Python; "
             f"`control.robot_velocity` (NumPy): {rc['numpy_reference_us']:.1f} us "
-            f"({rc['numpy_reference_us'] / rc['fast_us']:.0f}x).")
+            f"({rc['numpy_reference_us'] / rc['fast_us']:.0f}x)."
+        )
     bw = res.get("bandwidth")
     if bw:
         add("")
         add("#### Memory-bandwidth roof")
         add("")
-        add(f"Triad (Numba, all threads): {bw['triad_bytes_per_s'] / 1e9:.1f} GB/s; NumPy copy "
-            f"(one thread): {bw['numpy_copy_bytes_per_s'] / 1e9:.1f} GB/s.")
-        rows = [*res.get("one_swarm", []),
-                *({"dtype": "float64", "n": r["n"], "agent_steps_per_s":
-                   r["compiled_agent_steps_per_s"]} for r in res.get("side_by_side", []))]
+        add(
+            f"Triad (Numba, all threads): {bw['triad_bytes_per_s'] / 1e9:.1f} GB/s; NumPy copy "
+            f"(one thread): {bw['numpy_copy_bytes_per_s'] / 1e9:.1f} GB/s."
+        )
+        rows = [
+            *res.get("one_swarm", []),
+            *(
+                {
+                    "dtype": "float64",
+                    "n": r["n"],
+                    "agent_steps_per_s": r["compiled_agent_steps_per_s"],
+                }
+                for r in res.get("side_by_side", [])
+            ),
+        ]
         for name, roof in res.get("roof", {}).items():
             big = [r for r in rows if r["dtype"] == name and r["n"] >= 1e5]
             got = max((r["agent_steps_per_s"] for r in big), default=float("nan"))
             copy_roof = roof.get("copy_agent_steps_per_s")
-            extra = (f", {fmt(copy_roof)} from the NumPy copy ({got / copy_roof:.0%})"
-                     if copy_roof and big else (f", {fmt(copy_roof)} from the NumPy copy"
-                                                if copy_roof else ""))
-            add(f"- {name}: ~{roof['bytes_per_agent_step']:.0f} bytes per agent-step -> roof "
+            extra = (
+                f", {fmt(copy_roof)} from the NumPy copy ({got / copy_roof:.0%})"
+                if copy_roof and big
+                else (f", {fmt(copy_roof)} from the NumPy copy" if copy_roof else "")
+            )
+            add(
+                f"- {name}: ~{roof['bytes_per_agent_step']:.0f} bytes per agent-step -> roof "
                 f"{fmt(roof['agent_steps_per_s'])} agent-steps/s from the triad"
-                + (f" (reached {fmt(got)}, {got / roof['agent_steps_per_s']:.0%} of it)"
-                   if big else "") + f"{extra}.")
+                + (
+                    f" (reached {fmt(got)}, {got / roof['agent_steps_per_s']:.0%} of it)"
+                    if big
+                    else ""
+                )
+                + f"{extra}."
+            )
     mems = res.get("memory")
     if mems:
         add("")
@@ -586,12 +672,14 @@ def table(res: dict[str, Any]) -> str:
             if isinstance(mem, str):
                 add(f"- {mem}")
                 continue
-            add(f"- N = {mem['n']:.0e}, {mem['dtype']}: tracemalloc peak "
+            add(
+                f"- N = {mem['n']:.0e}, {mem['dtype']}: tracemalloc peak "
                 f"{mem['tracemalloc_bytes_per_robot']:.0f} bytes/robot; peak resident set "
                 f"{mem['rss_increase_bytes_per_robot']:.0f} bytes/robot above the process "
                 f"before the run (peak {mem['peak_rss_bytes'] / 2**20:.0f} MiB in all, of which "
                 f"{mem['baseline_rss_bytes'] / 2**20:.0f} MiB were there before it: "
-                "interpreter, NumPy, SciPy, Numba, LLVM and the compiled kernels).")
+                "interpreter, NumPy, SciPy, Numba, LLVM and the compiled kernels)."
+            )
     return "\n".join(lines)
 
 
@@ -612,7 +700,8 @@ def load_entries(path: Path) -> dict[str, dict[str, Any]]:
     if "date" in data and "machine" in data:
         data["machine"].setdefault("cpu_model", OLD_MODEL)
         data["machine"].setdefault(
-            "note", "(That run recorded no CPU model; it ran on the AMD EPYC development VM.)")
+            "note", "(That run recorded no CPU model; it ran on the AMD EPYC development VM.)"
+        )
         return {OLD_MODEL: data}
     return data
 
@@ -630,8 +719,7 @@ def write_doc(text: str, path: Path) -> None:
     path.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
 
 
-PARTS = ("swarm", "numpy", "naive", "batched", "vmas", "robot", "bandwidth", "memory",
-         "firststep")
+PARTS = ("swarm", "numpy", "naive", "batched", "vmas", "robot", "bandwidth", "memory", "firststep")
 
 
 def _numbers(text: str) -> list[int]:
@@ -642,13 +730,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, few repeats")
     ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement")
-    ap.add_argument("--sizes", type=_numbers, default=None,
-                    help="one-swarm sizes, e.g. 1e4,1e5,1e6 (default 1e2 ... 1e6)")
-    ap.add_argument("--batches", type=_numbers, default=None,
-                    help="numbers of 10-robot swarms, e.g. 1e4 (default 1e2 ... 1e5)")
+    ap.add_argument(
+        "--sizes",
+        type=_numbers,
+        default=None,
+        help="one-swarm sizes, e.g. 1e4,1e5,1e6 (default 1e2 ... 1e6)",
+    )
+    ap.add_argument(
+        "--batches",
+        type=_numbers,
+        default=None,
+        help="numbers of 10-robot swarms, e.g. 1e4 (default 1e2 ... 1e5)",
+    )
     ap.add_argument("--dtypes", default="float64,float32", help="float64,float32")
-    ap.add_argument("--only", default=",".join(PARTS),
-                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default all)")
+    ap.add_argument(
+        "--only",
+        default=",".join(PARTS),
+        help=f"comma-separated parts to run, of {','.join(PARTS)} (default all)",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results.json")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md")
     ap.add_argument("--no-doc", action="store_true", help="do not touch docs/performance.md")
@@ -668,9 +767,12 @@ def main(argv: list[str] | None = None) -> int:
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "quick": quick,
         "repeats": repeats,
-        "command": "python benchmarks/bench.py" + (
+        "command": "python benchmarks/bench.py"
+        + (
             " " + " ".join(argv if argv is not None else sys.argv[1:])
-            if (argv if argv is not None else sys.argv[1:]) else ""),
+            if (argv if argv is not None else sys.argv[1:])
+            else ""
+        ),
     }
 
     def say(msg: str) -> None:
@@ -678,9 +780,13 @@ def main(argv: list[str] | None = None) -> int:
 
     say(f"CPU: {model} ({os.cpu_count()} cores)")
     res["machine"] = {
-        "cpus": os.cpu_count(), "cpu": platform.processor() or platform.machine(),
-        "cpu_model": model, "numba": numba.__version__, "numpy": np.__version__,
-        "threading_layer": "?", "threads": numba.get_num_threads(),
+        "cpus": os.cpu_count(),
+        "cpu": platform.processor() or platform.machine(),
+        "cpu_model": model,
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "threading_layer": "?",
+        "threads": numba.get_num_threads(),
         "python": platform.python_version(),
     }
     if "swarm" in parts and "numpy" in parts:
@@ -689,18 +795,25 @@ def main(argv: list[str] | None = None) -> int:
         for n in sizes:
             r = bench_side_by_side(n, max(1, repeats // (3 if n >= 1e6 else 1)))
             res["side_by_side"].append(r)
-            say(f"  N={n:>8} NumPy {fmt(r['numpy_agent_steps_per_s'])} /s, compiled "
-                f"{fmt(r['compiled_agent_steps_per_s'])} /s: {r['ratio']:.1f}x")
+            say(
+                f"  N={n:>8} NumPy {fmt(r['numpy_agent_steps_per_s'])} /s, compiled "
+                f"{fmt(r['compiled_agent_steps_per_s'])} /s: {r['ratio']:.1f}x"
+            )
     if "swarm" in parts:
         say("one swarm ...")
         res["one_swarm"] = []
         for dtype in dtypes:
             if dtype == np.float64 and "side_by_side" in res:
                 res["one_swarm"] += [
-                    {"n": r["n"], "dtype": "float64", "path": "cells" if r["n"] > 64 else
-                     "dense", "s_per_step": r["compiled_s_per_step"],
-                     "agent_steps_per_s": r["compiled_agent_steps_per_s"]}
-                    for r in res["side_by_side"]]
+                    {
+                        "n": r["n"],
+                        "dtype": "float64",
+                        "path": "cells" if r["n"] > 64 else "dense",
+                        "s_per_step": r["compiled_s_per_step"],
+                        "agent_steps_per_s": r["compiled_agent_steps_per_s"],
+                    }
+                    for r in res["side_by_side"]
+                ]
                 continue
             for n in sizes:
                 r = bench_fast(n, dtype, repeats)
@@ -708,9 +821,13 @@ def main(argv: list[str] | None = None) -> int:
                 say(f"  N={n:>8} {r['dtype']} {r['path']:5s} {fmt(r['agent_steps_per_s'])} /s")
     if "numpy" in parts:
         res["numpy_ckdtree"] = [
-            {"n": r["n"], "s_per_step": r["numpy_s_per_step"],
-             "agent_steps_per_s": r["numpy_agent_steps_per_s"]}
-            for r in res.get("side_by_side", [])]
+            {
+                "n": r["n"],
+                "s_per_step": r["numpy_s_per_step"],
+                "agent_steps_per_s": r["numpy_agent_steps_per_s"],
+            }
+            for r in res.get("side_by_side", [])
+        ]
         if not res["numpy_ckdtree"]:
             say("NumPy + cKDTree reference ...")
             for n in sizes:
@@ -720,8 +837,9 @@ def main(argv: list[str] | None = None) -> int:
     res["machine"]["threading_layer"] = _layer()
     if "naive" in parts:
         say("naive Python loop ...")
-        res["naive_python"] = [bench_naive(n, 1 if n > 100 else repeats)
-                               for n in ([100] if quick else [100, 300])]
+        res["naive_python"] = [
+            bench_naive(n, 1 if n > 100 else repeats) for n in ([100] if quick else [100, 300])
+        ]
         say(f"  {fmt(res['naive_python'][-1]['agent_steps_per_s'])} /s")
     if "batched" in parts:
         say("batched ...")
@@ -734,7 +852,7 @@ def main(argv: list[str] | None = None) -> int:
     if "vmas" in parts:
         say("VMAS dispersion ...")
         vm: list[dict[str, Any]] | str = []
-        for envs in ([100, 1000] if quick else [100, 1000, 10_000]):
+        for envs in [100, 1000] if quick else [100, 1000, 10_000]:
             r2 = bench_vmas(envs, max(1, repeats // 2))
             if isinstance(r2, str):
                 vm = r2
@@ -755,16 +873,20 @@ def main(argv: list[str] | None = None) -> int:
         bw = res["bandwidth"]["triad_bytes_per_s"]
         cp = res["bandwidth"]["numpy_copy_bytes_per_s"]
         res["roof"] = {
-            d.name: {"bytes_per_agent_step": bytes_per_agent_step(d),
-                     "agent_steps_per_s": bw / bytes_per_agent_step(d),
-                     "copy_agent_steps_per_s": cp / bytes_per_agent_step(d)}
+            d.name: {
+                "bytes_per_agent_step": bytes_per_agent_step(d),
+                "agent_steps_per_s": bw / bytes_per_agent_step(d),
+                "copy_agent_steps_per_s": cp / bytes_per_agent_step(d),
+            }
             for d in dtypes
         }
         say(f"  triad {bw / 1e9:.1f} GB/s, NumPy copy {cp / 1e9:.1f} GB/s")
         for name, roof in res["roof"].items():
-            say(f"  {name}: ~{roof['bytes_per_agent_step']:.0f} bytes/agent-step -> roof "
+            say(
+                f"  {name}: ~{roof['bytes_per_agent_step']:.0f} bytes/agent-step -> roof "
                 f"{fmt(roof['agent_steps_per_s'])} (triad), "
-                f"{fmt(roof['copy_agent_steps_per_s'])} (copy) agent-steps/s")
+                f"{fmt(roof['copy_agent_steps_per_s'])} (copy) agent-steps/s"
+            )
     if "memory" in parts:
         say("peak memory ...")
         n_mem = 100_000 if quick else 1_000_000
@@ -777,8 +899,10 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(fst, str):
             say(f"  {fst}")
         else:
-            say(f"  cold {fst['cold']['to_first_step_s']:.1f} s, "
-                f"warm {fst['warm']['to_first_step_s']:.1f} s")
+            say(
+                f"  cold {fst['cold']['to_first_step_s']:.1f} s, "
+                f"warm {fst['warm']['to_first_step_s']:.1f} s"
+            )
     entries = load_entries(args.out)
     entries[model] = res
     text = report(entries)

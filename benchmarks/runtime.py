@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import cpu_model
 
 import swarmband as sb
 from swarmband.fields import elliptic_distance, to_formation_frame
@@ -33,19 +35,9 @@ OUT = Path(__file__).with_name("runtime-results.json")
 METRICS = ("band_fraction_final", "time_to_band", "spacing_cv")
 
 
-def cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def save(name: str, doc: dict[str, Any]) -> None:
     data = json.loads(OUT.read_text()) if OUT.is_file() else {}
-    data[name] = {**doc, "cpu": cpu(), "date": time.strftime("%Y-%m-%d")}
+    data[name] = {**doc, "cpu": cpu_model(), "date": time.strftime("%Y-%m-%d")}
     OUT.write_text(json.dumps(data, indent=2) + "\n")
     print(json.dumps({name: data[name]}, indent=2))
 

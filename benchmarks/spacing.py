@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import platform
 import sys
 import time
 from dataclasses import dataclass, field
@@ -46,6 +45,9 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from machine import cpu_model  # noqa: E402
 
 from swarmband.fields import ellipse_perimeter_exact  # noqa: E402
 from swarmband.sweep import run_sweep  # noqa: E402
@@ -63,6 +65,8 @@ def markers(quick: bool) -> tuple[str, str]:
     """The doc's markers of the table: the quick table has its own."""
     name = "spacing-quick" if quick else "spacing"
     return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+
+
 GAP = 6.0  # metres of perimeter per robot
 SHAPES = {"circle": 1.0, "ellipse 0.3": 0.3, "ellipse 0.5": 0.5, "ellipse 0.8": 0.8}
 
@@ -86,16 +90,6 @@ class Row:
     key: str
     case: str
     sweeps: list[Sweep]
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def ring(n: int, gamma: float, vehicle: str, seeds: int, big: bool) -> Sweep:

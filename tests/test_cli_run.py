@@ -20,6 +20,7 @@ from typer.testing import CliRunner
 import swarmband
 import swarmband.metrics as M
 import swarmband.scenarios as S
+from cli_output import one_line
 from swarmband.cli import app
 from swarmband.io import read_run
 
@@ -54,14 +55,6 @@ def invoke(*args: str):  # type: ignore[no-untyped-def]
 def xy(folder: Path) -> np.ndarray:
     t = pq.read_table(folder / "trajectory.parquet", columns=["x", "y"])
     return np.stack([t.column("x").to_numpy(), t.column("y").to_numpy()], axis=-1)
-
-
-def one_line(stderr: str) -> str:
-    assert "Traceback" not in stderr, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1, stderr
-    assert lines[0].startswith("swarmband: error: "), lines[0]
-    return lines[0]
 
 
 # -- swarmband list ----------------------------------------------------------------------------

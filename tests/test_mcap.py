@@ -22,6 +22,7 @@ from pyproj import Transformer
 from typer.testing import CliRunner
 
 import swarmband
+from cli_output import one_line
 from swarmband.cli import app
 from swarmband.errors import InvalidInput
 from swarmband.fields import elliptic_distance, to_formation_frame
@@ -405,14 +406,6 @@ def test_write_replaces_an_existing_file_whole(tmp_path: Path) -> None:
 
 
 # -- swarmband export -------------------------------------------------------------------------
-
-
-def one_line(stderr: str) -> str:
-    assert "Traceback" not in stderr, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1, stderr
-    assert lines[0].startswith("swarmband: error: "), lines[0]
-    return lines[0]
 
 
 def test_export_writes_run_mcap_and_refuses_to_overwrite(run_dir: Path) -> None:
