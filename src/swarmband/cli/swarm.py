@@ -201,6 +201,62 @@ def agent(
     typer.echo(json.dumps({"robot": st.robot, "steps": st.steps, "ended": st.ended}))
 
 
+def center(
+    scenario: Annotated[
+        str, typer.Argument(help="The swarm's scenario (name or .toml): its centre path.")
+    ],
+    connect: Annotated[
+        list[str] | None,
+        typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
+    ] = None,
+    listen: Annotated[
+        list[str] | None,
+        typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
+    ] = None,
+    swarm_name: Annotated[str, typer.Option("--swarm", help="The swarm's name.")] = "swarm",
+    epoch: Annotated[
+        float | None,
+        typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
+    ] = None,
+    time_scale: Annotated[
+        float, typer.Option("--time-scale", help="Scenario seconds per wall second.")
+    ] = 1.0,
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+    ] = None,
+) -> None:
+    """Publish the formation centre of a scenario (fixed, waypoints, a GPX track) until the
+    scenario's end (Section VI-A): the centre publisher of a swarm whose agents run elsewhere.
+    The swarm key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    _need_runtime()
+    from swarmband.runtime.auth import SwarmKey
+    from swarmband.runtime.center import CenterPublisher
+    from swarmband.runtime.session import open_session
+    from swarmband.workflow import prepare
+
+    if not (time_scale > 0 and math.isfinite(time_scale)):
+        raise InputError(f"--time-scale {time_scale!r} is not allowed: must be > 0")
+    key = SwarmKey.from_env()
+    plan = prepare(scenario, list(overrides or []))
+    t0 = epoch if epoch is not None else time.time()
+    session = open_session(list(listen or ("tcp/127.0.0.1:0",)), list(connect or ()))
+    try:
+        pub = CenterPublisher(session, plan.spec, swarm_name, key, t0, time_scale)
+        pub.start()
+        end = t0 + plan.spec.duration / time_scale + 1.0
+        while time.time() < end and pub.running() and not _stop():
+            time.sleep(0.05)
+        pub.close()
+    finally:
+        session.close()
+    typer.echo(json.dumps({"center": "published", "messages": pub.sent}))
+    if _stop():
+        signals.mark_reported()
+        raise typer.Exit(signals.exit_code())
+
+
 def register(app: typer.Typer) -> None:
     app.command("swarm")(swarm)
     app.command("agent")(agent)
+    app.command("center")(center)

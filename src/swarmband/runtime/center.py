@@ -69,6 +69,10 @@ class CenterPublisher:
             self.sent += 1
             k = max(k + 1, math.floor((time.time() - self.epoch) * self.scale / self.period))
 
+    def running(self) -> bool:
+        """Whether it still publishes (until the scenario's end or :meth:`close`)."""
+        return self._thread.is_alive()
+
     def close(self) -> None:
         self.stop.set()
         self._thread.join(timeout=5.0)
