@@ -33,7 +33,7 @@ import numpy as np
 from swarmband.errors import InvalidInput
 from swarmband.runtime.agent import AgentConfig, run_agent
 from swarmband.runtime.attacker import Attacker
-from swarmband.runtime.auth import ENV_KEY_FILE, SwarmKey
+from swarmband.runtime.auth import SwarmKey
 from swarmband.runtime.center import CenterPublisher
 from swarmband.runtime.controller import supported
 from swarmband.runtime.faults import Attack, Faults, Kill, Partition
@@ -147,7 +147,6 @@ class Launcher:
         self.procs: dict[int, Any] = {}
         self.killed: dict[int, tuple[float, str]] = {}
         self.log: list[str] = []
-        self.attack_sent: dict[str, int] = {}
 
     def _wall(self, t: float) -> float:
         return self.epoch + t / self.opt.time_scale
@@ -183,7 +182,6 @@ class Launcher:
         key = SwarmKey.generate()
         key_file = self.workdir / "swarm.key"
         key.write_file(key_file)  # mode 600, in the launcher's private temporary folder
-        os.environ[ENV_KEY_FILE] = str(key_file)
         ctx = _context()
         hub, endpoint = _open_hub(opt.port, self.rng)
         join = spec.swarm.membership.join_time
@@ -249,7 +247,6 @@ class Launcher:
             hub.close()
             with contextlib.suppress(OSError):
                 key_file.unlink()
-            os.environ.pop(ENV_KEY_FILE, None)
         return self._result(recorder, interrupted)
 
     def _stop_all(self, procs: list[Any]) -> None:
