@@ -125,6 +125,112 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
 ]
 
 
+# -- the readings of the ambiguous printed equations (docs/errata.md E1, E6, E18) ------------
+
+AVOID_READINGS = ("distance", "sqrt", "uncentred")
+GAMMA_READINGS = ("ratio", "printed", "surface")
+
+Claim = Callable[[dict[str, float], Trajectory], tuple[bool, str]]
+
+
+def _spread(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    ok = m["band_fraction_final"] == 1 and m["time_to_band"] <= 45 and m["collisions"] == 0
+    return ok and m["spacing_cv"] <= 0.1, (
+        f"band {m['band_fraction_final']:.2g}, in by {m['time_to_band']:.3g} s, "
+        f"cv {m['spacing_cv']:.2f}, {m['collisions']:.0f} contacts")
+
+
+def _front(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    cover = _arc(tr)["arc covered (fraction of perimeter)"]
+    ok = m["band_fraction_final"] == 1 and m["front_fraction"] >= 0.9 and m["collisions"] == 0
+    return ok and 0.3 <= cover <= 0.7, (
+        f"band {m['band_fraction_final']:.2g}, front {m['front_fraction']:.2g}, "
+        f"covers {cover:.2f} of the circle")
+
+
+def _joins(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    R = _influx(tr)
+    ok = m["band_fraction_final"] == 1 and m["collisions"] == 0 and R["R* at end (m)"] == 12
+    return ok and not math.isnan(R["R* -> 24 at (s)"]), (
+        f"band {m['band_fraction_final']:.2g}, {m['collisions']:.0f} contacts, "
+        f"cv {m['spacing_cv']:.2f}")
+
+
+def _escort(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    return m["band_fraction_final"] >= 0.95 and m["collisions"] == 0, (
+        f"band {m['band_fraction_final']:.2g}, {m['collisions']:.0f} contacts")
+
+
+def _held(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    dra = float(tr.formation["dR_avoid"][-1])
+    ok = m["band_fraction_final"] == 1 and m["collisions"] == 0
+    return ok and m["min_separation"] >= 0.8 * dra, (
+        f"band {m['band_fraction_final']:.2g}, min distance {m['min_separation']:.2g} m "
+        f"(dR_avoid {dra:.3g})")
+
+
+def _tenm(m: dict[str, float], tr: Trajectory) -> tuple[bool, str]:
+    L = _line(tr)
+    a, b = L["distance alpha-beta1, last 60 s (m)"], L["distance beta1-beta2, last 60 s (m)"]
+    return abs(a - 10) <= 3 and abs(b - 10) <= 3 and m["collisions"] == 0, (
+        f"{a:.3g} m and {b:.3g} m apart")
+
+
+#: The printed-parameter experiments, the claim each is judged by, and its test.
+READING_EXPERIMENTS: list[tuple[str, str, Claim]] = [
+    ("paper-ellipse", "in the band by 45 s, no contact, spread (cv <= 0.1)", _spread),
+    ("paper-circle", "in the band by 45 s, no contact, even (cv <= 0.1)", _spread),
+    ("paper-arc", "all at the front (>= 90 %), about half the circle covered (0.3-0.7)", _front),
+    ("paper-influx", "grows to R* 24 and back to 12, all in the band, no contact", _joins),
+    ("paper-convoy", ">= 95 % in the band, no contact", _escort),
+    ("field-ellipse", "all in the band, no contact, >= 0.8 dR_avoid apart", _held),
+    ("field-line", "the followers 10 +- 3 m apart, no contact", _tenm),
+]
+
+
+def readings_matrix(seeds: int) -> str:
+    """The experiment x reading matrix: with the printed parameters, in how many of the seeds
+    the paper's claim holds, with the numbers of seed 0."""
+    head = ("| experiment | claim judged | gamma reading | "
+            + " | ".join(f"avoid = {a}" for a in AVOID_READINGS) + " |\n"
+            + "|---|---|---|" + "---|" * len(AVOID_READINGS) + "\n")
+    rows = []
+    score: dict[tuple[str, str], list[int]] = {}
+    for name, claim, judge in READING_EXPERIMENTS:
+        sc = S.load(name).scenario
+        # gamma = 1 reads alike every way; a convoy sets its own gamma from its vehicles.
+        alike = float(sc.formation.gamma) == 1.0 or sc.convoy is not None
+        for g in ("ratio",) if alike else GAMMA_READINGS:
+            cells = []
+            for a in AVOID_READINGS:
+                ov = {"formation.reading.avoid": a, "formation.reading.gamma": g}
+                held, first = 0, ""
+                for seed in range(seeds):
+                    tr = simulate(name, ov, seed=seed).trajectory
+                    ok, text = judge(_std(tr), tr)
+                    held += ok
+                    first = first or text
+                for gg in GAMMA_READINGS if alike else (g,):
+                    score.setdefault((a, gg), []).append(held)
+                cells.append(f"{held}/{seeds}: {first}")
+            label = g if not alike else (
+                "(the convoy sets gamma)" if sc.convoy is not None else "(gamma = 1: all alike)"
+            )
+            rows.append(f"| `{name}` | {claim} | {label} | " + " | ".join(cells) + " |")
+            print(f"{name} gamma={g}: done", flush=True)
+    total = {k: sum(v) for k, v in score.items()}
+    runs = seeds * len(READING_EXPERIMENTS)
+    tally = ", ".join(
+        f"avoid = {a} with gamma = {g}: {n}"
+        for (a, g), n in sorted(total.items(), key=lambda kv: -kv[1])
+    )
+    return (
+        head + "\n".join(rows)
+        + f"\n\nRuns (of {runs}, every experiment once per reading) in which the claim held: "
+        + tally + ".\n"
+    )
+
+
 def _fmt(vals: list[float]) -> str:
     v = np.asarray(vals, dtype=float)
     if np.all(np.isnan(v)):
@@ -138,6 +244,7 @@ def _fmt(vals: list[float]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--reading-seeds", type=int, default=3, help="seeds per reading cell")
     ap.add_argument("--out", type=Path, default=Path("docs/reproduction.md"))
     args = ap.parse_args()
     known = set(S.builtin_names())
@@ -166,7 +273,12 @@ def main() -> None:
         "`.venv/bin/python scripts/figures.py` (seed 0) into `docs/figures/paper/`:\n\n"
         + index_table(FIGURES, "figures/paper") + "\n"
     )
-    text = head + "\n".join(rows) + "\n" + NOTES + figures
+    t0 = time.time()
+    matrix = READINGS_HEAD.format(seeds_last=args.reading_seeds - 1) + readings_matrix(
+        args.reading_seeds
+    ) + READINGS_NOTES
+    print(f"readings: {time.time() - t0:.1f} s")
+    text = head + "\n".join(rows) + "\n" + NOTES + matrix + figures
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {args.out}")
 
@@ -248,5 +360,50 @@ NOTES = """
   5-7 s.
 """
 
+
+READINGS_HEAD = """
+## The readings of the ambiguous equations
+
+Where the printed text admits more than one consistent reading, each is selectable:
+`[formation] reading = {{ avoid = "...", gamma = "..." }}` (or `--set
+formation.reading.avoid=...`). `avoid`: S_avoid (25) of the distance, half strength at
+dR_avoid (`distance`, swarmband's, E6/E18); with the printed square root of r_avoid, its sign
+corrected, half strength at dR_avoid^2 (`sqrt`); centred at 0 so that S_avoid(dR_avoid) = eps as
+(27) is solved (`uncentred`). `gamma`: Table I's B / A (`ratio`, swarmband's, E1); (4), (15),
+(16)'s x^2 + gamma^2 y^2 (`printed`, B = R* / gamma); (1)'s x^2 + gamma y^2 (`surface`,
+B = R* / sqrt(gamma)). Every experiment below runs the paper's printed parameters; each cell
+is the number of seeds (0-{seeds_last}) in which the claim holds, with seed 0's numbers.
+
+"""
+
+READINGS_NOTES = """
+**No single reading makes every printed table work.** The project's reading (`distance`,
+`ratio`) holds the claims of the moving and changing formations (Table III's influx, the
+convoy, Table IV's ellipse and line) but not the even spread of Table II's ellipse and circle
+nor the arc's half circle: its repulsion is half strength at dR_avoid and gone by about
+2 dR_avoid, shorter than the gaps the printed dR_avoid leaves (docs/errata.md E20). The
+printed square root (`sqrt`) is half strength at dR_avoid^2 (19 m for dR_avoid = 4.4 m): it
+spreads the printed ellipse and circle evenly and covers about half the arc's circle, as
+Section IV-B says, but pushes robots out of the band of the ellipse of Table I and breaks the
+runs whose neighbours are close by (the influx, the convoy, Table IV), and it makes S_avoid
+depend on the unit of length (E6). The gamma readings change which ellipse the printed
+parameters draw (E1); only with the printed square root does the wider ellipse of (4) leave
+room for the spread. The `uncentred` form of (27) is half strength at contact: robots bunch
+(cv up to 1.9) and the convoy's members touch.
+
+**swarmband recommends its default (`avoid = "distance"`, `gamma = "ratio"`).** The S_avoid
+reading by distance holds the most claims in the runs above (12 of 21 runs, with any gamma
+reading; the square root at most 8), and it is the only one whose strength does not depend on
+the unit of length. The runs do not choose between the gamma readings (12 each with the
+distance reading: the two experiments with gamma < 1 fail or hold alike); `ratio` is the one
+Table I and the text define (gamma = YLength / XLength, "makes the y-axis skinnier"), while (1)
+and (4) contradict each other (E1). Where a printed
+dR_avoid is too short for an even spread, re-choose it within the bound (29) (`tuned-ellipse`,
+`tuned-circle`, `formation.dR_avoid_fill`) or use the even-spacing mode (docs/spacing.md),
+rather than a reading that breaks the other experiments.
+"""
+
+
 if __name__ == "__main__":
     main()
+

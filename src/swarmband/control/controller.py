@@ -94,6 +94,7 @@ def robot_velocity(
         line=f.is_line,
         p_ids=np.array([own], dtype=np.int64),
         q_ids=np.concatenate([heard, _obstacle_ids(obs.shape[0])]),
+        sqrt_avoid=f.avoid == "sqrt",
     )
     out: FloatArray = v[0]
     return out
@@ -161,6 +162,7 @@ def swarm_velocity(
         line=f.is_line,
         p_ids=ids,
         q_ids=np.concatenate([ids, _obstacle_ids(obs.shape[0])]),
+        sqrt_avoid=f.avoid == "sqrt",
     )
     if act is not None:
         v = np.where(act[:, None], v, 0.0)

@@ -28,7 +28,11 @@ GOLDEN = 0x9E3779B97F4A7C15
 
 
 def s_avoid(
-    r: ArrayLike, alpha_avoid: ArrayLike, dR_avoid: ArrayLike, kappa: ArrayLike
+    r: ArrayLike,
+    alpha_avoid: ArrayLike,
+    dR_avoid: ArrayLike,
+    kappa: ArrayLike,
+    sqrt: bool = False,
 ) -> FloatArray:
     """S_avoid of (25), corrected: ``kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``.
 
@@ -37,12 +41,16 @@ def s_avoid(
         alpha_avoid: slope from (27).
         dR_avoid: distance of half strength (the members' minimum spacing).
         kappa: maximum strength.
+        sqrt: the reading that keeps (25)'s printed square root (E6), with only its sign
+            corrected: ``kappa / (1 + exp(alpha_avoid (sqrt(r) - dR_avoid)))``, half strength
+            at ``r = dR_avoid**2``.
 
     Returns:
         ``[...]`` weights in (0, kappa), strictly decreasing in r.
     """
+    d = np.asarray(r, dtype=np.float64)
     z = np.asarray(alpha_avoid, dtype=np.float64) * (
-        np.asarray(r, dtype=np.float64) - np.asarray(dR_avoid, dtype=np.float64)
+        (np.sqrt(d) if sqrt else d) - np.asarray(dR_avoid, dtype=np.float64)
     )
     return np.asarray(kappa, dtype=np.float64) * sigmoid(-z)
 
@@ -111,6 +119,7 @@ def pairwise_avoidance(
     kappa: ArrayLike,
     p_ids: ArrayLike | None = None,
     q_ids: ArrayLike | None = None,
+    sqrt: bool = False,
 ) -> FloatArray:
     """The summed repulsion of (26) and (28)'s middle term on each robot.
 
@@ -141,6 +150,7 @@ def pairwise_avoidance(
         p_ids: ``[n]`` integer ids of the robots, or None.
         q_ids: ``[m]`` integer ids of the entries of q (equal to a robot's id: that robot),
             or None; without a mask give both or neither.
+        sqrt: the printed square-root reading of (25) (:func:`s_avoid`).
 
     Returns:
         ``[n, 2]`` repulsion vectors.
@@ -152,7 +162,7 @@ def pairwise_avoidance(
     q = np.asarray(q, dtype=np.float64)
     d = p[:, None, :] - (q[None, :, :] if q.ndim == 2 else q)
     dist = np.hypot(d[..., 0], d[..., 1])
-    w = s_avoid(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa))
+    w = s_avoid(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa), sqrt)
     live = dist > 0.0
     sensed = None if mask is None else np.asarray(mask, dtype=bool)
     if sensed is not None:
@@ -204,6 +214,7 @@ def sparse_avoidance(
     dR_avoid: ArrayLike,
     kappa: ArrayLike,
     ids: ArrayLike | None = None,
+    sqrt: bool = False,
 ) -> FloatArray:
     """The same repulsion as :func:`pairwise_avoidance` over a list of sensing pairs.
 
@@ -217,6 +228,7 @@ def sparse_avoidance(
         i, j: ``[P]`` indices: robot i[k] senses robot j[k] (list both directions).
         alpha_avoid, dR_avoid, kappa: scalars or ``[n]`` (the sensing robot's values).
         ids: ``[n]`` integer ids of the robots for the tie-break; None: their indices.
+        sqrt: the printed square-root reading of (25) (:func:`s_avoid`).
 
     Returns:
         ``[n, 2]`` repulsion vectors.
@@ -231,7 +243,7 @@ def sparse_avoidance(
         a = np.asarray(x, dtype=np.float64)
         return a[ii] if a.ndim == 1 else a
 
-    w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa))
+    w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa), sqrt)
     u = unit(d)
     zero = dist == 0.0
     if zero.any():  # the rare case: two robots coincide
@@ -257,6 +269,7 @@ def edge_avoidance(
     dR_avoid: ArrayLike,
     kappa: ArrayLike,
     obstacle_kappa: ArrayLike | None = None,
+    sqrt: bool = False,
 ) -> FloatArray:
     """The repulsion (26) of round obstacles, with r_avoid of (24) measured to their edge.
 
@@ -279,6 +292,7 @@ def edge_avoidance(
         alpha_avoid, dR_avoid, kappa: scalars or ``[n]``.
         obstacle_kappa: ``[k]`` each obstacle's kappa, NaN (or None for all) where the
             robot's own applies.
+        sqrt: the printed square-root reading of (25) (:func:`s_avoid`).
 
     Returns:
         ``[n, 2]`` repulsion vectors.
@@ -294,7 +308,7 @@ def edge_avoidance(
     edge = np.maximum(dist - np.asarray(radii, dtype=np.float64)[None, :], 0.0)
     k = np.asarray(kappa, dtype=np.float64)
     k = k if k.ndim == 2 else _per_robot(k)
-    w = s_avoid(edge, _per_robot(alpha_avoid), _per_robot(dR_avoid), k)
+    w = s_avoid(edge, _per_robot(alpha_avoid), _per_robot(dR_avoid), k, sqrt)
     live = np.asarray(mask, dtype=bool) & (dist > 0.0)
     out: FloatArray = np.einsum("nm,nmk->nk", np.where(live, w, 0.0), unit(d))
     return out

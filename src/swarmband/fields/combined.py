@@ -89,6 +89,7 @@ def combined_field(
     line: ArrayLike = False,
     p_ids: ArrayLike | None = None,
     q_ids: ArrayLike | None = None,
+    sqrt_avoid: bool = False,
 ) -> FloatArray:
     """The full field of (28), or of (30) with ``line=True``, corrected.
 
@@ -105,6 +106,7 @@ def combined_field(
         p_ids, q_ids: ``[n]``, ``[m]`` integer ids of the robots and of the entries of q, for
             the tie-break of coincident points (E23); see
             :func:`~swarmband.fields.pairwise_avoidance`.
+        sqrt_avoid: (25) read with its printed square root (:func:`~swarmband.fields.s_avoid`).
 
     Returns:
         ``[n, 2]`` world-frame vectors.
@@ -115,7 +117,15 @@ def combined_field(
         q = q.reshape(-1, 2)
     if q.shape[-2]:
         v = v + pairwise_avoidance(
-            p, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=p_ids, q_ids=q_ids
+            p,
+            q,
+            mask,
+            fp.alpha_avoid,
+            fp.dR_avoid,
+            fp.kappa,
+            p_ids=p_ids,
+            q_ids=q_ids,
+            sqrt=sqrt_avoid,
         )
     return v
 

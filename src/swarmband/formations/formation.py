@@ -21,6 +21,8 @@ from swarmband.fields import (
 from swarmband.fields._types import ArrayLike, FloatArray
 
 Shape = Literal["ellipse", "circle", "arc", "line", "leader_follower_line"]
+#: The readings of S_avoid (25) (docs/errata.md E6, E18; docs/reproduction.md compares them).
+AvoidReading = Literal["distance", "sqrt", "uncentred"]
 SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_line")
 
 # Allowed range of each scalar parameter, as (test, text for the error message).
@@ -70,6 +72,9 @@ class Formation(BaseModel):
     epsilon: float = 1e-3
     center: tuple[float, float] = (0.0, 0.0)
     heading: float = 0.0
+    # How (25) is read (E6, E18): "distance" (swarmband's), "sqrt" (the printed square root
+    # of r_avoid, sign corrected), "uncentred" ((27) solved as printed: S_avoid(dR_avoid) = eps).
+    avoid: AvoidReading = "distance"
 
     @model_validator(mode="before")
     @classmethod
@@ -202,7 +207,8 @@ class Formation(BaseModel):
             alpha_out=self.alpha_out,
             alpha_perp_in=self.alpha_perp_in,
             alpha_perp_out=self.alpha_perp_out,
-            dR_avoid=self.dR_avoid,
+            # The uncentred reading: the logistic of (25) centred at 0, (27)'s slope kept.
+            dR_avoid=0.0 if self.avoid == "uncentred" else self.dR_avoid,
             alpha_avoid=self.alpha_avoid,
             kappa=self.kappa,
         )

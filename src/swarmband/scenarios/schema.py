@@ -142,6 +142,31 @@ class Stage(_Section):
         return {k: v for k, v in self.model_dump(exclude={"n_robots"}).items() if v is not None}
 
 
+class ReadingSection(_Section):
+    """``[formation] reading``: how the ambiguous printed equations are read (docs/errata.md;
+    docs/reproduction.md measures every experiment under each).
+
+    - ``avoid``: S_avoid (25): ``"distance"`` (swarmband's: the logistic of the distance,
+      half strength at dR_avoid, E6/E18), ``"sqrt"`` (the printed square root of r_avoid, its
+      sign corrected: half strength at dR_avoid**2; the NumPy backend only), ``"uncentred"``
+      ((27) solved as printed, S_avoid(dR_avoid) = epsilon: the logistic centred at 0).
+    - ``gamma``: ``"ratio"`` (Table I: gamma = B / A, semi-axes R* and gamma R*, E1),
+      ``"printed"`` ((4), (15), (16): x^2 + gamma^2 y^2 = R*^2, semi-axes R* and R* / gamma),
+      ``"surface"`` ((1): x^2 + gamma y^2, semi-axes R* and R* / sqrt(gamma)).
+    """
+
+    avoid: Literal["distance", "sqrt", "uncentred"] = "distance"
+    gamma: Literal["ratio", "printed", "surface"] = "ratio"
+
+    def gamma_of(self, gamma: float) -> float:
+        """The B / A that the scenario's ``gamma`` stands for under this reading."""
+        if self.gamma == "printed":
+            return 1.0 / gamma
+        if self.gamma == "surface":
+            return 1.0 / math.sqrt(gamma)
+        return gamma
+
+
 class FormationSection(_Section):
     shape: Literal["ellipse", "circle", "arc", "line", "leader_follower_line"] = "ellipse"
     R_star: float
@@ -164,6 +189,7 @@ class FormationSection(_Section):
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
     # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius + 0.4
     clearance: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
+    reading: ReadingSection = Field(default_factory=ReadingSection)
 
     @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
     @classmethod
@@ -206,7 +232,8 @@ class FormationSection(_Section):
         return Formation(
             shape=self.shape,
             R_star=self.R_star,
-            gamma=self.gamma,
+            gamma=self.reading.gamma_of(self.gamma),
+            avoid=self.reading.avoid,
             dR_in=self.dR_in,
             dR_out=self.dR_out,
             dR_avoid=self.dR_avoid,

@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 
 from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import HolonomicParams, UnicycleParams
+from swarmband.errors import InvalidInput
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.avoid import edge_avoidance
 from swarmband.fields.even import spacing_correction as reference_correction
@@ -169,6 +170,7 @@ def desired_velocities(
     sensing_radius: float,
     radii: Array | None = None,
     kappa: Array | None = None,
+    sqrt: bool = False,
 ) -> Array:
     """Every robot's field vector of (28)/(30) from one snapshot.
 
@@ -182,7 +184,7 @@ def desired_velocities(
         obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
         sensing_radius: metres.
         radii: ``[k]`` the obstacles' radii (None: points); kappa: ``[k]`` their own kappa
-            (NaN: the robots').
+            (NaN: the robots'); sqrt: (25) read with its printed square root.
 
     Returns:
         ``[n, 2]``.
@@ -192,7 +194,7 @@ def desired_velocities(
         line=targets.line,
     )  # fmt: skip
     v = reference_repulsion(
-        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa
+        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa, sqrt
     )  # fmt: skip
     return np.where(active[:, None], v, 0.0)
 
@@ -206,18 +208,21 @@ def reference_repulsion(
     base: Array | float = 0.0,
     radii: Array | None = None,
     kappa: Array | None = None,
+    sqrt: bool = False,
 ) -> Array:
     """``base`` plus the repulsion (26) summed as in (28): from the sensed neighbours (as
     :func:`desired_velocities` takes them), then from the obstacles (of ``radii``),
-    ``[n, 2]``."""
+    ``[n, 2]``; ``sqrt``: (25) read with its printed square root."""
     if len(neighbours) == 2:
         q, mask = neighbours
-        v = base + pairwise_avoidance(own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = base + pairwise_avoidance(
+            own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt
+        )
     else:
         q, i, j = neighbours
-        v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
+        v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt)
     if obstacles.shape[0]:
-        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa)
+        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa, sqrt)
     out: Array = v
     return out
 
@@ -229,6 +234,7 @@ def obstacle_avoidance(
     fp: Any,
     radii: Array | None = None,
     kappa: Array | None = None,
+    sqrt: bool = False,
 ) -> Array:
     """The repulsion (26) of ``obstacles`` ``[k, 2]`` on each robot ``[n, 2]`` that senses them
     within its radius, with each robot's S_avoid constants (``fp``: scalars or ``[n]``); with
@@ -239,10 +245,16 @@ def obstacle_avoidance(
     if radii is not None:
         seen = dist - radii[None, :] <= sensing_radius
         return edge_avoidance(
-            own, obstacles, radii, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, kappa
+            own, obstacles, radii, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, kappa, sqrt
         )  # fmt: skip
     out: Array = pairwise_avoidance(
-        own, obstacles, dist <= sensing_radius, fp.alpha_avoid, fp.dR_avoid, fp.kappa
+        own,
+        obstacles,
+        dist <= sensing_radius,
+        fp.alpha_avoid,
+        fp.dR_avoid,
+        fp.kappa,
+        sqrt=sqrt,
     )
     return out
 
@@ -262,6 +274,7 @@ class NumpyStep:
         self.guard = (
             None if even is None else Guard.of(even, spec.swarm.fleet, spec.swarm.vehicle_radius)
         )
+        self.sqrt = spec.plan.base.avoid == "sqrt"  # (25)'s printed reading (E6)
 
     def step(self, state: Array, snap: Snapshot) -> Array:
         return self.move(state, self.commands(snap, state), snap)
@@ -277,10 +290,11 @@ class NumpyStep:
             return desired_velocities(
                 snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
                 obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
+                self.sqrt,
             )  # fmt: skip
         rep = reference_repulsion(
             snap.fixes, snap.targets.fp, nb, obstacles, sw.sensing_radius,
-            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa,
+            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt,
         )  # fmt: skip
         tg = snap.targets
         if tg.spacing_range != sw.sensing_radius:
@@ -495,6 +509,11 @@ def choose_backend(spec: Any, compiled: bool) -> StepBackend:
     reference = NumpyStep(spec)
     if not compiled:
         return reference
+    if reference.sqrt:
+        raise InvalidInput(
+            "formation.reading.avoid = 'sqrt' is not allowed with the compiled kernels: "
+            "it runs on sim.kernel = 'numpy' only"
+        )
     ms = spec.swarm.membership
     static = (
         not np.any(ms.join_time > 0)
