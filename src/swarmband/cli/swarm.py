@@ -151,27 +151,33 @@ def swarm(
         raise typer.Exit(signals.exit_code())
 
 
+# The options `agent` and `center` share: how a process reaches the swarm, and its clock.
+Connect = Annotated[
+    list[str] | None,
+    typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
+]
+Listen = Annotated[
+    list[str] | None,
+    typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
+]
+SwarmName = Annotated[str, typer.Option("--swarm", help="The swarm's name.")]
+Epoch = Annotated[
+    float | None,
+    typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
+]
+TimeScale = Annotated[float, typer.Option("--time-scale", help="Scenario seconds per wall second.")]
+
+
 def agent(
     scenario: Annotated[
         str, typer.Argument(help="The swarm's scenario (name or .toml), the same for every agent.")
     ],
     robot: Annotated[int, typer.Option("--robot", min=0, help="This robot's id.")],
-    connect: Annotated[
-        list[str] | None,
-        typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
-    ] = None,
-    listen: Annotated[
-        list[str] | None,
-        typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
-    ] = None,
-    swarm_name: Annotated[str, typer.Option("--swarm", help="The swarm's name.")] = "swarm",
-    epoch: Annotated[
-        float | None,
-        typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
-    ] = None,
-    time_scale: Annotated[
-        float, typer.Option("--time-scale", help="Scenario seconds per wall second.")
-    ] = 1.0,
+    connect: Connect = None,
+    listen: Listen = None,
+    swarm_name: SwarmName = "swarm",
+    epoch: Epoch = None,
+    time_scale: TimeScale = 1.0,
     seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
     overrides: Annotated[
         list[str] | None,
@@ -205,22 +211,11 @@ def center(
     scenario: Annotated[
         str, typer.Argument(help="The swarm's scenario (name or .toml): its centre path.")
     ],
-    connect: Annotated[
-        list[str] | None,
-        typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
-    ] = None,
-    listen: Annotated[
-        list[str] | None,
-        typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
-    ] = None,
-    swarm_name: Annotated[str, typer.Option("--swarm", help="The swarm's name.")] = "swarm",
-    epoch: Annotated[
-        float | None,
-        typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
-    ] = None,
-    time_scale: Annotated[
-        float, typer.Option("--time-scale", help="Scenario seconds per wall second.")
-    ] = 1.0,
+    connect: Connect = None,
+    listen: Listen = None,
+    swarm_name: SwarmName = "swarm",
+    epoch: Epoch = None,
+    time_scale: TimeScale = 1.0,
     overrides: Annotated[
         list[str] | None,
         typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
