@@ -228,6 +228,14 @@ def test_fault_texts_parse() -> None:
     assert Faults(loss=0.0, latency=0.0) == Faults(loss=0.0, latency=0.0)
 
 
+#: Each fault flag's parser (partitions of a 10-robot swarm).
+PARSERS: dict[str, Any] = {
+    "--kill": Kill.parse,
+    "--attack": Attack.parse,
+    "--partition": lambda s: Partition.parse(s, 10),
+}
+
+
 @pytest.mark.parametrize(
     ("flag", "text"),
     [("--kill", "130%@5"), ("--kill", "0%@5"), ("--kill", "30%"), ("--kill", "30@5"),
@@ -238,11 +246,7 @@ def test_fault_texts_parse() -> None:
      ("--partition", "4-2@1-2")],
 )  # fmt: skip
 def test_fault_texts_rejected_naming_the_flag(flag: str, text: str) -> None:
-    parse = {
-        "--kill": Kill.parse,
-        "--attack": Attack.parse,
-        "--partition": lambda s: Partition.parse(s, 10),
-    }[flag]
+    parse = PARSERS[flag]
     with pytest.raises(InvalidInput) as e:
         parse(text)
     msg = str(e.value)
@@ -254,11 +258,7 @@ def test_fault_texts_rejected_naming_the_flag(flag: str, text: str) -> None:
     [("--kill", "1.2.3%@5"), ("--attack", "5@1.2.3"), ("--partition", "0-2@1..2-3")],
 )
 def test_fault_texts_with_broken_numbers_rejected_naming_the_flag(flag: str, text: str) -> None:
-    parse = {
-        "--kill": Kill.parse,
-        "--attack": Attack.parse,
-        "--partition": lambda s: Partition.parse(s, 10),
-    }[flag]
+    parse = PARSERS[flag]
     with pytest.raises(InvalidInput, match=f"^{flag}"):
         parse(text)
 

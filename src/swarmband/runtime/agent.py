@@ -312,8 +312,9 @@ class Agent:
     def _finish(self) -> AgentStats:
         st = self.stats
         st.link_dropped = self.link.dropped
-        st.drops = {k: v for k, v in self.inbox.report().items() if k != "accepted"}
-        st.accepted = self.inbox.report().get("accepted", 0)
+        counts = self.inbox.report()
+        st.accepted = counts.pop("accepted", 0)
+        st.drops = counts
         ru = resource.getrusage(resource.RUSAGE_SELF)
         st.cpu_s = ru.ru_utime + ru.ru_stime
         st.max_rss_mb = ru.ru_maxrss / 1024.0

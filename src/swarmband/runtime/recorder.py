@@ -69,7 +69,6 @@ class SwarmRecorder:
         self.stop = threading.Event()
         self._lock = threading.Lock()
         self._was: np.ndarray[Any, np.dtype[np.bool_]] = np.zeros(n, dtype=bool)
-        self.first_heard = np.full(n, math.nan)
         self._shape: tuple[float, float, float] | None = None
         self.messages: Counter[str] = Counter()
         self._subs = [
@@ -90,8 +89,6 @@ class SwarmRecorder:
             if isinstance(msg, RobotState):
                 self.state[msg.robot] = (msg.x, msg.y, msg.heading, msg.speed)
                 self.heard_at[msg.robot] = t
-                if math.isnan(self.first_heard[msg.robot]):
-                    self.first_heard[msg.robot] = t
                 self.messages["state"] += 1
             elif isinstance(msg, CenterState):
                 self.center = (msg.x, msg.y)
