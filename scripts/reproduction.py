@@ -18,7 +18,12 @@ import numpy as np
 
 import swarmband
 import swarmband.scenarios as S
-from swarmband.metrics import all_metrics, final_arc_spacing, member_distances
+from swarmband.metrics import (
+    all_metrics,
+    final_arc_spacing,
+    member_distances,
+    surface_metrics,
+)
 from swarmband.metrics.center import center_offset
 from swarmband.sim import Trajectory
 from swarmband.workflow import simulate
@@ -89,6 +94,15 @@ def _line(tr: Trajectory) -> dict[str, float]:
             "bend of the line at the end (deg)": ang}
 
 
+def _surfaces(tr: Trajectory) -> dict[str, float]:
+    out = {}
+    for s in surface_metrics(tr):
+        what = f"surface {s['surface']} (R* {s['R_star']:g} m, {len(s['robots'])} robots)"
+        out[f"{what}: spacing_cv"] = s["metrics"]["spacing_cv"]
+        out[f"{what}: in its band at the end"] = s["metrics"]["band_fraction_final"]
+    return out
+
+
 EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("paper-ellipse", "Table II ellipse, Fig. 10 (as printed, dR_avoid = 4.4 m)",
      "10 robots in the band by t = 45 s, no collisions, spread around the ellipse",
@@ -116,6 +130,12 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("obstacle-pass", "Section VI, observation 3 (a large static obstacle)",
      "large static obstacles cause deviations of the swarm's centre from the formation's",
      ["band_fraction_final", "collisions", "spacing_cv"], _obstacle),
+    ("surfaces-rings", "Section II, (5): several surfaces summed (two rings, one centre)",
+     "\"multiple surfaces could be used to create more complicated formations\"",
+     ["band_fraction_final", "time_to_band_all", "collisions", "spacing_cv"], _surfaces),
+    ("surfaces-pair", "Section II, (5): two ellipses around two centres, moving and turning",
+     "(the same, around a moving centre)",
+     ["band_fraction_final", "time_to_band_all", "collisions", "spacing_cv"], _surfaces),
     ("field-ellipse", "Table IV ellipse, Fig. 17",
      "4 Ackermann UGVs with GPS hold an ellipse around a moving centre, dR_avoid apart",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "center_lag"], _std),
@@ -354,6 +374,19 @@ NOTES = """
   Passing such a disc on its band, the swarm's centroid leaves the formation centre by 8 m on
   average (0.5 m before, 0.01 m after): the paper's "large static obstacles will also cause
   deviations from the desired formation", measured.
+- **Several surfaces summed ((5); Section I: "multiple surfaces could be used to create more
+  complicated formations").** The paper uses one surface and prints no experiment with more.
+  `[[surfaces]]` gives each surface its own parameters, offset and turn in the formation frame
+  and its robots; (5)'s weights are memberships (w = 1 for a robot's own surface, 0 for the
+  others). Equal weights would not do: the plain sum of two concentric rings' fields has its
+  only stable zero between the two bands, so robots would settle on neither
+  (`tests/test_surfaces.py`). With membership weights and N_perp switched off at 20 s, each
+  ring of `surfaces-rings` spreads evenly with its own robots, and the two ellipses of
+  `surfaces-pair` stay spread while their centre moves and turns (after the 90-degree turn at
+  t = 120 s the robots are all back in their bands about 40 s later). Each surface is measured
+  on its own (`metrics.json` "surfaces"); the run's spacing_cv is the worst surface's. The
+  robots of one surface repel those of another as any neighbour; the compiled path runs the
+  pair sums compiled and the per-robot surface terms in NumPy.
 - **Holes (Section IV-C: a swarm small for its ring "may not uniformly be distributed").**
   `even-holes` fails a quarter of an even ring of 20 at once: the paper's field leaves the
   holes (spacing_cv about 1.1, the largest gap 5 even gaps); the even mode closes them in

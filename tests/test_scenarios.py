@@ -69,6 +69,8 @@ CLAIM_TESTS = {
     "skinny-line": "test_the_skinny_ellipse_holds_a_line_whose_offset_grows_with_gamma",
     "obstacle-pass": "test_obstacles:"
     "test_the_formation_passes_a_large_obstacle_and_its_centre_strays_then_returns",
+    "surfaces-rings": "test_surfaces:test_two_rings_each_settle_evenly_with_their_own_robots",
+    "surfaces-pair": "test_surfaces:test_two_ellipses_move_and_turn_with_the_centre",
 }
 
 

@@ -13,7 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from swarmband.cli.errors import PROG, InputError
-from swarmband.cli.resolve import known_names, resolve_after, resolve_formation
+from swarmband.cli.resolve import known_names, resolve_after, resolve_formation, resolve_surfaces
 from swarmband.formations import DispersionWarning, Formation, check_dispersion
 
 # Rows of the table: key -> (unit and meaning, the paper's equations). Inputs first.
@@ -138,6 +138,13 @@ def params_command(
     out: dict[str, Any] = {"source": label, **formation_record(formation, n)}
     if after is not None:
         out["after"] = formation_record(*after)
+    surfaces = resolve_surfaces(name)
+    if surfaces:  # (5): each surface with its own robots; [formation] alone runs nowhere
+        stages = [(f"{label}: surfaces.{i}", f, k) for i, (f, k) in enumerate(surfaces)]
+        out["surfaces"] = [
+            {"offset": list(f.center), "turn": f.heading, **formation_record(f, k)}
+            for f, k in surfaces
+        ]
 
     for stage_label, f, count in stages:
         message = _dispersion_warning(f, count)
@@ -148,6 +155,11 @@ def params_command(
         sys.stdout.write(json.dumps(out, indent=2, allow_nan=False) + "\n")
         return
     console = Console(highlight=False, markup=False)  # names are never read as markup
+    if surfaces:
+        for i, rec in enumerate(out["surfaces"]):
+            where = f"offset {_fmt(rec['offset'])} m, turn {_fmt(rec['turn'])} rad"
+            console.print(_table(f"{label}, surfaces.{i} ({where}): {rec['n_robots']} robots", rec))
+        return
     console.print(_table(f"{label}: {n} robots", out))
     if after is not None:
         console.print(_table(f"{label}, after the stage change: {after[1]} robots", out["after"]))

@@ -83,3 +83,13 @@ def resolve_after(name_or_file: str) -> tuple[Formation, int] | None:
         return None
     n_after = preset.n_robots_after if preset.n_robots_after is not None else preset.n_robots
     return preset.after, n_after
+
+
+def resolve_surfaces(name_or_file: str) -> list[tuple[Formation, int]]:
+    """The surfaces of a scenario's ``[[surfaces]]`` (several summed, (5)), each as
+    ``(formation placed in the swarm's frame, robots)``; ``[]`` for a preset or one surface."""
+    if name_or_file in PRESETS:
+        return []
+    with user_input(name_or_file):
+        sc = load(name_or_file).scenario
+        return list(zip(sc.surface_formations(), [s.robots for s in sc.surfaces], strict=True))

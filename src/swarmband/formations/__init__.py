@@ -4,6 +4,7 @@ from swarmband.formations.formation import SHAPES, Formation, Shape
 from swarmband.formations.presets import PRESETS, Preset, get_preset
 from swarmband.formations.selection import DispersionWarning, check_dispersion, propose
 from swarmband.formations.shapes import arc, circle, ellipse, line
+from swarmband.formations.surfaces import Surfaces
 
 __all__ = [
     "PRESETS",
@@ -12,6 +13,7 @@ __all__ = [
     "Formation",
     "Preset",
     "Shape",
+    "Surfaces",
     "arc",
     "check_dispersion",
     "circle",

@@ -25,6 +25,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from swarmband.errors import InvalidInput
+from swarmband.formations import Surfaces
+from swarmband.metrics import surface_metrics
 from swarmband.sim import FORMATION_COLUMNS, Trajectory
 
 SCENARIO_FILE = "scenario.toml"
@@ -107,6 +109,8 @@ def write_trajectory(path: Path, traj: Trajectory) -> None:
     meta["vehicle_radius"] = json.dumps(np.asarray(traj.vehicle_radius).tolist())
     if "obstacle_radii" in traj.meta:
         meta["obstacle_radii"] = json.dumps([float(r) for r in traj.meta["obstacle_radii"]])
+    if "surfaces" in traj.meta:  # several surfaces (5): which robot followed which
+        meta["surfaces"] = str(traj.meta["surfaces"])
     table = table.replace_schema_metadata({f"swarmband.{k}": v for k, v in meta.items()})
     _atomic_write(path, lambda p: pq.write_table(table, p))
 
@@ -162,6 +166,8 @@ def write_metrics(
         "duration_simulated": float(traj.t[-1]) if traj.n_steps else 0.0,
         "log": list(traj.meta.get("log", []) if log is None else log),
     }
+    if traj.n_steps and traj.surfaces() is not None:  # each surface measured on its own (5)
+        doc["surfaces"] = surface_metrics(traj)
     text = json.dumps(_json_safe(doc), indent=2)
     path = Path(folder) / METRICS_FILE
     _atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
@@ -265,6 +271,18 @@ def read_run(folder: str | Path) -> Trajectory:
             raise RunFolderError(
                 f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.obstacle_radii"
             ) from None
+    if "surfaces" in meta:
+        try:
+            surfaces = Surfaces.from_json(meta["surfaces"])
+        except ValueError as err:
+            raise RunFolderError(
+                f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.surfaces ({err})"
+            ) from None
+        if surfaces.n != n:
+            raise RunFolderError(
+                f"{d / TRAJECTORY_FILE}: metadata swarmband.surfaces places {surfaces.n} "
+                f"robots, the trajectory has {n}"
+            )
     form = {k: ft.column(k).to_numpy().astype(np.float64) for k in FORMATION_COLUMNS}
     k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
     obs = np.zeros((T, k_obs, 2))

@@ -40,7 +40,7 @@ from swarmband.metrics.spacing import (
     gap_stats,
     spacing_cv,
 )
-from swarmband.metrics.summary import METRIC_NAMES, all_metrics
+from swarmband.metrics.summary import METRIC_NAMES, all_metrics, surface_metrics
 
 __all__ = [
     "DEFAULT_THRESHOLD",
@@ -73,6 +73,7 @@ __all__ = [
     "settle_index",
     "settled_steps",
     "spacing_cv",
+    "surface_metrics",
     "time_to_band",
     "time_to_band_all",
 ]

@@ -23,8 +23,15 @@ DEFAULT_THRESHOLD = 0.95
 def in_band(traj: Trajectory) -> BoolArray:
     """``[T, n]``: robot i is active at step k and ``R_in(k) <= r_ik <= R_out(k)``.
 
-    A robot whose position is not finite (NaN) is never in the band.
+    A robot whose position is not finite (NaN) is never in the band. With several surfaces
+    (5), each robot is measured against the band of its own surface.
     """
+    sf = traj.surfaces()
+    if sf is not None:
+        out = np.zeros((traj.n_steps, traj.n_robots), dtype=np.bool_)
+        for k in range(sf.k):
+            out[:, sf.members(k)] = in_band(traj.on_surface(k))
+        return out
     r = traj.elliptic_distance()
     r_in, r_out = traj.band()
     inside = (r >= r_in[:, None]) & (r <= r_out[:, None])
@@ -57,6 +64,8 @@ def band_fraction_final(traj: Trajectory) -> float:
     act = np.asarray(traj.active[k], dtype=np.bool_)
     if not act.any():
         return NAN
+    if traj.surfaces() is not None:
+        return float(np.count_nonzero(in_band(traj)[k]) / np.count_nonzero(act))
     f = traj.formation
     r = elliptic_distance(frame_at(traj, k), float(f["gamma"][k]))
     r_in = float(f["R_star"][k] - f["dR_in"][k])

@@ -7,6 +7,9 @@ scaled coordinates ``(x, y / gamma)`` meets the ellipse). Its arc-length paramet
 length of the ellipse from the front point ``(A, 0)`` counter-clockwise to that point,
 ``0 <= s < P`` with P the perimeter, computed exactly with the incomplete elliptic integral
 of the second kind.
+
+With several surfaces (5) each metric is taken on every surface's robots against that
+surface and the worst is kept (``front_fraction``: the robots' mean).
 """
 
 from __future__ import annotations
@@ -14,7 +17,16 @@ from __future__ import annotations
 import numpy as np
 
 from swarmband.fields import ellipse_arc_length, ellipse_perimeter_exact
-from swarmband.metrics._common import NAN, FloatArray, frame_at, step_index
+from swarmband.metrics._common import (
+    NAN,
+    FloatArray,
+    frame_at,
+    per_surface,
+    robot_mean,
+    step_index,
+    worst_max,
+    worst_min,
+)
 from swarmband.sim.trajectory import Trajectory
 
 
@@ -55,6 +67,7 @@ def final_arc_spacing(traj: Trajectory) -> FloatArray:
     return arc_spacing(traj, -1)
 
 
+@per_surface(worst_max)
 def spacing_cv(traj: Trajectory, step: int = -1) -> float:
     """``spacing_cv``: coefficient of variation of the arc-length gaps at ``step`` (default:
     the end), ``std(gaps) / mean(gaps)`` with the population standard deviation (ddof = 0)
@@ -96,6 +109,7 @@ def gap_stats(traj: Trajectory, step: int = -1) -> dict[str, float]:
     return out
 
 
+@per_surface(robot_mean)
 def front_fraction(traj: Trajectory, step: int = -1) -> float:
     """``front_fraction``: fraction of the robots active at ``step`` (default: the end) with
     ``x > 0`` (strictly) in that step's formation frame ``R(-phi) (p - c)``, i.e. ahead of
@@ -121,6 +135,7 @@ def arc_gaps_along(traj: Trajectory, step: int = -1) -> FloatArray:
     return np.asarray(np.roll(gaps, -(k + 1))[:-1], dtype=np.float64)
 
 
+@per_surface(worst_max)
 def arc_gap_ratio(traj: Trajectory, step: int = -1) -> float:
     """``arc_gap_ratio``: the largest over the smallest of :func:`arc_gaps_along` at ``step``
     (default: the end), 1 for evenly spaced robots along an arc. NaN with fewer than three
@@ -133,6 +148,7 @@ def arc_gap_ratio(traj: Trajectory, step: int = -1) -> float:
     return float(g.max() / g.min())
 
 
+@per_surface(worst_min)
 def arc_coverage(traj: Trajectory, step: int = -1) -> float:
     """``arc_coverage``: the share of the perimeter from the first robot to the last along the
     ellipse, ``1 - largest gap / P``, at ``step`` (default: the end). An arc's

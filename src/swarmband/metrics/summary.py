@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from swarmband.metrics._common import NAN
 from swarmband.metrics.band import DEFAULT_THRESHOLD, band_fraction_final, settle_index
 from swarmband.metrics.center import center_lag
@@ -53,3 +55,30 @@ def all_metrics(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> dict[
         "arc_coverage": arc_coverage(traj),
         "respread_time": respread_time(traj),
     }
+
+
+def surface_metrics(traj: Trajectory, threshold: float = DEFAULT_THRESHOLD) -> list[dict[str, Any]]:
+    """Per surface of a formation of several (5): the surface's robots and parameters and
+    :func:`all_metrics` of those robots against that surface alone; ``[]`` for one formation.
+
+    :func:`all_metrics` of the whole run counts each robot in its own surface's band and
+    keeps the worst surface's spacing.
+    """
+    sf = traj.surfaces()
+    if sf is None:
+        return []
+    out = []
+    for k, f in enumerate(sf.formations):
+        out.append(
+            {
+                "surface": k,
+                "robots": sf.members(k).tolist(),
+                "shape": f.shape,
+                "R_star": f.R_star,
+                "gamma": f.gamma,
+                "offset": list(f.center),
+                "turn": f.heading,
+                "metrics": all_metrics(traj.on_surface(k), threshold),
+            }
+        )
+    return out

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from swarmband.sim.trajectory import Trajectory
+from swarmband.sim.trajectory import Trajectory, surface_columns
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -114,9 +114,20 @@ class StepFormation(NamedTuple):
         return self.R_star + self.dR_out
 
 
-def step_formation(traj: Trajectory, k: int) -> StepFormation:
-    f = traj.formation
+def _at_step(f: dict[str, npt.NDArray[np.float64]], k: int) -> StepFormation:
     return StepFormation(*(float(np.asarray(f[name])[k]) for name in StepFormation._fields))
+
+
+def step_formation(traj: Trajectory, k: int) -> StepFormation:
+    return _at_step(traj.formation, k)
+
+
+def step_formations(traj: Trajectory, k: int) -> list[StepFormation]:
+    """Every surface of step k (several summed, (5)), or the one recorded formation."""
+    sf = traj.surfaces()
+    if sf is None:
+        return [step_formation(traj, k)]
+    return [_at_step(surface_columns(traj.formation, sf, j), k) for j in range(sf.k)]
 
 
 def obstacles_at(traj: Trajectory, k: int) -> FloatArray:
@@ -190,11 +201,11 @@ def bounding_box(points: FloatArray) -> Box | None:
 
 def step_box(traj: Trajectory, k: int) -> Box:
     """What matters at step k: the robots, the R_out ellipse, the centre and the obstacles."""
-    sf = step_formation(traj, k)
     parts = [traj.pos[k], obstacles_at(traj, k)]
-    if sf.ok:
-        parts.append(sf.ellipse(max(sf.R_out, sf.R_star), 121))
-        parts.append(np.array([[sf.xc, sf.yc]]))
+    for sf in step_formations(traj, k):
+        if sf.ok:
+            parts.append(sf.ellipse(max(sf.R_out, sf.R_star), 121))
+            parts.append(np.array([[sf.xc, sf.yc]]))
     pts = np.concatenate([np.asarray(q, dtype=np.float64).reshape(-1, 2) for q in parts])
     box = bounding_box(pts)
     return box if box is not None else Box(-1.0, 1.0, -1.0, 1.0)

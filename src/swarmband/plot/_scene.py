@@ -25,6 +25,7 @@ from swarmband.plot._common import (
     obstacles_at,
     robots_at,
     step_formation,
+    step_formations,
 )
 from swarmband.sim.trajectory import Trajectory
 
@@ -86,16 +87,22 @@ class Scene:
 
     def update(self, k: int) -> list[Any]:
         """Show step ``k``; returns the changed artists."""
-        sf = step_formation(self.traj, k)
-        if sf.ok:
-            outer = sf.ellipse(sf.R_out)
-            inner = sf.ellipse(max(sf.R_in, 0.0))
-            self.band.set_path(_band_path(outer, inner))
-            edges = np.concatenate([outer, [[np.nan, np.nan]], inner])
-            self.edges.set_data(edges[:, 0], edges[:, 1])
-            rs = sf.ellipse(sf.R_star)
+        here = step_formation(self.traj, k)
+        shown = [sf for sf in step_formations(self.traj, k) if sf.ok]
+        if here.ok and shown:
+            # Several surfaces (5): every band, one path of rings; the centre is the swarm's.
+            gap = np.array([[np.nan, np.nan]])
+            bands, edges, rstar = [], [], []
+            for sf in shown:
+                outer, inner = sf.ellipse(sf.R_out), sf.ellipse(max(sf.R_in, 0.0))
+                bands.append(_band_path(outer, inner))
+                edges += [outer, gap, inner, gap]
+                rstar += [sf.ellipse(sf.R_star), gap]
+            self.band.set_path(MplPath.make_compound_path(*bands))
+            e, rs = np.concatenate(edges), np.concatenate(rstar)
+            self.edges.set_data(e[:, 0], e[:, 1])
             self.rstar.set_data(rs[:, 0], rs[:, 1])
-            self.center.set_data([sf.xc], [sf.yc])
+            self.center.set_data([here.xc], [here.yc])
         else:
             self.band.set_path(_band_path(_EMPTY, _EMPTY))
             for line in (self.edges, self.rstar, self.center):

@@ -12,7 +12,7 @@ differs: it is the one the robot last heard (Section VI-A), not the exact path.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -126,13 +126,12 @@ class RobotController:
         fresh[me] = True
         n_known = int(fresh.sum())
         known = np.full(n, n_known, dtype=np.int64)
-        tg = self._engine.targets(t, fixes, self._active, known, None)
-        if center is not None:
-            c = np.array([center.x, center.y])
-            tg = replace(
-                tg, center=c, heading=center.phi, center_velocity=np.array([center.vx, center.vy]),
-                record_center=(center.x, center.y), record_heading=center.phi,
-            )  # fmt: skip
+        fix = (
+            None
+            if center is None
+            else ((center.x, center.y), center.phi, np.array([center.vx, center.vy]))
+        )
+        tg = self._engine.targets(t, fixes, self._active, known, None, center_fix=fix)
         obs = self._obstacles
         perp = 1.0 if spec.plan.perp_on(t) else 0.0
         snap = Snapshot(

@@ -271,7 +271,7 @@ class Launcher:
             if f.is_file():
                 with contextlib.suppress(ValueError, OSError):
                     agents[str(i)] = json.loads(f.read_text(encoding="utf-8"))
-        meta = dict(spec.meta)
+        meta = spec.run_meta()
         log = sorted(
             [*recorder.log, *self.log], key=lambda s: float(s.split()[2]) if s[:4] == "t = " else 0
         )

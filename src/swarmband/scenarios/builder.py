@@ -10,6 +10,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from swarmband.dynamics import Fleet
+from swarmband.formations import Surfaces
 from swarmband.scenarios.errors import ScenarioError
 from swarmband.scenarios.schema import Scenario
 from swarmband.sim import (
@@ -330,6 +331,11 @@ def build(
             search=sc.sim.search,
             kernel=sc.sim.kernel,
             feedforward=sc.center.feedforward,
+            surfaces=(
+                Surfaces.from_counts(sc.surface_formations(), [s.robots for s in sc.surfaces])
+                if sc.surfaces
+                else None
+            ),
             meta=meta,
         )
     except ValueError as e:

@@ -389,6 +389,54 @@ class ObstacleSection(_Section):
     kappa: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
 
 
+#: Why several surfaces refuse what reshapes the one formation (or spreads on it) at run time.
+SURFACES_KEEP = (
+    "each surface keeps the parameters its [[surfaces]] entry gives, under the paper's "
+    "spacing (formation.spacing = 'paper')"
+)
+
+
+class SurfaceSection(_Section):
+    """One of several surfaces summed, (5) (``[[surfaces]]``): the formation's parameters with
+    this surface's own on top, placed ``offset`` metres from the centre along the formation's
+    axes and turned by ``turn`` radians; its ``robots`` follow it (the first surface takes
+    the first robots, and so on)."""
+
+    robots: int = Field(ge=1, le=MAX_ROBOTS)
+    offset: Point = (0.0, 0.0)
+    turn: float = Field(default=0.0, ge=-2 * math.pi, le=2 * math.pi, allow_inf_nan=False)
+    shape: Literal["ellipse", "circle", "arc", "line"] | None = None
+    R_star: float | None = None
+    gamma: float | None = None
+    dR_in: float | None = None
+    dR_out: float | None = None
+    dR_avoid: float | None = None
+    kappa: float | None = None
+    epsilon: float | None = None
+
+    @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
+    @classmethod
+    def _param(cls, v: float | None, info: Any) -> float | None:
+        if v is not None:
+            Formation.check_parameter(info.field_name, v)
+        return v
+
+    def overrides(self) -> dict[str, Any]:
+        """The formation parameters this surface sets."""
+        keep = self.model_dump(exclude={"robots", "offset", "turn"})
+        return {k: v for k, v in keep.items() if v is not None}
+
+    def formation(self, base: Formation, gamma_of: Any) -> Formation:
+        """This surface as a formation placed in the swarm's frame (centre: the offset,
+        heading: the turn); ``gamma_of`` reads gamma as the formation's reading does."""
+        ov = self.overrides()
+        if "gamma" in ov:
+            ov["gamma"] = gamma_of(ov["gamma"])
+        elif ov.get("shape") == "circle":
+            ov["gamma"] = 1.0
+        return base.replace(**ov, center=self.offset, heading=self.turn)
+
+
 class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
@@ -433,6 +481,7 @@ class Scenario(_Section):
     leader_follower: LeaderFollowerSection | None = None
     obstacles: list[ObstacleSection] = Field(default_factory=list, max_length=10_000)
     faults: FaultsSection | None = None
+    surfaces: list[SurfaceSection] = Field(default_factory=list, max_length=1000)
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:
@@ -446,6 +495,7 @@ class Scenario(_Section):
                 f"init.positions has {len(self.init.positions)} points, must have n_robots = {n}"
             )
         self._check_formations()
+        self._check_surfaces()
         if self.faults is not None:
             for i, p in enumerate(self.faults.partition):
                 Partition.parse(p, n, f"faults.partition.{i}:")
@@ -480,6 +530,41 @@ class Scenario(_Section):
             self._check_fill(f"events.{i}.values", reached)
             everything += reached
         self._check_convoy(everything)
+
+    def surface_formations(self) -> list[Formation]:
+        """Each ``[[surfaces]]`` entry as a formation in the swarm's frame."""
+        base, f = self.formation.formation(), self.formation
+        return [s.formation(base, f.reading.gamma_of) for s in self.surfaces]
+
+    def _check_surfaces(self) -> None:
+        """Several surfaces (5): every robot follows one, each surface a valid formation, and
+        nothing that reshapes the one formation at run time comes with them."""
+        if not self.surfaces:
+            return
+        total = sum(s.robots for s in self.surfaces)
+        if total != self.swarm.n_robots:
+            raise ValueError(
+                f"surfaces: the robots add up to {total}, must equal swarm.n_robots = "
+                f"{self.swarm.n_robots} (every robot follows one surface)"
+            )
+        f = self.formation
+        clashes = {
+            "formation.shape = 'leader_follower_line'": f.shape == "leader_follower_line",
+            "[convoy]": self.convoy is not None,
+            "formation.spacing = 'even'": f.spacing == "even",
+            "formation.stages": bool(f.stages),
+            "formation.dR_avoid_fill": f.dR_avoid_fill is not None,
+            "events of kind 'set'": any(e.kind == "set" for e in self.events),
+        }
+        for what, present in clashes.items():
+            if present:
+                raise ValueError(f"surfaces: not allowed with {what}: {SURFACES_KEEP}")
+        base = f.formation()
+        for i, s in enumerate(self.surfaces):
+            try:
+                s.formation(base, f.reading.gamma_of)
+            except ValidationError as err:
+                raise ValueError(f"surfaces.{i}: {_first_message(err)}") from None
 
     def _check_convoy(self, formations: list[Formation]) -> None:
         """A convoy sets R_star = A and gamma = B / A every step, A and B between margin and

@@ -505,7 +505,7 @@ class ResidentStep:
 def choose_backend(spec: Any, compiled: bool) -> StepBackend:
     """The backend of a run, chosen once: the reference unless ``compiled``; resident where
     nothing per robot changes (all robots active throughout, exact positions, perfect links,
-    no convoy, no obstacles) and the fleet is one holonomic or unicycle model."""
+    no convoy, no obstacles, one surface) and the fleet is one holonomic or unicycle model."""
     reference = NumpyStep(spec)
     if not compiled:
         return reference
@@ -525,5 +525,6 @@ def choose_backend(spec: Any, compiled: bool) -> StepBackend:
         and spec.leader_follower is None
         and _kernels().fast_path_supported(spec.swarm.fleet)
         and spec.plan.even is None
+        and spec.surfaces is None
     )
     return ResidentStep(spec) if static else CompiledStep(spec, reference)

@@ -20,7 +20,7 @@ import numpy.typing as npt
 from swarmband.dynamics import Fleet
 from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams
-from swarmband.formations import Formation
+from swarmband.formations import Formation, Surfaces
 from swarmband.sim.backends import Heard, Snapshot, StepBackend, choose_backend
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
@@ -85,6 +85,9 @@ class RunSpec:
     convoy: Convoy | None = None
     convoy_margin: float = 10.0
     obstacles: Obstacles | None = None
+    # Several surfaces summed, (5): robot i steers to surfaces.formations[surfaces.which[i]]
+    # (placed around the centre) instead of the plan's formation; None: one surface.
+    surfaces: Surfaces | None = None
     center_broadcast: bool = False  # the centre over the radio (Section VI-A), not exact
     leader_follower: LeaderFollower | None = None
     search: Search = "auto"
@@ -102,6 +105,39 @@ class RunSpec:
                 f"sim.record_every = {self.record_every!r} is not allowed: must be >= 0 "
                 "(0: keep only the final step)"
             )
+        if self.surfaces is not None:
+            self._check_surfaces(self.surfaces)
+
+    def _check_surfaces(self, sf: Surfaces) -> None:
+        """Several surfaces replace the plan's one formation: nothing that reshapes that one
+        formation at run time may come with them."""
+        if sf.n != self.swarm.n:
+            raise InvalidInput(
+                f"surfaces: they place {sf.n} robots, the swarm has n_robots = {self.swarm.n}"
+            )
+        plan = self.plan
+        clashes = {
+            "[convoy]": self.convoy is not None,
+            "[leader_follower]": self.leader_follower is not None,
+            "formation.spacing = 'even'": plan.even is not None,
+            "formation.stages": bool(plan.stages),
+            "formation.dR_avoid_fill": plan.dR_avoid_fill is not None,
+            "events of kind 'set'": bool(plan.changes),
+        }
+        for what, present in clashes.items():
+            if present:
+                raise InvalidInput(
+                    f"surfaces: not allowed with {what}: each surface keeps the parameters it "
+                    "is given, under the paper's spacing"
+                )
+
+    def run_meta(self) -> dict[str, Any]:
+        """What a trajectory of this run carries in its ``meta``: the spec's, and the surfaces
+        (several summed, (5)) that the metrics and figures measure each robot against."""
+        meta = dict(self.meta)
+        if self.surfaces is not None:
+            meta["surfaces"] = self.surfaces.to_json()
+        return meta
 
     @property
     def steps(self) -> int:
@@ -180,8 +216,12 @@ class Engine:
         known: npt.NDArray[np.int64],
         vehicles: Array | None,
         lead_heading: float = 0.0,
+        center_fix: tuple[tuple[float, float], float, Array] | None = None,
     ) -> Targets:
-        """The formation terms of every robot at time t (see :class:`Targets`)."""
+        """The formation terms of every robot at time t (see :class:`Targets`).
+
+        ``center_fix``: ``((x, y), heading, velocity [2])``, the centre as one robot last
+        heard it (the process runtime), in place of the path's."""
         spec = self.spec
         n = spec.swarm.n
         shape: dict[str, Any] | None = None
@@ -204,6 +244,8 @@ class Engine:
             p = spec.center.position(t)
             center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
             vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
+        if center_fix is not None:
+            center, hdg, vel = center_fix
         heard_center = self._heard_center(t) if self.radio is not None else None
         # Robots that know different swarm sizes may steer to different formations.
         ka = known[active]
@@ -245,6 +287,10 @@ class Engine:
         if heard_center is not None:  # each robot steers to the centre it last received
             centers, headings, cvel = heard_center
         uniform = inv is None and lf is None and heard_center is None
+        if spec.surfaces is not None:  # (5): each robot its own surface, around the centre
+            fp, centers, headings, line = spec.surfaces.steer(centers, headings)
+            cvel = np.broadcast_to(cvel, (n, 2))
+            uniform = False
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
         even = spec.plan.even
@@ -401,7 +447,7 @@ class Engine:
                 f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded steps"
             )
         self.state = backend.read(self.state)
-        meta = dict(spec.meta)
+        meta = spec.run_meta()
         meta.update(
             seed=spec.seed,
             dt=spec.dt,

@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.fields import elliptic_distance, to_formation_frame
+from swarmband.formations import Surfaces
 
 FORMATION_COLUMNS: tuple[str, ...] = (
     "xc",
@@ -36,7 +37,8 @@ class Trajectory:
         formation: each of FORMATION_COLUMNS -> ``[T]``: the formation the robots steered to.
         vehicle_radius: ``[n]`` metres.
         obstacles: ``[T, k, 2]`` positions of obstacles (convoy vehicles); k may be 0.
-        meta: seed, scenario name, frame origin, log messages and the like.
+        meta: seed, scenario name, frame origin, log messages and the like; ``surfaces``
+            (:meth:`Surfaces.to_json`) when the robots followed several surfaces, (5).
     """
 
     t: npt.NDArray[np.float64]
@@ -71,3 +73,49 @@ class Trajectory:
     def elliptic_distance(self) -> npt.NDArray[np.float64]:
         """``[T, n]`` elliptic distance r of (16) to each step's formation."""
         return elliptic_distance(self.formation_frame(), self.formation["gamma"][:, None])
+
+    def surfaces(self) -> Surfaces | None:
+        """The surfaces the robots followed (several summed, (5)); None for one formation."""
+        raw = self.meta.get("surfaces")
+        return None if raw is None else Surfaces.from_json(raw)
+
+    def on_surface(self, k: int) -> Trajectory:
+        """The robots of surface k alone, with that surface as the recorded formation (its
+        centre and heading placed around each step's centre, as the robots steered)."""
+        sf = self.surfaces()
+        if sf is None or not 0 <= k < sf.k:
+            raise IndexError(f"surface {k} does not exist in this trajectory")
+        idx = sf.members(k)
+        act = np.asarray(self.active, dtype=np.bool_)[:, idx]
+        form = surface_columns(self.formation, sf, k)
+        form["n_active"] = act.sum(axis=1).astype(np.float64)
+        meta = {key: v for key, v in self.meta.items() if key != "surfaces"}
+        meta.update(surface=k, robots=idx.tolist())
+        return Trajectory(
+            t=self.t,
+            pos=self.pos[:, idx],
+            heading=self.heading[:, idx],
+            speed=self.speed[:, idx],
+            active=act,
+            formation=form,
+            vehicle_radius=np.asarray(self.vehicle_radius)[idx],
+            obstacles=self.obstacles,
+            meta=meta,
+        )
+
+
+def surface_columns(
+    formation: dict[str, npt.NDArray[np.float64]], sf: Surfaces, k: int
+) -> dict[str, npt.NDArray[np.float64]]:
+    """The formation columns (``[T]`` each) of surface k, placed around the recorded centre
+    and heading of each step as the robots steered to it."""
+    f = sf.formations[k]
+    form = dict(formation)
+    phi = np.asarray(form["phi"], dtype=np.float64)
+    (ox, oy), T = f.center, phi.shape[0]
+    form["xc"] = form["xc"] + np.cos(phi) * ox - np.sin(phi) * oy
+    form["yc"] = form["yc"] + np.sin(phi) * ox + np.cos(phi) * oy
+    form["phi"] = phi + f.heading
+    for name in ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid"):
+        form[name] = np.full(T, float(getattr(f, name)))
+    return form

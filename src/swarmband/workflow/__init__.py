@@ -108,9 +108,14 @@ def prepare(name_or_file: str, overrides: Overrides = None, seed: int | None = N
             spec = build(sc, loaded.source, loaded.base_dir, seed=seed)
         except ScenarioError as e:  # blame --set where an override is at fault
             raise loaded.blame(e) from None
-        if sc.formation.dR_avoid_fill is None:  # else dR_avoid is re-chosen within the bound
+        if not sc.surfaces and sc.formation.dR_avoid_fill is None:  # else re-chosen in it
             check_dispersion(sc.formation.formation(), sc.swarm.n_robots)
     told = []
+    for i, (f, s) in enumerate(zip(sc.surface_formations(), sc.surfaces, strict=True)):
+        with warnings.catch_warnings(record=True) as each:  # (5): each surface's own bound
+            warnings.simplefilter("always", DispersionWarning)
+            check_dispersion(f, s.robots)
+        told += [Notice(f"surfaces.{i}.dR_avoid", str(w.message)) for w in each]
     for w in caught:
         if issubclass(w.category, DispersionWarning):
             told.append(Notice("formation.dR_avoid", str(w.message)))
