@@ -83,6 +83,20 @@ def test_a_stages_gamma_is_read_as_the_formations(tmp_path: Path) -> None:
     assert spec.plan.stages[6]["gamma"] == pytest.approx(4.0)
 
 
+@pytest.mark.parametrize(
+    "extra",
+    ["[[formation.stages]]\nn_robots = 3\ngamma = 2.0\n",
+     '[[events]]\nkind = "set"\ntime = 1.0\nvalues = { gamma = 2.0 }\n'],
+)  # fmt: skip
+def test_a_stage_or_event_is_validated_with_its_gamma_read(tmp_path: Path, extra: str) -> None:
+    """Checked as the run will use it: printed gamma 2 is B / A = 0.5, not a circle's 1."""
+    base = TOML.format(reading='gamma = "printed"').replace('shape = "ellipse"', 'shape = "circle"')
+    p = tmp_path / "circle.toml"
+    p.write_text(base.replace("gamma = 0.5\n", "gamma = 1.0\n") + extra, encoding="utf-8")
+    with pytest.raises(ValueError, match=r"gamma = 0\.5 is not allowed for a circle"):
+        prepare(str(p))
+
+
 def test_the_library_and_the_simulator_use_the_reading(tmp_path: Path) -> None:
     f = Formation(R_star=12.0, dR_in=2.0, dR_out=2.0, dR_avoid=3.0)
     p, nb = np.array([10.0, 0.0]), np.array([[13.0, 0.0]])

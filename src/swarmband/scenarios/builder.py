@@ -210,13 +210,6 @@ def _spread_out(
     return pos
 
 
-def _read_gamma(f: Any, values: dict[str, Any]) -> dict[str, Any]:
-    """A stage's or an event's parameters with its gamma read as the formation's is."""
-    if "gamma" in values:
-        values = {**values, "gamma": f.reading.gamma_of(float(values["gamma"]))}
-    return values
-
-
 def build(
     sc: Scenario, source: str = "scenario", base_dir: Path | None = None, seed: int | None = None
 ) -> RunSpec:
@@ -248,7 +241,7 @@ def build(
         elif e.kind == "fail":
             fail[e.robots] = e.time
         else:
-            changes.append(ParameterChange(e.time, _read_gamma(sc.formation, dict(e.values))))
+            changes.append(ParameterChange(e.time, sc.formation.read(dict(e.values))))
     if np.any(fail <= join):
         bad = int(np.nonzero(fail <= join)[0][0])
         raise ScenarioError(source, "events", f"robot {bad} fails before it joins")
@@ -276,7 +269,7 @@ def build(
     f = sc.formation
     plan = FormationPlan(
         base=f.formation(),
-        stages={s.n_robots: _read_gamma(f, s.overrides()) for s in f.stages},
+        stages={s.n_robots: f.read(s.overrides()) for s in f.stages},
         changes=tuple(changes),
         perp=f.perp,
         perp_until=f.perp_until,

@@ -223,10 +223,17 @@ class FormationSection(_Section):
             )
         for i, s in enumerate(self.stages):
             try:
-                self.formation().replace(**s.overrides())
+                self.formation().replace(**self.read(s.overrides()))
             except ValidationError as err:
                 raise ValueError(f"stages.{i}: {_first_message(err)}") from None
         return self
+
+    def read(self, values: dict[str, Any]) -> dict[str, Any]:
+        """A stage's or an event's parameters with their gamma read as this formation's is
+        (``reading.gamma``), as the run uses them."""
+        if "gamma" in values:
+            values = {**values, "gamma": self.reading.gamma_of(float(values["gamma"]))}
+        return values
 
     def formation(self) -> Formation:
         return Formation(
@@ -514,13 +521,13 @@ class Scenario(_Section):
         must the dR_avoid that dR_avoid_fill chooses at run time, for 1 to n_robots members,
         and the formation a convoy shapes."""
         base = self.formation.formation()
-        stages = [{}, *(s.overrides() for s in self.formation.stages)]
+        stages = [{}, *(self.formation.read(s.overrides()) for s in self.formation.stages)]
         applied: dict[str, Any] = {}
         everything = [base.replace(**st) for st in stages]
         self._check_fill("formation.dR_avoid_fill", everything)
         sets = sorted((e.time, i) for i, e in enumerate(self.events) if e.kind == "set")
         for _, i in sets:
-            applied.update(self.events[i].values)
+            applied.update(self.formation.read(dict(self.events[i].values)))
             reached: list[Formation] = []
             for stage in stages:
                 try:
