@@ -5,6 +5,7 @@ Run from the repository root::
     .venv/bin/python benchmarks/spacing.py                 # the whole table (41 min-2.6 h, 2 cores)
     .venv/bin/python benchmarks/spacing.py --quick         # a fifth of the seeds
     .venv/bin/python benchmarks/spacing.py --only arc,influx
+    .venv/bin/python benchmarks/spacing.py --only ring-ackermann --merge   # one row again
 
 Every row of the table is one or more ``swarmband sweep`` runs (the equivalent command of
 each is printed) into ``--out`` (default ``sweeps/spacing``); a sweep interrupted and started
@@ -145,6 +146,16 @@ def rows() -> list[Row]:
     return out
 
 
+def merged(before: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    """The table measured ``before`` with ``new``'s rows in place of its own, each new row
+    marked with when and where it was measured."""
+    stamp = {k: new[k] for k in ("date", "cpu", "jobs", "elapsed_min")}
+    fresh = {r["key"]: {**r, "measured": stamp} for r in new["rows"]}
+    out = dict(before)
+    out["rows"] = [fresh.pop(r["key"], r) for r in before["rows"]] + list(fresh.values())
+    return out
+
+
 def command(s: Sweep, out: Path, seeds: int) -> str:
     """The ``swarmband sweep`` command that runs the same sweep."""
     parts = ["swarmband sweep", s.scenario.replace(str(ROOT) + "/", ""), "--out", str(out),
@@ -197,6 +208,11 @@ def table(results: dict[str, Any]) -> str:
                          f"{t['met']}/{t['runs']} | {worst} |")  # fmt: skip
     lines.append("")
     for row in results["rows"]:
+        m = row.get("measured")
+        if m:
+            lines.append(f"- {row['case']}: measured again {m['date']} on {m['cpu']}, "
+                         f"{m['jobs']} processes, {m['elapsed_min']:.0f} min")  # fmt: skip
+    for row in results["rows"]:
         if row["missed_cells"]:
             lines.append(f"- {row['case']}: missed in " + "; ".join(row["missed_cells"]))
     return "\n".join(lines)
@@ -228,10 +244,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="comma-separated row keys: " +
                     ", ".join(r.key for r in rows()))  # fmt: skip
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/spacing.md")
+    ap.add_argument("--merge", action="store_true",
+                    help="with --only: put those rows in place of theirs in the table "
+                         "measured before (results file, docs/spacing.md), dated")  # fmt: skip
     a = ap.parse_args(argv)
     chosen = [r for r in rows() if not a.only or r.key in a.only.split(",")]
     if a.only and not chosen:
         ap.error(f"--only: no row named {a.only!r}")
+    if a.merge and not a.only:
+        ap.error("--merge needs --only (the rows to measure again)")
+    before: dict[str, Any] | None = None
+    if a.merge:
+        try:
+            before = json.loads(results_path(a.quick).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as err:
+            ap.error(f"--merge: no table to merge into ({err})")
     t0 = time.perf_counter()
     results: dict[str, Any] = {"cpu": cpu_model(), "date": datetime.date.today().isoformat(),
                                "jobs": a.jobs, "quick": a.quick, "rows": []}  # fmt: skip
@@ -262,7 +289,11 @@ def main(argv: list[str] | None = None) -> int:
             # kept after every row: a run cut short leaves the rows it measured
             results["elapsed_min"] = (time.perf_counter() - t0) / 60.0
             results["complete"] = len(results["rows"]) == len(chosen) and not a.only
-            publish(results, a.quick, a.no_doc or bool(a.only))
+            if before is None:
+                publish(results, a.quick, a.no_doc or bool(a.only))
+    if before is not None:
+        results = merged(before, results)
+        publish(results, a.quick, a.no_doc)
     print(table(results))
     return 0 if not any(r["misses"] for r in results["rows"]) else 1
 

@@ -338,6 +338,32 @@ def test_ackermann_steering_law() -> None:
     np.testing.assert_allclose(behind[:, 0], expected_a)
 
 
+def _drive(p: dyn.AckermannParams, u: np.ndarray, steps: int, speed: float = 0.0) -> np.ndarray:
+    s = np.array([[0.0, 0.0, 0.0, speed]])  # (a car backing up has a negative speed)
+    path = [s]
+    for _ in range(steps):
+        s = ackermann.step(s, u, DT, p)
+        path.append(s)
+    return np.concatenate(path)
+
+
+def test_a_car_with_a_reverse_gear_backs_up_to_a_creep_command_behind_it() -> None:
+    geared = dyn.AckermannParams(max_reverse=0.5)
+    creep = np.array([[-0.2, 0.0]])  # 0.2 m/s (gain 1) straight behind
+    path = _drive(geared, creep, 200)  # 10 s at 0.2 m/s
+    assert path[-1, 0] < -1.8 and np.all(path[:, 3] >= -0.5 - 1e-12) and path[-1, 3] < 0
+    assert np.allclose(path[:, 1], 0.0) and np.allclose(path[:, 2], 0.0)  # straight back
+    # Behind and to the left: the tail swings towards it (the heading turns clockwise).
+    left = _drive(geared, 0.2 * np.array([[-math.cos(0.4), math.sin(0.4)]]), 100)
+    assert left[-1, 1] > 0.05 and left[-1, 2] < -0.05
+    # Asked to hurry behind it (more than v_min), or without the gear: the forward U-turn.
+    for p, u in ((geared, np.array([[-2.0, 0.0]])), (dyn.AckermannParams(), creep)):
+        assert np.all(_drive(p, u, 100)[:, 3] >= 0.0)
+    # From backing up to a goal ahead: it stops, then drives forward.
+    ahead = _drive(geared, np.array([[1.0, 0.0]]), 60, speed=-0.5)
+    assert ahead[-1, 3] > 0.5 and ahead[5, 3] > ahead[0, 3]
+
+
 # --- vectorisation, fleets, determinism ------------------------------------------------------
 
 
@@ -463,6 +489,7 @@ def test_fleet_rejects_bad_specs() -> None:
         (dyn.AckermannParams, "wheelbase", -0.3, "(0, inf)"),
         (dyn.AckermannParams, "max_accel", math.inf, "finite"),
         (dyn.AckermannParams, "v_min", np.array([0.5, 0.0]), "(0, inf)"),
+        (dyn.AckermannParams, "max_reverse", -0.5, "[0, inf)"),
     ],
 )
 def test_invalid_params_raise_naming_the_parameter(

@@ -115,6 +115,71 @@ def test_cars_driving_out_of_a_crowded_start_do_not_touch(seed: int) -> None:
     assert r.metrics["min_separation_all"] >= 0.6
 
 
+def test_a_car_nose_to_nose_whose_turn_would_touch_backs_up_where_it_has_a_reverse_gear():
+    # 0.8 m apart, head on: a turn away at 0.6 m radius passes 0.56 m from the other car
+    p = np.array([[0.0, 0.0], [0.8, 0.0]])
+    v = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    cars = {"steered": np.array([True, True]), "heading": np.array([0.0, math.pi]),
+            "turn_radius": 0.6, "brake": 2.0}  # fmt: skip
+    stuck = _guard(v, p, **cars)  # no reverse gear: both stopped at the floor (the deadlock)
+    assert np.all(np.hypot(*stuck.T) < 1e-3)  # a creep at most: stopped
+    out = _guard(v, p, reverse=0.5, **cars)
+    assert np.allclose(out, [[-0.1, 0.0], [0.1, 0.0]])  # straight back at crawl / gain
+    # Somebody within the clearance behind robot 0: it stays; robot 1 still backs up.
+    p3 = np.array([[0.0, 0.0], [0.8, 0.0], [-0.9, 0.0]])
+    three = _guard(np.r_[v, [[0.0, 0.0]]], p3, reverse=0.5, steered=np.array([True, True, False]),
+                   heading=np.array([0.0, math.pi, 0.0]), turn_radius=0.6, brake=2.0)  # fmt: skip
+    assert three[0, 0] > -1e-3 and np.allclose(three[1], [0.1, 0.0])  # 0 does not back up
+
+
+def test_a_car_beside_a_neighbour_is_not_sent_off_along_it():
+    # two cars abreast 0.65 m apart, heading north, their field pulling them west: the
+    # escape turn is for a neighbour in front; abreast (e.u = 0.1) the command is kept
+    p = np.array([[0.0, 0.0], [0.65, -0.065]])
+    v = np.array([[-1.0, -0.2], [-1.0, -0.2]])
+    out = _guard(v, p, steered=np.array([True, True]), heading=np.array([math.pi / 2] * 2),
+                 turn_radius=0.6, brake=2.0)  # fmt: skip
+    assert out[0, 0] < -0.4  # robot 0 (the neighbour is off its right side) still goes west
+
+
+@pytest.mark.parametrize(("n", "gamma", "seed"), [(10, 0.3, 7), (50, 1.0, 9)])
+def test_the_goal_tables_deadlocked_cars_now_settle(n: int, gamma: float, seed: int) -> None:
+    """docs/spacing.md: these runs left two cars nose to nose (n10) or abreast (n50) for good;
+    with the even mode's reverse gear and the escape for neighbours in front they settle."""
+    import sys
+
+    sys.path.insert(0, str(Path(RING).parents[1]))
+    from spacing import ring  # benchmarks/spacing.py: the goal table's ring cell
+
+    sw = ring(n, gamma, "ackermann", 1, False)
+    r = sb.simulate(sw.scenario, sw.overrides, seed=seed)
+    m = r.metrics
+    assert m["time_to_band_all"] <= 60.0 and m["spacing_cv"] <= 0.05 and m["collisions"] == 0
+    assert np.any(r.trajectory.speed < 0.0)  # somebody backed up
+    forward_only = sb.simulate(sw.scenario, {**sw.overrides, "swarm.params": {"max_reverse": 0.0}},
+                               seed=seed) if n == 10 else None  # fmt: skip
+    if forward_only is not None:  # without the reverse gear the deadlock is back
+        assert math.isnan(forward_only.metrics["time_to_band_all"])
+        assert np.all(forward_only.trajectory.speed >= 0.0)
+
+
+def test_the_even_mode_gives_cars_a_reverse_gear_the_papers_mode_does_not() -> None:
+    from swarmband.workflow import prepare
+
+    def gear(**over: object) -> float:
+        fleet = prepare(RING, {"swarm.vehicle": "ackermann", **over}).spec.swarm.fleet
+        return float(np.max(fleet.params("ackermann").max_reverse))
+
+    assert gear() == 0.5
+    assert gear(**{"swarm.params": {"max_reverse": 0.2}}) == 0.2
+    fleet = prepare(
+        RING, ["swarm.vehicle=ackermann", "swarm.params.max_reverse=0.3"]
+    ).spec.swarm.fleet
+    assert float(np.max(fleet.params("ackermann").max_reverse)) == 0.3  # --set's nested key
+    assert gear(**{"formation.spacing": "paper"}) == 0.0
+    assert float(sb.simulate("field-ellipse", {"sim.duration": 20.0}).trajectory.speed.min()) >= 0.0
+
+
 def test_a_joining_robot_appears_clear_of_the_members() -> None:
     others = np.array([[0.1, 0.0], [5.0, 5.0]])
     spot = clear_spot(np.array([0.0, 0.0]), others, 1.2)

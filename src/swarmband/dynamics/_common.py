@@ -141,23 +141,28 @@ class Interval:
     high: float = math.inf
     high_closed: bool = False
     """Whether ``high`` itself is allowed (``math.inf`` with this set means "no limit")."""
+    low_closed: bool = False
+    """Whether ``low`` itself is allowed."""
 
     def contains(self, value: npt.NDArray[np.float64]) -> bool:
         finite_ok = np.isfinite(value) | (self.high_closed & (value == self.high))
         upper_ok = value <= self.high if self.high_closed else value < self.high
-        return bool(np.all(finite_ok & (value > self.low) & upper_ok))
+        lower_ok = value >= self.low if self.low_closed else value > self.low
+        return bool(np.all(finite_ok & lower_ok & upper_ok))
 
     def describe(self) -> str:
         def fmt(x: float) -> str:
             return "inf" if math.isinf(x) else f"{x:g}"
 
+        left = "[" if self.low_closed else "("
         right = "]" if self.high_closed else ")"
         finite = "" if self.high_closed and math.isinf(self.high) else "finite and "
-        return f"{finite}in ({fmt(self.low)}, {fmt(self.high)}{right}"
+        return f"{finite}in {left}{fmt(self.low)}, {fmt(self.high)}{right}"
 
 
 POSITIVE = Interval()
 POSITIVE_OR_INF = Interval(high_closed=True)
+NON_NEGATIVE = Interval(low_closed=True)
 
 
 @dataclass(frozen=True, eq=False)

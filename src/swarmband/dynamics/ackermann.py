@@ -6,11 +6,14 @@ Kinematics, rear-axle reference point::
     dv/dt = a
 
 with the command ``(a, delta)``: ``|a| <= max_accel``, ``|delta| <= max_steer`` and the speed
-kept in ``[0, max_speed]``. The paper's UGVs get two servo commands, speed and heading; here the
-speed servo is the acceleration loop and the heading servo the steering angle. Reversing is not
-modelled (the paper's vehicles drive forward in formation): a goal behind the vehicle is reached
-by a forward U-turn, whose radius is never below :attr:`AckermannParams.min_turn_radius`
-``= wheelbase / tan(max_steer)``.
+kept in ``[-max_reverse, max_speed]``. The paper's UGVs get two servo commands, speed and
+heading; here the speed servo is the acceleration loop and the heading servo the steering
+angle. The paper's vehicles drive forward in formation (``max_reverse = 0``, the default): a
+goal behind the vehicle is reached by a forward U-turn, whose radius is never below
+:attr:`AckermannParams.min_turn_radius` ``= wheelbase / tan(max_steer)``. With a reverse gear
+(``max_reverse > 0``) a car asked to creep (at most ``v_min``) in a direction within
+:data:`REVERSE_CONE` of straight behind it backs up instead, as a driver does who has come
+nose to nose with another car.
 
 A desired velocity becomes a command as follows, with ``err = wrap(theta_des - theta)``:
 
@@ -19,7 +22,10 @@ A desired velocity becomes a command as follows, with ``err = wrap(theta_des - t
 - target speed, reduced for large heading errors: ``v_t = max(v_des * max(cos(err), 0),
   min(v_min, v_des))`` (a car cannot turn on the spot, so it keeps crawling at ``v_min``
   while it turns round, unless it is asked to stop);
-- acceleration from the speed error: ``a = clip(k_speed * (v_t - v), +-max_accel)``.
+- acceleration from the speed error: ``a = clip(k_speed * (v_t - v), +-max_accel)``;
+- backing up (``max_reverse > 0``, ``|err| > pi - REVERSE_CONE``, ``v_des <= v_min``):
+  ``v_t = -min(v_des, max_reverse)``, and the steering aims the tail, ``err_b = wrap(theta_des -
+  theta - pi)``, with the sign of the yaw rate reversed (``dtheta/dt = v tan(delta) / L``, v < 0).
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from typing import ClassVar
 import numpy as np
 
 from swarmband.dynamics._common import (
+    NON_NEGATIVE,
     POSITIVE,
     THETA,
     Interval,
@@ -46,7 +53,11 @@ from swarmband.dynamics._common import (
 )
 from swarmband.fields._types import ArrayLike, FloatArray
 
-__all__ = ["AckermannParams", "command", "derivative", "step"]
+__all__ = ["REVERSE_CONE", "AckermannParams", "command", "derivative", "step"]
+
+#: rad: a creeping command within this angle of straight behind a car that has a reverse gear
+#: is driven backwards.
+REVERSE_CONE = float(np.pi / 6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +78,8 @@ class AckermannParams(ModelParams):
             straight approach to a point (``d'' + k d' + k gain d = 0``).
         v_min: m/s, the speed used in the steering law at low speed and the crawl speed while
             turning round.
+        max_reverse: m/s, the fastest the car backs up (0: no reverse gear, the paper's
+            vehicles).
     """
 
     KIND: ClassVar[str] = "ackermann"
@@ -79,6 +92,7 @@ class AckermannParams(ModelParams):
         "k_heading": POSITIVE,
         "k_speed": POSITIVE,
         "v_min": POSITIVE,
+        "max_reverse": NON_NEGATIVE,
     }
 
     wheelbase: ParamValue = 0.33
@@ -89,6 +103,7 @@ class AckermannParams(ModelParams):
     k_heading: ParamValue = 2.0
     k_speed: ParamValue = 4.0
     v_min: ParamValue = 0.5
+    max_reverse: ParamValue = 0.0
 
     @property
     def min_turn_radius(self) -> ParamValue:
@@ -125,11 +140,19 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: AckermannParams) -> 
     v_des, theta_des = desired_speed_heading(s, u, params.gain, params.max_speed)
     err = wrap_angle(theta_des - s[:, THETA])
     v_target = np.maximum(v_des * np.maximum(np.cos(err), 0.0), np.minimum(v_min, v_des))
+    rev = col(params.max_reverse)
+    back = (rev > 0.0) & (np.abs(err) > np.pi - REVERSE_CONE) & (v_des <= v_min)
+    backwards = back | (v < 0.0)  # the way the car moves (or is about to): the yaw's sign
+    if np.any(backwards):
+        v_target = np.where(back, -np.minimum(v_des, rev), v_target)
+        err = np.where(back, wrap_angle(err - np.pi), err)
     cmd = np.empty((s.shape[0], 2), dtype=np.float64)
     cmd[:, 0] = col(params.k_speed) * (v_target - v)
     cmd[:, 1] = np.arctan(
-        col(params.wheelbase) * col(params.k_heading) * err / np.maximum(v, v_min)
+        col(params.wheelbase) * col(params.k_heading) * err / np.maximum(np.abs(v), v_min)
     )
+    if np.any(backwards):
+        cmd[:, 1] = np.where(backwards, -cmd[:, 1], cmd[:, 1])
     a, delta = _clip_command(cmd, params)
     cmd[:, 0] = a
     cmd[:, 1] = delta
@@ -141,8 +164,8 @@ def derivative(
 ) -> FloatArray:
     """The right-hand side ``d state / dt`` for a held command ``(a, delta)``.
 
-    The command is clipped to the limits, the speed read as ``clip(v, 0, max_speed)``, and the
-    acceleration is 0 where it would push the speed out of ``[0, max_speed]``.
+    The command is clipped to the limits, the speed read as ``clip(v, -max_reverse,
+    max_speed)``, and the acceleration is 0 where it would push the speed out of that range.
 
     Args:
         t: seconds (unused: the model is time-invariant).
@@ -158,9 +181,9 @@ def derivative(
     n = s.shape[0]
     params.check_n(n)
     a, delta = _clip_command(check_command(command, n, 2, "a, delta"), params)
-    v_max = col(params.max_speed)
-    v = np.clip(s[:, V], 0.0, v_max)
-    a = np.where(((v >= v_max) & (a > 0.0)) | ((v <= 0.0) & (a < 0.0)), 0.0, a)
+    v_max, v_rev = col(params.max_speed), -col(params.max_reverse)
+    v = np.clip(s[:, V], v_rev, v_max)
+    a = np.where(((v >= v_max) & (a > 0.0)) | ((v <= v_rev) & (a < 0.0)), 0.0, a)
     out = np.empty_like(s)
     out[:, 0] = v * np.cos(s[:, THETA])
     out[:, 1] = v * np.sin(s[:, THETA])
@@ -175,8 +198,8 @@ def step(
     """Advance ``dt`` seconds with the command of :func:`command` held over the step.
 
     Integration: explicit midpoint (RK2). The speed of a held acceleration is linear in time
-    and is integrated exactly (clipped to ``[0, max_speed]``); the path length of the step is
-    ``ds = dt * v_mid`` with ``v_mid`` the speed at mid-step; the heading turns by
+    and is integrated exactly (clipped to ``[-max_reverse, max_speed]``); the path length of
+    the step is ``ds = dt * v_mid`` with ``v_mid`` the speed at mid-step; the heading turns by
     ``ds * tan(delta) / L`` and the position moves ``ds`` along the heading at mid-path::
 
         v_mid = clip(v + a dt/2),  ds = dt v_mid,  dtheta = ds tan(delta) / L,
@@ -197,20 +220,20 @@ def step(
 
     Returns:
         ``[n, 4]`` new states (a new array), heading wrapped into ``[-pi, pi)``, speed in
-        ``[0, max_speed]``.
+        ``[-max_reverse, max_speed]`` (negative: backing up).
     """
     d = check_dt(dt)
     s, u = check_inputs(state, u_desired)
     a, delta = _clip_command(command(s, u, params), params)
-    v_max = col(params.max_speed)
-    v = np.clip(s[:, V], 0.0, v_max)
+    v_max, v_rev = col(params.max_speed), -col(params.max_reverse)
+    v = np.clip(s[:, V], v_rev, v_max)
     curvature = np.tan(delta) / col(params.wheelbase)
-    ds = d * np.clip(v + 0.5 * d * a, 0.0, v_max)
+    ds = d * np.clip(v + 0.5 * d * a, v_rev, v_max)
     dtheta = ds * curvature
     theta_mid = s[:, THETA] + 0.5 * dtheta
     new = s.copy()
     new[:, 0] += ds * np.cos(theta_mid)
     new[:, 1] += ds * np.sin(theta_mid)
     new[:, THETA] = wrap_angle(s[:, THETA] + dtheta)
-    new[:, V] = np.clip(v + d * a, 0.0, v_max)
+    new[:, V] = np.clip(v + d * a, v_rev, v_max)
     return new

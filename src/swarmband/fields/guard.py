@@ -28,6 +28,10 @@ FLOOR = 1e-4
 #: Passes of the closing-component removal (a crowd needs more than one).
 PASSES = 4
 
+#: A neighbour counts as in front of a car when e.u exceeds this (cos 75 degrees): one beside
+#: it is not closed on by driving on, and turning away from it would lock two cars abreast.
+AHEAD = 0.26
+
 
 def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayLike) -> FloatArray:
     """``a(d)``, the largest closing speed on a neighbour at distance ``d`` (m/s, ``[K]``).
@@ -61,6 +65,7 @@ def contact_guard(
     steered: ArrayLike,
     heading: ArrayLike,
     turn_radius: ArrayLike = 0.0,
+    reverse: ArrayLike = 0.0,
 ) -> FloatArray:
     """Each robot's field vector with its closing speed on every sensed neighbour limited.
 
@@ -76,6 +81,10 @@ def contact_guard(
       its command closing faster than ``a_s`` is removed as above (so that it steers away),
       and the command is scaled so that ``gain |v| (e.u) <= a_s`` for every neighbour ahead
       (``e.u > 0``), never below :data:`FLOOR` of itself (it keeps its direction).
+    - a car that may not move on (a neighbour ahead inside the contact distance and no turn
+      away from it: nose to nose, the deadlock of a vehicle that must move to turn) backs up
+      straight at ``crawl`` where it has a reverse gear (``reverse > 0``) and nobody within
+      the clearance behind it.
 
     Args:
         v: ``[n, 2]`` field vectors (world frame).
@@ -94,6 +103,7 @@ def contact_guard(
         heading: ``[n]`` headings (rad; used for steered robots).
         turn_radius: scalar or ``[n]``, each robot's smallest turning radius (m; 0 for
             robots that turn on the spot).
+        reverse: scalar or ``[n]``, how fast each robot may back up (m/s; 0: it cannot).
 
     Returns:
         ``[n, 2]`` guarded field vectors (a new array).
@@ -136,8 +146,12 @@ def contact_guard(
     ahead, R, turn = ahead_all[steer], R_all[steer], d_turn[steer]
     e = np.stack([np.cos(th_all[r]), np.sin(th_all[r])], axis=1)
     # A car inside the clearance facing a neighbour turns away at crawl, along the
-    # perpendicular on its heading's side, where that turn does not touch.
-    threat = np.where((turn < clearance) & (ahead > 0.0) & (R > 0.0) & (turn > touch), ahead, 0.0)
+    # perpendicular on its heading's side, where that turn does not touch. Facing: well in
+    # front, or a little to the side where the field drives it at the neighbour (two cars
+    # abreast would otherwise turn away from each other side by side for good).
+    at = np.sum(np.asarray(v, dtype=np.float64)[r] * us, axis=1) > 0.0
+    front = (ahead > AHEAD) | ((ahead > 0.0) & at)
+    threat = np.where((turn < clearance) & front & (R > 0.0) & (turn > touch), ahead, 0.0)
     worst = np.zeros(n)
     np.maximum.at(worst, r, threat)
     escape = (threat > 0.0) & (threat == worst[r])
@@ -149,7 +163,20 @@ def contact_guard(
     closing = gs * np.hypot(out[r, 0], out[r, 1]) * ahead
     with np.errstate(divide="ignore", invalid="ignore"):
         share = np.where((closing > ast) & (closing > 0.0), np.maximum(ast, 0.0) / closing, 1.0)
-    share = np.where(escape, 1.0, share)
+    # A car that may not move on (it would close on a neighbour ahead inside the contact
+    # distance, and has no turn away: nose to nose) backs up straight at crawl, where it has
+    # a reverse gear and nobody stands within the clearance behind it.
+    escaping = np.zeros(n, dtype=bool)
+    escaping[r[escape]] = True
+    rev = np.broadcast_to(np.asarray(reverse, dtype=np.float64), (n,))[r] > 0.0
+    blocked = rev & (ahead > 0.0) & (closing > 0.0) & (ast <= 0.0) & ~escaping[r]
+    back = np.zeros(n, dtype=bool)
+    if np.any(blocked):
+        back[r[blocked]] = True
+        back[r[(ahead <= 0.0) & (d[steer] < clearance)]] = False
+        backing = back[r]
+        out[r[backing]] = -(crawl / gs[backing])[:, None] * e[backing]
+    share = np.where(escape | back[r], 1.0, share)
     scale = np.ones(n)
     np.minimum.at(scale, r, np.maximum(share, FLOOR))
     out *= scale[:, None]

@@ -102,12 +102,25 @@ def _warn_overlaps(sc: Scenario, init: np.ndarray[Any, np.dtype[np.float64]]) ->
     )
 
 
+#: m/s: in the even mode a car backs up this fast at most where the contact guard finds it
+#: nose to nose with a neighbour (docs/spacing.md), unless ``swarm.params`` sets max_reverse.
+EVEN_REVERSE = 0.5
+
+
+def _reverse_gear(sc: Scenario, vehicle: str, params: dict[str, float]) -> dict[str, float]:
+    """A car's parameters with the even mode's reverse gear where none is given."""
+    if vehicle == "ackermann" and sc.formation.spacing == "even" and "max_reverse" not in params:
+        return {**params, "max_reverse": EVEN_REVERSE}
+    return params
+
+
 def _fleet(sc: Scenario, source: str) -> Fleet:
     sw = sc.swarm
     try:
         if not sw.groups:
+            params = _reverse_gear(sc, sw.vehicle, dict(sw.params))
             return Fleet.uniform(
-                sw.n_robots, sw.vehicle, max_speed=sw.max_speed, gain=sw.gain, **sw.params
+                sw.n_robots, sw.vehicle, max_speed=sw.max_speed, gain=sw.gain, **params
             )
         specs: list[dict[str, Any]] = []
         for g in sw.groups:
@@ -115,8 +128,7 @@ def _fleet(sc: Scenario, source: str) -> Fleet:
                 "model": g.vehicle,
                 "max_speed": g.max_speed or sw.max_speed,
                 "gain": sw.gain,
-                **sw.params,
-                **g.params,
+                **_reverse_gear(sc, g.vehicle, {**sw.params, **g.params}),
             }
             specs += [spec] * g.count
         return Fleet.from_specs(specs)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
+import typing
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -89,12 +90,21 @@ def parse_override(item: str) -> tuple[tuple[str, ...], Any]:
     return path, value
 
 
+def _free_table(path: tuple[str, ...]) -> bool:
+    """Whether ``path`` names a field that is a table of any keys (``dict[str, float]``)."""
+    model = model_at(Scenario, path[:-1])
+    field = None if model is None else model.model_fields.get(path[-1])
+    return field is not None and typing.get_origin(field.annotation) is dict
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """Set each override's key in the raw scenario data; a key the schema lacks is an error."""
     for item in overrides:
         path, value = parse_override(item)
         model = model_at(Scenario, path[:-1])
-        if model is None or path[-1] not in model.model_fields:
+        if len(path) >= 3 and _free_table(path[:-1]):
+            pass  # a key of a free-form table (swarm.params.max_reverse): its checks follow
+        elif model is None or path[-1] not in model.model_fields:
             allowed = allowed_keys(Scenario, path[:-1])
             where = ".".join(path)
             if allowed:

@@ -132,6 +132,7 @@ class Guard:
         brake: ``[n]`` braking limits (m/s^2; inf where the speed is the command).
         steered: ``[n]`` robots that move along their heading (unicycles, cars).
         turn_radius: ``[n]`` smallest turning radii (m; 0 where a robot turns on the spot).
+        reverse: ``[n]`` how fast each robot backs up (m/s; 0 without a reverse gear).
     """
 
     clearance: float
@@ -142,6 +143,7 @@ class Guard:
     brake: Array
     steered: BoolArray
     turn_radius: Array
+    reverse: Array
 
     @classmethod
     def of(cls, even: EvenSpacing, fleet: Any, vehicle_radius: Any) -> Guard:
@@ -150,6 +152,7 @@ class Guard:
         brake = np.full(n, np.inf)
         steered = np.zeros(n, dtype=bool)
         turn = np.zeros(n)
+        reverse = np.zeros(n)
         for model in fleet.kinds:
             idx = fleet.indices(model)
             if model != "holonomic":
@@ -159,11 +162,13 @@ class Guard:
                 brake[idx] = group.per_robot("max_accel", idx.size)
             if hasattr(group, "min_turn_radius"):
                 turn[idx] = np.broadcast_to(group.min_turn_radius, (idx.size,))
+            if hasattr(group, "max_reverse"):
+                reverse[idx] = group.per_robot("max_reverse", idx.size)
         touch = 2.0 * float(np.max(vehicle_radius, initial=0.0))
         c = touch + MARGIN if even.clearance is None else even.clearance
         contact = min(touch + CONTACT_MARGIN, 0.75 * c)
         gain = np.asarray(fleet.gain, np.float64)
-        return cls(c, contact, touch, even.guard_rate, gain, brake, steered, turn)
+        return cls(c, contact, touch, even.guard_rate, gain, brake, steered, turn, reverse)
 
 
 def _per_robot(x: Any, n: int, tail: tuple[int, ...] = ()) -> Array:
@@ -239,7 +244,7 @@ def even_commands(
             v, own, i, q, gain=guard.gain, clearance=guard.clearance, contact=guard.contact,
             touch=guard.touch,
             rate=guard.rate, crawl=CRAWL, brake=guard.brake, steered=guard.steered,
-            turn_radius=guard.turn_radius,
+            turn_radius=guard.turn_radius, reverse=guard.reverse,
             heading=np.zeros(n) if heading_now is None else heading_now,
         )  # fmt: skip
     out: Array = np.where(active[:, None], v, 0.0)

@@ -13,6 +13,7 @@ run folder and the memory the run needs).
 
 from __future__ import annotations
 
+import json
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +31,16 @@ from swarmband.workflow.result import PLOT_KINDS, RunResult
 Overrides = Mapping[str, Any] | Sequence[str] | None
 
 
+def _toml_value(value: Any) -> str:
+    """A Python value as a TOML value on one line (tables inline: ``{ max_reverse = 0.5 }``)."""
+    if isinstance(value, Mapping):
+        inner = ", ".join(f"{json.dumps(str(k))} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + inner + " }" if inner else "{}"
+    if isinstance(value, list | tuple) and any(isinstance(v, Mapping) for v in value):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return str(tomli_w.dumps({"v": value}).split("=", 1)[1].strip())
+
+
 def _override_items(overrides: Overrides) -> list[str]:
     """``{"sim.duration": 10}`` or ``["sim.duration=10"]`` -> the loader's ``key=value``
     strings (Python values written as TOML)."""
@@ -41,7 +52,7 @@ def _override_items(overrides: Overrides) -> list[str]:
             if not isinstance(key, str):
                 raise InvalidInput(f"overrides: key {key!r} must be a 'section.key' string")
             try:
-                text = tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+                text = _toml_value(value)
             except TypeError:
                 raise InvalidInput(
                     f"overrides: {key} = {value!r} is not allowed: must be a number, boolean, "
