@@ -13,6 +13,7 @@ import swarmband as sb
 from swarmband import kernels
 from swarmband.fields import weight
 from swarmband.fields.even import (
+    RAY_SHARE,
     arc_coordinate,
     arc_offsets,
     ellipse_perimeters,
@@ -162,9 +163,33 @@ def test_even_field_keeps_only_the_tangential_repulsion_on_the_band() -> None:
     n_far = outward_normal(to_formation_frame(far, (0.0, 0.0), 0.0), 0.5)
     w = weight(3 * 20.0, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
     assert w < -0.99
-    np.testing.assert_allclose(
-        np.sum(v_far * n_far, axis=-1), w + np.sum(rho * n_far, axis=-1), atol=1e-6
-    )
+    # ... along the normal leaning RAY_SHARE of the way to the ray from the centre
+    ray = far / np.hypot(far[:, 0], far[:, 1])[:, None]
+    m = (1 - RAY_SHARE) * n_far + RAY_SHARE * ray
+    m /= np.hypot(m[:, 0], m[:, 1])[:, None]
+    np.testing.assert_allclose(v_far - rho, w * m, atol=1e-6)
+
+
+def test_outside_the_band_robots_keep_their_arc_coordinate_better_than_along_the_normal():
+    """The pull in leans to the ray from the centre: robots in the middle of a long ellipse
+    are not all gathered onto its flat sides."""
+    f = ellipse(R_star=100.0, gamma=0.3, dR_in=2.0, dR_out=2.0, dR_avoid=5.0)
+    fp = f.field_params()
+    rng = np.random.default_rng(0)
+    p = rng.uniform(-1.0, 1.0, (200, 2)) * [30.0, 15.0]  # well inside, around the centre
+    zeros = np.zeros(200)
+
+    def theta(q: np.ndarray) -> np.ndarray:
+        return np.arctan2(q[:, 1] / 0.3, q[:, 0])
+
+    v = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((200, 2)), zeros, zeros.astype(bool),
+                   gain=1.0, centring=0.5)  # fmt: skip
+    n = outward_normal(p, 0.3)
+    step = 0.5
+    moved_even = np.abs(np.angle(np.exp(1j * (theta(p + step * v) - theta(p)))))
+    moved_normal = np.abs(np.angle(np.exp(1j * (theta(p + step * n) - theta(p)))))
+    assert np.all(np.sum(v * p, axis=1) > 0)  # still outwards, to the band
+    assert moved_even.mean() < 0.5 * moved_normal.mean()
 
 
 def test_even_field_moves_along_the_band_by_the_correction_clipped() -> None:

@@ -44,6 +44,12 @@ from swarmband.fields.perimeter import ellipse_arc_length, ellipse_perimeters
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
+#: Outside the band, the share of the pull along the ray from the centre (the rest along
+#: the normal n): 1 keeps every robot's arc coordinate on its way in but lengthens the way
+#: to the ends of a long ellipse; 0.75 spreads 200 robots on a gamma 0.3 ellipse by 180 s
+#: and brings them in by 120 s (docs/spacing.md).
+RAY_SHARE = 0.75
+
 
 def arc_coordinate(
     p: ArrayLike, center: ArrayLike, heading: ArrayLike, R_star: ArrayLike, gamma: ArrayLike
@@ -196,10 +202,13 @@ def even_field(
     ``beta = 1 - |W|`` (1 in the band, 0 far from it) and ``h`` dR_in inside R*, dR_out
     outside::
 
-        v = [W - centring beta clip((r - R*) / h, -1, 1)] n
+        v = [W - centring beta clip((r - R*) / h, -1, 1)] m
             + [clip(gain Delta, -reverse, 1) + circulation
                + lone perp flow SGN(y) N_perp(r)] t
             + rho - beta (rho . n) n
+
+    where ``m = unit((1 - l) n + l p / |p|)``, ``l = RAY_SHARE (1 - beta)``: the normal in the
+    band, leaning towards the ray from the centre (p, formation frame) outside it.
 
     with rho the repulsion (26) summed as in (28) (world frame, given). Inside the band the
     repulsion keeps only its tangential part: the radial part is what pushes crowded robots
@@ -228,6 +237,13 @@ def even_field(
     R = np.asarray(fp.R_star, dtype=np.float64)
     h = np.where(r < R, np.asarray(fp.dR_in, dtype=np.float64), fp.dR_out)
     radial = w - centring * beta * np.clip((r - R) / h, -1.0, 1.0)
+    # Outside the band the pull leans towards the ray from the centre, which keeps the robot's
+    # elliptic angle (its arc coordinate): the normal alone gathers robots that start in the
+    # middle of a long ellipse onto its flat sides, far from its ends. In the band: the normal.
+    ray = pf / np.maximum(np.hypot(pf[..., 0], pf[..., 1]), 1e-12)[..., None]
+    lean = RAY_SHARE * (1.0 - beta)
+    mix = (1.0 - lean)[..., None] * nrm + lean[..., None] * ray
+    pull = mix / np.maximum(np.hypot(mix[..., 0], mix[..., 1]), 1e-12)[..., None]
     lone_flow = (
         np.asarray(lone, dtype=np.float64)
         * np.asarray(perp, dtype=np.float64)
@@ -240,7 +256,7 @@ def even_field(
         + np.asarray(circulation, dtype=np.float64)
         + lone_flow
     )
-    v = to_world_frame(radial[..., None] * nrm + along[..., None] * tangent(nrm), heading)
+    v = to_world_frame(radial[..., None] * pull + along[..., None] * tangent(nrm), heading)
     rho = np.asarray(repulsion, dtype=np.float64)
     n_world = to_world_frame(nrm, heading)
     rho_n = np.sum(rho * n_world, axis=-1)
