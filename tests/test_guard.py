@@ -102,6 +102,24 @@ def test_holonomic_robots_on_random_commands_never_touch(n: int, seed: int) -> N
     assert closest >= 0.6  # never closer than touching (two vehicle radii of 0.3 m)
 
 
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(2, 9), seed=st.integers(0, 10_000), box=st.sampled_from([1.5, 4.0, 30.0]))
+def test_the_prefilter_gives_the_result_of_every_pair(n: int, seed: int, box: float) -> None:
+    """Only pairs that can bind are worked through; the others are checked afterwards (and
+    everything redone should one have bound): the result is the same, to the bit."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-box, box, (n, 2))
+    v = rng.normal(0.0, 1.0, (n, 2)) * rng.choice([0.0, 0.3, 3.0], (n, 1))
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    kw = dict(gain=rng.choice([1.0, 2.0], n), clearance=1.0, contact=0.7, touch=0.6, rate=1.0,
+              crawl=0.2, brake=rng.choice([np.inf, 2.0], n), steered=rng.random(n) < 0.6,
+              heading=rng.uniform(-np.pi, np.pi, n), turn_radius=rng.choice([0.0, 0.6], n),
+              reverse=rng.choice([0.0, 0.5], n))  # fmt: skip
+    fast = contact_guard(v, p, i, p[j], **kw)
+    every = contact_guard(v, p, i, p[j], prefilter=False, **kw)
+    np.testing.assert_array_equal(fast, every)
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_cars_driving_out_of_a_crowded_start_do_not_touch(seed: int) -> None:
     # ten cars in an 8.6 m square around the centre of a gamma 0.3 ring: without the guard

@@ -163,16 +163,18 @@ def spacing_correction(
             b_dist.append(img_b[img_b > 0.0])
     A = _nearest(np.concatenate(a_own), np.concatenate(a_dist), n, m)
     B = _nearest(np.concatenate(b_own), np.concatenate(b_dist), n, m)
-    na, nb = np.sum(~np.isnan(A), axis=1), np.sum(~np.isnan(B), axis=1)
+    a_nan, b_nan = np.isnan(A), np.isnan(B)
+    na, nb = np.sum(~a_nan, axis=1), np.sum(~b_nan, axis=1)
+    A0, B0 = np.where(a_nan, 0.0, A), np.where(b_nan, 0.0, B)  # the padding as 0
     w = np.minimum(na, nb)
     k = np.arange(m)[None, :]
     both = k < w[:, None]
-    diff = np.where(both, np.nan_to_num(A) - np.nan_to_num(B), 0.0)
+    diff = np.where(both, A0 - B0, 0.0)
     delta = np.sum(diff, axis=1) / np.maximum(2 * w, 1)
     only_b = (w == 0) & (nb > 0)
     only_a = (w == 0) & (na > 0)
-    delta = np.where(only_b, 0.5 * np.maximum(cap - np.nan_to_num(B[:, 0]), 0.0), delta)
-    delta = np.where(only_a, -0.5 * np.maximum(cap - np.nan_to_num(A[:, 0]), 0.0), delta)
+    delta = np.where(only_b, 0.5 * np.maximum(cap - B0[:, 0], 0.0), delta)
+    delta = np.where(only_a, -0.5 * np.maximum(cap - A0[:, 0], 0.0), delta)
     lone = (na == 0) & (nb == 0)
     if wall_ahead is not None and wall_behind is not None:
         delta = np.where(wa < 0.0, -cap, np.where(wb < 0.0, cap, delta))

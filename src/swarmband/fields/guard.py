@@ -17,8 +17,12 @@ pair obey it, so ``d - c`` shrinks at most like ``exp(-2 rate t)`` and never rea
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from swarmband.fields._types import ArrayLike, FloatArray
+
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
 
 #: The smallest share of a steered robot's command the guard leaves: enough that the
 #: command keeps its direction (the vehicle turns towards it), too little to move it.
@@ -45,7 +49,7 @@ def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayL
     gap = np.asarray(d, dtype=np.float64) - np.asarray(clearance, dtype=np.float64)
     with np.errstate(invalid="ignore"):  # inf * 0 where a car stands at the clearance
         stop = np.sqrt(2.0 * np.asarray(brake, dtype=np.float64) * np.maximum(gap, 0.0))
-    out: FloatArray = np.minimum(rate * gap, np.nan_to_num(stop, nan=0.0))
+    out: FloatArray = np.minimum(rate * gap, np.where(np.isnan(stop), 0.0, stop))
     return out
 
 
@@ -66,6 +70,7 @@ def contact_guard(
     heading: ArrayLike,
     turn_radius: ArrayLike = 0.0,
     reverse: ArrayLike = 0.0,
+    prefilter: bool = True,
 ) -> FloatArray:
     """Each robot's field vector with its closing speed on every sensed neighbour limited.
 
@@ -104,6 +109,8 @@ def contact_guard(
         turn_radius: scalar or ``[n]``, each robot's smallest turning radius (m; 0 for
             robots that turn on the spot).
         reverse: scalar or ``[n]``, how fast each robot may back up (m/s; 0: it cannot).
+        prefilter: work through only the pairs that can bind (the same result, faster);
+            False: every pair.
 
     Returns:
         ``[n, 2]`` guarded field vectors (a new array).
@@ -133,15 +140,56 @@ def contact_guard(
     a = np.where(
         steer, closing_limit(d_turn, contact, rate, brk), closing_limit(d, clearance, rate, brk)
     )
+    # Only pairs that can bind are worked through: within the clearance (or turning
+    # distance), or whose closing limit is below twice the robot's speed. The others are
+    # checked afterwards against the fastest the robot's command became; should one have
+    # bound after all, every pair is worked through (the result is the same either way).
+    speed = g * np.hypot(out[rows, 0], out[rows, 1])
+    live = (a < 2.0 * speed) | (d < clearance) | (d_turn < clearance)
+    args = (n, clearance, touch, crawl, reverse, v, th_all)
+    if not prefilter or np.all(live):
+        return _work_through(out, rows, u, g, a, steer, ahead_all, R_all, d_turn, d, *args)[0]
+    k = np.flatnonzero(live)
+    done, peak = _work_through(out.copy(), rows[k], u[k], g[k], a[k], steer[k], ahead_all[k],
+                               R_all[k], d_turn[k], d[k], *args)  # fmt: skip
+    if np.any(~live & (a < g * peak[rows])):
+        return _work_through(out, rows, u, g, a, steer, ahead_all, R_all, d_turn, d, *args)[0]
+    return done
+
+
+def _work_through(
+    out: FloatArray,
+    rows: IntArray,
+    u: FloatArray,
+    g: FloatArray,
+    a: FloatArray,
+    steer: BoolArray,
+    ahead_all: FloatArray,
+    R_all: FloatArray,
+    d_turn: FloatArray,
+    d: FloatArray,
+    n: int,
+    clearance: float,
+    touch: float,
+    crawl: float,
+    reverse: ArrayLike,
+    v: ArrayLike,
+    th_all: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`contact_guard`'s limits over the pairs given (``[K]`` each, ``a`` their closing
+    limits), applied to ``out`` in place; returns it and the largest ``|out|`` of each robot
+    on the way (``[n]``)."""
     # The excess closing component, removed pair by pair (summed), a few passes: in a crowd
     # what one pair removes can push the robot at another.
+    peak = np.hypot(out[:, 0], out[:, 1])
     for _ in range(PASSES):
         excess = np.maximum(g * np.sum(out[rows] * u, axis=1) - a, 0.0)
         if not np.any(excess > 0.0):
             break
         np.add.at(out, rows, -(excess / g)[:, None] * u)
+        peak = np.maximum(peak, np.hypot(out[:, 0], out[:, 1]))
     if not np.any(steer):
-        return out
+        return out, peak
     r, us, ast, gs = rows[steer], u[steer], a[steer], g[steer]
     ahead, R, turn = ahead_all[steer], R_all[steer], d_turn[steer]
     e = np.stack([np.cos(th_all[r]), np.sin(th_all[r])], axis=1)
@@ -177,7 +225,8 @@ def contact_guard(
         backing = back[r]
         out[r[backing]] = -(crawl / gs[backing])[:, None] * e[backing]
     share = np.where(escape | back[r], 1.0, share)
+    peak = np.maximum(peak, np.hypot(out[:, 0], out[:, 1]))
     scale = np.ones(n)
     np.minimum.at(scale, r, np.maximum(share, FLOOR))
     out *= scale[:, None]
-    return out
+    return out, peak

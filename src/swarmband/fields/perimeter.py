@@ -70,6 +70,12 @@ def ellipse_arc_length(theta: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArr
     a_, b_ = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     tall = b_ >= a_
     m = 1.0 - np.where(tall, a_ / b_, b_ / a_) ** 2
+    # One branch where every ellipse is tall or every one wide (the usual case): the same
+    # values as both branches selected, at half the cost.
+    if not np.any(tall):
+        return np.asarray(a_ * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m)), dtype=np.float64)
+    if np.all(tall):
+        return np.asarray(b_ * ellipeinc(th, m), dtype=np.float64)
     s_tall = b_ * ellipeinc(th, m)
     s_wide = a_ * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m))
     return np.asarray(np.where(tall, s_tall, s_wide), dtype=np.float64)

@@ -190,6 +190,23 @@ def sensed_pairs(
     return i, j, q[j]
 
 
+def _shared_picture(neighbours: tuple[Any, ...]) -> Array | None:
+    """The positions ``[n, 2]`` every robot believes of every other, where they share one
+    picture (not per-receiver tables); None otherwise."""
+    q = neighbours[0]
+    return q if q.ndim == 2 else None
+
+
+def _one_formation(fp: Any, center: Any, heading: Any) -> bool:
+    """Whether the formation terms are one formation's, shared by every robot."""
+    return (
+        np.ndim(fp.R_star) == 0
+        and np.ndim(fp.gamma) == 0
+        and np.ndim(heading) == 0
+        and np.shape(center) == (2,)
+    )
+
+
 def even_commands(
     even: EvenSpacing,
     own: Array,
@@ -225,7 +242,14 @@ def even_commands(
     c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
     s_own, P = arc_coordinate(own, c, h, R, g)
     i, j, q = sensed_pairs(neighbours)
-    s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
+    shared = _shared_picture(neighbours)
+    if shared is not None and _one_formation(fp, center, heading):
+        # Everyone believes the same positions of everyone and steers to one formation:
+        # each member's arc coordinate once (n points), not once per pair (K, about 8 n).
+        s_all, _ = arc_coordinate(shared, center, heading, fp.R_star, fp.gamma)
+        s_q = s_all[j]
+    else:
+        s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
     closed = even.arc_fraction is None
     d = arc_offsets(s_own[i], s_q, P[i], closed)
     cap = np.minimum(targets.spacing_range, 0.5 * P)
