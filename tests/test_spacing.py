@@ -170,6 +170,18 @@ def test_even_field_keeps_only_the_tangential_repulsion_on_the_band() -> None:
     np.testing.assert_allclose(v_far - rho, w * m, atol=1e-6)
 
 
+def test_far_from_the_band_the_pull_is_the_top_speed_in_the_band_unchanged() -> None:
+    f = ellipse(R_star=20.0, gamma=0.5, dR_in=2.0, dR_out=2.0, dR_avoid=5.0)
+    fp = f.field_params()
+    p = np.array([[60.0, 0.0], [20.0, 0.0], [21.0, 0.0]])  # far out, on R*, in the band
+    z, lone = np.zeros(3), np.zeros(3, bool)
+    one = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone, gain=1.0, centring=0.5)
+    top = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone, gain=1.0, centring=0.5,
+                     approach=1.5)  # fmt: skip
+    assert top[0, 0] == pytest.approx(1.5 * one[0, 0], rel=1e-6) and one[0, 0] < -0.99
+    np.testing.assert_allclose(top[1:], one[1:], atol=1e-3)  # beta ~ 1 in the band
+
+
 def test_outside_the_band_robots_keep_their_arc_coordinate_better_than_along_the_normal():
     """The pull in leans to the ray from the centre: robots in the middle of a long ellipse
     are not all gathered onto its flat sides."""

@@ -45,10 +45,10 @@ IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
 #: Outside the band, the share of the pull along the ray from the centre (the rest along
-#: the normal n): 1 keeps every robot's arc coordinate on its way in but lengthens the way
-#: to the ends of a long ellipse; 0.75 spreads 200 robots on a gamma 0.3 ellipse by 180 s
-#: and brings them in by 120 s (docs/spacing.md).
-RAY_SHARE = 0.75
+#: the normal n): 1 keeps every robot's arc coordinate on its way in, 0 is (23)'s normal,
+#: which gathers robots from the middle of a long ellipse onto its flat sides
+#: (docs/spacing.md).
+RAY_SHARE = 0.9
 
 
 def arc_coordinate(
@@ -197,6 +197,7 @@ def even_field(
     reverse: float = 1.0,
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
+    approach: ArrayLike = 1.0,
 ) -> FloatArray:
     """The even-spacing field: (23)'s band attraction with a spacing term along the band.
 
@@ -204,13 +205,14 @@ def even_field(
     ``beta = 1 - |W|`` (1 in the band, 0 far from it) and ``h`` dR_in inside R*, dR_out
     outside::
 
-        v = [W - centring beta clip((r - R*) / h, -1, 1)] m
+        v = [W (1 + (approach - 1) (1 - beta)) - centring beta clip((r - R*) / h, -1, 1)] m
             + [clip(gain Delta, -reverse, 1) + circulation
                + lone perp flow SGN(y) N_perp(r)] t
             + rho - beta (rho . n) n
 
     where ``m = unit((1 - l) n + l p / |p|)``, ``l = RAY_SHARE (1 - beta)``: the normal in the
-    band, leaning towards the ray from the centre (p, formation frame) outside it.
+    band, leaning towards the ray from the centre (p, formation frame) outside it; far from
+    the band the pull is ``approach`` (the robot's top speed in field units) instead of 1.
 
     with rho the repulsion (26) summed as in (28) (world frame, given). Inside the band the
     repulsion keeps only its tangential part: the radial part is what pushes crowded robots
@@ -227,6 +229,8 @@ def even_field(
         circulation: a constant tangential command (field units, counter-clockwise).
         reverse: the largest backward spacing command (field units, >= 0).
         perp: the N_perp weight (0 off, 1 on, or ``[n]``); flow: +1 front, -1 back.
+        approach: the pull far from the band (field units, >= 1; scalar or ``[n]``): a robot
+            on its way in drives at its top speed, ``max_speed / gain``.
 
     Returns:
         ``[n, 2]`` world-frame field vectors.
@@ -238,7 +242,8 @@ def even_field(
     beta = 1.0 - np.abs(w)
     R = np.asarray(fp.R_star, dtype=np.float64)
     h = np.where(r < R, np.asarray(fp.dR_in, dtype=np.float64), fp.dR_out)
-    radial = w - centring * beta * np.clip((r - R) / h, -1.0, 1.0)
+    far = 1.0 + (np.asarray(approach, dtype=np.float64) - 1.0) * (1.0 - beta)
+    radial = w * far - centring * beta * np.clip((r - R) / h, -1.0, 1.0)
     # Outside the band the pull leans towards the ray from the centre, which keeps the robot's
     # elliptic angle (its arc coordinate): the normal alone gathers robots that start in the
     # middle of a long ellipse onto its flat sides, far from its ends. In the band: the normal.

@@ -133,6 +133,8 @@ class Guard:
         steered: ``[n]`` robots that move along their heading (unicycles, cars).
         turn_radius: ``[n]`` smallest turning radii (m; 0 where a robot turns on the spot).
         reverse: ``[n]`` how fast each robot backs up (m/s; 0 without a reverse gear).
+        top_speed: ``[n]`` each robot's top speed (m/s): the even field's pull far from the
+            band brings it in at that speed.
     """
 
     clearance: float
@@ -144,6 +146,7 @@ class Guard:
     steered: BoolArray
     turn_radius: Array
     reverse: Array
+    top_speed: Array
 
     @classmethod
     def of(cls, even: EvenSpacing, fleet: Any, vehicle_radius: Any) -> Guard:
@@ -168,7 +171,8 @@ class Guard:
         c = touch + MARGIN if even.clearance is None else even.clearance
         contact = min(touch + CONTACT_MARGIN, 0.75 * c)
         gain = np.asarray(fleet.gain, np.float64)
-        return cls(c, contact, touch, even.guard_rate, gain, brake, steered, turn, reverse)
+        top = np.asarray(fleet.max_speed, np.float64)
+        return cls(c, contact, touch, even.guard_rate, gain, brake, steered, turn, reverse, top)
 
 
 def _per_robot(x: Any, n: int, tail: tuple[int, ...] = ()) -> Array:
@@ -262,6 +266,7 @@ def even_commands(
         own, center, heading, fp, repulsion, delta, lone, gain=even.gain,
         centring=even.centring, circulation=even.circulation, reverse=even.reverse,
         perp=perp, flow=flow,
+        approach=1.0 if guard is None else np.maximum(1.0, guard.top_speed / guard.gain),
     )  # fmt: skip
     if guard is not None:
         v = contact_guard(
