@@ -257,6 +257,8 @@ def test_the_run_folder_keeps_each_robots_surface(tmp_path: Path) -> None:
     out = _cli("run", RINGS, "--out", "run", "--set", "sim.duration=40", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     run = tmp_path / "run"
+    assert (run / "figures" / "field.png").is_file()  # each surface's own field
+    assert (run / "figures" / "field-surface-1.png").is_file()
     doc = json.loads((run / "metrics.json").read_text(encoding="utf-8"))
     assert [s["R_star"] for s in doc["surfaces"]] == [12.0, 24.0]
     assert doc["spacing_cv"] == max(s["metrics"]["spacing_cv"] for s in doc["surfaces"])

@@ -52,7 +52,8 @@ def draw_all(
 
     The snapshots need one recorded step; the parameters, paths and animation two; the
     distances two steps and two robots; the field figure the run's ``formation`` (the
-    trajectory records only its numbers, not kappa, epsilon or the shape).
+    trajectory records only its numbers, not kappa, epsilon or the shape), or, for several
+    surfaces, one per surface (``field.png``, ``field-surface-1.png``, ...).
 
     Args:
         traj: the run.
@@ -78,8 +79,17 @@ def draw_all(
         if traj.n_robots >= 2:
             put("distances", distances_figure(traj))
         put("paths3d", paths3d_figure(traj))
-    if formation is not None:
-        put("field", field_figure(formation, name=traj.meta.get("scenario") or None))
+    name = traj.meta.get("scenario") or None
+    sf = traj.surfaces()
+    if sf is not None and traj.n_steps >= 1:  # several surfaces (5): each one's own field
+        f0 = traj.formation
+        c, phi = (float(f0["xc"][0]), float(f0["yc"][0])), float(f0["phi"][0])
+        for k in range(sf.k):
+            fig = field_figure(sf.placed(k, c, phi), name=f"{name or 'run'}, surfaces.{k}")
+            file = FILES["field"] if k == 0 else f"field-surface-{k}.png"
+            written.append(save(fig, out / file, dpi))
+    elif formation is not None:
+        put("field", field_figure(formation, name=name))
     if animation and traj.n_steps >= 2:
         written.append(write_gif(traj, out / FILES["animation"]))
     return written
