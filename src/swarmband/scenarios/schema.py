@@ -126,10 +126,9 @@ class SwarmSection(_Section):
         return self
 
 
-class Stage(_Section):
-    """Overrides used while a robot knows of at least ``n_robots`` members (Table III)."""
+class _FormationOverrides(_Section):
+    """Formation parameters a section may set on top of ``[formation]`` (None: keep it)."""
 
-    n_robots: int = Field(ge=1, le=MAX_ROBOTS)
     R_star: float | None = None
     gamma: float | None = None
     dR_in: float | None = None
@@ -137,6 +136,12 @@ class Stage(_Section):
     dR_avoid: float | None = None
     kappa: float | None = None
     epsilon: float | None = None
+
+
+class Stage(_FormationOverrides):
+    """Overrides used while a robot knows of at least ``n_robots`` members (Table III)."""
+
+    n_robots: int = Field(ge=1, le=MAX_ROBOTS)
 
     def overrides(self) -> dict[str, float]:
         return {k: v for k, v in self.model_dump(exclude={"n_robots"}).items() if v is not None}
@@ -403,7 +408,7 @@ SURFACES_KEEP = (
 )
 
 
-class SurfaceSection(_Section):
+class SurfaceSection(_FormationOverrides):
     """One of several surfaces summed, (5) (``[[surfaces]]``): the formation's parameters with
     this surface's own on top, placed ``offset`` metres from the centre along the formation's
     axes and turned by ``turn`` radians; its ``robots`` follow it (the first surface takes
@@ -413,13 +418,6 @@ class SurfaceSection(_Section):
     offset: Point = (0.0, 0.0)
     turn: float = Field(default=0.0, ge=-2 * math.pi, le=2 * math.pi, allow_inf_nan=False)
     shape: Literal["ellipse", "circle", "arc", "line"] | None = None
-    R_star: float | None = None
-    gamma: float | None = None
-    dR_in: float | None = None
-    dR_out: float | None = None
-    dR_avoid: float | None = None
-    kappa: float | None = None
-    epsilon: float | None = None
 
     @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
     @classmethod
