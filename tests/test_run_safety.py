@@ -371,7 +371,7 @@ def _start_and_signal(
     tmp_path: Path, phase: str, sig: int, seed: int
 ) -> tuple[subprocess.Popen[str], str, float, bool]:
     """Run, wait for ``phase``, send ``sig`` a little later; returns (process, stderr, steps
-    of the full run, whether the signal was sent: not when the run had already ended)."""
+    of the full run, whether the signal was sent before the run had written its folder)."""
     out = tmp_path / "r"
     proc = subprocess.Popen(
         [sys.executable, "-m", "swarmband", "run", "paper-circle", "--out", str(out),
@@ -386,6 +386,10 @@ def _start_and_signal(
             time.sleep(0.005)
         time.sleep(random.Random(seed).uniform(0.0, 0.05))  # somewhere within the phase
         sent = not _exited(proc.pid)
+        # The run folder in place means every file is written: no signal then, the work is
+        # done (on a fast machine the writing can end within the wait above).
+        late = out.exists()
+        sent = sent and not late
         if sent:
             proc.send_signal(sig)
         _, stderr = proc.communicate(timeout=240)
@@ -420,7 +424,7 @@ def test_a_signal_at_any_moment_leaves_one_line_and_an_honest_folder(
     phase: str, sig: int, tmp_path: Path
 ) -> None:
     proc, stderr, full, sent = _start_and_signal(tmp_path, phase, sig, seed=len(phase) + sig)
-    if not sent:  # the run ended first (a fast machine): it must have ended whole
+    if not sent:  # the run ended (or wrote its folder) first: it must have ended whole
         assert proc.returncode == 0, stderr
         doc = _check_folder_or_nothing(tmp_path / "r", full)
         assert doc is not None and doc["status"] == "complete"
