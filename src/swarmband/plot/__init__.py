@@ -82,10 +82,8 @@ def draw_all(
     name = traj.meta.get("scenario") or None
     sf = traj.surfaces()
     if sf is not None and traj.n_steps >= 1:  # several surfaces (5): each one's own field
-        f0 = traj.formation
-        c, phi = (float(f0["xc"][0]), float(f0["yc"][0])), float(f0["phi"][0])
         for k in range(sf.k):
-            fig = field_figure(sf.placed(k, c, phi), name=f"{name or 'run'}, surfaces.{k}")
+            fig = field_figure(traj.placed_surface(k), name=f"{name or 'run'}, surfaces.{k}")
             file = FILES["field"] if k == 0 else f"field-surface-{k}.png"
             written.append(save(fig, out / file, dpi))
     elif formation is not None:

@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.fields import elliptic_distance, to_formation_frame
-from swarmband.formations import Surfaces
+from swarmband.formations import Formation, Surfaces
 
 FORMATION_COLUMNS: tuple[str, ...] = (
     "xc",
@@ -78,6 +78,15 @@ class Trajectory:
         """The surfaces the robots followed (several summed, (5)); None for one formation."""
         raw = self.meta.get("surfaces")
         return None if raw is None else Surfaces.from_json(raw)
+
+    def placed_surface(self, k: int, step: int = 0) -> Formation:
+        """Surface k in the world as the robots steered to it at recorded ``step``."""
+        sf = self.surfaces()
+        if sf is None or not 0 <= k < sf.k:
+            raise IndexError(f"surface {k} does not exist in this trajectory")
+        f = self.formation
+        c = (float(f["xc"][step]), float(f["yc"][step]))
+        return sf.placed(k, c, float(f["phi"][step]))
 
     def on_surface(self, k: int) -> Trajectory:
         """The robots of surface k alone, with that surface as the recorded formation (its

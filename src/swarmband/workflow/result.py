@@ -103,9 +103,7 @@ class RunResult:
         if kind == "field":
             sf = tr.surfaces()
             if sf is not None and tr.n_steps:  # several surfaces (5): the first one's field
-                f0 = tr.formation
-                c, phi = (float(f0["xc"][0]), float(f0["yc"][0])), float(f0["phi"][0])
-                return P.field_figure(sf.placed(0, c, phi), name=f"{self.name}, surfaces.0")
+                return P.field_figure(tr.placed_surface(0), name=f"{self.name}, surfaces.0")
             return P.field_figure(self.formation, name=self.name)
         draw: dict[str, Callable[[Trajectory], Figure]] = {
             "snapshots": P.snapshots_figure,
