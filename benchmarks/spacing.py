@@ -23,7 +23,10 @@ The cases (the goals of the issue that asked for the even mode):
   dR_in = dR_out = 2 m, sensing radius 25 m, the robots starting anywhere in the square of
   half-width gamma R* around the centre, at most 3 m/s. Goals: every robot in the band by 60 s
   (120 s from N = 100), spacing_cv <= 0.05 (0.08 for N = 200) at the end (90 s; 180 s), no
-  contact. dt = 0.1 s (0.2 s from N = 100, on the compiled backend).
+  contact. dt = 0.2 s (0.1 s for Ackermann cars), the compiled backend from N = 100.
+
+Every sweep records every step (``sim.record_every = 1``): the metrics are functions of the
+recorded trajectory, so contacts and the closest approach are looked for at every step.
 - influx (``even-influx``, Table III) and outflux (50 robots, 10 failing at once,
   ``benchmarks/spacing/outflux.toml``), 100 seeds: whole again (all in the band,
   spacing_cv <= 0.05) within 60 s of each change, no contact.
@@ -107,11 +110,14 @@ def ring(n: int, gamma: float, vehicle: str, seeds: int, big: bool) -> Sweep:
         "formation.dR_avoid": round(0.9 * P / n, 3),
         "init.spread": round(gamma * R, 3),
         "sim.duration": 1.5 * limit,
+        # steps of 0.2 s (450 for a small ring, 900 for a big one), 0.1 s for cars: at 0.2 s
+        # their turning circles let 3 of 320 runs touch; every step is recorded, so that
+        # contacts are looked for at every step, not at samples of it
+        "sim.dt": 0.1 if vehicle == "ackermann" else 0.2,
+        "sim.record_every": 1,
     }
-    if big:  # the compiled backend, and a coarser step: 900 steps of 0.2 s
+    if big:  # the compiled backend
         over["sim.kernel"] = "numba"
-        over["sim.dt"] = 0.2
-        over["sim.record_every"] = 5
     goals = [f"time_to_band_all<={limit:g}", f"spacing_cv<={cv:g}", "collisions<=0"]
     return Sweep(f"ring-n{n}-g{gamma:g}-{vehicle}", str(HERE / "spacing" / "ring.toml"), over,
                  seeds, goals)  # fmt: skip
@@ -127,11 +133,11 @@ def rows() -> list[Row]:
                   grid={"swarm.n_robots": [10, 25]}),
         ]),
         Row("influx", "influx / outflux", [
-            Sweep("influx", "even-influx", {"sim.dt": 0.1}, 100, flux),
+            Sweep("influx", "even-influx", {"sim.dt": 0.1, "sim.record_every": 1}, 100, flux),
             Sweep("outflux", str(HERE / "spacing" / "outflux.toml"), {}, 100, flux),
         ]),
         Row("convoy", "convoy, 40 robots", [
-            Sweep("convoy", "even-convoy", {"sim.duration": 200.0}, 100,
+            Sweep("convoy", "even-convoy", {"sim.duration": 200.0, "sim.record_every": 1}, 100,
                   ["time_to_band_all<=120", "spacing_cv<=0.05", "collisions<=0",
                    "min_separation>=2"]),
         ]),

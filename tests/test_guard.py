@@ -127,7 +127,7 @@ def test_cars_driving_out_of_a_crowded_start_do_not_touch(seed: int) -> None:
     r = sb.simulate(RING, {
         "swarm.n_robots": 10, "swarm.vehicle": "ackermann", "formation.shape": "ellipse",
         "formation.gamma": 0.3, "formation.R_star": 13.699, "formation.dR_avoid": 5.4,
-        "init.spread": 4.11, "sim.duration": 60.0, "sim.record_every": 1,
+        "init.spread": 4.11, "sim.duration": 60.0, "sim.dt": 0.1, "sim.record_every": 1,
     }, seed=seed)  # fmt: skip
     assert r.metrics["collisions"] == 0
     assert r.metrics["min_separation_all"] >= 0.6
