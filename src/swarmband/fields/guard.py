@@ -16,6 +16,8 @@ pair obey it, so ``d - c`` shrinks at most like ``exp(-2 rate t)`` and never rea
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -125,21 +127,29 @@ def contact_guard(
     near = d > 0.0  # a neighbour at the very position gives no direction to guard
     rows, off, d = rows[near], off[near], d[near]
     u = off / d[:, None]
-    g = np.broadcast_to(np.asarray(gain, dtype=np.float64), (n,))[rows]
-    brk = np.broadcast_to(np.asarray(brake, dtype=np.float64), (n,))[rows]
-    steer = np.broadcast_to(np.asarray(steered, dtype=bool), (n,))[rows]
-    # A steered robot's distance is the closest it comes when it turns away at its smallest
-    # radius R: the circle of radius R tangent to its heading, on the side away from the
-    # neighbour, passes sqrt(d^2 + 2 d b R + R^2) - R from it, b = sqrt(1 - (e.u)^2) (d
-    # itself for robots that turn on the spot, or with the neighbour behind).
+    g = _of_pairs(gain, n, rows, np.float64)
+    brk = _of_pairs(brake, n, rows, np.float64)
+    steer = _of_pairs(steered, n, rows, np.bool_)
     th_all = np.asarray(heading, dtype=np.float64)
-    ahead_all = np.cos(th_all[rows]) * u[:, 0] + np.sin(th_all[rows]) * u[:, 1]
-    R_all = np.broadcast_to(np.asarray(turn_radius, dtype=np.float64), (n,))[rows]
-    b = np.where(ahead_all > 0.0, np.sqrt(np.maximum(1.0 - ahead_all**2, 0.0)), 1.0)
-    d_turn = np.where(steer, np.sqrt(d**2 + 2.0 * d * b * R_all + R_all**2) - R_all, d)
-    a = np.where(
-        steer, closing_limit(d_turn, contact, rate, brk), closing_limit(d, clearance, rate, brk)
-    )
+    if np.any(steer):
+        # A steered robot's distance is the closest it comes when it turns away at its
+        # smallest radius R: the circle of radius R tangent to its heading, on the side away
+        # from the neighbour, passes sqrt(d^2 + 2 d b R + R^2) - R from it,
+        # b = sqrt(1 - (e.u)^2) (d itself for robots that turn on the spot, or with the
+        # neighbour behind).
+        ahead_all = np.cos(th_all[rows]) * u[:, 0] + np.sin(th_all[rows]) * u[:, 1]
+        R_all = _of_pairs(turn_radius, n, rows, np.float64)
+        b = np.where(ahead_all > 0.0, np.sqrt(np.maximum(1.0 - ahead_all**2, 0.0)), 1.0)
+        d_turn = np.where(steer, np.sqrt(d**2 + 2.0 * d * b * R_all + R_all**2) - R_all, d)
+        a = np.where(
+            steer,
+            closing_limit(d_turn, contact, rate, brk),
+            closing_limit(d, clearance, rate, brk),
+        )
+    else:  # every robot holonomic: no heading, no turn (the same limits, fewer operations)
+        ahead_all = R_all = np.zeros_like(d)
+        d_turn = d
+        a = closing_limit(d, clearance, rate, brk)
     # Only pairs that can bind are worked through: within the clearance (or turning
     # distance), or whose closing limit is below twice the robot's speed. The others are
     # checked afterwards against the fastest the robot's command became; should one have
@@ -155,6 +165,12 @@ def contact_guard(
     if np.any(~live & (a < g * peak[rows])):
         return _work_through(out, rows, u, g, a, steer, ahead_all, R_all, d_turn, d, *args)[0]
     return done
+
+
+def _of_pairs(x: ArrayLike, n: int, rows: IntArray, dtype: type) -> npt.NDArray[Any]:
+    """A per-robot setting (scalar or ``[n]``) at each pair's robot, ``[K]``."""
+    a: npt.NDArray[Any] = np.asarray(x, dtype=dtype)
+    return a[rows] if a.shape == (n,) else np.broadcast_to(a, (n,))[rows]
 
 
 def _work_through(

@@ -244,15 +244,20 @@ def even_commands(
     center, heading = targets.center, targets.heading
     R, g = _per_robot(fp.R_star, n), _per_robot(fp.gamma, n)
     c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
-    s_own, P = arc_coordinate(own, c, h, R, g)
     i, j, q = sensed_pairs(neighbours)
     shared = _shared_picture(neighbours)
     if shared is not None and _one_formation(fp, center, heading):
         # Everyone believes the same positions of everyone and steers to one formation:
-        # each member's arc coordinate once (n points), not once per pair (K, about 8 n).
-        s_all, _ = arc_coordinate(shared, center, heading, fp.R_star, fp.gamma)
+        # each member's arc coordinate once (n points), not once per pair (K, about 8 n);
+        # where that picture is the robots' own positions, it is their own coordinate too.
+        s_all, P_one = arc_coordinate(shared, center, heading, fp.R_star, fp.gamma)
         s_q = s_all[j]
+        if shared is own or np.array_equal(shared, own):
+            s_own, P = s_all, _per_robot(P_one, n)
+        else:
+            s_own, P = arc_coordinate(own, c, h, R, g)
     else:
+        s_own, P = arc_coordinate(own, c, h, R, g)
         s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
     closed = even.arc_fraction is None
     d = arc_offsets(s_own[i], s_q, P[i], closed)
