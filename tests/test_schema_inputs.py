@@ -310,3 +310,39 @@ def test_a_bad_stage_value_names_its_stage(tmp_path: Path) -> None:
     err = load_error(path)
     assert err.source == path and err.key == "formation.stages.0", str(err)
     assert "R_star = 1e+300 is not allowed" in err.message and "<= 1e9" in err.message
+
+
+# --- --set on an entry of an array of tables ------------------------------------------------
+
+
+def test_set_reaches_an_entry_of_an_array_of_tables() -> None:
+    """``surfaces.1.R_star=30``: the second [[surfaces]] entry, counted from 0 as the errors
+    count it; the other entry and the file's own keys of that entry stay."""
+    loaded = S.load("surfaces-rings", ["surfaces.1.R_star=30", "surfaces.0.offset=[1.0, 2.0]"])
+    inner, outer = loaded.scenario.surfaces
+    plain = S.load("surfaces-rings").scenario.surfaces
+    assert outer.R_star == 30.0 and inner.R_star == plain[0].R_star
+    assert inner.offset == (1.0, 2.0) and outer.offset == plain[1].offset
+    assert outer.robots == plain[1].robots
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("surfaces.2.R_star=30", "surfaces has 2 entries: name one by its index, 0-1"),
+        ("surfaces.x.R_star=30", "surfaces is an array of tables: name an entry by its index, 0-1"),
+        ("surfaces.1=3", "surfaces is an array of tables: set a key of one entry"),
+        ("surfaces.1.bogus=3", "no such key; allowed: R_star"),
+        ("obstacles.0.radius=2", "the scenario has no [[obstacles]] entries to set"),
+    ],
+)
+def test_a_bad_index_into_an_array_of_tables_is_one_line(item: str, message: str) -> None:
+    err = load_error("surfaces-rings", [item])
+    assert message in str(err), str(err)
+    assert str(err).startswith("--set: " + item.split("=")[0]), str(err)
+
+
+def test_a_bad_value_in_an_entry_blames_its_set() -> None:
+    err = load_error("surfaces-rings", ["sim.duration=3", "surfaces.1.dR_in=99"])
+    assert err.source == "--set surfaces.1.dR_in=99 (on builtin:surfaces-rings)", str(err)
+    assert err.key.startswith("surfaces.1") and "must be < R_star" in err.message

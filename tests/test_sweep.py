@@ -292,6 +292,21 @@ def test_a_bad_grid_or_seed_list_is_one_line_and_nothing_is_created(
     assert not out.exists()
 
 
+def test_a_grid_reaches_an_entry_of_an_array_of_tables(tmp_path: Path) -> None:
+    """``--grid surfaces.1.R_star=24,30``: the second surface's R*, checked before anything
+    runs; an index the scenario lacks is one line, exit 2, and nothing is created."""
+    plan = plan_sweep("surfaces-rings", tmp_path / "ok", grid={"surfaces.1.R_star": [24, 30]},
+                      seeds=[0], overrides=SHORT)  # fmt: skip
+    assert plan.spec.grid == {"surfaces.1.R_star": [24, 30]}
+    assert not (tmp_path / "ok").exists()
+    out = tmp_path / "bad"
+    res = runner.invoke(app, ["sweep", "surfaces-rings", "--out", str(out), "--grid",
+                              "surfaces.2.R_star=24,30", *SHORT_SET])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "surfaces has 2 entries: name one by its index, 0-1" in _one_line(res.stderr)
+    assert not out.exists()
+
+
 def test_a_folder_of_another_sweep_or_of_other_files_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     _folder_only(out, [0, 1])

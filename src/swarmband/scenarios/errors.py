@@ -147,9 +147,11 @@ _BOUNDS = {
 }
 
 
-def override_path(item: str) -> tuple[str, ...]:
-    """The key path of a ``section.key=value`` override."""
-    return tuple(k.strip() for k in item.split("=", 1)[0].strip().split("."))
+def override_path(item: str) -> tuple[str | int, ...]:
+    """The key path of a ``section.key=value`` override (an index into an array of tables,
+    ``surfaces.1.R_star``, as an int, as pydantic's error locations have it)."""
+    parts = (k.strip() for k in item.split("=", 1)[0].strip().split("."))
+    return tuple(int(k) if k.isdigit() else k for k in parts)
 
 
 def blame_overrides(err: ScenarioError, overrides: Iterable[str]) -> ScenarioError:

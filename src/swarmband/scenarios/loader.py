@@ -90,34 +90,81 @@ def parse_override(item: str) -> tuple[tuple[str, ...], Any]:
     return path, value
 
 
-def _free_table(path: tuple[str, ...]) -> bool:
+def _free_table(path: tuple[str | int, ...]) -> bool:
     """Whether ``path`` names a field that is a table of any keys (``dict[str, float]``)."""
     model = model_at(Scenario, path[:-1])
-    field = None if model is None else model.model_fields.get(path[-1])
+    name = path[-1]
+    field = None if model is None or isinstance(name, int) else model.model_fields.get(name)
     return field is not None and typing.get_origin(field.annotation) is dict
 
 
+def _indexed(data: dict[str, Any], path: tuple[str, ...]) -> tuple[str | int, ...]:
+    """``path`` with its indices into arrays of tables as ints (``surfaces.1.R_star``: the
+    second ``[[surfaces]]`` entry, counted from 0 as the errors count them)."""
+    out: list[str | int] = []
+    node: Any = data
+    for depth, k in enumerate(path[:-1]):
+        where = ".".join(path[:depth])
+        if isinstance(node, list):
+            if not node:
+                raise ScenarioError(
+                    "--set", ".".join(path), f"the scenario has no [[{where}]] entries to set"
+                )
+            if not k.isdigit():
+                what = f"is an array of tables: name an entry by its index, 0-{len(node) - 1}"
+                raise ScenarioError("--set", ".".join(path), f"{where} {what}")
+            if int(k) >= len(node):
+                what = f"has {len(node)} entries: name one by its index, 0-{len(node) - 1}"
+                raise ScenarioError("--set", ".".join(path), f"{where} {what}")
+            out.append(int(k))
+            node = node[int(k)]
+            continue
+        if k.isdigit() and depth > 0 and node is None:
+            raise ScenarioError(
+                "--set", ".".join(path), f"the scenario has no [[{where}]] entries to set"
+            )
+        out.append(k)
+        node = node.get(k) if isinstance(node, dict) else None
+    if isinstance(node, list):
+        where = ".".join(path[:-1])
+        raise ScenarioError(
+            "--set", ".".join(path),
+            f"{where} is an array of tables: set a key of one entry ({where}.0.KEY=VALUE)",
+        )  # fmt: skip
+    out.append(path[-1])
+    return tuple(out)
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Set each override's key in the raw scenario data; a key the schema lacks is an error."""
+    """Set each override's key in the raw scenario data; a key the schema lacks is an error.
+
+    A key may name an entry of an array of tables by its index: ``surfaces.1.R_star=20``,
+    ``obstacles.0.radius=2`` (an entry the file has; none is added)."""
     for item in overrides:
-        path, value = parse_override(item)
+        raw_path, value = parse_override(item)
+        path = _indexed(data, raw_path)
         model = model_at(Scenario, path[:-1])
         if len(path) >= 3 and _free_table(path[:-1]):
             pass  # a key of a free-form table (swarm.params.max_reverse): its checks follow
         elif model is None or path[-1] not in model.model_fields:
             allowed = allowed_keys(Scenario, path[:-1])
-            where = ".".join(path)
+            where = ".".join(raw_path)
             if allowed:
                 what = f"no such key; allowed: {', '.join(allowed)}"
             else:
                 sections = [k for k in Scenario.model_fields if model_at(Scenario, (k,))]
                 what = f"no such section; allowed: {', '.join(sections)}"
             raise ScenarioError("--set", where, what)
-        node = data
-        for k in path[:-1]:
-            nxt = node.setdefault(k, {})
+        node: Any = data
+        for at, k in enumerate(path[:-1]):
+            nxt = node[k] if isinstance(k, int) else node.setdefault(k, {})
+            if isinstance(nxt, list) and isinstance(path[at + 1], int):
+                node = nxt  # an array of tables, and the entry comes next
+                continue
             if not isinstance(nxt, dict):
-                raise ScenarioError("--set", ".".join(path), f"{k} is not a section")
+                what = "an array of tables: name an entry by its index" if isinstance(
+                    nxt, list) else "not a section"  # fmt: skip
+                raise ScenarioError("--set", ".".join(raw_path), f"{k} is {what}")
             node = nxt
         node[path[-1]] = value
     return data
