@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/spacing.py                 # the whole table (41 min-2.6 h, 2 cores)
+    .venv/bin/python benchmarks/spacing.py                 # the whole table (26 min, 2 cores)
     .venv/bin/python benchmarks/spacing.py --quick         # a fifth of the seeds
     .venv/bin/python benchmarks/spacing.py --only arc,influx
     .venv/bin/python benchmarks/spacing.py --only ring-ackermann --merge   # one row again
