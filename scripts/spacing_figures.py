@@ -91,8 +91,12 @@ def cv_over_time(pairs: list[tuple[str, sb.RunResult, sb.RunResult]]) -> Path:
 def goal_table(sweeps: Path) -> Path | None:
     import pandas as pd
 
+    def order(part: Path) -> tuple[int, float, str]:  # ring-n25-g0.3-unicycle: by N, gamma
+        n, g, vehicle = part.name.removeprefix("ring-").split("-")
+        return int(n[1:]), float(g[1:]), vehicle
+
     rows = []
-    for part in sorted(sweeps.glob("ring-*")) + sorted(sweeps.glob("big-*")):
+    for part in sorted(sweeps.glob("ring-*"), key=order):
         f = part / "runs.parquet"
         if f.exists():
             df = pd.read_parquet(f)
