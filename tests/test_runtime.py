@@ -80,7 +80,8 @@ def _simulator_commands(spec: Any, state: np.ndarray, t: float) -> tuple[np.ndar
 @pytest.mark.parametrize(
     ("name", "t"),
     [("paper-circle", 3.0), ("paper-circle", 25.0), ("even-circle", 4.0),
-     ("paper-influx", 10.0), ("even-influx", 10.0), ("surfaces-pair", 30.0)],
+     ("paper-influx", 10.0), ("even-influx", 10.0), ("surfaces-pair", 30.0),
+     ("even-surfaces", 5.0)],
 )  # fmt: skip
 def test_controller_agrees_with_the_simulator(name: str, t: float) -> None:
     spec = prepare(name).spec

@@ -71,6 +71,7 @@ CLAIM_TESTS = {
     "test_the_formation_passes_a_large_obstacle_and_its_centre_strays_then_returns",
     "surfaces-rings": "test_surfaces:test_two_rings_each_settle_evenly_with_their_own_robots",
     "surfaces-pair": "test_surfaces:test_two_ellipses_move_and_turn_with_the_centre",
+    "even-surfaces": "test_surfaces:test_the_even_mode_spreads_each_surface_among_its_own_robots",
 }
 
 

@@ -303,3 +303,109 @@ def test_params_shows_each_surface_with_its_own_robots_and_bound(tmp_path: Path)
     warned = [ln for ln in out.stderr.splitlines() if "warning" in ln]
     assert len(warned) == 1 and "surfaces.1.dR_avoid: dR_avoid = 9.9 m" in warned[0]
     assert "for 16 robots" in warned[0]
+
+
+# -- the even mode on several surfaces -----------------------------------------------------
+
+EVEN = "even-surfaces"
+
+
+@pytest.fixture(scope="module")
+def even_rings() -> dict[str, sb.RunResult]:
+    """even-surfaces (two rings, dR_avoid nobody tuned) in both modes, and the even mode on
+    the compiled backend, on one seed."""
+    runs = {m: sb.simulate(EVEN, {"formation.spacing": m}, seed=1) for m in ("even", "paper")}
+    runs["numba"] = sb.simulate(EVEN, {"sim.kernel": "numba"}, seed=1)
+    return runs
+
+
+def test_the_even_mode_spreads_each_surface_among_its_own_robots(
+    even_rings: dict[str, sb.RunResult],
+) -> None:
+    r = even_rings["even"]
+    tr, m = r.trajectory, r.metrics
+    assert m["collisions"] == 0 and m["time_to_band_all"] <= 60.0
+    per = surface_metrics(tr)
+    assert [s["robots"] for s in per] == [list(range(10)), list(range(10, 30))]
+    for s, R in zip(per, (15.0, 30.0), strict=True):
+        assert s["R_star"] == R and s["metrics"]["spacing_cv"] <= 0.05
+        assert s["metrics"]["band_fraction_final"] == 1.0
+        radius = np.hypot(*tr.pos[-1, s["robots"]].T)
+        assert np.all(abs(radius - R) <= 2.0)  # on its own ring, not the other
+    # the paper's field with the same untuned dR_avoid (3 m) leaves the rings bunched
+    assert even_rings["paper"].metrics["spacing_cv"] > 0.5
+
+
+def test_the_compiled_path_runs_the_even_mode_on_surfaces(
+    even_rings: dict[str, sb.RunResult],
+) -> None:
+    a, b = even_rings["even"], even_rings["numba"]
+    assert np.allclose(a.trajectory.pos, b.trajectory.pos, atol=1e-6)
+    assert b.metrics["spacing_cv"] == pytest.approx(a.metrics["spacing_cv"], abs=1e-6)
+
+
+def _window_deltas(spec: object, own: np.ndarray, group_on: bool) -> np.ndarray:
+    """Each robot's spacing correction Delta in one even-mode step from ``own`` positions."""
+    from dataclasses import replace
+
+    from swarmband.fields.even import spacing_correction
+    from swarmband.sim import Engine
+    from swarmband.sim.backends import Heard, reference_neighbours, reference_repulsion
+    from swarmband.sim.spacing import even_commands
+
+    eng = Engine(spec)  # type: ignore[arg-type]
+    n = own.shape[0]
+    active = np.ones(n, dtype=bool)
+    tg = eng.targets(0.0, own, active, np.full(n, n), None)
+    tg = tg if group_on else replace(tg, group=None)
+    nb = reference_neighbours(spec, own, active, Heard(own, active.copy()), tg.spacing_range)
+    got: list[np.ndarray] = []
+
+    def recording(*args: object) -> tuple[np.ndarray, np.ndarray]:
+        delta, lone = spacing_correction(*args)  # type: ignore[arg-type]
+        got.append(delta)
+        return delta, lone
+
+    rep = reference_repulsion(own, tg.fp, nb, np.zeros((0, 2)), 25.0)
+    even_commands(spec.plan.even, own, tg, 0.0, 1.0, active, nb, rep, recording)  # type: ignore[attr-defined]
+    return got[0]
+
+
+def test_a_robots_spacing_window_takes_the_robots_of_its_own_surface_only() -> None:
+    """Moving the outer ring's robots changes nothing in the inner ring's spacing terms
+    (they still repel and are guarded against); without the surfaces' groups it would."""
+    from swarmband.workflow import prepare
+
+    spec = prepare(EVEN).spec
+    rng = np.random.default_rng(4)
+    ang = np.r_[np.linspace(0.0, 2 * np.pi, 10, endpoint=False) + rng.normal(0, 0.2, 10),
+                rng.uniform(0, 2 * np.pi, 20)]  # fmt: skip
+    R = np.r_[np.full(10, 15.0), np.full(20, 22.0)]  # the outer robots within sensing range
+    own = np.c_[R * np.cos(ang), R * np.sin(ang)]
+    moved = own.copy()
+    moved[10:] = np.c_[22.0 * np.cos(ang[10:] + 0.3), 22.0 * np.sin(ang[10:] + 0.3)]
+    a, b = _window_deltas(spec, own, True), _window_deltas(spec, moved, True)
+    np.testing.assert_array_equal(a[:10], b[:10])
+    assert np.any(a[:10] != 0.0)  # the inner ring is not yet even: it has a correction
+    a0, b0 = _window_deltas(spec, own, False), _window_deltas(spec, moved, False)
+    assert not np.array_equal(a0[:10], b0[:10])
+
+
+def test_the_even_mode_rechooses_each_surfaces_dR_avoid_for_its_own_members() -> None:
+    """dR_avoid at most half the even gap of each surface, for the members it has."""
+    from swarmband.sim import Engine
+    from swarmband.workflow import prepare
+
+    spec = prepare(EVEN, {"formation.dR_avoid": 9.0}).spec
+    eng = Engine(spec)
+    n = spec.swarm.n
+    own = spec.swarm.init_pos
+    active = np.ones(n, dtype=bool)
+    tg = eng.targets(0.0, own, active, np.full(n, n), None)
+    gap_in, gap_out = 2 * np.pi * 15.0 / 10, 2 * np.pi * 30.0 / 20
+    d = np.asarray(tg.fp.dR_avoid)
+    assert np.allclose(d[:10], 0.5 * gap_in) and np.allclose(d[10:], 0.5 * gap_out)
+    active[10:20] = False  # half the outer ring gone: its gap doubles, its cap too
+    tg = eng.targets(0.0, own, active, np.full(n, 20), None)
+    d = np.asarray(tg.fp.dR_avoid)
+    assert np.allclose(d[:10], 0.5 * gap_in) and np.allclose(d[20:], 9.0)  # 0.5 x 18.8 > 9

@@ -131,7 +131,9 @@ class RobotController:
             if center is None
             else ((center.x, center.y), center.phi, np.array([center.vx, center.vy]))
         )
-        tg = self._engine.targets(t, fixes, self._active, known, None, center_fix=fix)
+        tg = self._engine.targets(
+            t, fixes, self._active, known, None, center_fix=fix, members=fresh
+        )
         obs = self._obstacles
         perp = 1.0 if spec.plan.perp_on(t) else 0.0
         snap = Snapshot(

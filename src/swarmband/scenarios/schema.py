@@ -403,8 +403,8 @@ class ObstacleSection(_Section):
 
 #: Why several surfaces refuse what reshapes the one formation (or spreads on it) at run time.
 SURFACES_KEEP = (
-    "each surface keeps the parameters its [[surfaces]] entry gives, under the paper's "
-    "spacing (formation.spacing = 'paper')"
+    "each surface keeps the parameters its [[surfaces]] entry gives (the even mode re-chooses "
+    "only each surface's dR_avoid for its own members)"
 )
 
 
@@ -556,7 +556,6 @@ class Scenario(_Section):
         clashes = {
             "formation.shape = 'leader_follower_line'": f.shape == "leader_follower_line",
             "[convoy]": self.convoy is not None,
-            "formation.spacing = 'even'": f.spacing == "even",
             "formation.stages": bool(f.stages),
             "formation.dR_avoid_fill": f.dR_avoid_fill is not None,
             "events of kind 'set'": any(e.kind == "set" for e in self.events),

@@ -119,7 +119,6 @@ class RunSpec:
         clashes = {
             "[convoy]": self.convoy is not None,
             "[leader_follower]": self.leader_follower is not None,
-            "formation.spacing = 'even'": plan.even is not None,
             "formation.stages": bool(plan.stages),
             "formation.dR_avoid_fill": plan.dR_avoid_fill is not None,
             "events of kind 'set'": bool(plan.changes),
@@ -128,7 +127,7 @@ class RunSpec:
             if present:
                 raise InvalidInput(
                     f"surfaces: not allowed with {what}: each surface keeps the parameters it "
-                    "is given, under the paper's spacing"
+                    "is given (the even mode re-chooses only each surface's dR_avoid)"
                 )
 
     def run_meta(self) -> dict[str, Any]:
@@ -173,6 +172,7 @@ class Engine:
         self.state[:, 2] = spec.swarm.init_heading
         self.log: list[str] = list(spec.center.log)
         self._cache: dict[tuple[Any, ...], Formation] = {}
+        self._surface_cache: dict[tuple[int, ...], Surfaces] = {}
         self._was_active = np.zeros(n, dtype=bool)
         self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
         self._prev_center: Array | None = None
@@ -217,11 +217,14 @@ class Engine:
         vehicles: Array | None,
         lead_heading: float = 0.0,
         center_fix: tuple[tuple[float, float], float, Array] | None = None,
+        members: BoolArray | None = None,
     ) -> Targets:
         """The formation terms of every robot at time t (see :class:`Targets`).
 
         ``center_fix``: ``((x, y), heading, velocity [2])``, the centre as one robot last
-        heard it (the process runtime), in place of the path's."""
+        heard it (the process runtime), in place of the path's. ``members``: ``[n]`` the
+        robots counted on each surface by the even mode (default: the active ones; the
+        process runtime: those the robot hears)."""
         spec = self.spec
         n = spec.swarm.n
         shape: dict[str, Any] | None = None
@@ -287,14 +290,27 @@ class Engine:
         if heard_center is not None:  # each robot steers to the centre it last received
             centers, headings, cvel = heard_center
         uniform = inv is None and lf is None and heard_center is None
-        if spec.surfaces is not None:  # (5): each robot its own surface, around the centre
-            fp, centers, headings, line = spec.surfaces.steer(centers, headings)
+        even = spec.plan.even
+        group: npt.NDArray[np.intp] | None = None
+        on_each: list[int] = []
+        sf = spec.surfaces
+        if sf is not None:  # (5): each robot its own surface, around the centre
+            group = sf.which
+            if even is not None:  # each surface's dR_avoid for the members it has now
+                counted = group[active if members is None else members]
+                on_each = [max(int(k), 1) for k in np.bincount(counted, minlength=sf.k)]
+                sf = self._even_surfaces(sf, tuple(on_each))
+            fp, centers, headings, line = sf.steer(centers, headings)
             cvel = np.broadcast_to(cvel, (n, 2))
             uniform = False
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
-        even = spec.plan.even
-        if even is not None:
+        if even is not None and sf is not None:
+            pairs = list(zip(sf.formations, on_each, strict=True))
+            reach = even.spacing_range([even.gap(f, k) for f, k in pairs], reach)
+            if even.arc_fraction is not None:
+                wall = np.array([even.walls(f, k) for f, k in pairs])[sf.which]
+        elif even is not None:
             counts = [int(ka[0]) if ka.size else 1] if inv is None else [int(k) for k in uniq]
             pairs = list(zip(forms, counts, strict=True))
             reach = even.spacing_range([even.gap(f, k) for f, k in pairs], reach)
@@ -302,8 +318,20 @@ class Engine:
                 walls = np.array([even.walls(f, k) for f, k in pairs])
                 wall = float(walls[0]) if inv is None else walls[inv]
         return Targets(
-            centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach
-        )
+            centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach,
+            group,
+        )  # fmt: skip
+
+    def _even_surfaces(self, sf: Surfaces, on_each: tuple[int, ...]) -> Surfaces:
+        """The surfaces with each one's dR_avoid re-chosen by the even mode for the members
+        it has (cached by those counts)."""
+        even = self.spec.plan.even
+        assert even is not None
+        got = self._surface_cache.get(on_each)
+        if got is None:
+            forms = tuple(even.shaped(f, k) for f, k in zip(sf.formations, on_each, strict=True))
+            got = self._surface_cache[on_each] = Surfaces(forms, sf.which)
+        return got
 
     def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
         """``(centre [n, 2], heading [n], velocity [n, 2])`` of the newest centre broadcast

@@ -229,7 +229,9 @@ def even_commands(
     Args:
         even: the settings.
         own: ``[n, 2]`` each robot's own position.
-        targets: the step's :class:`~swarmband.sim.targets.Targets` (with ``wall``).
+        targets: the step's :class:`~swarmband.sim.targets.Targets` (with ``wall``; with
+            several surfaces, ``group``: a robot's spacing window takes the robots of its own
+            surface only, its repulsion and contact guard every robot it senses).
         perp, flow: the paper's N_perp switch and flow direction (used by lone robots).
         active: ``[n]``.
         neighbours: whom each robot hears within ``targets.spacing_range`` (as the reference
@@ -245,6 +247,11 @@ def even_commands(
     R, g = _per_robot(fp.R_star, n), _per_robot(fp.gamma, n)
     c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
     i, j, q = sensed_pairs(neighbours)
+    i_all, q_all = i, q  # the guard keeps clear of every robot sensed, of any surface
+    group = getattr(targets, "group", None)
+    if group is not None:  # several surfaces: spaced among the robots of one's own surface
+        same = group[i] == group[j]
+        i, j, q = i[same], j[same], q[same]
     shared = _shared_picture(neighbours)
     if shared is not None and _one_formation(fp, center, heading):
         # Everyone believes the same positions of everyone and steers to one formation:
@@ -275,7 +282,7 @@ def even_commands(
     )  # fmt: skip
     if guard is not None:
         v = contact_guard(
-            v, own, i, q, gain=guard.gain, clearance=guard.clearance, contact=guard.contact,
+            v, own, i_all, q_all, gain=guard.gain, clearance=guard.clearance, contact=guard.contact,
             touch=guard.touch,
             rate=guard.rate, crawl=CRAWL, brake=guard.brake, steered=guard.steered,
             turn_radius=guard.turn_radius, reverse=guard.reverse,

@@ -33,3 +33,6 @@ class Targets:
     wall: Array | float = float("inf")
     # The even mode: how far each robot listens for its spacing neighbours (metres).
     spacing_range: float = float("inf")
+    # Several surfaces: each robot's surface ([n]); the even mode spaces a robot among the
+    # robots of its own surface only. None: one surface.
+    group: npt.NDArray[np.intp] | None = None
