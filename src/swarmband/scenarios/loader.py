@@ -105,11 +105,11 @@ def _indexed(data: dict[str, Any], path: tuple[str, ...]) -> tuple[str | int, ..
     node: Any = data
     for depth, k in enumerate(path[:-1]):
         where = ".".join(path[:depth])
+        if k.isdigit() and not isinstance(node, dict) and not node:  # absent, or empty
+            raise ScenarioError(
+                "--set", ".".join(path), f"the scenario has no [[{where}]] entries to set"
+            )
         if isinstance(node, list):
-            if not node:
-                raise ScenarioError(
-                    "--set", ".".join(path), f"the scenario has no [[{where}]] entries to set"
-                )
             if not k.isdigit():
                 what = f"is an array of tables: name an entry by its index, 0-{len(node) - 1}"
                 raise ScenarioError("--set", ".".join(path), f"{where} {what}")
@@ -119,10 +119,6 @@ def _indexed(data: dict[str, Any], path: tuple[str, ...]) -> tuple[str | int, ..
             out.append(int(k))
             node = node[int(k)]
             continue
-        if k.isdigit() and depth > 0 and node is None:
-            raise ScenarioError(
-                "--set", ".".join(path), f"the scenario has no [[{where}]] entries to set"
-            )
         out.append(k)
         node = node.get(k) if isinstance(node, dict) else None
     if isinstance(node, list):
@@ -159,12 +155,10 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
         for at, k in enumerate(path[:-1]):
             nxt = node[k] if isinstance(k, int) else node.setdefault(k, {})
             if isinstance(nxt, list) and isinstance(path[at + 1], int):
-                node = nxt  # an array of tables, and the entry comes next
+                node = nxt  # an array of tables (checked by _indexed), its entry next
                 continue
             if not isinstance(nxt, dict):
-                what = "an array of tables: name an entry by its index" if isinstance(
-                    nxt, list) else "not a section"  # fmt: skip
-                raise ScenarioError("--set", ".".join(raw_path), f"{k} is {what}")
+                raise ScenarioError("--set", ".".join(raw_path), f"{k} is not a section")
             node = nxt
         node[path[-1]] = value
     return data

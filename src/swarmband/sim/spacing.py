@@ -248,7 +248,7 @@ def even_commands(
     c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
     i, j, q = sensed_pairs(neighbours)
     i_all, q_all = i, q  # the guard keeps clear of every robot sensed, of any surface
-    group = getattr(targets, "group", None)
+    group = targets.group
     if group is not None:  # several surfaces: spaced among the robots of one's own surface
         same = group[i] == group[j]
         i, j, q = i[same], j[same], q[same]
