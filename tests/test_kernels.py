@@ -387,6 +387,57 @@ def coincident_swarm(rng: np.random.Generator, n: int = 200, spread: float = 40.
     return p[rng.permutation(n)]  # the groups scattered over the robot order
 
 
+@pytest.mark.parametrize("dtype, bound", [(np.float64, 2e-15), (np.float32, 3e-7)])
+def test_fexp_against_numpy(dtype: type, bound: float) -> None:
+    """The vectorisable exp is NumPy's to its stated relative error over the clamped range
+    (float64 [-460, 460], float32 [-50, 50]), and exactly 1 at 0."""
+    import numba
+
+    from swarmband.kernels._jit import fexp
+
+    @numba.njit
+    def many(x: np.ndarray) -> np.ndarray:
+        out = np.empty_like(x)
+        for k in range(x.shape[0]):
+            out[k] = fexp(x[k])
+        return out
+
+    top = 460.0 if dtype == np.float64 else 50.0
+    rng = np.random.default_rng(21)
+    x = np.r_[rng.uniform(-top, top, 200_000), rng.uniform(-1.0, 1.0, 100_000),
+              np.linspace(-top, top, 100_001), 0.0].astype(dtype)
+    ref = np.exp(x.astype(np.longdouble))
+    got = many(x).astype(np.longdouble)
+    assert float(np.max(np.abs(got - ref) / ref)) <= bound
+    assert many(np.zeros(1, dtype=dtype))[0] == 1.0
+
+
+@pytest.mark.parametrize("dtype, bound", [(np.float64, 1e-15), (np.float32, 5e-7)])
+def test_fatan2_against_numpy(dtype: type, bound: float) -> None:
+    """The branch-free atan2 is NumPy's to its bound (radians) for directions all round and
+    lengths from 1e-13 to 1e13, the axes and diagonals included."""
+    import numba
+
+    from swarmband.kernels._core import fatan2
+
+    @numba.njit
+    def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+        out = np.empty_like(x)
+        for k in range(x.shape[0]):
+            out[k] = fatan2(y[k], x[k])
+        return out
+
+    rng = np.random.default_rng(22)
+    a = np.r_[rng.uniform(-np.pi, np.pi, 200_000), np.arange(-4, 5) * np.pi / 4]
+    r = np.exp(rng.uniform(-30.0, 30.0, a.size))
+    x = (r * np.cos(a)).astype(dtype)
+    y = (r * np.sin(a)).astype(dtype)
+    ref = np.arctan2(y.astype(np.float64), x.astype(np.float64))
+    err = np.abs(many(y, x) - ref)
+    err = np.minimum(err, np.abs(err - 2.0 * np.pi))  # -pi and +pi are one direction
+    assert float(err.max()) <= bound
+
+
 def test_tie_unit_is_tie_direction() -> None:
     """The compiled hash and angle are the NumPy ones (integer arithmetic, bit for bit)."""
     import numba

@@ -239,7 +239,9 @@ def fatan2(y: Any, x: Any) -> Any:
 
     Octant reduction to t = min / max in [0, 1], then to |t'| <= tan(pi/16) by
     atan(t) = atan(c) + atan((t - c) / (1 + t c)) with c = 0 or tan(pi/8) or 1, and a Taylor
-    polynomial: error below 2e-16 rad (float64). Returns a value in [-pi, pi]; y = -0 gives
+    polynomial: error below 4e-16 rad (float64). t' is formed from min and max directly,
+    ``(min - c max) / (max + c min)``: one division where t and t' took three (the heading
+    of every robot is computed each step). Returns a value in [-pi, pi]; y = -0 gives
     +0 or +pi (wrapped to -pi by :func:`wrap`, as the reference's wrap of atan2).
     """
     one = c(1.0, x)
@@ -248,13 +250,10 @@ def fatan2(y: Any, x: Any) -> Any:
     ay = abs(y)
     num = min(ax, ay)
     den = max(max(ax, ay), norm_floor(x))
-    t = num / den
-    hi_ = t > c(_ATAN_T2, x)
-    mid = (t > c(_ATAN_T1, x)) & (t <= c(_ATAN_T2, x))
-    ca = c(_ATAN_C1, x)
-    t_hi = (t - one) / (t + one)
-    t_mid = (t - ca) / (one + t * ca)
-    tr = blend(hi_, t_hi, blend(mid, t_mid, t))
+    hi_ = num > c(_ATAN_T2, x) * den
+    mid = (num > c(_ATAN_T1, x) * den) & (num <= c(_ATAN_T2, x) * den)
+    cc = blend(hi_, one, blend(mid, c(_ATAN_C1, x), zero))
+    tr = (num - cc * den) / (den + cc * num)
     off = blend(hi_, c(math.pi / 4.0, x), blend(mid, c(_ATAN_OFF1, x), zero))
     z = tr * tr
     p = c(_ATAN_P[11], x)

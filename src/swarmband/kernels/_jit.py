@@ -147,28 +147,30 @@ _SHIFT32 = 12582912.0  # 1.5 * 2^23
 
 @numba.njit(error_model="numpy", fastmath=_EXACT)
 def fexp64(x: float) -> float:
-    """exp(x) for float64: Cody-Waite reduction by ln 2 and a degree-12 Taylor polynomial.
+    """exp(x) for float64: Cody-Waite reduction by ln 2 and a degree-10 polynomial.
 
-    |error| <= 4e-16 relative (measured 3.3e-16 over [-460, 460]). The argument is clamped
-    to [-460, 460]: exp(-460) = 1e-200 stands in for anything smaller, which never matters
-    in the sigmoids and weights it feeds (they are summed with terms of order one), and it
-    keeps every product of the field far from the subnormal range, where x86 arithmetic is
-    a hundred times slower (a step of robots far from the band was 10x slower without it).
+    The polynomial is ``1 + r + r^2 q(r)``, q of degree 8 fitted to ``(e^r - 1 - r) / r^2`` on
+    Chebyshev nodes of |r| <= ln(2) / 2 (near-minimax: two multiply-adds fewer than the
+    degree-12 Taylor polynomial of the same accuracy, which is 3-4 % of a step of a large
+    swarm). |error| <= 2e-15 relative (measured 1.2e-15; tests/test_kernels.py). The
+    argument is clamped to [-460, 460]: exp(-460) = 1e-200 stands in for anything smaller,
+    which never matters in the sigmoids and weights it feeds (they are summed with terms of
+    order one), and it keeps every product of the field far from the subnormal range, where
+    x86 arithmetic is a hundred times slower (a step of robots far from the band was 10x
+    slower without it).
     """
     x = min(max(x, -460.0), 460.0)
     kf = (x * _LOG2E + _SHIFT64) - _SHIFT64
     r = (x - kf * _LN2_HI) - kf * _LN2_LO
-    p = 2.08767569878681e-09
-    p = p * r + 2.505210838544172e-08
-    p = p * r + 2.755731922398589e-07
-    p = p * r + 2.7557319223985893e-06
-    p = p * r + 2.48015873015873e-05
-    p = p * r + 0.0001984126984126984
-    p = p * r + 0.001388888888888889
-    p = p * r + 0.008333333333333333
-    p = p * r + 0.041666666666666664
-    p = p * r + 0.16666666666666666
-    p = p * r + 0.5
+    p = 2.761878719243541e-07
+    p = p * r + 2.7625163501256544e-06
+    p = p * r + 2.4801524427566598e-05
+    p = p * r + 0.00019841208640987093
+    p = p * r + 0.0013888888914769942
+    p = p * r + 0.00833333335377954
+    p = p * r + 0.04166666666663029
+    p = p * r + 0.16666666666648228
+    p = p * r + 0.5000000000000001
     p = p * r + 1.0
     p = p * r + 1.0
     k = np.int64(kf)
