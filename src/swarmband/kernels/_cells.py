@@ -30,7 +30,7 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba import prange
+from numba import prange, types
 from numba.extending import overload
 
 from swarmband.kernels._core import (
@@ -55,7 +55,23 @@ from swarmband.kernels._pack import MODEL_HOLONOMIC
 Arr = Any
 
 BLOCK = 256  # robots per task
-SLACK = 8  # readable elements past the end of the band arrays (the scan rounds up to 8)
+SLACK = 8  # readable elements past the end of the band arrays (a scan reads up to 7 more)
+
+
+def lanes(like: Any) -> int:
+    """What a band range is read to a multiple of: the vector width, 4 in float64, 8 in
+    float32 (the four-robot float32 loop keeps 8)."""
+    return 4
+
+
+@overload(lanes, inline="always")
+def _lanes_impl(like: Any) -> Any:
+    width = 8 if isinstance(like, types.Float) and like.bitwidth == 32 else 4
+
+    def impl(like: Any) -> Any:
+        return width
+
+    return impl
 
 
 @inline
@@ -218,9 +234,11 @@ def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, 
                  small: Any, ap: Any) -> tuple[Any, Any, Any]:
     """The repulsion on one robot from the band entries ``a .. a + cnt``, masked.
 
-    The loop runs to a multiple of 8 (reading up to 7 entries past the range, masked out, and
-    never past the array: ``a + cnt`` is at most the band total, and the arrays have
-    :data:`SLACK` entries more): a vector loop with no scalar remainder. Every entry is
+    The loop runs to a multiple of the vector width (:func:`lanes`; reading up to 7 entries
+    past the range, masked out, and never past the array: ``a + cnt`` is at most the band
+    total, and the arrays have :data:`SLACK` entries more): a vector loop with no scalar
+    remainder (float64 ranges were read to a multiple of 8 before: 3-4 % more time for the
+    two extra entries per robot). Every entry is
     weighed and kept by a 0/1 factor; returns the sum and how many entries need
     :func:`exact_term` (as a float). The masks and counters are of the position's float type
     (an int64 index compare in a float32 loop costs a third of its speed).
@@ -238,7 +256,8 @@ def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, 
     rare = zero
     cf = c(cnt, xi)
     qf = zero
-    m = (cnt + 7) // 8 * 8
+    width = lanes(xi)
+    m = (cnt + width - 1) // width * width
     px = bx[a:a + m]
     py = by[a:a + m]
     for q in range(m):
@@ -275,7 +294,8 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
                ap: Any) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
     the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
-    m = (max(c0, c1) + 7) // 8 * 8
+    width = lanes(x0)
+    m = (max(c0, c1) + width - 1) // width * width
     if not (_fits(bx, a0, m) and _fits(bx, a1, m)):
         r0 = _band_sum_call(x0, y0, bx, by, a0, c0, lo, hi, small, ap)
         r1 = _band_sum_call(x1, y1, bx, by, a1, c1, lo, hi, small, ap)
