@@ -393,9 +393,9 @@ def test_fexp_against_numpy(dtype: type, bound: float) -> None:
     (float64 [-460, 460], float32 [-50, 50]), and exactly 1 at 0."""
     import numba
 
-    from swarmband.kernels._jit import fexp
+    from swarmband.kernels._jit import FASTMATH, fexp
 
-    @numba.njit
+    @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
     def many(x: np.ndarray) -> np.ndarray:
         out = np.empty_like(x)
         for k in range(x.shape[0]):
@@ -419,8 +419,9 @@ def test_fatan2_against_numpy(dtype: type, bound: float) -> None:
     import numba
 
     from swarmband.kernels._core import fatan2
+    from swarmband.kernels._jit import FASTMATH
 
-    @numba.njit
+    @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
     def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:
         out = np.empty_like(x)
         for k in range(x.shape[0]):
@@ -436,6 +437,35 @@ def test_fatan2_against_numpy(dtype: type, bound: float) -> None:
     err = np.abs(many(y, x) - ref)
     err = np.minimum(err, np.abs(err - 2.0 * np.pi))  # -pi and +pi are one direction
     assert float(err.max()) <= bound
+
+
+@pytest.mark.parametrize("top", [4.0, 1e3])
+def test_fsincos_against_numpy(top: float) -> None:
+    """The branch-free sin and cos are NumPy's to 2.3e-16 (absolute) for angles up to 1e3
+    rad, the multiples of pi / 4 included, float32 angles too, inside a loop compiled with the
+    kernels' fast-math flags (which would re-associate its rounding away if they reached it)."""
+    import numba
+
+    from swarmband.kernels._jit import FASTMATH, fsincos
+
+    @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
+    def many(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = np.empty_like(a)
+        co = np.empty_like(a)
+        for k in range(a.shape[0]):
+            s[k], co[k] = fsincos(a[k])
+        return s, co
+
+    rng = np.random.default_rng(23)
+    a = np.r_[rng.uniform(-top, top, 200_000), np.arange(-8, 9) * np.pi / 4, 0.0, -0.0]
+    s, co = many(a)
+    assert float(np.max(np.abs(s - np.sin(a)))) <= 2.3e-16
+    assert float(np.max(np.abs(co - np.cos(a)))) <= 2.3e-16
+    a32 = a[:10_000].astype(np.float32)
+    s32, c32 = many(a32)
+    assert s32.dtype == np.float32
+    assert float(np.max(np.abs(s32 - np.sin(a32.astype(np.float64))))) <= 3e-8
+    assert float(np.max(np.abs(c32 - np.cos(a32.astype(np.float64))))) <= 3e-8
 
 
 def test_tie_unit_is_tie_direction() -> None:

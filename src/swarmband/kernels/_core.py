@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmband.kernels._jit import c, fexp, inline
+from swarmband.kernels._jit import c, fexp, fsincos, inline
 from swarmband.kernels._pack import (
     A_AVOID,
     A_IN,
@@ -338,10 +338,11 @@ def unicycle(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: Any,
     v_des = min(gain * norm, vmax)
     th_des = wrap(blend(v_des >= vp.stop_speed, fatan2(uy, ux), th))
     err = wrap(th_des - th)
-    v_c = min(max(v_des * max(math.cos(err), zero), zero), vmax)
+    v_c = min(max(v_des * max(c(fsincos(err)[1], px), zero), zero), vmax)
     omega = min(max(k_heading * err, -wmax), wmax)
     v_mid = _ramp(v, v_c, max_accel * (half * dt))
     th_mid = th + half * dt * omega
     step = dt * v_mid
-    return (px + step * math.cos(th_mid), py + step * math.sin(th_mid), wrap(th + dt * omega),
+    s_mid, c_mid = fsincos(th_mid)
+    return (px + step * c(c_mid, px), py + step * c(s_mid, px), wrap(th + dt * omega),
             _ramp(v, v_c, max_accel * dt))

@@ -15,11 +15,19 @@ constants go through :func:`c`, which takes the type of its second argument.
 
 ``fexp`` is the one transcendental that dominates the step: glibc's ``exp`` is an opaque call
 that stops LLVM from vectorising the loop it sits in (4.6 ns per sigmoid here), while the
-polynomial below vectorises (1.0 ns) at the same accuracy (measured 3.2e-16 relative, float64).
+polynomial below vectorises (1.0 ns) to 1.2e-15 relative (float64).
+
+Numba keys a kernel's disk cache on the source of the file that defines it, not on the
+helpers it inlines from other files: edit :func:`fexp` here and every cached kernel elsewhere
+would go on running the old code (after a ``git pull`` of an editable install, too). The
+decorators below therefore add a hash of every source file of this package to each kernel's
+cache key (:data:`SOURCES_STAMP`).
 """
 
 from __future__ import annotations
 
+import hashlib
+import math
 import os
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
@@ -40,22 +48,50 @@ them per cell-list step, which is more than the work a second core saves for sma
 _EXACT = {"contract"}
 
 
+def sources_stamp(directory: str) -> str:
+    """SHA-256 of the names and contents of the ``.py`` files in ``directory``."""
+    h = hashlib.sha256()
+    for name in sorted(os.listdir(directory)):
+        if name.endswith(".py"):
+            with open(os.path.join(directory, name), "rb") as f:
+                h.update(name.encode() + b"\0" + f.read() + b"\0")
+    return h.hexdigest()
+
+
+SOURCES_STAMP = sources_stamp(os.path.dirname(os.path.abspath(__file__)))
+"""The hash of this package's sources that every kernel's cache entry is keyed on."""
+
+
+def _keyed_on_the_package(dispatcher: Any) -> Any:
+    """Key a cached dispatcher's disk cache on :data:`SOURCES_STAMP` as well as on its own
+    file (Numba's stamp), so that an edit to any kernel source recompiles every kernel.
+
+    This reaches into Numba's cache object (``_cache._cache_file._source_stamp``, Numba
+    0.59-0.68); where that is not there, Numba's own stamp is left, as without this.
+    """
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if cache_file is not None and hasattr(cache_file, "_source_stamp"):
+        cache_file._source_stamp = (cache_file._source_stamp, SOURCES_STAMP)
+    return dispatcher
+
+
 def kernel(fn: F) -> F:
     """A cached, serial, nopython kernel (typed for mypy as the function itself)."""
-    return cast(F, numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn))
+    d = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn)
+    return cast(F, _keyed_on_the_package(d))
 
 
 def parallel_kernel(fn: F) -> F:
     """A cached kernel whose ``prange`` loops run on Numba's thread pool."""
-    return cast(
-        F, numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)(fn)
-    )
+    d = numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)(fn)
+    return cast(F, _keyed_on_the_package(d))
 
 
 def block(fn: F) -> F:
     """A cached serial function that a thread-pool loop calls (not inlined into it: Numba's
     parallel passes over a large inlined body take minutes to compile)."""
-    return cast(F, numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn))
+    d = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn)
+    return cast(F, _keyed_on_the_package(d))
 
 
 def inline(fn: F) -> F:
@@ -197,6 +233,57 @@ def fexp32(x: np.float32) -> np.float32:
     p = p * r + np.float32(1.0)
     k = np.int32(kf)
     return p * _AS_F32((k + np.int32(127)) << np.int32(23))  # type: ignore[no-any-return]
+
+
+# sin and cos on |r| <= pi / 4 (the polynomials of fdlibm's __kernel_sin and __kernel_cos)
+_SIN_P = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+          2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_COS_P = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+          -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+# pi / 2 in three parts of 33 bits (products with k below 2^20 are exact)
+_PIO2_1 = 1.57079632673412561417e+00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+
+
+@numba.njit(error_model="numpy", fastmath=_EXACT)
+def fsincos(a: float) -> tuple[float, float]:
+    """``(sin a, cos a)`` in float64 for an angle of any float type, branch-free
+    (vectorisable); compiled with ``contract`` only, as :func:`fexp64` (its rounding by
+    ``1.5 * 2^52`` must not be re-associated away).
+
+    libm's ``sin`` and ``cos`` are opaque calls that keep LLVM from vectorising the loop
+    around them (the unicycle's step makes three). Reduction ``r = a - k pi / 2`` with pi / 2
+    in three parts (exact for |a| < 1e6; headings are wrapped to [-pi, pi)), fdlibm's
+    polynomials on |r| <= pi / 4, and the quadrant ``k mod 4`` picked by 0/1 blends: within
+    2e-16 of NumPy's for |a| <= 1e3 (tests/test_kernels.py).
+    """
+    x = np.float64(a)
+    kf = (x * (2.0 / math.pi) + _SHIFT64) - _SHIFT64
+    r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_3
+    z = r * r
+    ps = _SIN_P[5]
+    ps = ps * z + _SIN_P[4]
+    ps = ps * z + _SIN_P[3]
+    ps = ps * z + _SIN_P[2]
+    ps = ps * z + _SIN_P[1]
+    ps = ps * z + _SIN_P[0]
+    sr = r + r * z * ps
+    pc = _COS_P[5]
+    pc = pc * z + _COS_P[4]
+    pc = pc * z + _COS_P[3]
+    pc = pc * z + _COS_P[2]
+    pc = pc * z + _COS_P[1]
+    pc = pc * z + _COS_P[0]
+    cr = (1.0 - 0.5 * z) + z * z * pc
+    q = np.int64(kf) & 3
+    odd = (q & 1) == 1
+    m = 1.0 if odd else 0.0  # (a blend: the arms are plain values)
+    s1 = m * cr + (1.0 - m) * sr
+    c1 = m * sr + (1.0 - m) * cr
+    s_sign = 1.0 - 2.0 * np.float64((q >> 1) & 1)  # quadrants 2, 3: -sin
+    c_sign = 1.0 - 2.0 * np.float64(((q + 1) >> 1) & 1)  # quadrants 1, 2: -cos
+    return s_sign * s1, c_sign * c1
 
 
 def fexp(x: Any) -> Any:

@@ -1,0 +1,87 @@
+"""The kernels' disk cache follows every source file of ``swarmband.kernels``.
+
+Numba keys a cached kernel on the file that defines it only, and the kernels inline helpers
+from the package's other files: without the package-wide stamp of ``kernels._jit``, an edit
+to ``_core.py`` (or a ``git pull`` that changes only it) would leave every cached kernel
+running the old code.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+
+import swarmband
+from swarmband.kernels import _jit
+
+# One holonomic robot at rest pushed by u = (1, 0) for 0.5 s: x = 0.5 with the package's
+# own integration.
+PROBE = """
+import numpy as np
+from swarmband.kernels._dense import integrate_serial
+from swarmband.kernels._pack import pack_vehicle
+model, veh = pack_vehicle(None)
+z = np.zeros(1)
+o = [np.zeros(1) for _ in range(4)]
+integrate_serial(z, z, z, z, np.ones(1), z, veh, model, 0.5, *o)
+print(repr(float(o[0][0])))
+"""
+
+
+def _probe(root: Path, cache: Path) -> float:
+    env = dict(os.environ, PYTHONPATH=str(root), NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def test_an_edited_helper_recompiles_the_cached_kernels_that_inline_it(tmp_path: Path) -> None:
+    """A kernel of ``_dense.py``, cached, is compiled again after an edit to the integration
+    helper in ``_core.py`` (the file of the kernel itself unchanged), and runs the new code."""
+    root = tmp_path / "src"
+    shutil.copytree(Path(swarmband.__file__).parent, root / "swarmband",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    cache = tmp_path / "cache"
+    assert _probe(root, cache) == 0.5
+    core = root / "swarmband" / "kernels" / "_core.py"
+    text = core.read_text()
+    old = "return px + dt * vx, py + dt * vy, wrap(heading), speed"
+    assert text.count(old) == 1
+    core.write_text(text.replace(old, old.replace("px + dt * vx", "px + 2.0 * dt * vx")))
+    assert _probe(root, cache) == 1.0
+
+
+def test_every_cached_kernel_carries_the_package_stamp() -> None:
+    """No kernel of the package is cached under Numba's per-file stamp alone (one made with a
+    bare ``numba.njit(cache=True)`` would be)."""
+    cached = []
+    for name in ("_batched", "_cells", "_dense", "robot", "spacing"):
+        module = importlib.import_module(f"swarmband.kernels.{name}")
+        for value in vars(module).values():
+            cache = getattr(value, "_cache", None)
+            if isinstance(value, numba.core.registry.CPUDispatcher) and hasattr(
+                    cache, "_cache_file"):
+                cached.append(value)
+    assert len(cached) > 20
+    for d in cached:
+        stamp = d._cache._cache_file._source_stamp
+        assert isinstance(stamp, tuple) and stamp[-1] == _jit.SOURCES_STAMP, d
+
+
+def test_the_stamp_changes_with_any_source_file(tmp_path: Path) -> None:
+    here = Path(_jit.__file__).parent
+    copy = tmp_path / "k"
+    shutil.copytree(here, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = _jit.sources_stamp(str(copy))
+    assert before == _jit.SOURCES_STAMP
+    os.utime(copy / "_core.py")  # touched, unchanged: the same stamp
+    assert _jit.sources_stamp(str(copy)) == before
+    with open(copy / "_pack.py", "a") as f:
+        f.write("\n# an edit\n")
+    assert _jit.sources_stamp(str(copy)) != before
