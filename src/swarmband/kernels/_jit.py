@@ -185,15 +185,15 @@ _SHIFT32 = 12582912.0  # 1.5 * 2^23
 def fexp64(x: float) -> float:
     """exp(x) for float64: Cody-Waite reduction by ln 2 and a degree-10 polynomial.
 
-    The polynomial is ``1 + r + r^2 q(r)``, q of degree 8 fitted to ``(e^r - 1 - r) / r^2`` on
-    Chebyshev nodes of |r| <= ln(2) / 2 (near-minimax: two multiply-adds fewer than the
-    degree-12 Taylor polynomial of the same accuracy, which is 3-4 % of a step of a large
-    swarm). |error| <= 2e-15 relative (measured 1.2e-15; tests/test_kernels.py). The
-    argument is clamped to [-460, 460]: exp(-460) = 1e-200 stands in for anything smaller,
-    which never matters in the sigmoids and weights it feeds (they are summed with terms of
-    order one), and it keeps every product of the field far from the subnormal range, where
-    x86 arithmetic is a hundred times slower (a step of robots far from the band was 10x
-    slower without it).
+    The polynomial is ``1 + r + r^2 q(r)``, q of degree 8 fitted to ``(e^r - 1 - r) / r^2``
+    on Chebyshev nodes of |r| <= ln(2) / 2 (near-minimax): two multiply-adds fewer than the
+    degree-12 Taylor polynomial it replaced (3e-16), which with atan2's single division took
+    about 5 % off a step of a large swarm. |error| <= 2e-15 relative (measured 1.2e-15;
+    tests/test_kernels.py). The argument is clamped to [-460, 460]: exp(-460) = 1e-200
+    stands in for anything smaller, which never matters in the sigmoids and weights it feeds
+    (they are summed with terms of order one), and it keeps every product of the field far
+    from the subnormal range, where x86 arithmetic is a hundred times slower (a step of
+    robots far from the band was 10x slower without it).
     """
     x = min(max(x, -460.0), 460.0)
     kf = (x * _LOG2E + _SHIFT64) - _SHIFT64
