@@ -246,6 +246,16 @@ _PIO2_2 = 6.07710050630396597660e-11
 _PIO2_3 = 2.02226624871116645580e-21
 
 
+@numba.njit(inline="always", error_model="numpy", fastmath=_EXACT)
+def _horner(z: float, p: tuple[float, ...]) -> float:
+    """``p[0] + p[1] z + ... + p[-1] z^(len - 1)`` by Horner's rule (a constant-length loop:
+    LLVM unrolls it)."""
+    acc = p[len(p) - 1]
+    for k in range(len(p) - 2, -1, -1):
+        acc = acc * z + p[k]
+    return acc
+
+
 @numba.njit(error_model="numpy", fastmath=_EXACT)
 def fsincos(a: float) -> tuple[float, float]:
     """``(sin a, cos a)`` in float64 for an angle of any float type, branch-free
@@ -262,20 +272,8 @@ def fsincos(a: float) -> tuple[float, float]:
     kf = (x * (2.0 / math.pi) + _SHIFT64) - _SHIFT64
     r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_3
     z = r * r
-    ps = _SIN_P[5]
-    ps = ps * z + _SIN_P[4]
-    ps = ps * z + _SIN_P[3]
-    ps = ps * z + _SIN_P[2]
-    ps = ps * z + _SIN_P[1]
-    ps = ps * z + _SIN_P[0]
-    sr = r + r * z * ps
-    pc = _COS_P[5]
-    pc = pc * z + _COS_P[4]
-    pc = pc * z + _COS_P[3]
-    pc = pc * z + _COS_P[2]
-    pc = pc * z + _COS_P[1]
-    pc = pc * z + _COS_P[0]
-    cr = (1.0 - 0.5 * z) + z * z * pc
+    sr = r + r * z * _horner(z, _SIN_P)
+    cr = (1.0 - 0.5 * z) + z * z * _horner(z, _COS_P)
     q = np.int64(kf) & 3
     odd = (q & 1) == 1
     m = 1.0 if odd else 0.0  # (a blend: the arms are plain values)
