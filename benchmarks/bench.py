@@ -496,6 +496,15 @@ def side_by_side_rows(res: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def _load() -> float | None:
+    """The 1-minute load average (None where the OS has none): other work on the machine
+    moves the thread-parallel figures by tens of percent."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except (AttributeError, OSError):
+        return None
+
+
 def table(res: dict[str, Any]) -> str:
     """The report of one CPU model's entry (any section a partial run left out is skipped)."""
     lines: list[str] = []
@@ -507,6 +516,11 @@ def table(res: dict[str, Any]) -> str:
         f"({m['threading_layer']} threads: {m['threads']}), NumPy {m['numpy']}"
         f"{', quick run' if res.get('quick') else ''}. Best of {res['repeats']} repeats."
         + (f" Command: `{res['command']}`." if res.get("command") else "")
+        + (
+            f" Load average (1 min) {m['load_start']} at the start, {m['load_end']} at the end."
+            if m.get("load_start") is not None and m.get("load_end") is not None
+            else ""
+        )
     )
     if m.get("note"):
         add("")
@@ -788,6 +802,7 @@ def main(argv: list[str] | None = None) -> int:
         "threading_layer": "?",
         "threads": numba.get_num_threads(),
         "python": platform.python_version(),
+        "load_start": _load(),
     }
     if "swarm" in parts and "numpy" in parts:
         say("one swarm, float64, side by side with NumPy + cKDTree ...")
@@ -802,19 +817,9 @@ def main(argv: list[str] | None = None) -> int:
     if "swarm" in parts:
         say("one swarm ...")
         res["one_swarm"] = []
+        # (measured alone, every dtype: the side-by-side figures alternate with the NumPy
+        # step, whose memory traffic slows the compiled one, and take fewer repeats at 1e6)
         for dtype in dtypes:
-            if dtype == np.float64 and "side_by_side" in res:
-                res["one_swarm"] += [
-                    {
-                        "n": r["n"],
-                        "dtype": "float64",
-                        "path": "cells" if r["n"] > 64 else "dense",
-                        "s_per_step": r["compiled_s_per_step"],
-                        "agent_steps_per_s": r["compiled_agent_steps_per_s"],
-                    }
-                    for r in res["side_by_side"]
-                ]
-                continue
             for n in sizes:
                 r = bench_fast(n, dtype, repeats)
                 res["one_swarm"].append(r)
@@ -903,6 +908,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"  cold {fst['cold']['to_first_step_s']:.1f} s, "
                 f"warm {fst['warm']['to_first_step_s']:.1f} s"
             )
+    res["machine"]["load_end"] = _load()
     entries = load_entries(args.out)
     entries[model] = res
     text = report(entries)
