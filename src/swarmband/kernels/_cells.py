@@ -75,6 +75,12 @@ def _lanes_impl(like: Any) -> Any:
 
 
 @inline
+def _round_up(m: int, width: int) -> int:
+    """m rounded up to a multiple of width."""
+    return (m + width - 1) // width * width
+
+
+@inline
 def key_of(x: Any, y: Any, x0: float, y0: float, inv_h: float, inv_w: float, ncy: int,
            nfx: int, k: int) -> int:
     """The (clamped, interior) key ``row * nfx + bin`` of a position, computed in float64.
@@ -238,10 +244,10 @@ def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, 
     past the range, masked out, and never past the array: ``a + cnt`` is at most the band
     total, and the arrays have :data:`SLACK` entries more): a vector loop with no scalar
     remainder (float64 ranges were read to a multiple of 8 before: 3-4 % more time for the
-    two extra entries per robot). Every entry is
-    weighed and kept by a 0/1 factor; returns the sum and how many entries need
-    :func:`exact_term` (as a float). The masks and counters are of the position's float type
-    (an int64 index compare in a float32 loop costs a third of its speed).
+    two extra entries per robot). Every entry is weighed and kept by a 0/1 factor; returns
+    the sum and how many entries need :func:`exact_term` (as a float). The masks and counters
+    are of the position's float type (an int64 index compare in a float32 loop costs a third
+    of its speed).
 
     The entries are read through views taken once (``px = bx[a:a + m]``) and indexed by the
     loop counter: written ``bx[a + q]`` with ``a`` from the int32 offsets, Numba's
@@ -256,8 +262,7 @@ def _band_sum_py(xi: Any, yi: Any, bx: Arr, by: Arr, a: int, cnt: int, lo: Any, 
     rare = zero
     cf = c(cnt, xi)
     qf = zero
-    width = lanes(xi)
-    m = (cnt + width - 1) // width * width
+    m = _round_up(cnt, lanes(xi))
     px = bx[a:a + m]
     py = by[a:a + m]
     for q in range(m):
@@ -294,8 +299,7 @@ def _band_sum2(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
                ap: Any) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
     the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
-    width = lanes(x0)
-    m = (max(c0, c1) + width - 1) // width * width
+    m = _round_up(max(c0, c1), lanes(x0))
     if not (_fits(bx, a0, m) and _fits(bx, a1, m)):
         r0 = _band_sum_call(x0, y0, bx, by, a0, c0, lo, hi, small, ap)
         r1 = _band_sum_call(x1, y1, bx, by, a1, c1, lo, hi, small, ap)
@@ -344,7 +348,7 @@ def _band_sum4(x0: Any, y0: Any, a0: int, c0: int, x1: Any, y1: Any, a1: int, c1
                ap: Any) -> tuple[Any, ...]:
     """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
     leave registers for four chains; float64 spills with four)."""
-    m = (max(max(c0, c1), max(c2, c3)) + 7) // 8 * 8
+    m = _round_up(max(max(c0, c1), max(c2, c3)), 8)
     if not (_fits(bx, a0, m) and _fits(bx, a1, m) and _fits(bx, a2, m) and _fits(bx, a3, m)):
         r0 = _band_sum_call(x0, y0, bx, by, a0, c0, lo, hi, small, ap)
         r1 = _band_sum_call(x1, y1, bx, by, a1, c1, lo, hi, small, ap)
