@@ -32,7 +32,7 @@ from swarmband.kernels._dense import (
     sense_params,
     small_d2,
 )
-from swarmband.kernels._jit import c, inline, kernel, parallel_kernel
+from swarmband.kernels._jit import block, c, kernel, parallel_kernel
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_HOLONOMIC
 
 Arr = Any
@@ -40,12 +40,15 @@ Arr = Any
 SWARMS_PER_TASK = 128
 
 
-@inline
-def _batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, model: int,
-                 dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """One synchronous step of B swarms of n robots.
+@block
+def _batched_task(task: Any, x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr,
+                  model: int, dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
+    """Task ``task`` (the swarms from ``task * SWARMS_PER_TASK`` on) of one synchronous step
+    of B swarms of n robots; both step kernels call it (one compiled body serves both, and
+    Numba's parallel passes are not run over it).
 
     Args:
+        task: int64, ``0 <= task < ceil(B / SWARMS_PER_TASK)``.
         x, y, th, v: ``[n, B]`` state columns (float64 or float32).
         pk: ``[N_PARAMS, B]`` packed formations; veh: ``[N_VEHICLE, B]``.
         ff: ``[2, B]`` a velocity added to the field vectors of each swarm (feedforward).
@@ -55,80 +58,87 @@ def _batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, m
     """
     n = x.shape[0]
     nb = x.shape[1]
-    ntask = (nb + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK
-    for task in prange(ntask):
-        b0 = task * SWARMS_PER_TASK
-        m = min(nb, b0 + SWARMS_PER_TASK) - b0
-        zero = c(0.0, x[0, b0])
-        one = c(1.0, zero)
-        small = small_d2(zero)
-        ux = np.empty((n, m), dtype=x.dtype)
-        uy = np.empty((n, m), dtype=x.dtype)
-        rare = np.zeros(m, dtype=np.int64)
-        for i in range(n):
+    b0 = task * SWARMS_PER_TASK
+    m = min(nb, b0 + SWARMS_PER_TASK) - b0
+    # Swarm b = ub0 + q as an unsigned index: b0 + q in int64, with task an argument that
+    # LLVM cannot prove >= 0, kept Numba's negative-index select on every access, and the
+    # loops over q gathered instead of loading consecutive swarms.
+    ub0: Any = np.uint64(b0)
+    zero = c(0.0, x[0, b0])
+    one = c(1.0, zero)
+    small = small_d2(zero)
+    ux = np.empty((n, m), dtype=x.dtype)
+    uy = np.empty((n, m), dtype=x.dtype)
+    rare = np.zeros(m, dtype=np.int64)
+    for i in range(n):
+        for q in range(m):
+            b = ub0 + np.uint64(q)
+            ux[i, q], uy[i, q] = formation_velocity(x[i, b], y[i, b], formation_params(pk, b))
+    for i in range(n):
+        for j in range(i + 1, n):
             for q in range(m):
-                b = b0 + q
-                ux[i, q], uy[i, q] = formation_velocity(x[i, b], y[i, b], formation_params(pk, b))
+                b = ub0 + np.uint64(q)
+                dx = x[i, b] - x[j, b]
+                dy = y[i, b] - y[j, b]
+                d2 = dx * dx + dy * dy
+                lo = pk[CUT2_LO, b]
+                ok = (d2 <= lo) & (d2 > small)
+                rare[q] += is_rare(d2, lo, pk[CUT2_HI, b], small)
+                f = pair_factor(max(d2, small), avoid_params(pk, b)) * (one if ok else zero)
+                ux[i, q] += f * dx
+                uy[i, q] += f * dy
+                ux[j, q] -= f * dx
+                uy[j, q] -= f * dy
+    for q in range(m):
+        b = ub0 + np.uint64(q)
+        if rare[q] == 0:
+            continue
+        sp = sense_params(pk, b)
         for i in range(n):
             for j in range(i + 1, n):
-                for q in range(m):
-                    b = b0 + q
-                    dx = x[i, b] - x[j, b]
-                    dy = y[i, b] - y[j, b]
-                    d2 = dx * dx + dy * dy
-                    lo = pk[CUT2_LO, b]
-                    ok = (d2 <= lo) & (d2 > small)
-                    rare[q] += is_rare(d2, lo, pk[CUT2_HI, b], small)
-                    f = pair_factor(max(d2, small), avoid_params(pk, b)) * (one if ok else zero)
-                    ux[i, q] += f * dx
-                    uy[i, q] += f * dy
-                    ux[j, q] -= f * dx
-                    uy[j, q] -= f * dy
+                dx = x[i, b] - x[j, b]
+                dy = y[i, b] - y[j, b]
+                d2 = dx * dx + dy * dy
+                if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
+                    if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
+                        ex, ey = coincident_term(i, j, sp)
+                    else:
+                        ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
+                    ux[i, q] += c(ex, zero)
+                    uy[i, q] += c(ey, zero)
+                    ux[j, q] -= c(ex, zero)
+                    uy[j, q] -= c(ey, zero)
+    for i in range(n):
         for q in range(m):
-            if rare[q] == 0:
-                continue
-            b = b0 + q
-            sp = sense_params(pk, b)
-            for i in range(n):
-                for j in range(i + 1, n):
-                    dx = x[i, b] - x[j, b]
-                    dy = y[i, b] - y[j, b]
-                    d2 = dx * dx + dy * dy
-                    if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
-                        if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
-                            ex, ey = coincident_term(i, j, sp)
-                        else:
-                            ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
-                        ux[i, q] += c(ex, zero)
-                        uy[i, q] += c(ey, zero)
-                        ux[j, q] -= c(ex, zero)
-                        uy[j, q] -= c(ey, zero)
-        for i in range(n):
-            for q in range(m):
-                b = b0 + q
-                fx = ux[i, q] + ff[0, b]
-                fy = uy[i, q] + ff[1, b]
-                if model < 0:
-                    ox[i, b] = fx
-                    oy[i, b] = fy
-                elif model == MODEL_HOLONOMIC:
-                    ox[i, b], oy[i, b], oth[i, b], ov[i, b] = holonomic(
-                        x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params(veh[:, b]), dt)
-                else:
-                    ox[i, b], oy[i, b], oth[i, b], ov[i, b] = unicycle(
-                        x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params(veh[:, b]),
-                        dt)
+            b = ub0 + np.uint64(q)
+            fx = ux[i, q] + ff[0, b]
+            fy = uy[i, q] + ff[1, b]
+            if model < 0:
+                ox[i, b] = fx
+                oy[i, b] = fy
+            elif model == MODEL_HOLONOMIC:
+                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = holonomic(
+                    x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params(veh[:, b]), dt)
+            else:
+                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = unicycle(
+                    x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params(veh[:, b]),
+                    dt)
 
 
 @parallel_kernel
 def batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, model: int,
                  dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """:func:`_batched_step` on Numba's thread pool (``prange`` loops in parallel)."""
-    _batched_step(x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)
+    """One step of B swarms (:func:`_batched_task`) on Numba's thread pool, a task each."""
+    for task in prange((x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
+        # (task as int64: prange's index is unsigned, and a second integer type would
+        # compile the task again)
+        _batched_task(np.int64(task), x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)
 
 
 @kernel
 def batched_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, model: int,
                         dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """:func:`_batched_step` on the calling thread (no thread-pool launch: small problems)."""
-    _batched_step(x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)
+    """One step of B swarms (:func:`_batched_task`) on the calling thread (no thread-pool
+    launch: small problems)."""
+    for task in range((x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
+        _batched_task(np.int64(task), x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)

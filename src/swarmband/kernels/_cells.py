@@ -578,9 +578,21 @@ def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
     small = small_d2(zero)
     ux = np.empty(m, dtype=x.dtype)
     uy = np.empty(m, dtype=x.dtype)
+    # The block's own robots through views indexed by the loop counter: indexed x[s0 + t],
+    # with blk an argument that LLVM cannot prove >= 0, every access kept Numba's
+    # negative-index select and the loops gathered and scattered.
+    xb = x[s0:s0 + m]
+    yb = y[s0:s0 + m]
+    thb = th[s0:s0 + m]
+    vb = v[s0:s0 + m]
+    oxb = ox[s0:s0 + m]
+    oyb = oy[s0:s0 + m]
+    othb = oth[s0:s0 + m]
+    ovb = ov[s0:s0 + m]
+    keyb = key[s0:s0 + m]
     # (a) formation terms
     for t in range(m):
-        ux[t], uy[t] = formation_velocity(x[s0 + t], y[s0 + t], fp)
+        ux[t], uy[t] = formation_velocity(xb[t], yb[t], fp)
     # (b) repulsion over each robot's band range, four (float32) or two robots at a time
     t4 = _quads(s0, m, x, y, key, boff, k, bx, by, lo, hi, small, ap, sp, ids, tie, ux, uy)
     for t in range(t4, m - 1, 2):
@@ -620,8 +632,8 @@ def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
     # (c) integration (one loop per model: vectorisable), new keys, bounding box
     if model < 0:
         for t in range(m):
-            ox[s0 + t] = ux[t] + ffx
-            oy[s0 + t] = uy[t] + ffy
+            oxb[t] = ux[t] + ffx
+            oyb[t] = uy[t] + ffy
         bbox[blk, 0] = np.inf
         bbox[blk, 1] = -np.inf
         bbox[blk, 2] = np.inf
@@ -629,22 +641,20 @@ def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
         return
     if model == MODEL_HOLONOMIC:
         for t in range(m):
-            s = s0 + t
-            ox[s], oy[s], oth[s], ov[s] = holonomic(x[s], y[s], th[s], ux[t] + ffx,
-                                                    uy[t] + ffy, vp, dt)
+            oxb[t], oyb[t], othb[t], ovb[t] = holonomic(xb[t], yb[t], thb[t], ux[t] + ffx,
+                                                        uy[t] + ffy, vp, dt)
     else:
         for t in range(m):
-            s = s0 + t
-            ox[s], oy[s], oth[s], ov[s] = unicycle(x[s], y[s], th[s], v[s], ux[t] + ffx,
-                                                   uy[t] + ffy, vp, dt)
+            oxb[t], oyb[t], othb[t], ovb[t] = unicycle(xb[t], yb[t], thb[t], vb[t], ux[t] + ffx,
+                                                       uy[t] + ffy, vp, dt)
     bx0 = np.inf
     bx1 = -np.inf
     by0 = np.inf
     by1 = -np.inf
     for t in range(m):
-        nx = ox[s0 + t]
-        ny = oy[s0 + t]
-        key[s0 + t] = key_of(nx, ny, x0, y0, inv_h, inv_w, ncy, nfx, k)
+        nx = oxb[t]
+        ny = oyb[t]
+        keyb[t] = key_of(nx, ny, x0, y0, inv_h, inv_w, ncy, nfx, k)
         bx0 = min(bx0, np.float64(nx))
         bx1 = max(bx1, np.float64(nx))
         by0 = min(by0, np.float64(ny))
@@ -654,11 +664,11 @@ def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
     bbox[blk, 2] = by0
     bbox[blk, 3] = by1
 
-_cells_block = inline(_cells_block_py)
-_cells_block_call = block(_cells_block_py)
-""":func:`_cells_block_py` as a function of its own: the thread-pool loop only calls it
-(Numba's parallel passes over the whole block inlined into the loop took minutes to
-compile), while the serial loop inlines it (called, the serial step ran about 20 % slower)."""
+_cells_block = block(_cells_block_py)
+""":func:`_cells_block_py` as a function of its own, which both step kernels call: Numba's
+parallel passes over the whole block inlined into the thread-pool loop took minutes to
+compile, and one compiled block serves both kernels (inlined into the serial loop it took
+4 s more to compile there, for no measurable gain in speed)."""
 
 
 @parallel_kernel
@@ -741,8 +751,8 @@ def cells_step(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: Arr, bo
     for blk in prange((x.shape[0] + BLOCK - 1) // BLOCK):
         # (blk as int64: prange's index is unsigned, and the block compiled for a second
         # integer type took as long again)
-        _cells_block_call(np.int64(blk), x, y, th, v, ids, tie, key, boff, bx, by, grid, pk,
-                          veh, model, dt, ffx, ffy, ox, oy, oth, ov, bbox)
+        _cells_block(np.int64(blk), x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh,
+                     model, dt, ffx, ffy, ox, oy, oth, ov, bbox)
 
 
 @kernel
@@ -754,8 +764,8 @@ def cells_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Arr, key: 
     """One step (:func:`_cells_block_py`) on the calling thread (no thread-pool launch:
     small problems)."""
     for blk in range((x.shape[0] + BLOCK - 1) // BLOCK):
-        _cells_block(blk, x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh, model, dt,
-                     ffx, ffy, ox, oy, oth, ov, bbox)
+        _cells_block(np.int64(blk), x, y, th, v, ids, tie, key, boff, bx, by, grid, pk, veh,
+                     model, dt, ffx, ffy, ox, oy, oth, ov, bbox)
 
 
 class Kernels:

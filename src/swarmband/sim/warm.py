@@ -106,22 +106,28 @@ def _spacing() -> None:
     spacing_correction(2, i, d, tie, 2, 5.0, np.ones(2), np.ones(2))
 
 
+def _both(run: Callable[[bool], None]) -> None:
+    """The calling-thread and the thread-pool kernel of a step: they call one compiled body
+    (the cell step's block, the batched step's task), which the first of them compiles."""
+    run(False)
+    run(True)
+
+
 #: Every variant, with its compile time in seconds measured from an empty cache, the tasks
-#: in this order in one process (Intel Xeon @ 2.0 GHz, the other core busy): the shares are
-#: dealt by it.
+#: in this order in one process (Intel Xeon, family 6 model 167, 2.6 GHz, 2026-12-18): the
+#: shares are dealt by it. A step's two kernels are one task, so that one process compiles
+#: the body they share.
 TASKS: dict[str, tuple[float, Callable[[], None]]] = {
-    "batched-parallel-f64": (168.0, lambda: _batched(np.float64, True)),
-    "cells-f32": (109.0, lambda: _swarm(np.float32, "cells", parallel=False)),
-    "cells-parallel-f64": (107.0, lambda: _swarm(np.float64, "cells", parallel=True)),
-    "dense-f64": (94.0, _dense_and_engine),
-    "batched-f64": (64.0, lambda: _batched(np.float64, False)),
-    "cells-f64": (58.0, lambda: _swarm(np.float64, "cells", parallel=False)),
-    "batched-f32": (42.0, lambda: _batched(np.float32, False)),
-    "dense-f32": (24.0, lambda: _swarm(np.float32, "dense")),
-    "robot": (11.0, _robot),
-    "spacing": (11.0, _spacing),
-    "table-parallel": (4.0, lambda: _table(True)),
-    "table": (3.0, lambda: _table(False)),
+    "cells-f64": (17.6, lambda: _both(lambda p: _swarm(np.float64, "cells", parallel=p))),
+    "cells-f32": (16.8, lambda: _swarm(np.float32, "cells", parallel=False)),
+    "dense-f64": (14.7, _dense_and_engine),
+    "batched-f64": (11.4, lambda: _both(lambda p: _batched(np.float64, p))),
+    "batched-f32": (9.5, lambda: _batched(np.float32, False)),
+    "dense-f32": (6.8, lambda: _swarm(np.float32, "dense")),
+    "robot": (3.0, _robot),
+    "spacing": (1.9, _spacing),
+    "table-parallel": (1.3, lambda: _table(True)),
+    "table": (0.4, lambda: _table(False)),
 }
 
 
