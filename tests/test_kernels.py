@@ -269,6 +269,26 @@ def test_batched_equals_separate_runs(dtype: type) -> None:
             assert np.max(np.abs(bs.state[b][:, :2] - fs.state[:, :2])) < 1e-4
 
 
+@pytest.mark.parametrize("parallel", [False, True])
+def test_batched_swarms_of_several_tasks_equal_separate_runs(parallel: bool) -> None:
+    """More swarms than one task holds (SWARMS_PER_TASK = 128; the last task partial), unicycles:
+    every swarm of every task steps as it does alone (a task's swarm offset is where the
+    kernels index by an unsigned offset)."""
+    rng = np.random.default_rng(14)
+    B, n = 300, 4
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    vehicle = UnicycleParams(max_speed=2.0, max_turn_rate=1.5)
+    bs = BatchedSwarms(state, pk, vehicle=vehicle, parallel=parallel)
+    bs.run(4, 0.05)
+    for b in range(B):
+        fs = FastSwarm(state[b], forms[b], vehicle=vehicle, sensing_radius=radius[b],
+                       search="dense")
+        fs.run(4, 0.05)
+        same_state(bs.state[b], fs.state, tol=1e-12)
+
+
 def test_batched_moving_centres_and_function_form() -> None:
     rng = np.random.default_rng(10)
     B, n = 12, 6

@@ -23,7 +23,7 @@ from swarmband.kernels._core import (
     holonomic,
     pair_factor,
     unicycle,
-    vehicle_params,
+    vehicle_params_of,
 )
 from swarmband.kernels._dense import (
     coincident_term,
@@ -118,10 +118,10 @@ def _batched_task(task: Any, x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr,
                 oy[i, b] = fy
             elif model == MODEL_HOLONOMIC:
                 ox[i, b], oy[i, b], oth[i, b], ov[i, b] = holonomic(
-                    x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params(veh[:, b]), dt)
+                    x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params_of(veh, b), dt)
             else:
                 ox[i, b], oy[i, b], oth[i, b], ov[i, b] = unicycle(
-                    x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params(veh[:, b]),
+                    x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params_of(veh, b),
                     dt)
 
 

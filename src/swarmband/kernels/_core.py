@@ -297,6 +297,14 @@ def vehicle_params(veh: Arr) -> Any:
 
 
 @inline
+def vehicle_params_of(veh: Arr, b: Any) -> Any:
+    """The :data:`VehicleTerms` of column b of packed vehicles ``[N_VEHICLE, B]``, read as
+    ``veh[K, b]`` (a column view ``veh[:, b]`` is strided: a loop over b gathers it)."""
+    return VehicleTerms(veh[V_GAIN, b], veh[V_MAX_SPEED, b], veh[V_MAX_TURN, b],
+                        veh[V_K_HEADING, b], veh[V_MAX_ACCEL, b], veh[V_STOP, b])
+
+
+@inline
 def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: Any,
               dt: Any) -> tuple[Any, Any, Any, Any]:
     """``dynamics.holonomic.step`` for one robot: ``(x, y, theta, v)`` after dt.
