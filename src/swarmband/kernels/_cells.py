@@ -592,7 +592,8 @@ def _cells_block_py(blk: Any, x: Arr, y: Arr, th: Arr, v: Arr, ids: Arr, tie: Ar
     keyb = key[s0:s0 + m]
     # (a) formation terms
     for t in range(m):
-        ux[t], uy[t] = formation_velocity(xb[t], yb[t], fp)
+        u = np.uint64(t)  # (unsigned: LLVM did not prove this t >= 0, and gathered again)
+        ux[u], uy[u] = formation_velocity(xb[u], yb[u], fp)
     # (b) repulsion over each robot's band range, four (float32) or two robots at a time
     t4 = _quads(s0, m, x, y, key, boff, k, bx, by, lo, hi, small, ap, sp, ids, tie, ux, uy)
     for t in range(t4, m - 1, 2):
