@@ -88,8 +88,13 @@ def parallel_kernel(fn: F) -> F:
 
 
 def block(fn: F) -> F:
-    """A cached serial function that a thread-pool loop calls (not inlined into it: Numba's
-    parallel passes over a large inlined body take minutes to compile)."""
+    """A cached serial function that the step kernels call, thread-pool and serial alike (not
+    inlined: Numba's parallel passes over a large inlined body take minutes to compile).
+
+    Inside one, an index computed from an argument (``x[blk * BLOCK + t]``) is not known to be
+    >= 0, so Numba's negative-index select stays and LLVM gathers where it would load a
+    vector: index the block's own elements through a view (``x[s0:s0 + m][t]``) or with an
+    unsigned integer (``np.uint64``)."""
     d = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn)
     return cast(F, _keyed_on_the_package(d))
 
