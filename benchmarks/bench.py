@@ -16,6 +16,7 @@ The one-swarm sizes are measured side by side: at each N the NumPy + cKDTree ste
 compiled step alternate, repeat after repeat, so a disturbance hits both. ``firststep`` runs a
 1e6-robot swarm's first step in a fresh process, once with an empty Numba cache (a new
 ``NUMBA_CACHE_DIR``: everything compiles) and once more with the cache it left (a warm start).
+``profile`` splits a float64 step of the largest N by kernel, on one thread and on the pool.
 
 Workloads (all holonomic robots, dt = 0.05 s, max speed 2 m/s):
 
@@ -410,6 +411,88 @@ def bench_side_by_side(n: int, repeats: int) -> dict[str, Any]:
     }
 
 
+class _TimedKernels:
+    """A stand-in for a cell list's kernels (``CellList.kernels``) that adds each call's wall
+    time to ``spent[(phase, kernel)]``, the phase being the cell-list method that called it
+    (``bands``, ``resort``, ``regrid``) or ``step`` for the fused step itself."""
+
+    def __init__(self, kernels: Any, spent: dict[tuple[str, str], float], phase: list[str]):
+        self._kernels = kernels
+        self._spent = spent
+        self._phase = phase
+
+    def __getattr__(self, name: str) -> Any:
+        fn = getattr(self._kernels, name)
+        if not callable(fn):
+            return fn
+
+        def timed(*args: Any) -> Any:
+            t = time.perf_counter()
+            out = fn(*args)
+            key = (self._phase[-1], name)
+            self._spent[key] = self._spent.get(key, 0.0) + time.perf_counter() - t
+            return out
+
+        return timed
+
+
+def _in_phase(obj: Any, method: str, phase: list[str], name: str) -> None:
+    """Wrap ``obj.method`` so that the kernels it calls are booked under ``name``."""
+    fn = getattr(obj, method)
+
+    def wrapped(*args: Any, **kwargs: Any) -> Any:
+        phase.append(name)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            phase.pop()
+
+    setattr(obj, method, wrapped)
+
+
+def bench_profile(n: int, parallel: bool, repeats: int) -> dict[str, Any]:
+    """Where a float64 cell-list step of n robots spends its time, ns per robot: each kernel
+    call timed from Python (best of ``repeats`` rounds of steps, per item), the fused step
+    split by a field-only call (formation terms and band scan, no integration), and the
+    rest of a step (Python, the swap of buffers) as what the kernels leave of the total."""
+    pos, f = one_swarm(n)
+    fs = FastSwarm(pos, f, vehicle=VEHICLE, sensing_radius=RADIUS, parallel=parallel)
+    fs.run(3, DT)
+    cl = fs.cells
+    assert cl is not None, "the profile is of the cell-list path"
+    phase = ["step"]
+    spent: dict[tuple[str, str], float] = {}
+    cl.kernels = _TimedKernels(cl.kernels, spent, phase)  # type: ignore[assignment]
+    for method, name in (("build_bands", "bands"), ("resort", "resort"), ("regrid", "regrid"),
+                         ("rekey", "regrid")):
+        _in_phase(cl, method, phase, name)
+    steps = 32  # two re-sorts (every 16 steps)
+    best: dict[str, float] = {}
+    for _ in range(repeats):
+        spent.clear()
+        t = time.perf_counter()
+        fs.run(steps, DT)
+        total = time.perf_counter() - t
+        step_kernels = dict(spent)
+        spent.clear()
+        for _ in range(4):
+            fs.velocities()
+        field = spent.get(("step", "cells_step"), math.nan) / 4
+        row = {f"{ph}/{k}": v / steps for (ph, k), v in step_kernels.items()}
+        fused = row.get("step/cells_step", math.nan)
+        row["step/formation and band scan"] = field
+        row["step/integration, keys, box"] = fused - field
+        row["total"] = total / steps
+        row["python and the rest"] = total / steps - sum(step_kernels.values()) / steps
+        for k, v in row.items():
+            best[k] = min(best.get(k, math.inf), v)
+    return {
+        "n": n,
+        "threads": numba.get_num_threads() if cl.parallel else 1,
+        "ns_per_robot": {k: v / n * 1e9 for k, v in best.items()},
+    }
+
+
 _FIRST_STEP_PROBE = r"""
 import json, sys, time
 t0 = time.perf_counter()
@@ -628,6 +711,36 @@ def table(res: dict[str, Any]) -> str:
                     f"{d['build_s']:.1f} s, first step {d['first_step_s']:.1f} s; second step "
                     f"{d['second_step_s']:.2f} s)."
                 )
+    prof = res.get("profile")
+    if prof:
+        add("")
+        add(f"#### Where a float64 step of {prof[0]['n']:.0e} robots goes (ns per robot)")
+        add("")
+        add("Each kernel call timed from Python, best of the repeats per item; the fused step "
+            "split by a field-only call (its second line is the difference of two timings: "
+            "near zero, or below it, is within their noise).")
+        add("")
+        add("| part | " + " | ".join(f"{r['threads']} thread(s)" for r in prof) + " |")
+        add("|---|" + "---|" * len(prof))
+        labels = {
+            "bands/histogram": "bands: histogram",
+            "bands/offsets": "bands: offsets",
+            "bands/scatter_bands": "bands: scatter",
+            "step/formation and band scan": "fused step: formation terms and band scan",
+            "step/integration, keys, box": "fused step: integration, new keys, bounding box",
+            "resort/histogram": "re-sort (every 16 steps): histogram",
+            "resort/offsets": "re-sort: offsets",
+            "resort/scatter_state": "re-sort: scatter",
+            "python and the rest": "Python, buffers, the rest",
+            "total": "**total**",
+        }
+        keys = [k for k in labels if any(k in r["ns_per_robot"] for r in prof)]
+        keys += sorted({k for r in prof for k in r["ns_per_robot"]} - set(labels)
+                       - {"step/cells_step"})
+        for k in keys:
+            cells = [r["ns_per_robot"].get(k) for r in prof]
+            add(f"| {labels.get(k, k)} | "
+                + " | ".join("-" if v is None else f"{v:.1f}" for v in cells) + " |")
     rc = res.get("robot_call")
     if rc:
         add("")
@@ -733,7 +846,8 @@ def write_doc(text: str, path: Path) -> None:
     path.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
 
 
-PARTS = ("swarm", "numpy", "naive", "batched", "vmas", "robot", "bandwidth", "memory", "firststep")
+PARTS = ("swarm", "numpy", "naive", "batched", "vmas", "robot", "bandwidth", "memory", "firststep",
+         "profile")
 
 
 def _numbers(text: str) -> list[int]:
@@ -896,6 +1010,12 @@ def main(argv: list[str] | None = None) -> int:
         say("peak memory ...")
         n_mem = 100_000 if quick else 1_000_000
         res["memory"] = [bench_memory(n_mem, d) for d in dtypes]
+    if "profile" in parts:
+        n_prof = max(sizes)
+        say(f"profile of a float64 step of {n_prof} robots, by kernel ...")
+        res["profile"] = [bench_profile(n_prof, par, repeats) for par in (False, True)]
+        for r in res["profile"]:
+            say(f"  {r['threads']} thread(s): {r['ns_per_robot']['total']:.1f} ns per robot")
     if "firststep" in parts:
         n_first = 100_000 if quick else 1_000_000
         say(f"first step of {n_first} robots, fresh process, empty then warm Numba cache ...")
