@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/bench.py            # full run, ~10 minutes on 2 cores
+    .venv/bin/python benchmarks/bench.py            # full run, ~3 minutes (2-core 2.6 GHz Xeon)
     .venv/bin/python benchmarks/bench.py --quick    # small sizes, ~2 minutes
     .venv/bin/python benchmarks/bench.py --sizes 1e4,1e5,1e6 --dtypes float64 \
         --batches 1e4 --only swarm,batched,bandwidth,firststep --repeats 3   # the targets
