@@ -409,3 +409,60 @@ def test_the_even_mode_rechooses_each_surfaces_dR_avoid_for_its_own_members() ->
     tg = eng.targets(0.0, own, active, np.full(n, 20), None)
     d = np.asarray(tg.fp.dR_avoid)
     assert np.allclose(d[:10], 0.5 * gap_in) and np.allclose(d[20:], 9.0)  # 0.5 x 18.8 > 9
+
+
+def test_each_robot_counts_the_members_of_its_surface_it_hears() -> None:
+    """Lossy links: each robot re-chooses its surface's dR_avoid for the members of that
+    surface it has heard from (``[n, n]``, row i robot i's), as the process runtime's robot
+    does from its own picture (``[n]``); a failed member counts until the timeout."""
+    from swarmband.sim import Engine
+    from swarmband.workflow import prepare
+
+    spec = prepare(EVEN, {"formation.dR_avoid": 9.0}).spec
+    eng = Engine(spec)
+    n = spec.swarm.n
+    own = spec.swarm.init_pos
+    active = np.ones(n, dtype=bool)
+    heard = np.ones((n, n), dtype=bool)
+    heard[12, 10:25] = False  # robot 12 has heard 5 of the other 19 on the outer ring
+    heard[3, :10] = False  # robot 3 none of the inner ring's other 9
+    heard[20, :10] = False  # the inner ring is not robot 20's: its count does not change
+    tg = eng.targets(0.0, own, active, np.full(n, n), None, members=heard)
+    d = np.asarray(tg.fp.dR_avoid)
+    cap = lambda R, k: 0.5 * 2 * np.pi * R / k  # noqa: E731  (half the even gap)
+    assert d[12] == pytest.approx(min(9.0, cap(30.0, 6)))  # 5 heard + itself: the 9 m
+    assert d[3] == pytest.approx(min(9.0, cap(15.0, 1)))
+    assert d[20] == pytest.approx(cap(30.0, 20)) and d[11] == pytest.approx(cap(30.0, 20))
+    assert d[0] == pytest.approx(cap(15.0, 10))
+    assert np.asarray(tg.group).tolist() == [0] * 10 + [1] * 20  # the spacing groups stay
+    # The runtime's one robot, from its own row, steers to the same surface.
+    for i in (3, 12, 20, 0):
+        mine = np.zeros(n, dtype=bool)
+        mine[i] = True
+        one = eng.targets(0.0, own, mine, np.full(n, n), None, members=heard[i])
+        assert np.asarray(one.fp.dR_avoid)[i] == d[i]
+        assert np.asarray(one.center)[i].tolist() == np.asarray(tg.center)[i].tolist()
+        assert np.asarray(one.fp.R_star)[i] == np.asarray(tg.fp.R_star)[i]
+
+
+def test_a_failed_member_counts_on_its_surface_until_the_timeout() -> None:
+    """Perfect links: the surface's count keeps a silent member until comms.timeout, as the
+    swarm's count does (one formation) and as the process runtime's robots hear it."""
+    from swarmband.sim import Engine
+    from swarmband.workflow import prepare
+
+    spec = prepare(EVEN, {"formation.dR_avoid": 9.0, "comms.timeout": 2.0}).spec
+    eng = Engine(spec)
+    n = spec.swarm.n
+    own = spec.swarm.init_pos
+    active = np.ones(n, dtype=bool)
+    eng.net.exchange(0.0, own, active)
+    active[10:20] = False  # ten of the outer ring fail just after t = 0
+    for t, count in ((1.0, 20), (3.0, 10)):
+        eng.net.exchange(t, own, active)
+        heard = eng.hear(t, own, active)
+        tg = eng.targets(t, own, active, eng.net.members_known(t, active), None,
+                         members=heard.fresh)  # fmt: skip
+        assert np.asarray(tg.fp.dR_avoid)[25] == pytest.approx(
+            min(9.0, 0.5 * 2 * np.pi * 30.0 / count)
+        ), t

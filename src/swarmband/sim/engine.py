@@ -172,7 +172,7 @@ class Engine:
         self.state[:, 2] = spec.swarm.init_heading
         self.log: list[str] = list(spec.center.log)
         self._cache: dict[tuple[Any, ...], Formation] = {}
-        self._surface_cache: dict[tuple[int, ...], Surfaces] = {}
+        self._surface_cache: dict[Any, tuple[Surfaces, list[tuple[Formation, int]]]] = {}
         self._was_active = np.zeros(n, dtype=bool)
         self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
         self._prev_center: Array | None = None
@@ -224,7 +224,8 @@ class Engine:
         ``center_fix``: ``((x, y), heading, velocity [2])``, the centre as one robot last
         heard it (the process runtime), in place of the path's. ``members``: ``[n]`` the
         robots counted on each surface by the even mode (default: the active ones; the
-        process runtime: those the robot hears)."""
+        process runtime: those the robot hears; ``[n, n]``, row i what robot i hears: the
+        loop's lossy links)."""
         spec = self.spec
         n = spec.swarm.n
         shape: dict[str, Any] | None = None
@@ -292,22 +293,23 @@ class Engine:
         uniform = inv is None and lf is None and heard_center is None
         even = spec.plan.even
         group: npt.NDArray[np.intp] | None = None
-        on_each: list[int] = []
+        pairs: list[tuple[Formation, int]] = []
         sf = spec.surfaces
         if sf is not None:  # (5): each robot its own surface, around the centre
             group = sf.which
-            if even is not None:  # each surface's dR_avoid for the members it has now
-                counted = group[active if members is None else members]
-                on_each = [max(int(k), 1) for k in np.bincount(counted, minlength=sf.k)]
-                sf = self._even_surfaces(sf, tuple(on_each))
+            if even is not None:  # its surface's dR_avoid for the members the robot knows
+                sf, pairs = self._even_surfaces(sf, self._members_on_surface(sf, active, members))
             fp, centers, headings, line = sf.steer(centers, headings)
             cvel = np.broadcast_to(cvel, (n, 2))
             uniform = False
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
         if even is not None and sf is not None:
-            pairs = list(zip(sf.formations, on_each, strict=True))
-            reach = even.spacing_range([even.gap(f, k) for f, k in pairs], reach)
+            live = pairs
+            if members is not None and members.ndim == 2 and active.any():
+                # Each robot its own counts: the spacing range is the active robots' widest.
+                live = [pairs[g] for g in np.unique(sf.which[active])]
+            reach = even.spacing_range([even.gap(f, k) for f, k in live], reach)
             if even.arc_fraction is not None:
                 wall = np.array([even.walls(f, k) for f, k in pairs])[sf.which]
         elif even is not None:
@@ -322,15 +324,53 @@ class Engine:
             group,
         )  # fmt: skip
 
-    def _even_surfaces(self, sf: Surfaces, on_each: tuple[int, ...]) -> Surfaces:
-        """The surfaces with each one's dR_avoid re-chosen by the even mode for the members
-        it has (cached by those counts)."""
+    @staticmethod
+    def _members_on_surface(
+        sf: Surfaces, active: BoolArray, members: BoolArray | None
+    ) -> npt.NDArray[np.int64]:
+        """``[n]`` how many members each robot counts on its own surface, itself included
+        (at least 1).
+
+        ``members``: None (the active robots, known to all), ``[n]`` (one picture for every
+        robot: perfect links, or the process runtime's one robot) or ``[n, n]`` (row i: the
+        members robot i heard from within the timeout, lossy or latent links). A robot
+        counts the members of its surface it believes alive and itself if it is active."""
+        w = sf.which
+        if members is None or members.ndim == 1:  # one picture, shared
+            m = active if members is None else members
+            others = np.bincount(w[m], minlength=sf.k)[w] - m
+            itself = m | active
+        else:
+            itself = np.diagonal(members) | active
+            m = members & (w[None, :] == w[:, None])
+            np.fill_diagonal(m, False)
+            others = m.sum(axis=1)
+        return np.maximum(others + itself, 1).astype(np.int64)
+
+    def _even_surfaces(
+        self, sf: Surfaces, counts: npt.NDArray[np.int64]
+    ) -> tuple[Surfaces, list[tuple[Formation, int]]]:
+        """The surfaces as the robots steer to them, each robot's with dR_avoid re-chosen by
+        the even mode for the members it counts there (``counts [n]``), and the
+        ``(surface, count)`` of each of them (cached by those counts).
+
+        Robots of one surface that count its members alike share one entry; where they
+        differ (lossy links), each count is a surface of its own, placed alike."""
         even = self.spec.plan.even
         assert even is not None
-        got = self._surface_cache.get(on_each)
+        key = np.stack([sf.which, counts])
+        uniq, inv = np.unique(key, axis=1, return_inverse=True)
+        inv = inv.reshape(-1)
+        cache_key = (uniq.tobytes(), inv.tobytes()) if uniq.shape[1] > sf.k else uniq.tobytes()
+        got = self._surface_cache.get(cache_key)
         if got is None:
-            forms = tuple(even.shaped(f, k) for f, k in zip(sf.formations, on_each, strict=True))
-            got = self._surface_cache[on_each] = Surfaces(forms, sf.which)
+            if len(self._surface_cache) > 4096:
+                self._surface_cache.clear()
+            pairs = [(sf.formations[int(s)], int(c)) for s, c in uniq.T]
+            forms = tuple(even.shaped(f, c) for f, c in pairs)
+            placed = sf if uniq.shape[1] == sf.k and forms == sf.formations else None
+            got = (placed or Surfaces(forms, inv.astype(np.intp)), pairs)
+            self._surface_cache[cache_key] = got
         return got
 
     def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
@@ -436,7 +476,9 @@ class Engine:
                     heard = self.hear(t, fixes, active)
                 vehicles = veh_all[k] if veh_all is not None else None
                 lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
-                tg = self.targets(t, fixes, active, known, vehicles, lead_heading)
+                tg = self.targets(
+                    t, fixes, active, known, vehicles, lead_heading, members=heard.fresh
+                )
                 if obs is not None:  # after the convoy shaped the formation from its vehicles
                     here = obs.at(t)
                     vehicles = here if vehicles is None else np.concatenate([vehicles, here])
