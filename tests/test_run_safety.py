@@ -508,3 +508,40 @@ def test_no_compile_notice_for_the_numpy_path() -> None:
 
     notice = _CompileNotice(prepare("paper-circle", {"sim.kernel": "numpy"}))
     assert notice._timer is None
+
+
+def test_a_first_ctrl_c_while_compiling_is_acknowledged_at_once(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The first signal stops the run at its next step, which the compile holds back: the
+    notice says so while it compiles, and how to stop now; after the first step, nothing."""
+    import signal as sig
+
+    from swarmband.cli import run as run_cmd
+    from swarmband.cli import signals
+    from swarmband.workflow import prepare
+
+    monkeypatch.setattr(run_cmd, "COMPILE_NOTICE_AFTER", 0.01)
+    monkeypatch.setattr(run_cmd, "_WATCH_EVERY", 0.01)
+    monkeypatch.setitem(signals._state, "received", None)
+    plan = prepare("paper-circle", {"sim.kernel": "numba"})
+    notice = run_cmd._CompileNotice(plan)
+    watcher = notice._timer
+    assert watcher is not None
+    signals._state["received"] = sig.SIGINT  # what the handler notes on a first Ctrl-C
+    watcher.join(30.0)
+    assert not watcher.is_alive()
+    err = capsys.readouterr().err
+    assert "compiling the Numba kernels" in err
+    assert "press Ctrl-C again to stop now" in err and err.count("\n") == 2
+    notice.done()
+    # The first step done before any signal: the notice ends without a word about stopping.
+    monkeypatch.setitem(signals._state, "received", None)
+    monkeypatch.setattr(run_cmd, "COMPILE_NOTICE_AFTER", 30.0)
+    quiet = run_cmd._CompileNotice(plan)
+    watcher = quiet._timer
+    assert watcher is not None
+    quiet.done()
+    signals._state["received"] = sig.SIGINT
+    watcher.join(30.0)
+    assert not watcher.is_alive() and capsys.readouterr().err == ""

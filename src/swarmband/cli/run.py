@@ -38,22 +38,37 @@ def _stop() -> bool:
 
 #: Seconds the first compiled step may take before the command says it is compiling.
 COMPILE_NOTICE_AFTER = 2.0
+#: How often the notice looks for a first Ctrl-C while the kernels compile (seconds).
+_WATCH_EVERY = 0.2
 
 
 class _CompileNotice:
     """One stderr line when the first step of a compiled run is slow: that is Numba compiling
-    the kernels for this swarm (later runs load them from the cache, and say nothing)."""
+    the kernels for this swarm (later runs load them from the cache, and say nothing).
+
+    A first Ctrl-C (or SIGTERM) is honoured at the next step, which a compile can hold back
+    for minutes on a slow machine: while it compiles, the notice says so at once, and how to
+    stop now (a second signal, :mod:`swarmband.cli.signals`)."""
 
     def __init__(self, plan: Prepared) -> None:
         import threading
 
         from swarmband.sim import Engine
 
-        self._timer: threading.Timer | None = None
+        self._done = threading.Event()
+        self._timer: threading.Thread | None = None
         if Engine(plan.spec).compiled():
-            self._timer = threading.Timer(COMPILE_NOTICE_AFTER, self._say)
-            self._timer.daemon = True
+            self._timer = threading.Thread(target=self._watch, name="compile-notice", daemon=True)
             self._timer.start()
+
+    def _watch(self) -> None:
+        if self._done.wait(COMPILE_NOTICE_AFTER):
+            return
+        self._say()
+        while not self._done.wait(_WATCH_EVERY):
+            if signals.received() is not None:
+                self._say_stopping()
+                return
 
     @staticmethod
     def _say() -> None:
@@ -63,10 +78,18 @@ class _CompileNotice:
             err=True,
         )
 
+    @staticmethod
+    def _say_stopping() -> None:
+        typer.echo(
+            f"{PROG}: interrupted: the run stops once the kernels have compiled and keeps "
+            "what it computed; press Ctrl-C again to stop now",
+            err=True,
+        )
+
     def done(self) -> None:
-        if self._timer is not None:
-            self._timer.cancel()
-            self._timer = None
+        """The first step is over (or the run is): say nothing more."""
+        self._done.set()
+        self._timer = None
 
 
 def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResult:
@@ -105,6 +128,10 @@ def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResul
             return plan.run(tick, stop=_stop)
     finally:
         notice.done()
+
+
+def _steps(k: int) -> str:
+    return "1 recorded step" if k == 1 else f"{k} recorded steps"
 
 
 def _warn(source: str, key: str, message: object) -> None:
@@ -183,7 +210,7 @@ def run(
         _summary(result, out_path, drawn)
     if result.interrupted or _stop():
         typer.echo(
-            f"{PROG}: interrupted: {out_path} holds the {result.trajectory.n_steps} recorded steps",
+            f"{PROG}: interrupted: {out_path} holds the {_steps(result.trajectory.n_steps)}",
             err=True,
         )
         signals.mark_reported()

@@ -514,7 +514,8 @@ class Engine:
                 # Keep the state reached too (with the formation of the step that led to it).
                 rec.add(k_state * spec.dt, backend.read(self.state), *snap)
             self.log.append(
-                f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded steps"
+                f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded "
+                + ("step" if rec.count == 1 else "steps")
             )
         self.state = backend.read(self.state)
         meta = spec.run_meta()
