@@ -71,7 +71,7 @@ from swarmband.kernels import (  # noqa: E402
     pack_robot,
     robot_velocity_fast,
 )
-from swarmband.kernels._jit import prefer_workqueue  # noqa: E402
+from swarmband.kernels._jit import prepare_threads  # noqa: E402
 
 RADIUS = 20.0
 DT = 0.05
@@ -887,7 +887,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown parts {sorted(unknown)}; choose from {', '.join(PARTS)}")
     dtypes = [np.dtype(d.strip()) for d in args.dtypes.split(",") if d.strip()]
-    prefer_workqueue()
+    prepare_threads()
     sizes = args.sizes or ([100, 1000, 10_000, 100_000] + ([] if quick else [1_000_000]))
     batches = args.batches or ([100, 1000, 10_000] + ([] if quick else [100_000]))
     model = cpu_model()

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _batched
-from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
+from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 from swarmband.kernels._pack import N_PARAMS, N_VEHICLE, V_GAIN, pack_vehicle, set_pose
 from swarmband.kernels.swarm import MODEL_FIELD, Vehicle
 
@@ -68,7 +68,7 @@ class BatchedSwarms:
         self.ff = np.zeros((2, self.B), dtype=self.dtype)
         self.parallel = self.B * self.n >= PARALLEL_MIN if parallel is None else bool(parallel)
         if self.parallel:
-            prefer_workqueue()
+            prepare_threads()
         self._kernel = _batched.batched_step if self.parallel else _batched.batched_step_serial
         assert self.veh.shape == (N_VEHICLE, self.B)
 

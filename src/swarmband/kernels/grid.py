@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
 from swarmband.kernels import _cells
-from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
+from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 
 IntArray = npt.NDArray[np.int32]
 
@@ -124,7 +124,7 @@ class CellList:
         self.n = int(n)
         self.parallel = self.n >= PARALLEL_MIN if parallel is None else bool(parallel)
         if self.parallel:
-            prefer_workqueue()
+            prepare_threads()
         self.kernels = _cells.PARALLEL if self.parallel else _cells.SERIAL
         self.dtype = np.dtype(dtype)
         self.radius = float(radius)

@@ -19,7 +19,7 @@ from swarmband.errors import InvalidInput
 from swarmband.fields import Flow, pairwise_avoidance
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _dense
-from swarmband.kernels._jit import PARALLEL_MIN, prefer_workqueue
+from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 from swarmband.kernels._pack import (
     A_AVOID,
     DR_AVOID,
@@ -545,7 +545,7 @@ def integrate(
 ) -> FloatArray:
     """The vehicle step alone: ``dynamics.holonomic.step`` / ``unicycle.step`` compiled."""
     if np.shape(state)[0] >= PARALLEL_MIN:
-        prefer_workqueue()
+        prepare_threads()
     dt_ = np.dtype(dtype)
     model, veh = pack_vehicle(vehicle, dt_)
     cols = _state_columns(state, dt_)

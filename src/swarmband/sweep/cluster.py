@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import importlib
 import logging
-import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -27,11 +26,11 @@ _LOCAL_CONFIG = {"distributed.scheduler.http.routes": ["distributed.http.health"
 
 
 def local_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # not on Linux
-        return os.cpu_count() or 1
+    """The CPUs this process may use: its affinity, and a container's CPU quota (cgroup v1
+    or v2), which the affinity does not show (``loky.cpu_count``)."""
+    import loky
+
+    return max(1, int(loky.cpu_count()))
 
 
 @contextmanager
