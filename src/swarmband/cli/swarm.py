@@ -186,24 +186,36 @@ def agent(
     stats: Annotated[
         Path | None, typer.Option("--stats", help="Write the agent's counters (JSON) here.")
     ] = None,
+    adapter: Annotated[
+        str | None,
+        typer.Option(
+            "--adapter",
+            help="The vehicle to drive, MODULE:NAME or FILE.py:NAME, called as "
+            "NAME(spec=..., robot=...) (default: the scenario's vehicle, simulated).",
+        ),
+    ] = None,
 ) -> None:
-    """Run one robot: its controller on Zenoh with the built-in simulated vehicle (a real
-    vehicle plugs in through swarmband.runtime.adapter; see docs/runtime.md). The swarm key
-    comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    """Run one robot: its controller on Zenoh, driving the built-in simulated vehicle or a
+    real one through --adapter (swarmband.runtime.adapter; see docs/runtime.md). The swarm
+    key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
     _need_runtime()
+    from swarmband.runtime.adapter import load_adapter
     from swarmband.runtime.agent import AgentConfig, run_agent
     from swarmband.runtime.auth import SwarmKey
     from swarmband.workflow import prepare
 
     key = SwarmKey.from_env()
     plan = prepare(scenario, list(overrides or []), seed)
+    if robot >= plan.spec.swarm.n:
+        raise InputError(f"--robot {robot}: the swarm has robots 0 to {plan.spec.swarm.n - 1}")
+    vehicle = None if adapter is None else load_adapter(adapter, plan.spec, robot)
     cfg = AgentConfig(
         robot=robot, swarm=swarm_name, connect=tuple(connect or ()),
         listen=tuple(listen or ("tcp/127.0.0.1:0",)),
         epoch=epoch if epoch is not None else time.time(), time_scale=time_scale,
         stats=stats, seed=plan.spec.seed,
     )  # fmt: skip
-    st = run_agent(plan.spec, cfg, key)
+    st = run_agent(plan.spec, cfg, key, vehicle)
     typer.echo(json.dumps({"robot": st.robot, "steps": st.steps, "ended": st.ended}))
 
 

@@ -111,3 +111,78 @@ class SimulatedVehicle:
     def stop(self) -> None:
         """Stand still (a failed robot)."""
         self.state[0, 3] = 0.0
+
+
+def load_adapter(target: str, spec: object, robot: int) -> VehicleAdapter:
+    """The vehicle adapter named by ``target`` (``swarmband agent --adapter``), made for
+    robot ``robot`` of the scenario ``spec`` (a :class:`~swarmband.sim.RunSpec`).
+
+    ``target`` is ``MODULE:NAME`` (``MODULE`` importable, the current folder first, as
+    ``python -m`` finds it) or ``FILE.py:NAME``. ``NAME`` (a class or a function) is called
+    as ``NAME(spec=spec, robot=robot)`` and must return an object with ``pose()`` and
+    ``command(u, dt)``, whose first ``pose()`` is a finite :class:`Pose`: all of it checked
+    here, before the agent joins the swarm.
+
+    Raises:
+        InvalidInput (a ValueError): one line naming ``--adapter``, the target and what is
+            wrong (a module that does not import, a missing name, a factory that fails or
+            returns something else, a bad first pose).
+    """
+    import importlib
+    import importlib.util
+    import os
+    import sys
+
+    where, sep, name = target.rpartition(":")
+    if not sep or not where or not name.isidentifier():
+        raise InvalidInput(
+            f"--adapter {target!r} is not allowed: must be MODULE:NAME or FILE.py:NAME "
+            "(NAME a class or function called with spec= and robot=)"
+        )
+    try:
+        if where.endswith(".py") or os.sep in where or "/" in where:
+            path = os.path.abspath(where)
+            if not os.path.isfile(path):
+                raise InvalidInput(f"--adapter {target!r}: no file {path}")
+            mod_name = "swarmband_adapter_" + os.path.splitext(os.path.basename(path))[0]
+            spec_ = importlib.util.spec_from_file_location(mod_name, path)
+            if spec_ is None or spec_.loader is None:
+                raise InvalidInput(f"--adapter {target!r}: {path} is not a Python file")
+            module = importlib.util.module_from_spec(spec_)
+            sys.modules[mod_name] = module
+            spec_.loader.exec_module(module)
+        else:
+            if "" not in sys.path and os.getcwd() not in sys.path:
+                sys.path.insert(0, os.getcwd())  # as `python -m` would find it
+            module = importlib.import_module(where)
+    except InvalidInput:
+        raise
+    except Exception as err:  # the user's module: whatever it raises is its setup failing
+        raise InvalidInput(
+            f"--adapter {target!r}: importing {where} failed: {type(err).__name__}: {err}"
+        ) from err
+    factory = getattr(module, name, None)
+    if not callable(factory):
+        raise InvalidInput(f"--adapter {target!r}: {where} has no class or function {name}")
+    try:
+        vehicle = factory(spec=spec, robot=robot)
+        if not isinstance(vehicle, VehicleAdapter):
+            raise InvalidInput(
+                f"--adapter {target!r}: {name}(spec=..., robot={robot}) returned "
+                f"{type(vehicle).__name__}, which lacks pose() and command(u, dt)"
+            )
+        pose = vehicle.pose()
+    except InvalidInput:
+        raise
+    except Exception as err:
+        raise InvalidInput(
+            f"--adapter {target!r}: {name} failed: {type(err).__name__}: {err}"
+        ) from err
+    if not isinstance(pose, Pose):
+        raise InvalidInput(
+            f"--adapter {target!r}: pose() returned {type(pose).__name__}, must be a "
+            "swarmband.runtime.adapter.Pose"
+        )
+    if not np.all(np.isfinite(pose.array())):
+        raise InvalidInput(f"--adapter {target!r}: the first pose() is not finite: {pose}")
+    return vehicle
