@@ -6,6 +6,7 @@ inbox) is tested in test_runtime_messages.py."""
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import json
 import math
 import multiprocessing as mp
@@ -81,7 +82,7 @@ def _simulator_commands(spec: Any, state: np.ndarray, t: float) -> tuple[np.ndar
     ("name", "t"),
     [("paper-circle", 3.0), ("paper-circle", 25.0), ("even-circle", 4.0),
      ("paper-influx", 10.0), ("even-influx", 10.0), ("surfaces-pair", 30.0),
-     ("even-surfaces", 5.0)],
+     ("even-surfaces", 5.0), ("field-line", 30.0)],
 )  # fmt: skip
 def test_controller_agrees_with_the_simulator(name: str, t: float) -> None:
     spec = prepare(name).spec
@@ -830,3 +831,44 @@ def test_cli_swarm_bad_input(tmp_path: Path, args: list[str], flag: str) -> None
     assert lines[0].startswith("swarmband: error: ") and flag in lines[0]
     assert "agents of" not in p.stderr  # nothing started
     assert list(tmp_path.iterdir()) == []  # no run folder, not even a staged one
+
+
+def test_a_beta_steers_to_where_it_last_heard_its_predecessor() -> None:
+    """field-line: a beta with its predecessor 60 m away (beyond sensing, so no repulsion)
+    steers toward it, and keeps steering there when the predecessor goes silent; a beta
+    that has heard nothing yet steers toward where the scenario starts its predecessor."""
+    spec = prepare("field-line").spec
+    assert spec.leader_follower is not None
+    order = spec.leader_follower.order
+    me, pred = order[1], order[0]
+    ctl = RobotController(spec, me)
+    start = spec.swarm.init_pos[pred]
+    own = np.array([start[0] - 60.0, start[1], 0.0, 0.0])  # 60 m to the -x of its start
+    fresh = ctl.decide(30.0, own, {}, CenterFix(0.0, 0.0, 0.0))
+    assert fresh.u[0] > 0.9 * np.linalg.norm(fresh.u) > 0  # toward the start, +x
+    there = (own[0], own[1] + 60.0, 0.0)  # heard: 60 m to +y
+    heard = ctl.decide(30.0, own, {pred: there}, CenterFix(0.0, 0.0, 0.0))
+    assert heard.u[1] > 0.9 * np.linalg.norm(heard.u) > 0
+    silent = ctl.decide(30.0, own, {}, CenterFix(0.0, 0.0, 0.0))
+    np.testing.assert_allclose(silent.u, heard.u, rtol=1e-12, atol=1e-12)
+
+
+@needs_zenoh
+def test_cli_swarm_runs_a_leader_follower_line(tmp_path: Path) -> None:
+    """field-line as processes: every agent runs to the end, and each beta closes on its
+    predecessor (robots 1 and 2 start 31 m apart; at t = 60 s the simulator has them 10.6-11
+    m apart over seeds 0-3, the processes 11.3-11.6 with the other core busy)."""
+    out = tmp_path / "run"
+    cmd = _cli("swarm", "field-line", "--out", str(out), "--time-scale", "10",
+               "--set", "sim.duration=60", "--no-figures")  # fmt: skip
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env())
+    assert p.returncode == 0, p.stderr
+    doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "complete"
+    rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
+    assert sorted(int(i) for i in rt["agents"]) == [0, 1, 2]
+    traj = read_run(out)
+    order = prepare("field-line").spec.leader_follower.order  # type: ignore[union-attr]
+    end = traj.pos[-1]
+    for a, b in itertools.pairwise(order):
+        assert np.hypot(*(end[a] - end[b])) < 13.0, (a, b, end)

@@ -54,17 +54,13 @@ class Decision:
 
 
 def supported(spec: RunSpec) -> None:
-    """Refuse what the process runtime does not run: a convoy escort, a leader-follower line.
+    """Refuse what the process runtime does not run: a convoy escort.
 
     Raises:
         InvalidInput: naming the scenario's key.
     """
     if spec.convoy is not None:
         raise InvalidInput("[convoy]: the process runtime does not run a convoy escort yet")
-    if spec.leader_follower is not None:
-        raise InvalidInput(
-            "[formation] leader_follower: the process runtime does not run a leader-follower line"
-        )
 
 
 class RobotController:
@@ -92,6 +88,9 @@ class RobotController:
         self._obstacles = obs
         self._active = np.zeros(n, dtype=bool)
         self._active[robot] = True
+        # Where each member was last heard (at first: where the scenario starts it). A
+        # leader-follower beta steers to its predecessor's, heard or not.
+        self._last = np.array(spec.swarm.init_pos, dtype=np.float64)
 
     def decide(
         self,
@@ -113,14 +112,14 @@ class RobotController:
             The :class:`Decision`.
         """
         spec, n, me = self.spec, self.n, self.robot
-        fixes = np.zeros((n, 2))
         heading = np.zeros(n)
         fresh = np.zeros(n, dtype=bool)
         for j, (x, y, h) in heard.items():
             if 0 <= j < n and j != me:
-                fixes[j] = (x, y)
+                self._last[j] = (x, y)
                 heading[j] = h
                 fresh[j] = True
+        fixes = self._last.copy()  # only the fresh ones are neighbours; see __init__
         fixes[me] = own[:2]
         heading[me] = own[2]
         fresh[me] = True

@@ -340,7 +340,7 @@ def run_swarm(
     """Run a prepared scenario as processes (see the module docstring).
 
     Raises:
-        InvalidInput: what the runtime does not run (a convoy, a leader-follower line), a
+        InvalidInput: what the runtime does not run (a convoy escort), a
             partition naming robots the scenario lacks, no loopback port to listen on.
     """
     opt = options if options is not None else SwarmOptions()
