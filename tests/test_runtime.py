@@ -872,3 +872,21 @@ def test_cli_swarm_runs_a_leader_follower_line(tmp_path: Path) -> None:
     end = traj.pos[-1]
     for a, b in itertools.pairwise(order):
         assert np.hypot(*(end[a] - end[b])) < 13.0, (a, b, end)
+
+
+def test_before_it_hears_its_predecessor_a_beta_steers_alike_in_both() -> None:
+    """Latent links: for the first steps nothing has arrived; the simulator's beta, like the
+    runtime's, steers to where the scenario starts its predecessor (not to the origin)."""
+    spec = prepare("field-line", {"comms.latency": 1.0}).spec
+    eng = Engine(spec)
+    n = spec.swarm.n
+    active = np.ones(n, dtype=bool)
+    own = eng.state[:, :2].copy()
+    eng.net.exchange(0.0, own, active)
+    heard = eng.hear(0.0, own, active)
+    assert not heard.fresh.any()  # nothing has arrived yet
+    tg = eng.targets(0.0, own, active, eng.net.members_known(0.0, active), None)
+    order = spec.leader_follower.order  # type: ignore[union-attr]
+    centers = np.asarray(tg.center)
+    for pred, beta in itertools.pairwise(order):
+        np.testing.assert_array_equal(centers[beta], spec.swarm.init_pos[pred])

@@ -169,6 +169,10 @@ class Engine:
         )  # fmt: skip
         self.state = np.zeros((n, 4))
         self.state[:, :2] = spec.swarm.init_pos
+        if not spec.comms.perfect_links:
+            # Before a robot hears a member, it knows where the scenario starts it (as the
+            # process runtime's robots do): a leader-follower beta steers there, not to 0.
+            self.net.heard_pos[:] = spec.swarm.init_pos[None, :, :]
         self.state[:, 2] = spec.swarm.init_heading
         self.log: list[str] = list(spec.center.log)
         self._cache: dict[tuple[Any, ...], Formation] = {}
