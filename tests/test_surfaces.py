@@ -466,3 +466,20 @@ def test_a_failed_member_counts_on_its_surface_until_the_timeout() -> None:
         assert np.asarray(tg.fp.dR_avoid)[25] == pytest.approx(
             min(9.0, 0.5 * 2 * np.pi * 30.0 / count)
         ), t
+
+
+def test_the_log_follows_each_surfaces_dR_avoid_not_the_template(tmp_path: Path) -> None:
+    """The one [formation] is only the surfaces' template: the log says when a surface's
+    dR_avoid changes (here: ten of the outer ring fail, and after the timeout its gap
+    doubles), and never 'formation now ...'."""
+    text = (S_BUILTIN / "even-surfaces.toml").read_text(encoding="utf-8")
+    text = text.replace("dR_avoid = 3.0 ", "dR_avoid = 12.0 ").replace(
+        "[sim]", '[[events]]\ntime = 10.0\nkind = "fail"\nrobots = [10, 11, 12, 13, 14, 15, 16, '
+        "17, 18, 19]\n\n[comms]\ntimeout = 2.0\n\n[sim]"
+    )
+    path = tmp_path / "fail.toml"
+    path.write_text(text, encoding="utf-8")
+    log = sb.simulate(str(path), {"sim.duration": 20.0}).trajectory.meta["log"]
+    changes = [line for line in log if "surface" in line]
+    assert changes == [f"t = 12.00 s: surface 1 now dR_avoid = {0.5 * 2 * np.pi * 30 / 10:.3g}"]
+    assert not any("formation now" in line for line in log)

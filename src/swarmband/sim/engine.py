@@ -459,6 +459,7 @@ class Engine:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
         perp_state: float | None = None
         last_shape: tuple[float, float, float] | None = None
+        last_avoid: tuple[float, ...] | None = None  # each surface's dR_avoid (even mode)
         interrupted = False
         k = 0
         recorded_k = -1  # the last step recorded
@@ -492,7 +493,16 @@ class Engine:
                 perp_state = perp
                 f = tg.record
                 shape = (f.R_star, f.gamma, f.dR_avoid)
-                if last_shape is not None and shape != last_shape and spec.convoy is None:
+                if spec.surfaces is not None:  # the one formation is only their template
+                    if spec.plan.even is not None:
+                        avoid = _surface_avoid(tg, active, spec.surfaces.k)
+                        for s_k, (a, b) in enumerate(zip(last_avoid or avoid, avoid, strict=True)):
+                            if a != b:
+                                self.log.append(
+                                    f"t = {t:.2f} s: surface {s_k} now dR_avoid = {b:.3g}"
+                                )
+                        last_avoid = avoid
+                elif last_shape is not None and shape != last_shape and spec.convoy is None:
                     self.log.append(
                         f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, "
                         f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
@@ -565,3 +575,15 @@ class Engine:
 def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Trajectory:
     """Run a simulation and return its trajectory (a truncated one, marked, on Ctrl-C)."""
     return Engine(spec).run(progress)
+
+
+def _surface_avoid(tg: Targets, active: BoolArray, k: int) -> tuple[float, ...]:
+    """Each of the k surfaces' dR_avoid as most of its active robots steer with it (the even
+    mode re-chooses it for the members each robot counts there); nan for one without any."""
+    d = np.broadcast_to(np.asarray(tg.fp.dR_avoid, dtype=np.float64), active.shape)
+    assert tg.group is not None
+    out = []
+    for s_k in range(k):
+        vals, cnt = np.unique(d[active & (tg.group == s_k)], return_counts=True)
+        out.append(float(vals[np.argmax(cnt)]) if vals.size else math.nan)
+    return tuple(out)
