@@ -80,6 +80,7 @@ def test_an_adapter_from_a_file_is_made_for_its_robot(
     v.command(np.array([-1.0, 0.0]), 0.5)
     assert v.pose().x == pytest.approx(39.0)
     assert (rover.parent / "commands-3.jsonl").is_file()
+    v.log.close()  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize(
