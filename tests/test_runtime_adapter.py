@@ -31,7 +31,7 @@ ROVER = textwrap.dedent(
         def __init__(self, spec, robot):
             self.x, self.y = 40.0, 0.0  # outside paper-circle's band (R* = 12 m)
             self.gain, self.vmax = 2.0, 2.0
-            self.log = open(f"commands-{robot}.jsonl", "w")
+            self.path = f"commands-{robot}.jsonl"
 
         def pose(self):
             return Pose(self.x, self.y, 0.0, 0.0)
@@ -39,8 +39,8 @@ ROVER = textwrap.dedent(
         def command(self, u, dt):
             vx, vy = desired_velocity(u, self.gain, self.vmax)
             self.x, self.y = self.x + vx * dt, self.y + vy * dt
-            self.log.write(json.dumps([float(u[0]), float(u[1]), dt, self.x, self.y]) + "\\n")
-            self.log.flush()
+            with open(self.path, "a") as log:
+                log.write(json.dumps([float(u[0]), float(u[1]), dt, self.x, self.y]) + "\\n")
 
 
     def no_methods(spec, robot):
@@ -80,7 +80,6 @@ def test_an_adapter_from_a_file_is_made_for_its_robot(
     v.command(np.array([-1.0, 0.0]), 0.5)
     assert v.pose().x == pytest.approx(39.0)
     assert (rover.parent / "commands-3.jsonl").is_file()
-    v.log.close()  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize(
