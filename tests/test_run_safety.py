@@ -534,6 +534,7 @@ def test_a_first_ctrl_c_while_compiling_is_acknowledged_at_once(
     err = capsys.readouterr().err
     assert "compiling the Numba kernels" in err
     assert "press Ctrl-C again to stop now" in err and err.count("\n") == 2
+    assert "still compiling" not in err  # (after 60 s only: see below)
     notice.done()
     # The first step done before any signal: the notice ends without a word about stopping.
     monkeypatch.setitem(signals._state, "received", None)
@@ -545,3 +546,29 @@ def test_a_first_ctrl_c_while_compiling_is_acknowledged_at_once(
     signals._state["received"] = sig.SIGINT
     watcher.join(30.0)
     assert not watcher.is_alive() and capsys.readouterr().err == ""
+
+
+def test_a_long_compile_says_how_to_compile_ahead_of_time(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Once, after STILL_COMPILING_AFTER seconds of compiling (here made short)."""
+    import time
+
+    from swarmband.cli import run as run_cmd
+    from swarmband.cli import signals
+    from swarmband.workflow import prepare
+
+    monkeypatch.setattr(run_cmd, "COMPILE_NOTICE_AFTER", 0.01)
+    monkeypatch.setattr(run_cmd, "STILL_COMPILING_AFTER", 0.05)
+    monkeypatch.setattr(run_cmd, "_WATCH_EVERY", 0.01)
+    monkeypatch.setitem(signals._state, "received", None)
+    notice = run_cmd._CompileNotice(prepare("paper-circle", {"sim.kernel": "numba"}))
+    deadline = time.monotonic() + 30.0
+    err = ""
+    while "still compiling" not in err and time.monotonic() < deadline:
+        time.sleep(0.05)
+        err += capsys.readouterr().err
+    time.sleep(0.2)  # long enough for a second hint, if there were one
+    notice.done()
+    err += capsys.readouterr().err
+    assert err.count("still compiling") == 1 and "python -m swarmband.sim.warm" in err

@@ -40,6 +40,8 @@ def _stop() -> bool:
 COMPILE_NOTICE_AFTER = 2.0
 #: How often the notice looks for a first Ctrl-C while the kernels compile (seconds).
 _WATCH_EVERY = 0.2
+#: Seconds of compiling after which the command says how to compile ahead of time.
+STILL_COMPILING_AFTER = 60.0
 
 
 class _CompileNotice:
@@ -65,10 +67,20 @@ class _CompileNotice:
         if self._done.wait(COMPILE_NOTICE_AFTER):
             return
         self._say()
+        started, hinted = time.monotonic(), False
         while not self._done.wait(_WATCH_EVERY):
             if signals.received() is not None:
                 self._say_stopping()
                 return
+            if not hinted and time.monotonic() - started >= STILL_COMPILING_AFTER:
+                hinted = True
+                took = STILL_COMPILING_AFTER + COMPILE_NOTICE_AFTER
+                typer.echo(
+                    f"{PROG}: still compiling after {took:.0f} s: a slow machine takes "
+                    "minutes for a kernel's first use; `python -m "
+                    "swarmband.sim.warm` compiles every kernel ahead of time",
+                    err=True,
+                )
 
     @staticmethod
     def _say() -> None:
