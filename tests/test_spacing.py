@@ -311,3 +311,35 @@ def test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers()
         gaps = arc_spacing(paper.trajectory, -1)
         assert spacing_cv(paper.trajectory, -1) > 0.5
         assert gaps.max() > 3.0 * gaps.mean()
+
+
+def test_each_robot_listens_as_far_as_its_own_member_count_asks() -> None:
+    """Lossy links: a robot that counts fewer members expects wider gaps and listens
+    farther, (m + 1) of its own even gaps; the others keep theirs (the neighbour query
+    reaches the widest); the process runtime's robot, from its own count, the same."""
+    from swarmband.sim import Engine
+    from swarmband.workflow import prepare
+
+    spec = prepare("even-circle").spec
+    even = spec.plan.even
+    assert even is not None
+    eng = Engine(spec)
+    n = spec.swarm.n
+    own = spec.swarm.init_pos
+    active = np.ones(n, dtype=bool)
+    known = np.full(n, n, dtype=np.int64)
+    known[0] = 5  # robot 0 has heard of only four others
+    tg = eng.targets(0.0, own, active, known, None)
+    P = 2 * np.pi * 30.0  # R* = 30 m
+
+    def listens(k: int) -> float:
+        return max(spec.swarm.sensing_radius, (even.neighbours + 1) * P / k)
+
+    reach = np.broadcast_to(np.asarray(tg.spacing_reach), (n,))
+    assert reach[0] == pytest.approx(listens(5)) and reach[0] > listens(n)
+    np.testing.assert_allclose(reach[1:], listens(n))
+    assert tg.spacing_range == pytest.approx(listens(5))
+    alone = np.zeros(n, dtype=bool)
+    alone[1] = True  # the runtime's robot 1 (it counts all 25): its own range, not robot 0's
+    one = eng.targets(0.0, own, alone, np.full(n, n, dtype=np.int64), None)
+    assert one.spacing_range == pytest.approx(listens(n))

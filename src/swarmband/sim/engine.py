@@ -308,24 +308,26 @@ class Engine:
             uniform = False
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
-        if even is not None and sf is not None:
-            live = pairs
-            if members is not None and members.ndim == 2 and active.any():
-                # Each robot its own counts: the spacing range is the active robots' widest.
-                live = [pairs[g] for g in np.unique(sf.which[active])]
-            reach = even.spacing_range([even.gap(f, k) for f, k in live], reach)
-            if even.arc_fraction is not None:
-                wall = np.array([even.walls(f, k) for f, k in pairs])[sf.which]
-        elif even is not None:
-            counts = [int(ka[0]) if ka.size else 1] if inv is None else [int(k) for k in uniq]
-            pairs = list(zip(forms, counts, strict=True))
-            reach = even.spacing_range([even.gap(f, k) for f, k in pairs], reach)
+        own_reach: Array | float | None = None
+        if even is not None:
+            if sf is not None:  # one entry per (surface, count); sf.which: each robot's
+                entry: npt.NDArray[np.intp] | None = sf.which
+            else:
+                counts = [int(ka[0]) if ka.size else 1] if inv is None else [int(k) for k in uniq]
+                pairs = list(zip(forms, counts, strict=True))
+                entry = inv
+            # Each robot listens (m + 1) even gaps of the members it counts on its surface;
+            # the neighbour query reaches the widest of the active robots'.
+            r = np.array([even.spacing_range([even.gap(f, k)], reach) for f, k in pairs])
+            own_reach = float(r[0]) if entry is None else r[entry]
+            mine = np.broadcast_to(own_reach, (n,))[active]
+            reach = float(mine.max()) if mine.size else float(r.max())
             if even.arc_fraction is not None:
                 walls = np.array([even.walls(f, k) for f, k in pairs])
-                wall = float(walls[0]) if inv is None else walls[inv]
+                wall = float(walls[0]) if entry is None else walls[entry]
         return Targets(
             centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach,
-            group,
+            group, own_reach,
         )  # fmt: skip
 
     @staticmethod

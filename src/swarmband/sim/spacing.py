@@ -268,7 +268,8 @@ def even_commands(
         s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
     closed = even.arc_fraction is None
     d = arc_offsets(s_own[i], s_q, P[i], closed)
-    cap = np.minimum(targets.spacing_range, 0.5 * P)
+    reach = targets.spacing_range if targets.spacing_reach is None else targets.spacing_reach
+    cap = np.minimum(reach, 0.5 * P)
     wall = None if closed else _per_robot(targets.wall, n)
     delta, lone = correction(
         n, i, d, j > i, even.neighbours, cap,

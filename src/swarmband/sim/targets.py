@@ -31,8 +31,13 @@ class Targets:
     uniform: bool = True
     # The even mode's arc walls: metres of arc from the front, scalar or [n] (inf: closed).
     wall: Array | float = float("inf")
-    # The even mode: how far each robot listens for its spacing neighbours (metres).
+    # The even mode: how far the robots listen for spacing neighbours (metres): the widest
+    # of any robot, for the neighbour query.
     spacing_range: float = float("inf")
     # Several surfaces: each robot's surface ([n]); the even mode spaces a robot among the
     # robots of its own surface only. None: one surface.
     group: npt.NDArray[np.intp] | None = None
+    # The even mode: how far each robot listens (scalar or [n], metres), from the members it
+    # counts; robots that count different members (lossy links) listen to different ranges.
+    # None: spacing_range for all.
+    spacing_reach: Array | float | None = None
