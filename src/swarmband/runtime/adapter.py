@@ -16,13 +16,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
 from swarmband.dynamics import Fleet
 from swarmband.errors import InvalidInput
+
+if TYPE_CHECKING:
+    from swarmband.sim import RunSpec
 
 Array = npt.NDArray[np.float64]
 
@@ -113,9 +116,9 @@ class SimulatedVehicle:
         self.state[0, 3] = 0.0
 
 
-def load_adapter(target: str, spec: object, robot: int) -> VehicleAdapter:
+def load_adapter(target: str, spec: RunSpec, robot: int) -> VehicleAdapter:
     """The vehicle adapter named by ``target`` (``swarmband agent --adapter``), made for
-    robot ``robot`` of the scenario ``spec`` (a :class:`~swarmband.sim.RunSpec`).
+    robot ``robot`` of the scenario ``spec``.
 
     ``target`` is ``MODULE:NAME`` (``MODULE`` importable, the current folder first, as
     ``python -m`` finds it) or ``FILE.py:NAME``. ``NAME`` (a class or a function) is called
