@@ -340,7 +340,8 @@ class Engine:
         ``members``: None (the active robots, known to all), ``[n]`` (one picture for every
         robot: perfect links, or the process runtime's one robot) or ``[n, n]`` (row i: the
         members robot i heard from within the timeout, lossy or latent links). A robot
-        counts the members of its surface it believes alive and itself if it is active."""
+        counts the others of its surface it believes alive, and itself if it is active or
+        among them (a silent member counts until the timeout)."""
         w = sf.which
         if members is None or members.ndim == 1:  # one picture, shared
             m = active if members is None else members
@@ -358,25 +359,25 @@ class Engine:
     ) -> tuple[Surfaces, list[tuple[Formation, int]]]:
         """The surfaces as the robots steer to them, each robot's with dR_avoid re-chosen by
         the even mode for the members it counts there (``counts [n]``), and the
-        ``(surface, count)`` of each of them (cached by those counts).
+        ``(surface, count)`` of each of them (cached where each surface has one count).
 
         Robots of one surface that count its members alike share one entry; where they
         differ (lossy links), each count is a surface of its own, placed alike."""
         even = self.spec.plan.even
         assert even is not None
-        key = np.stack([sf.which, counts])
-        uniq, inv = np.unique(key, axis=1, return_inverse=True)
-        inv = inv.reshape(-1)
-        cache_key = (uniq.tobytes(), inv.tobytes()) if uniq.shape[1] > sf.k else uniq.tobytes()
-        got = self._surface_cache.get(cache_key)
+        uniq, inv = np.unique(np.stack([sf.which, counts]), axis=1, return_inverse=True)
+        alike = uniq.shape[1] == sf.k  # then entry s is surface s, and inv is sf.which
+        got = self._surface_cache.get(uniq.tobytes()) if alike else None
         if got is None:
             if len(self._surface_cache) > 4096:
                 self._surface_cache.clear()
             pairs = [(sf.formations[int(s)], int(c)) for s, c in uniq.T]
             forms = tuple(even.shaped(f, c) for f, c in pairs)
-            placed = sf if uniq.shape[1] == sf.k and forms == sf.formations else None
-            got = (placed or Surfaces(forms, inv.astype(np.intp)), pairs)
-            self._surface_cache[cache_key] = got
+            if alike:
+                got = (sf if forms == sf.formations else Surfaces(forms, sf.which), pairs)
+                self._surface_cache[uniq.tobytes()] = got
+            else:  # counts that change from step to step: nothing worth keeping
+                got = (Surfaces(forms, inv.reshape(-1).astype(np.intp)), pairs)
         return got
 
     def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
