@@ -471,7 +471,8 @@ def test_a_failed_member_counts_on_its_surface_until_the_timeout() -> None:
 def test_the_log_follows_each_surfaces_dR_avoid_not_the_template(tmp_path: Path) -> None:
     """The one [formation] is only the surfaces' template: the log says when a surface's
     dR_avoid changes (here: ten of the outer ring fail, and after the timeout its gap
-    doubles), and never 'formation now ...'."""
+    doubles), and never 'formation now ...'; the run folder and the parameters figure keep
+    each surface's dR_avoid per step."""
     text = (S_BUILTIN / "even-surfaces.toml").read_text(encoding="utf-8")
     text = text.replace("dR_avoid = 3.0 ", "dR_avoid = 12.0 ").replace(
         "[sim]", '[[events]]\ntime = 10.0\nkind = "fail"\nrobots = [10, 11, 12, 13, 14, 15, 16, '
@@ -479,7 +480,49 @@ def test_the_log_follows_each_surfaces_dR_avoid_not_the_template(tmp_path: Path)
     )
     path = tmp_path / "fail.toml"
     path.write_text(text, encoding="utf-8")
-    log = sb.simulate(str(path), {"sim.duration": 20.0}).trajectory.meta["log"]
+    run = sb.simulate(str(path), {"sim.duration": 20.0})
+    log = run.trajectory.meta["log"]
     changes = [line for line in log if "surface" in line]
     assert changes == [f"t = 12.00 s: surface 1 now dR_avoid = {0.5 * 2 * np.pi * 30 / 10:.3g}"]
     assert not any("formation now" in line for line in log)
+    # ... and the run folder keeps each surface's dR_avoid per step, which the figure draws
+    run.write(tmp_path / "run", figures=False)
+    back = read_run(tmp_path / "run")
+    t = back.t
+    inner, outer = back.formation["dR_avoid_s0"], back.formation["dR_avoid_s1"]
+    np.testing.assert_allclose(inner, 0.5 * 2 * np.pi * 15 / 10)
+    np.testing.assert_allclose(outer[t < 12.0 - 1e-9], 0.5 * 2 * np.pi * 30 / 20)
+    np.testing.assert_allclose(outer[t >= 12.0 - 1e-9], 0.5 * 2 * np.pi * 30 / 10)
+    from swarmband.plot.parameters import parameters_figure
+
+    fig = parameters_figure(back)
+    drawn = {ln.get_label(): ln.get_ydata() for ln in fig.axes[2].get_lines()}
+    np.testing.assert_allclose(drawn["surface 1: ΔR_avoid"], outer)
+    np.testing.assert_allclose(fig.axes[0].get_lines()[2].get_ydata(), 30.0)  # surface 1's A
+
+
+def test_the_process_recorder_keeps_each_surfaces_dR_avoid() -> None:
+    """The process runtime's recorder (no Zenoh: a stand-in session) records each surface's
+    dR_avoid for the members it hears on it, and logs a change as the simulator does."""
+    from swarmband.runtime.auth import SwarmKey
+    from swarmband.runtime.recorder import SwarmRecorder
+    from swarmband.workflow import prepare
+
+    class Session:
+        def declare_subscriber(self, *a: object, **k: object) -> None:
+            return None
+
+        def liveliness(self) -> Session:
+            return self
+
+    spec = prepare(EVEN, {"formation.dR_avoid": 12.0, "comms.timeout": 2.0}).spec
+    rec = SwarmRecorder(Session(), spec, "swarm", SwarmKey(b"k" * 32), epoch=0.0)
+    rec.tokens = set(range(30))
+    rec.heard_at[:] = 0.0
+    rec._sample(0.0)
+    rec.tokens -= set(range(10, 20))  # ten of the outer ring gone
+    rec._sample(1.0)
+    got = rec.rec.surface_avoid[:2]
+    np.testing.assert_allclose(got[:, 0], 0.5 * 2 * np.pi * 15 / 10)
+    np.testing.assert_allclose(got[:, 1], [0.5 * 2 * np.pi * 30 / 20, 0.5 * 2 * np.pi * 30 / 10])
+    assert f"t = 1.00 s: surface 1 now dR_avoid = {0.5 * 2 * np.pi * 30 / 10:.3g}" in rec.log

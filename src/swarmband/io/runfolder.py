@@ -4,7 +4,8 @@
 - ``trajectory.parquet``: one row per recorded step and robot: t, robot, x, y, heading,
   speed, active; the local frame (UTM zone and origin) in the Parquet metadata.
 - ``formation.parquet``: one row per recorded step: t, xc, yc, phi, R_star, gamma, dR_in,
-  dR_out, dR_avoid, n_active (and obs{j}_x, obs{j}_y for convoy vehicles).
+  dR_out, dR_avoid, n_active (and obs{j}_x, obs{j}_y for convoy vehicles; with several
+  surfaces the columns are their template's, and dR_avoid_s{k} each surface's dR_avoid).
 - ``metrics.json``: the metrics (top-level keys, DESIGN.md's stable names), the package
   version, seed, status ("complete" or "interrupted") and the run's log.
 - ``figures/``: PNG figures and a GIF.
@@ -28,6 +29,7 @@ from swarmband.errors import InvalidInput
 from swarmband.formations import Surfaces
 from swarmband.metrics import surface_metrics
 from swarmband.sim import FORMATION_COLUMNS, Trajectory
+from swarmband.sim.trajectory import SURFACE_AVOID_PREFIX
 
 SCENARIO_FILE = "scenario.toml"
 TRAJECTORY_FILE = "trajectory.parquet"
@@ -120,6 +122,9 @@ def write_formation(path: Path, traj: Trajectory) -> None:
     cols: dict[str, Any] = {"t": traj.t}
     for k in FORMATION_COLUMNS:
         cols[k] = traj.formation[k].astype(np.int32) if k == "n_active" else traj.formation[k]
+    for k, v in traj.formation.items():  # several surfaces, (5): each one's dR_avoid
+        if k.startswith(SURFACE_AVOID_PREFIX):
+            cols[k] = v
     obs = traj.obstacles
     if obs.ndim == 3 and obs.shape[1] and obs.shape[0] == traj.n_steps:
         for j in range(obs.shape[1]):
@@ -283,7 +288,11 @@ def read_run(folder: str | Path) -> Trajectory:
                 f"{d / TRAJECTORY_FILE}: metadata swarmband.surfaces places {surfaces.n} "
                 f"robots, the trajectory has {n}"
             )
-    form = {k: ft.column(k).to_numpy().astype(np.float64) for k in FORMATION_COLUMNS}
+    form = {
+        k: ft.column(k).to_numpy().astype(np.float64)
+        for k in (*FORMATION_COLUMNS, *(c for c in ft.column_names
+                                        if c.startswith(SURFACE_AVOID_PREFIX)))
+    }  # fmt: skip
     k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
     obs = np.zeros((T, k_obs, 2))
     for j in range(k_obs):

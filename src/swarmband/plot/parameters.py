@@ -12,8 +12,9 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from swarmband.errors import InvalidInput
+from swarmband.formations import Surfaces
 from swarmband.plot._common import AVOID, BAND, CENTER, FloatArray, log_events, new_figure, title
-from swarmband.sim.trajectory import Trajectory
+from swarmband.sim.trajectory import Trajectory, surface_avoid_column
 
 #: At most this many log events are listed under the panels (all are marked).
 MAX_EVENTS_LISTED = 8
@@ -36,21 +37,8 @@ def _limits(
     ax.set_ylim(lo_lim, hi + pad)
 
 
-def parameters_figure(traj: Trajectory) -> Figure:
-    """The formation each robot steered to, against time (stacked panels sharing t).
-
-    Panels: the semi-axes A = R* and B = gamma R*; gamma = B / A; the spacing dR_avoid with
-    the band widths dR_in, dR_out; the heading phi; the number of active members. Events of
-    the run's log (joins, failures, parameter changes) are marked by faint vertical lines.
-    """
-    if traj.n_steps == 0:
-        raise InvalidInput("the trajectory has no recorded steps to draw")
-    f = {k: np.asarray(v, dtype=np.float64) for k, v in traj.formation.items()}
-    t = np.asarray(traj.t, dtype=np.float64)
-    fig = new_figure((8.0, 9.5))
-    axes = fig.subplots(5, 1, sharex=True)
-    kw: dict[str, Any] = {"drawstyle": "steps-post"}
-
+def _formation_panels(axes: Any, t: FloatArray, f: dict[str, FloatArray], kw: Any) -> None:
+    """Panels 0-2 for one formation: semi-axes, gamma, dR_avoid with the band widths."""
     A, B = f["R_star"], f["gamma"] * f["R_star"]
     ax = axes[0]
     ax.plot(t, A, color=BAND, lw=1.8, label="A = R* (along the heading)", **kw)
@@ -75,6 +63,63 @@ def parameters_figure(traj: Trajectory) -> Figure:
     ax.set_ylabel("distances (m)")
     _limits(ax, [f["dR_avoid"], f["dR_in"], f["dR_out"]], zero=True)
     ax.legend(loc="best", fontsize="small", ncols=3)
+
+
+def _surface_panels(
+    axes: Any, t: FloatArray, f: dict[str, FloatArray], surfaces: Surfaces, kw: Any
+) -> None:
+    """Panels 0-2 for several surfaces, (5), one colour each: their semi-axes and gamma
+    (fixed), each one's dR_avoid as recorded (the even mode re-chooses it; a run folder
+    without it: the surface's own) and band widths."""
+    ones = np.ones_like(t)
+    ab, gam, dist = [], [], []
+    for k, s in enumerate(surfaces.formations):
+        col = f"C{k % 10}"
+        A, B = s.R_star * ones, s.gamma * s.R_star * ones
+        axes[0].plot(t, A, color=col, lw=1.8, label=f"surface {k}: A = R*", **kw)
+        axes[0].plot(t, B, color=col, lw=1.2, ls="--", label=f"surface {k}: B = γ R*", **kw)
+        axes[1].plot(t, s.gamma * ones, color=col, lw=1.8, label=f"surface {k}", **kw)
+        avoid = f.get(surface_avoid_column(k), s.dR_avoid * ones)
+        axes[2].plot(t, avoid, color=col, lw=1.8, label=f"surface {k}: ΔR_avoid", **kw)
+        axes[2].plot(t, s.dR_in * ones, color=col, lw=1.0, ls="--", **kw)
+        axes[2].plot(t, s.dR_out * ones, color=col, lw=1.0, ls=":", **kw)
+        ab += [A, B]
+        gam.append(s.gamma * ones)
+        dist += [avoid, s.dR_in * ones, s.dR_out * ones]
+    axes[0].set_ylabel("semi-axes (m)")
+    _limits(axes[0], ab, zero=True)
+    axes[0].legend(loc="best", fontsize="small", ncols=2)
+    axes[1].set_ylabel("γ = B / A")
+    _limits(axes[1], gam, zero=True, top=1.0)
+    axes[1].legend(loc="best", fontsize="small")
+    axes[2].set_ylabel("distances (m)")
+    _limits(axes[2], dist, zero=True)
+    axes[2].plot([], [], color="0.3", lw=1.0, ls="--", label="ΔR_in (band, inside)")
+    axes[2].plot([], [], color="0.3", lw=1.0, ls=":", label="ΔR_out (band, outside)")
+    axes[2].legend(loc="best", fontsize="small", ncols=2)
+
+
+def parameters_figure(traj: Trajectory) -> Figure:
+    """The formation each robot steered to, against time (stacked panels sharing t).
+
+    Panels: the semi-axes A = R* and B = gamma R*; gamma = B / A; the spacing dR_avoid with
+    the band widths dR_in, dR_out (several surfaces: each one's, in a colour of its own); the
+    heading phi; the number of active members. Events of
+    the run's log (joins, failures, parameter changes) are marked by faint vertical lines.
+    """
+    if traj.n_steps == 0:
+        raise InvalidInput("the trajectory has no recorded steps to draw")
+    f = {k: np.asarray(v, dtype=np.float64) for k, v in traj.formation.items()}
+    t = np.asarray(traj.t, dtype=np.float64)
+    fig = new_figure((8.0, 9.5))
+    axes = fig.subplots(5, 1, sharex=True)
+    kw: dict[str, Any] = {"drawstyle": "steps-post"}
+
+    surfaces = traj.surfaces()
+    if surfaces is not None:
+        _surface_panels(axes, t, f, surfaces, kw)
+    else:
+        _formation_panels(axes, t, f, kw)
 
     ax = axes[3]
     phi = np.degrees(np.unwrap(np.nan_to_num(f["phi"])))

@@ -30,7 +30,7 @@ from swarmband.runtime.messages import (
     swarm_pattern,
 )
 from swarmband.sim import RunSpec
-from swarmband.sim.recorder import Recorder
+from swarmband.sim.recorder import Recorder, surface_changes
 from swarmband.sim.trajectory import Trajectory
 
 
@@ -57,7 +57,9 @@ class SwarmRecorder:
         steps = math.floor(spec.duration / self.every + 1e-9) + 2
         obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
         self._obs = obs
-        self.rec = Recorder(steps, n, obs.k if obs is not None else 0)
+        sf = spec.surfaces
+        self.rec = Recorder(steps, n, obs.k if obs is not None else 0, sf.k if sf else 0)
+        self._avoid: tuple[float, ...] | None = None  # each surface's dR_avoid, (5)
         self.state = np.zeros((n, 4))
         self.state[:, :2] = spec.swarm.init_pos
         self.state[:, 2] = spec.swarm.init_heading
@@ -125,14 +127,30 @@ class SwarmRecorder:
         state[~active, 3] = 0.0
         f = spec.plan.formation(t, max(int(active.sum()), 1), center, heading)
         shape = (f.R_star, f.gamma, f.dR_avoid)
-        if self._shape is not None and shape != self._shape:
+        avoid = None
+        if spec.surfaces is not None:  # the one formation is only their template
+            avoid = self._surface_avoid(active)
+            self.log.extend(surface_changes(t, self._avoid, avoid))
+            self._avoid = avoid
+        elif self._shape is not None and shape != self._shape:
             self.log.append(
                 f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, gamma = {f.gamma:g}, "
                 f"dR_avoid = {f.dR_avoid:.3g}"
             )
         self._shape = shape
         obs = None if self._obs is None else self._obs.at(t)
-        self.rec.add(t, state, active, f, center, heading, obs)
+        self.rec.add(t, state, active, f, center, heading, obs, avoid)
+
+    def _surface_avoid(self, active: np.ndarray) -> tuple[float, ...]:
+        """Each surface's dR_avoid for the members on it that the recorder hears (the even
+        mode re-chooses it for them; the robots count what they hear); nan without any."""
+        sf, even = self.spec.surfaces, self.spec.plan.even
+        assert sf is not None
+        on = np.bincount(sf.which[active], minlength=sf.k)
+        return tuple(
+            float((f if even is None else even.shaped(f, int(c))).dR_avoid) if c else math.nan
+            for f, c in zip(sf.formations, on, strict=True)
+        )
 
     def _run(self) -> None:
         k = 0

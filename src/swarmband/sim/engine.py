@@ -28,7 +28,7 @@ from swarmband.sim.convoy import Convoy, enclosing_ellipse
 from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
 from swarmband.sim.obstacles import Obstacles
 from swarmband.sim.radio import CenterRadio
-from swarmband.sim.recorder import Recorder
+from swarmband.sim.recorder import Recorder, surface_changes
 from swarmband.sim.resources import check_memory
 from swarmband.sim.targets import Targets
 from swarmband.sim.trajectory import Trajectory
@@ -453,7 +453,10 @@ class Engine:
         # an interruption records the step it stopped at as well (one slot more).
         n_veh = spec.convoy.n_vehicles if spec.convoy is not None else 0
         obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
-        rec = Recorder(spec.recorded_steps + 1, sw.n, n_veh + (obs.k if obs is not None else 0))
+        k_surf = spec.surfaces.k if spec.surfaces is not None else 0
+        rec = Recorder(
+            spec.recorded_steps + 1, sw.n, n_veh + (obs.k if obs is not None else 0), k_surf
+        )
         # The convoy's vehicles are points to avoid; the scenario's obstacles have radii.
         radii = None if obs is None else np.concatenate([np.zeros(n_veh), obs.radius])
         kappas = None if obs is None else np.concatenate([np.full(n_veh, np.nan), obs.kappa])
@@ -462,7 +465,7 @@ class Engine:
             veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
         perp_state: float | None = None
         last_shape: tuple[float, float, float] | None = None
-        last_avoid: tuple[float, ...] | None = None  # each surface's dR_avoid (even mode)
+        last_avoid: tuple[float, ...] | None = None  # each surface's dR_avoid
         interrupted = False
         k = 0
         recorded_k = -1  # the last step recorded
@@ -496,22 +499,18 @@ class Engine:
                 perp_state = perp
                 f = tg.record
                 shape = (f.R_star, f.gamma, f.dR_avoid)
+                avoid: tuple[float, ...] | None = None
                 if spec.surfaces is not None:  # the one formation is only their template
-                    if spec.plan.even is not None:
-                        avoid = _surface_avoid(tg, active, spec.surfaces.k)
-                        for s_k, (a, b) in enumerate(zip(last_avoid or avoid, avoid, strict=True)):
-                            if a != b:
-                                self.log.append(
-                                    f"t = {t:.2f} s: surface {s_k} now dR_avoid = {b:.3g}"
-                                )
-                        last_avoid = avoid
+                    avoid = _surface_avoid(tg, active, spec.surfaces.k)
+                    self.log.extend(surface_changes(t, last_avoid, avoid))
+                    last_avoid = avoid
                 elif last_shape is not None and shape != last_shape and spec.convoy is None:
                     self.log.append(
                         f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, "
                         f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
                     )
                 last_shape = shape
-                snap = (active, f, tg.record_center, tg.record_heading, vehicles)
+                snap = (active, f, tg.record_center, tg.record_heading, vehicles, avoid)
                 if k == steps or (spec.record_every and k % spec.record_every == 0):
                     rec.add(t, backend.read(self.state), *snap)
                     recorded_k = k
@@ -582,7 +581,8 @@ def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) 
 
 def _surface_avoid(tg: Targets, active: BoolArray, k: int) -> tuple[float, ...]:
     """Each of the k surfaces' dR_avoid as most of its active robots steer with it (the even
-    mode re-chooses it for the members each robot counts there); nan for one without any."""
+    mode re-chooses it for the members each robot counts there; otherwise the surface's
+    own); nan for one with no active robot."""
     d = np.broadcast_to(np.asarray(tg.fp.dR_avoid, dtype=np.float64), active.shape)
     assert tg.group is not None
     out = []

@@ -22,6 +22,13 @@ FORMATION_COLUMNS: tuple[str, ...] = (
     "dR_avoid",
     "n_active",
 )
+#: With several surfaces, (5): each one's dR_avoid per step, in columns of this name.
+SURFACE_AVOID_PREFIX = "dR_avoid_s"
+
+
+def surface_avoid_column(k: int) -> str:
+    """The formation column of surface k's dR_avoid: ``dR_avoid_s0``, ``dR_avoid_s1``, ..."""
+    return f"{SURFACE_AVOID_PREFIX}{k}"
 
 
 @dataclass
@@ -34,7 +41,9 @@ class Trajectory:
         heading: ``[T, n]`` vehicle headings in radians.
         speed: ``[T, n]`` speeds in m/s.
         active: ``[T, n]`` False before a robot joins and after it fails.
-        formation: each of FORMATION_COLUMNS -> ``[T]``: the formation the robots steered to.
+        formation: each of FORMATION_COLUMNS -> ``[T]``: the formation the robots steered to
+            (with several surfaces: their template), and ``dR_avoid_s<k>`` -> ``[T]``, each
+            surface's dR_avoid, where it was recorded.
         vehicle_radius: ``[n]`` metres.
         obstacles: ``[T, k, 2]`` positions of obstacles (convoy vehicles); k may be 0.
         meta: seed, scenario name, frame origin, log messages and the like; ``surfaces``
