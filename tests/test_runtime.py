@@ -540,11 +540,17 @@ def _short_influx(tmp_path: Path) -> Path:
     return path
 
 
-def _run(plan: Any, faults: Faults | None = None, scale: float = 2.5) -> Any:
+def _run(
+    plan: Any, faults: Faults | None = None, scale: float = 2.5,
+    ticks: list[tuple[float, float]] | None = None,
+) -> Any:  # fmt: skip
     from swarmband.runtime.launch import SwarmOptions, run_swarm
 
     t0 = time.monotonic()
-    done = run_swarm(plan, SwarmOptions(time_scale=scale, faults=faults or Faults()))
+    done = run_swarm(
+        plan, SwarmOptions(time_scale=scale, faults=faults or Faults()),
+        progress=None if ticks is None else lambda t, total: ticks.append((t, total)),
+    )  # fmt: skip
     wall = time.monotonic() - t0
     assert wall < plan.spec.duration / scale + 30.0, wall
     _no_process_left()
@@ -568,7 +574,22 @@ def circle_run() -> Iterator[tuple[Any, Any]]:
     if importlib.util.find_spec("zenoh") is None:
         pytest.skip("the process runtime needs eclipse-zenoh")
     ov = {"sim.duration": CIRCLE}
-    yield _run(prepare("paper-circle", ov)), swarmband.simulate("paper-circle", ov)
+    _CIRCLE_TICKS.clear()
+    done = _run(prepare("paper-circle", ov), ticks=_CIRCLE_TICKS)
+    yield done, swarmband.simulate("paper-circle", ov)
+
+
+#: The progress calls of the circle_run fixture's swarm: (scenario time, duration).
+_CIRCLE_TICKS: list[tuple[float, float]] = []
+
+
+@needs_zenoh
+def test_a_swarm_of_processes_reports_its_progress(circle_run: tuple[Any, Any]) -> None:
+    """Every 50 ms: scenario time from 0 up to the duration, never backwards."""
+    t = np.array([a for a, _ in _CIRCLE_TICKS])
+    assert len(t) > 20 and {b for _, b in _CIRCLE_TICKS} == {CIRCLE}
+    assert t[0] == 0.0 and np.all(np.diff(t) >= 0.0) and t[-1] >= CIRCLE - 0.5
+    assert t.max() <= CIRCLE
 
 
 @needs_zenoh

@@ -12,7 +12,7 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -125,7 +125,7 @@ def swarm(
             f"{plan.spec.duration:g} s at x{time_scale:g}",
             err=True,
         )
-        done = run_swarm(plan, options, stop=_stop)
+        done = _run_with_progress(plan, options, run_swarm)
         traj = done.result.trajectory
         (stage.path / RUNTIME_FILE).write_text(
             json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
@@ -149,6 +149,30 @@ def swarm(
         typer.echo(f"{PROG}: interrupted: {out_path} holds what was recorded", err=True)
         signals.mark_reported()
         raise typer.Exit(signals.exit_code())
+
+
+def _run_with_progress(plan: Any, options: Any, run_swarm: Any) -> Any:
+    """``run_swarm`` with a progress bar of scenario time on a terminal (stderr)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    err = Console(stderr=True)
+    if not err.is_terminal:
+        return run_swarm(plan, options, stop=_stop)
+    columns = (
+        TextColumn("[bold]running"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f}%"),
+        TextColumn("t = {task.fields[t]:.1f} s"),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("swarm", total=plan.spec.duration or 1.0, t=0.0)
+
+        def tick(t: float, total: float) -> None:
+            bar.update(task, completed=t, t=t)
+
+        return run_swarm(plan, options, stop=_stop, progress=tick)
 
 
 # The options `agent` and `center` share: how a process reaches the swarm, and its clock.

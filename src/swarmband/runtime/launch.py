@@ -175,9 +175,14 @@ class Launcher:
         self.killed[i] = (t, why)
         self.log.append(f"t = {t:.2f} s: robot {i} killed ({why})")
 
-    def run(self, stop: Callable[[], bool] | None = None) -> SwarmRun:
+    def run(
+        self,
+        stop: Callable[[], bool] | None = None,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> SwarmRun:
         """Run the scenario; on ``stop()`` (checked every 50 ms) or KeyboardInterrupt, stop
-        every process and keep what was recorded (marked interrupted)."""
+        every process and keep what was recorded (marked interrupted). ``progress`` is
+        called every 50 ms with (scenario time reached, scenario duration), in seconds."""
         spec, opt, n = self.spec, self.opt, self.n
         key = SwarmKey.generate()
         key_file = self.workdir / "swarm.key"
@@ -210,6 +215,8 @@ class Launcher:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
                 t = self.now()
+                if progress is not None:
+                    progress(min(max(t, 0.0), spec.duration), spec.duration)
                 # A joiner's process starts a second early and waits for its join time.
                 lead = 1.0 * opt.time_scale
                 while pending and pending[0][0] - lead <= t:
@@ -335,9 +342,13 @@ def _faults_doc(f: Faults, loss: float, latency: float) -> dict[str, Any]:
 
 
 def run_swarm(
-    plan: Prepared, options: SwarmOptions | None = None, stop: Callable[[], bool] | None = None
+    plan: Prepared,
+    options: SwarmOptions | None = None,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> SwarmRun:
-    """Run a prepared scenario as processes (see the module docstring).
+    """Run a prepared scenario as processes (see the module docstring); ``progress`` is
+    called every 50 ms with (scenario time reached, duration), in seconds.
 
     Raises:
         InvalidInput: what the runtime does not run (a convoy escort), a
@@ -346,7 +357,7 @@ def run_swarm(
     opt = options if options is not None else SwarmOptions()
     with tempfile.TemporaryDirectory(prefix="swarmband-") as tmp:
         os.chmod(tmp, 0o700)
-        return Launcher(plan, opt, Path(tmp)).run(stop)
+        return Launcher(plan, opt, Path(tmp)).run(stop, progress)
 
 
 __all__ = ["SwarmOptions", "SwarmRun", "run_swarm", "with_scenario_faults"]
