@@ -95,7 +95,7 @@ def swarm(
     from swarmband.io import StagedFolder, check_out
     from swarmband.io.mcap import write_mcap
     from swarmband.runtime.faults import Attack, Faults, Kill
-    from swarmband.runtime.launch import SwarmOptions, run_swarm
+    from swarmband.runtime.launch import SwarmOptions
     from swarmband.scenarios.faults import Partition
     from swarmband.workflow import prepare
 
@@ -125,7 +125,7 @@ def swarm(
             f"{plan.spec.duration:g} s at x{time_scale:g}",
             err=True,
         )
-        done = _run_with_progress(plan, options, run_swarm)
+        done = _run_with_progress(plan, options)
         traj = done.result.trajectory
         (stage.path / RUNTIME_FILE).write_text(
             json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
@@ -151,10 +151,12 @@ def swarm(
         raise typer.Exit(signals.exit_code())
 
 
-def _run_with_progress(plan: Any, options: Any, run_swarm: Any) -> Any:
+def _run_with_progress(plan: Any, options: Any) -> Any:
     """``run_swarm`` with a progress bar of scenario time on a terminal (stderr)."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from swarmband.runtime.launch import run_swarm
 
     err = Console(stderr=True)
     if not err.is_terminal:

@@ -587,6 +587,12 @@ def _surface_avoid(tg: Targets, active: BoolArray, k: int) -> tuple[float, ...]:
     assert tg.group is not None
     out = []
     for s_k in range(k):
-        vals, cnt = np.unique(d[active & (tg.group == s_k)], return_counts=True)
-        out.append(float(vals[np.argmax(cnt)]) if vals.size else math.nan)
+        on = d[active & (tg.group == s_k)]
+        if not on.size:
+            out.append(math.nan)
+        elif on.min() == on.max():  # the usual case, and O(n): one value for the surface
+            out.append(float(on[0]))
+        else:  # robots that count differently (lossy links): the most common value
+            vals, cnt = np.unique(on, return_counts=True)
+            out.append(float(vals[np.argmax(cnt)]))
     return tuple(out)
