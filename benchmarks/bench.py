@@ -57,7 +57,7 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numba  # noqa: E402
-from machine import cpu_model  # noqa: E402
+from machine import cpu_detail, cpu_model  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
 from swarmband.control import robot_velocity  # noqa: E402
@@ -594,6 +594,8 @@ def table(res: dict[str, Any]) -> str:
     add = lines.append
     m = res["machine"]
     model = m.get("cpu_model", m.get("cpu", "?"))
+    if m.get("cpu_detail"):
+        model += f" ({m['cpu_detail']})"
     add(
         f"Measured {res['date']} on {model}, {m['cpus']} CPU cores, Numba {m['numba']} "
         f"({m['threading_layer']} threads: {m['threads']}), NumPy {m['numpy']}"
@@ -906,11 +908,13 @@ def main(argv: list[str] | None = None) -> int:
     def say(msg: str) -> None:
         print(msg, flush=True)
 
-    say(f"CPU: {model} ({os.cpu_count()} cores)")
+    detail = cpu_detail()
+    say(f"CPU: {model} ({detail}; {os.cpu_count()} cores)")
     res["machine"] = {
         "cpus": os.cpu_count(),
         "cpu": platform.processor() or platform.machine(),
         "cpu_model": model,
+        "cpu_detail": detail,
         "numba": numba.__version__,
         "numpy": np.__version__,
         "threading_layer": "?",
