@@ -65,12 +65,12 @@ class Network:
         self.model = model
         self.n = n
         self.rng = rng
-        self.last_sent = np.full(n, -np.inf)
+        self.last_sent: Array = np.full(n, -np.inf)
         self.last_pos = np.zeros((n, 2))  # each robot's last broadcast fix
         self.next_broadcast = 0.0
         if not model.perfect_links:
             self.heard_pos = np.zeros((n, n, 2))
-            self.heard_t = np.full((n, n), -np.inf)
+            self.heard_t: Array = np.full((n, n), -np.inf)
             self._queue: deque[tuple[float, float, Array, BoolArray]] = deque()
 
     def gps(self, true_pos: Array) -> Array:
