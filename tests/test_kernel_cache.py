@@ -9,6 +9,7 @@ running the old code.
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import shutil
 import subprocess
@@ -85,3 +86,62 @@ def test_the_stamp_changes_with_any_source_file(tmp_path: Path) -> None:
     with open(copy / "_pack.py", "a") as f:
         f.write("\n# an edit\n")
     assert _jit.sources_stamp(str(copy)) != before
+
+
+# Numba finds no writable cache place (as for a read-only install without a writable home,
+# where its in-tree and user-wide locators both decline): only the locator of a set cache
+# directory is left. Prints the cache directory the kernels took, then (with "run") the
+# integration's result and how many of its kernels came from the cache.
+NO_PLACE = """
+import sys
+import numba.core.caching as caching
+caching.CacheImpl._locator_classes = [caching.UserProvidedCacheLocator]
+import numba
+import numpy as np
+from swarmband.kernels._dense import integrate_serial
+from swarmband.kernels._pack import pack_vehicle
+print(numba.config.CACHE_DIR)
+if sys.argv[1] == "run":
+    model, veh = pack_vehicle(None)
+    z = np.zeros(1)
+    o = [np.zeros(1) for _ in range(4)]
+    integrate_serial(z, z, z, z, np.ones(1), z, veh, model, 0.5, *o)
+    print(repr(float(o[0][0])), sum(integrate_serial.stats.cache_hits.values()))
+"""
+
+
+def _no_place(tmp: Path, run: bool = True) -> tuple[str, float, int]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["TMPDIR"] = str(tmp)
+    out = subprocess.run([sys.executable, "-c", NO_PLACE, "run" if run else "import"],
+                         env=env, capture_output=True, text=True, timeout=600, check=True)
+    lines = out.stdout.strip().splitlines()
+    if not run:
+        return lines[-1], math.nan, 0
+    x, hits = lines[-1].split()
+    return lines[-2], float(x), int(hits)
+
+
+def test_without_a_writable_cache_place_the_kernels_cache_in_a_private_directory(
+    tmp_path: Path,
+) -> None:
+    """Numba would refuse ``cache=True`` ("no locator available") and the import would fail;
+    the kernels cache in the user's own directory under the temporary directory instead,
+    and a second process loads them from it."""
+    cache, x, hits = _no_place(tmp_path)
+    assert cache == str(tmp_path / f"swarmband-numba-{os.getuid()}")
+    assert (x, hits) == (0.5, 0)
+    assert oct(os.stat(cache).st_mode & 0o777) == oct(0o700)
+    assert _no_place(tmp_path) == (cache, 0.5, 1)  # the second process loads it
+
+
+def test_a_cache_directory_others_can_write_is_not_used(tmp_path: Path) -> None:
+    """Someone else's (or a world-writable) directory of that name could hold pickles they
+    wrote: a new private directory is taken instead."""
+    taken = tmp_path / f"swarmband-numba-{os.getuid()}"
+    taken.mkdir()
+    taken.chmod(0o777)
+    cache = _no_place(tmp_path, run=False)[0]
+    assert Path(cache).parent == tmp_path and Path(cache) != taken
+    assert os.stat(cache).st_mode & 0o077 == 0
+    assert list(taken.iterdir()) == []

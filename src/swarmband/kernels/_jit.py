@@ -75,16 +75,57 @@ def _keyed_on_the_package(dispatcher: Any) -> Any:
     return dispatcher
 
 
+def private_cache_dir() -> str:
+    """A cache directory for Numba that only this user can write: ``swarmband-numba-<uid>``
+    in the system's temporary directory, kept between processes, or a new one where that
+    name is taken by a directory another user could have written (Numba's cache files are
+    pickles: loading one that someone else wrote would run their code)."""
+    import stat
+    import tempfile
+
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    path = os.path.join(tempfile.gettempdir(), f"swarmband-numba-{uid}")
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        return tempfile.mkdtemp(prefix="swarmband-numba-")
+    st = os.lstat(path)
+    mine = stat.S_ISDIR(st.st_mode) and (not hasattr(os, "getuid") or st.st_uid == uid)
+    if not mine or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return tempfile.mkdtemp(prefix="swarmband-numba-")
+    return path
+
+
+def _cached_njit(fn: Callable[..., Any], **options: Any) -> Any:
+    """``numba.njit(cache=True, **options)(fn)``, keyed on the package's sources.
+
+    Where Numba finds no writable place for its cache (a read-only install and no writable
+    home directory: a container run as an unprivileged user) it refuses ``cache=True`` with
+    "cannot cache function ...: no locator available", and the import would fail; the
+    cache then goes to :func:`private_cache_dir` (for this process and the kernels defined
+    after it). A ``NUMBA_CACHE_DIR`` the user set is left alone.
+    """
+    config: Any = numba.config
+    try:
+        d = numba.njit(cache=True, **options)(fn)
+    except RuntimeError as e:
+        if "no locator available" not in str(e) or config.CACHE_DIR:
+            raise
+        config.CACHE_DIR = private_cache_dir()
+        d = numba.njit(cache=True, **options)(fn)
+    return _keyed_on_the_package(d)
+
+
 def kernel(fn: F) -> F:
     """A cached, serial, nopython kernel (typed for mypy as the function itself)."""
-    d = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn)
-    return cast(F, _keyed_on_the_package(d))
+    return cast(F, _cached_njit(fn, error_model="numpy", fastmath=FASTMATH))
 
 
 def parallel_kernel(fn: F) -> F:
     """A cached kernel whose ``prange`` loops run on Numba's thread pool."""
-    d = numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)(fn)
-    return cast(F, _keyed_on_the_package(d))
+    return cast(F, _cached_njit(fn, parallel=True, error_model="numpy", fastmath=FASTMATH))
 
 
 def block(fn: F) -> F:
@@ -95,8 +136,7 @@ def block(fn: F) -> F:
     >= 0, so Numba's negative-index select stays and LLVM gathers where it would load a
     vector: index the block's own elements through a view (``x[s0:s0 + m][t]``) or with an
     unsigned integer (``np.uint64``)."""
-    d = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(fn)
-    return cast(F, _keyed_on_the_package(d))
+    return cast(F, _cached_njit(fn, error_model="numpy", fastmath=FASTMATH))
 
 
 def inline(fn: F) -> F:
