@@ -75,7 +75,7 @@ def _keyed_on_the_package(dispatcher: Any) -> Any:
     return dispatcher
 
 
-def private_cache_dir() -> str:
+def _private_cache_dir() -> str:
     """A cache directory for Numba that only this user can write: ``swarmband-numba-<uid>``
     in the system's temporary directory, kept between processes, or a new one where that
     name is taken by a directory another user could have written (Numba's cache files are
@@ -83,8 +83,8 @@ def private_cache_dir() -> str:
     import stat
     import tempfile
 
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    path = os.path.join(tempfile.gettempdir(), f"swarmband-numba-{uid}")
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    path = os.path.join(tempfile.gettempdir(), f"swarmband-numba-{uid or 0}")
     try:
         os.mkdir(path, 0o700)
     except FileExistsError:
@@ -92,7 +92,7 @@ def private_cache_dir() -> str:
     except OSError:
         return tempfile.mkdtemp(prefix="swarmband-numba-")
     st = os.lstat(path)
-    mine = stat.S_ISDIR(st.st_mode) and (not hasattr(os, "getuid") or st.st_uid == uid)
+    mine = stat.S_ISDIR(st.st_mode) and uid in (None, st.st_uid)
     if not mine or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
         return tempfile.mkdtemp(prefix="swarmband-numba-")
     return path
@@ -104,7 +104,7 @@ def _cached_njit(fn: Callable[..., Any], **options: Any) -> Any:
     Where Numba finds no writable place for its cache (a read-only install and no writable
     home directory: a container run as an unprivileged user) it refuses ``cache=True`` with
     "cannot cache function ...: no locator available", and the import would fail; the
-    cache then goes to :func:`private_cache_dir` (for this process and the kernels defined
+    cache then goes to :func:`_private_cache_dir` (for this process and the kernels defined
     after it). A ``NUMBA_CACHE_DIR`` the user set is left alone.
     """
     config: Any = numba.config
@@ -113,7 +113,7 @@ def _cached_njit(fn: Callable[..., Any], **options: Any) -> Any:
     except RuntimeError as e:
         if "no locator available" not in str(e) or config.CACHE_DIR:
             raise
-        config.CACHE_DIR = private_cache_dir()
+        config.CACHE_DIR = _private_cache_dir()
         d = numba.njit(cache=True, **options)(fn)
     return _keyed_on_the_package(d)
 
