@@ -18,6 +18,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from swarmband.io.modes import as_new_file
 from swarmband.metrics import METRIC_NAMES
 from swarmband.sweep.spec import Run, SweepSpec
 
@@ -31,6 +32,7 @@ def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole: into a sibling temporary file, then renamed."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
+        as_new_file(fd)  # mkstemp's 0600 -> the umask's mode, as every file swarmband writes
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
@@ -137,8 +139,9 @@ def write_table(out: Path, table: pa.Table) -> Path:
     """Write ``runs.parquet`` whole (beside, then renamed)."""
     path = out / RUNS_FILE
     fd, tmp = tempfile.mkstemp(prefix=f".{RUNS_FILE}.", dir=out)
-    os.close(fd)
     try:
+        as_new_file(fd)  # mkstemp's 0600 -> the umask's mode, as every file swarmband writes
+        os.close(fd)
         pq.write_table(table, tmp)
         os.replace(tmp, path)
     except BaseException:
