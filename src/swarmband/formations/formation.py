@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator, model_validator
 
+from swarmband.errors import InvalidInput
 from swarmband.fields import (
     FieldParams,
     alpha_avoid,
@@ -36,7 +38,7 @@ MAX_KAPPA = 1e6
 _LENGTH = (lambda v: MIN_LENGTH <= v <= MAX_LENGTH, "> 0 and <= 1e9 (metres, at least 1e-9)")
 _RANGES: dict[str, tuple[Any, str]] = {
     "R_star": _LENGTH,
-    "gamma": (lambda v: 1e-6 <= v <= 1e6, "> 0 (B / A, between 1e-6 and 1e6)"),
+    "gamma": (lambda v: 1e-6 <= v <= 1e6, "> 0 and <= 1e6 (B / A, at least 1e-6)"),
     "dR_in": _LENGTH,
     "dR_out": _LENGTH,
     "dR_avoid": _LENGTH,
@@ -45,6 +47,19 @@ _RANGES: dict[str, tuple[Any, str]] = {
     "heading": (lambda v: True, "any finite angle (radians)"),
 }
 _NUMBERS = ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading")
+
+
+def robot_count(n_robots: Any, name: str = "n_robots") -> int:
+    """``n_robots`` as an int: an integer >= 1 (NumPy's too; no bool, no float).
+
+    Raises:
+        InvalidInput: anything else, naming ``name``, what it got and what is allowed.
+    """
+    if isinstance(n_robots, bool | np.bool_) or not isinstance(n_robots, numbers.Integral):
+        raise InvalidInput(f"{name} must be an integer >= 1 (robots), got {n_robots!r}")
+    if n_robots < 1:
+        raise InvalidInput(f"{name} = {n_robots} is not allowed: must be >= 1 (robots)")
+    return int(n_robots)
 
 
 class Formation(BaseModel):
@@ -191,10 +206,14 @@ class Formation(BaseModel):
         return self.shape == "line"
 
     def dR_avoid_max(self, n_robots: int) -> float:
-        """The corrected bound (29): perimeter / N."""
-        if n_robots < 1:
-            raise ValueError(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
-        return self.perimeter / n_robots
+        """The corrected bound (29): perimeter / N, for N >= 1 robots (one robot alone
+        has the whole perimeter).
+
+        Raises:
+            InvalidInput: ``n_robots`` is not an integer >= 1 (NumPy's integers count; a
+                bool or a float such as 2.5 does not).
+        """
+        return self.perimeter / robot_count(n_robots)
 
     def field_params(self) -> FieldParams:
         """The plain constants the layer-0 field functions take."""

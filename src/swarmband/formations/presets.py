@@ -90,12 +90,24 @@ PRESETS: dict[str, Preset] = {
 
 
 def get_preset(name: str) -> Preset:
-    """The preset of that name.
+    """The preset of that name: a formation of the paper's Tables II, III and IV.
+
+    The built-in scenarios (``swarmband list``) are more than a formation (surfaces, stages,
+    a convoy that reshapes it, the fleet, the run): :func:`swarmband.simulate` and
+    ``swarmband run`` take every one of them, and
+    ``swarmband.scenarios.load(NAME).scenario.formation.formation()`` is the formation of
+    one; this function has the paper's tables alone.
 
     Raises:
-        KeyError: an unknown name; the message lists the known ones.
+        UnknownName (a KeyError and an InvalidInput): an unknown name; the message lists
+            the presets and says where the built-in scenarios are.
     """
     try:
         return PRESETS[name]
     except KeyError:
-        raise UnknownName(f"unknown formation {name!r}; known: {', '.join(PRESETS)}") from None
+        raise UnknownName(
+            f"unknown formation {name!r}; the presets are the paper's tables: "
+            f"{', '.join(PRESETS)}. A built-in scenario (swarmband list) runs with "
+            "swarmband.simulate(NAME) or `swarmband run NAME`, and "
+            "swarmband.scenarios.load(NAME).scenario.formation.formation() is its formation"
+        ) from None

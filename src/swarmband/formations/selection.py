@@ -8,7 +8,7 @@ from typing import Literal
 
 from swarmband.errors import InvalidInput
 from swarmband.fields import ellipse_perimeter
-from swarmband.formations.formation import Formation
+from swarmband.formations.formation import Formation, robot_count
 from swarmband.formations.shapes import arc, circle, ellipse, line
 
 
@@ -23,6 +23,7 @@ def check_dispersion(formation: Formation, n_robots: int, *, stacklevel: int = 2
         True when dR_avoid is within the bound (or the shape is a line, which (29) does not
         govern).
     """
+    n_robots = robot_count(n_robots)
     if formation.shape in ("line", "leader_follower_line"):
         return True
     bound = formation.dR_avoid_max(n_robots)
@@ -69,10 +70,10 @@ def propose(
         epsilon, kappa: as in :class:`Formation`.
 
     Raises:
-        ValueError: N < 1, a non-positive size, or an R* too small for N robots.
+        InvalidInput (a ValueError): N not an integer >= 1, a non-positive size, or an R*
+            too small for N robots.
     """
-    if n_robots < 1:
-        raise InvalidInput(f"n_robots = {n_robots!r} is not allowed: must be >= 1")
+    n_robots = robot_count(n_robots)
     if not (math.isfinite(vehicle_radius) and vehicle_radius > 0):
         raise InvalidInput(
             f"vehicle_radius = {vehicle_radius!r} is not allowed: must be > 0 (metres)"
