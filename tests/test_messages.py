@@ -4,13 +4,20 @@ the command line)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 import swarmband as sb
 import swarmband.scenarios as S
+from cli_output import one_line
+from swarmband.cli import app
 from swarmband.errors import InvalidInput, UnknownName
 from swarmband.formations import Formation, check_dispersion, propose
+
+runner = CliRunner()
 
 
 def load_error(name: str, items: list[str]) -> S.ScenarioError:
@@ -66,3 +73,110 @@ def test_get_preset_of_a_builtin_scenario_says_where_the_scenarios_are() -> None
     # what it says gives the scenario's formation
     assert "swarmband.scenarios.load(NAME).scenario.formation.formation()" in msg
     assert S.load("tuned-ellipse").scenario.formation.formation().dR_avoid == 10.5
+
+
+# --- scenario keys: --set and its indices, swarm.params ------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("item", "where"),
+    [
+        ("swarm.params.max_speed=1.5", "swarm.params: max_speed = 1.5 is not allowed in params: "
+         "set swarm.max_speed"),
+        ("swarm.params.gain=1.5",
+         "swarm.params: gain = 1.5 is not allowed in params: set swarm.gain"),
+        ("swarm.groups=[{count = 10, params = {max_speed = 2}}]",
+         "swarm.groups.0.params: max_speed = 2.0 is not allowed in params: set the group's "
+         "max_speed"),
+    ],
+)  # fmt: skip
+def test_speed_and_gain_in_params_are_refused_naming_their_own_keys(item: str, where: str) -> None:
+    """They were passed twice to the fleet (an internal error) or, in a group, overrode the
+    group's max_speed unseen."""
+    err = load_error("paper-circle", [item])
+    assert err.source == f"--set {item} (on builtin:paper-circle)", str(err)
+    assert f"{err.key}: {err.message}".startswith(where), str(err)
+
+
+@pytest.mark.parametrize(
+    ("name", "item", "message"),
+    [
+        ("obstacle-pass", "obstacles.-1.radius=2",
+         "obstacles has 1 entry: name it by its index, 0 (counted from 0, as the errors count "
+         "them), not -1"),
+        ("obstacle-pass", "obstacles.+1.radius=2", "obstacles has 1 entry: name it by its index"),
+        ("paper-influx", "events.-1.time=3",
+         "events has 2 entries: name one by its index, 0-1 (counted from 0, as the errors count "
+         "them), not -1"),
+        ("paper-influx", "formation.stages.-1.gamma=0.5",
+         "formation.stages has 1 entry: name it by its index, 0"),
+        ("paper-circle", "obstacles.-1.radius=2", "the scenario has no [[obstacles]] entries"),
+        ("paper-circle", "formation.stages.-1.gamma=0.5",
+         "the scenario has no [[formation.stages]] entries"),
+        ("surfaces-rings", "surfaces.-1.R_star=3", "surfaces has 2 entries: name one by its index"),
+        ("obstacle-pass", "obstacles.0.position.0=2",
+         "obstacles.0.position is a value, not a section: set obstacles.0.position=VALUE"),
+        ("obstacle-pass", "obstacles.0.radius.x=2", "obstacles.0.radius is a value, not a section"),
+    ],
+)  # fmt: skip
+def test_a_bad_index_says_which_indices_there_are(name: str, item: str, message: str) -> None:
+    err = load_error(name, [item])
+    assert str(err).startswith(f"--set: {item.split('=')[0]}: "), str(err)
+    assert message in str(err), str(err)
+    assert "no such section" not in str(err) and "array of tables: set" not in str(err)
+
+
+def test_a_negative_index_on_the_command_line_is_one_line(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    res = runner.invoke(app, ["run", "obstacle-pass", "--out", str(out), "--set",
+                              "obstacles.-1.radius=2"])  # fmt: skip
+    assert res.exit_code == 2
+    line = one_line(res.stderr)
+    assert line == (
+        "swarmband: error: --set: obstacles.-1.radius: obstacles has 1 entry: name it by its "
+        "index, 0 (counted from 0, as the errors count them), not -1"
+    ), line
+    assert not out.exists()
+
+
+# --- input nested too deep -----------------------------------------------------------------
+
+
+def _nested(n: int) -> str:
+    return "[" * n + "]" * n
+
+
+@pytest.mark.parametrize("text", [f"x = {_nested(900)}", "x = " + "{a = " * 900 + "1" + "}" * 900])
+def test_a_toml_file_nested_too_deep_is_bad_input_naming_the_file(
+    text: str, tmp_path: Path
+) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    with pytest.raises(S.ScenarioError) as info:
+        S.load(str(path))
+    assert info.value.source == str(path) and info.value.key == "", str(info.value)
+    assert "nested too deep" in str(info.value) or "malformed TOML" in str(info.value)
+    res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2
+    assert one_line(res.stderr).startswith(f"swarmband: error: {path}: ")
+
+
+def test_a_set_value_nested_too_deep_is_bad_input(tmp_path: Path) -> None:
+    item = f"init.positions={_nested(900)}"
+    err = load_error("paper-circle", [item])
+    assert str(err).startswith("--set: init.positions: the value has arrays or inline tables "
+                               "nested too deep"), str(err)  # fmt: skip
+    res = runner.invoke(app, ["run", "paper-circle", "--out", str(tmp_path / "o"), "--set", item])
+    assert res.exit_code == 2
+    assert one_line(res.stderr).startswith("swarmband: error: --set: init.positions: ")
+
+
+def test_a_table_nested_too_deep_for_repr_is_one_line(tmp_path: Path) -> None:
+    """A value deeper than repr can go is shown by its first levels."""
+    path = tmp_path / "deep.toml"
+    path.write_text(S.builtin_text("paper-circle") + "\n[swarm.params" + ".a" * 3000 + "]\nb = 1\n")
+    err = load_error(str(path), [])
+    assert err.key == "swarm.params.a" and err.message.startswith("must be a number, got {'a': ")
+    res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2
+    assert one_line(res.stderr).startswith(f"swarmband: error: {path}: swarm.params.a: ")

@@ -2,24 +2,48 @@
 
 from __future__ import annotations
 
+import reprlib
 import types
 import typing
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
 from swarmband.errors import InvalidInput
 
-OVERRIDE = "--set"  # how a source names the overrides at fault
+OVERRIDE = "--set"  # how the command line names the overrides
+LIBRARY_OVERRIDES = "overrides"  # how the library names them: simulate(..., overrides=...)
+
+# How the front end in charge names the overrides in its errors: the command line says
+# ``--set`` (:func:`overrides_named`, around every command), the library ``overrides``.
+_NAMED: ContextVar[str] = ContextVar("swarmband_overrides_named", default=LIBRARY_OVERRIDES)
+
+
+def overrides_name() -> str:
+    """How errors name the overrides here: ``overrides``, or ``--set`` under the CLI."""
+    return _NAMED.get()
+
+
+@contextmanager
+def overrides_named(name: str) -> Iterator[None]:
+    """Name the overrides ``name`` (``--set``) in the errors raised inside the block."""
+    token = _NAMED.set(name)
+    try:
+        yield
+    finally:
+        _NAMED.reset(token)
 
 
 class ScenarioError(InvalidInput):
     """Bad scenario input. ``str()`` is the one-line message the command line prints.
 
     Args:
-        source: the file or ``builtin:NAME``; ``--set`` for an override that cannot be read,
-            ``--set KEY=VALUE (on FILE)`` for the overrides at fault.
+        source: the file or ``builtin:NAME``; ``--set`` (or ``overrides``, as the library
+            names them) for an override that cannot be read, ``--set KEY=VALUE (on FILE)``
+            for the overrides at fault.
         key: the key path of the value at fault (``formation.dR_in``), or "".
         message: what is wrong and what is allowed.
         at: the key path of the check that failed, when it differs from ``key``: a check
@@ -47,7 +71,10 @@ def shown(v: Any) -> str:
     """A value as the scenario file spells it: true / false, numbers, quoted strings."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    text = repr(list(v) if isinstance(v, tuple) else v)
+    try:
+        text = repr(list(v) if isinstance(v, tuple) else v)
+    except RecursionError:  # a value nested too deep for repr: its first levels
+        text = reprlib.repr(v)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
@@ -154,8 +181,11 @@ def override_path(item: str) -> tuple[str | int, ...]:
     return tuple(int(k) if k.isdigit() else k for k in parts)
 
 
-def blame_overrides(err: ScenarioError, overrides: Iterable[str]) -> ScenarioError:
-    """``err`` with the overrides at fault as its source, ``--set KEY=VALUE (on FILE)``.
+def blame_overrides(
+    err: ScenarioError, overrides: Iterable[str], named: str = OVERRIDE
+) -> ScenarioError:
+    """``err`` with the overrides at fault as its source, ``--set KEY=VALUE (on FILE)``
+    (``named``: how the overrides are named, ``--set`` or ``overrides``).
 
     A value that came from an override (the check's key path at or inside the overridden
     key) is that override's fault; a check of a section holding overridden keys (its key
@@ -168,5 +198,7 @@ def blame_overrides(err: ScenarioError, overrides: Iterable[str]) -> ScenarioErr
     blamed = inside[-1:] or [item for path, item in items if path[: len(at)] == at]
     if not blamed:
         return err
-    source = f"{OVERRIDE} {f' {OVERRIDE} '.join(blamed)} (on {err.source})"
+    sep = f" {named} " if named == OVERRIDE else ", "  # as each front end writes them
+    cut = [b if len(b) <= 80 else b[:77] + "..." for b in blamed]  # a line, not a screenful
+    source = f"{named} {sep.join(cut)} (on {err.source})"
     return ScenarioError(source, err.key, err.message, at)

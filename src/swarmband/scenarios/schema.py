@@ -81,6 +81,17 @@ class _Section(BaseModel):
         return v
 
 
+def _model_params(params: dict[str, float], own: dict[str, str]) -> dict[str, float]:
+    """``params`` without the keys that have their own place (``own``: key -> where)."""
+    for key, where in own.items():
+        if key in params:
+            raise ValueError(
+                f"{key} = {params[key]!r} is not allowed in params: set {where} (params holds "
+                "the vehicle model's other parameters)"
+            )
+    return params
+
+
 class VehicleGroup(_Section):
     """A group of robots with their own vehicle model (heterogeneous fleets)."""
 
@@ -88,6 +99,11 @@ class VehicleGroup(_Section):
     vehicle: Vehicle = "holonomic"
     max_speed: float | None = Field(default=None, gt=0, le=MAX_SPEED, allow_inf_nan=False)
     params: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("params")
+    @classmethod
+    def _params(cls, v: dict[str, float]) -> dict[str, float]:
+        return _model_params(v, {"max_speed": "the group's max_speed", "gain": "swarm.gain"})
 
 
 class SwarmSection(_Section):
@@ -109,6 +125,11 @@ class SwarmSection(_Section):
                 "(the largest swarm run so far, examples/million.toml)"
             )
         return v
+
+    @field_validator("params")
+    @classmethod
+    def _params(cls, v: dict[str, float]) -> dict[str, float]:
+        return _model_params(v, {"max_speed": "swarm.max_speed", "gain": "swarm.gain"})
 
     @field_validator("sensing_radius")
     @classmethod
