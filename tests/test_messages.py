@@ -16,8 +16,10 @@ from cli_output import one_line
 from swarmband.cli import app
 from swarmband.errors import InvalidInput, UnknownName
 from swarmband.formations import Formation, check_dispersion, propose
+from swarmband.workflow import prepare
 
 runner = CliRunner()
+SHORT = {"sim.duration": 0.5}
 
 
 def load_error(name: str, items: list[str]) -> S.ScenarioError:
@@ -180,3 +182,74 @@ def test_a_table_nested_too_deep_for_repr_is_one_line(tmp_path: Path) -> None:
     res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2
     assert one_line(res.stderr).startswith(f"swarmband: error: {path}: swarm.params.a: ")
+
+
+# --- the library's arguments: seed, overrides ----------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", True, np.bool_(True), np.float64(2.0)])
+def test_a_seed_that_is_no_integer_from_0_is_refused_naming_seed(seed: object) -> None:
+    with pytest.raises(InvalidInput, match=r"^seed must be an integer >= 0") as info:
+        prepare("paper-circle", SHORT, seed=seed)  # type: ignore[arg-type]
+    assert str(info.value).endswith(f"got {seed!r}"), str(info.value)
+
+
+def test_a_numpy_integer_seed_is_its_python_value() -> None:
+    assert prepare("paper-circle", SHORT, seed=np.int64(3)).spec.seed == 3  # type: ignore[arg-type]
+    with pytest.raises(InvalidInput, match="seed must be an integer >= 0"):
+        prepare("paper-circle", SHORT, seed=np.int64(-1))  # type: ignore[arg-type]
+
+
+def test_numpy_values_in_overrides_are_the_python_values_they_hold() -> None:
+    plan = prepare(
+        "paper-circle",
+        {
+            "swarm.n_robots": np.int64(12),
+            "formation.kappa": np.float64(0.5),
+            "formation.perp": np.bool_(False),
+            "center.position": np.array([1.0, 2.0]),
+            "swarm.params": {"wheelbase": np.float32(0.5)},
+            "swarm.vehicle": np.str_("ackermann"),
+        },
+    )
+    sc = plan.loaded.scenario
+    assert sc.swarm.n_robots == 12 and type(sc.swarm.n_robots) is int
+    assert sc.formation.kappa == 0.5 and sc.formation.perp is False
+    assert sc.center.position == (1.0, 2.0) and sc.swarm.params == {"wheelbase": 0.5}
+    assert plan.spec.swarm.init_pos.shape == (12, 2) and sc.swarm.vehicle == "ackermann"
+
+
+def test_library_errors_name_the_overrides_argument_and_the_cli_set(tmp_path: Path) -> None:
+    with pytest.raises(S.ScenarioError) as info:
+        prepare("paper-circle", {"swarm.n_robot": 3})
+    assert str(info.value).startswith("overrides: swarm.n_robot: no such key"), str(info.value)
+    with pytest.raises(S.ScenarioError) as info:
+        sb.simulate("paper-circle", overrides={"swarm.n_robots": -3, "sim.duration": 1})
+    assert info.value.source == "overrides swarm.n_robots=-3 (on builtin:paper-circle)"
+    with pytest.raises(S.ScenarioError) as info:  # checked by the build: a file it names
+        prepare("paper-circle", {"center.path": "gpx", "center.file": "missing.gpx"})
+    assert info.value.source.startswith("overrides center.file=") and "--set" not in str(
+        info.value
+    ), str(info.value)
+    with pytest.raises(S.ScenarioError) as info:
+        prepare("paper-circle", ["swarm.n_robots"])
+    assert str(info.value).startswith("overrides: swarm.n_robots: expected section.key=value")
+    # the command line's --set, through the same functions
+    res = runner.invoke(
+        app, ["run", "paper-circle", "--out", str(tmp_path / "o"), "--set", "swarm.n_robots=-3"]
+    )
+    assert res.exit_code == 2
+    line = one_line(res.stderr)
+    assert "--set swarm.n_robots=-3 (on builtin:paper-circle): swarm.n_robots:" in line, line
+    assert "overrides" not in line and not (tmp_path / "o").exists()
+
+
+def test_an_override_nested_too_deep_or_holding_itself_is_bad_input() -> None:
+    deep: list[object] = []
+    for _ in range(5000):
+        deep = [deep]
+    itself: list[object] = []
+    itself.append(itself)
+    for value in (deep, itself, {"a": itself}):
+        with pytest.raises(InvalidInput, match=r"^overrides: init.positions: .*nested too deep"):
+            prepare("paper-circle", {"init.positions": value})

@@ -38,6 +38,7 @@ from pydantic import ValidationError
 from swarmband.cli import signals
 from swarmband.errors import InvalidInput
 from swarmband.scenarios import ScenarioError
+from swarmband.scenarios.errors import OVERRIDE, overrides_named
 
 PROG = "swarmband"
 DEBUG_ENV = "SWARMBAND_DEBUG"
@@ -220,7 +221,8 @@ def run_guarded(call: Callable[[], Any]) -> int:
     """
     signals.clear_reported()
     try:
-        rv = _interrupted_code(call())
+        with overrides_named(OVERRIDE):  # the overrides are --set's here, not overrides='s
+            rv = _interrupted_code(call())
     except _EXITS as exc:
         return int(_interrupted_code(int(getattr(exc, "exit_code", EXIT_OK))))
     except _INTERRUPTS:

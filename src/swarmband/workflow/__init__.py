@@ -14,16 +14,19 @@ run folder and the memory the run needs).
 from __future__ import annotations
 
 import json
+import numbers
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 from swarmband.errors import InvalidInput
 from swarmband.formations import DispersionWarning, check_dispersion
 from swarmband.scenarios import Loaded, ScenarioError, StartOverlapWarning, build, load
+from swarmband.scenarios.errors import overrides_name
 from swarmband.sim import Engine, RunSpec
 from swarmband.sim.resources import check_memory
 from swarmband.workflow.result import PLOT_KINDS, RunResult
@@ -41,28 +44,58 @@ def _toml_value(value: Any) -> str:
     return str(tomli_w.dumps({"v": value}).split("=", 1)[1].strip())
 
 
-def _override_items(overrides: Overrides) -> list[str]:
+def _plain(value: Any) -> Any:
+    """NumPy's scalars and arrays as the Python values they hold (``np.int64(12)`` -> 12,
+    ``np.bool_(True)`` -> True, an array -> its nested list), in lists and tables too."""
+    if isinstance(value, np.generic | np.ndarray):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _override_items(overrides: Overrides, named: str) -> list[str]:
     """``{"sim.duration": 10}`` or ``["sim.duration=10"]`` -> the loader's ``key=value``
-    strings (Python values written as TOML)."""
+    strings (Python values written as TOML); ``named``: how errors name the overrides."""
     if overrides is None:
         return []
     if isinstance(overrides, Mapping):
         items = []
         for key, value in overrides.items():
             if not isinstance(key, str):
-                raise InvalidInput(f"overrides: key {key!r} must be a 'section.key' string")
+                raise InvalidInput(f"{named}: key {key!r} must be a 'section.key' string")
             try:
-                text = _toml_value(value)
+                text = _toml_value(_plain(value))
             except TypeError:
                 raise InvalidInput(
-                    f"overrides: {key} = {value!r} is not allowed: must be a number, boolean, "
+                    f"{named}: {key} = {value!r} is not allowed: must be a number, boolean, "
                     "string or a list of them"
+                ) from None
+            except RecursionError:  # a list inside itself, or nested hundreds deep
+                raise InvalidInput(
+                    f"{named}: {key}: the value is nested too deep (or holds itself): must be "
+                    "a number, boolean, string or a list of them"
                 ) from None
             items.append(f"{key}={text}")
         return items
     if isinstance(overrides, str):
-        raise InvalidInput("overrides must be a mapping {'section.key': value} or a list")
+        raise InvalidInput(f"{named} must be a mapping {{'section.key': value}} or a list")
     return [str(o) for o in overrides]
+
+
+def _seed(seed: Any) -> int | None:
+    """The ``seed`` argument checked: None, or an integer >= 0 (NumPy's too; no bool)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, numbers.Integral):
+        raise InvalidInput(
+            f"seed must be an integer >= 0 (it replaces sim.seed) or None, got {seed!r}"
+        )
+    if seed < 0:
+        raise InvalidInput(f"seed must be an integer >= 0 (it replaces sim.seed), got {seed}")
+    return int(seed)
 
 
 @dataclass
@@ -107,10 +140,15 @@ def prepare(name_or_file: str, overrides: Overrides = None, seed: int | None = N
         seed: overrides ``sim.seed``.
 
     Raises:
-        ScenarioError: bad input, naming the file (or ``--set`` for an override at fault),
-            the key path and what is allowed; also a run that would not fit in memory.
+        ScenarioError: bad input, naming the file (or ``overrides``, on the command line
+            ``--set``, for an override at fault), the key path and what is allowed; also a
+            run that would not fit in memory.
+        InvalidInput: a ``seed`` that is not an integer >= 0, an override that is no value
+            TOML can hold.
     """
-    loaded = load(name_or_file, _override_items(overrides))
+    named = overrides_name()
+    seed = _seed(seed)
+    loaded = load(name_or_file, _override_items(overrides, named), named=named)
     sc = loaded.scenario
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DispersionWarning)
@@ -150,15 +188,18 @@ def simulate(
 
     Args:
         name_or_file: a built-in scenario name (``swarmband list``) or a TOML file.
-        overrides: ``{"section.key": value}``, e.g. ``{"swarm.n_robots": 20}``.
-        seed: overrides ``sim.seed``.
+        overrides: ``{"section.key": value}``, e.g. ``{"swarm.n_robots": 20}`` (NumPy's
+            numbers and arrays are taken as the Python values they hold).
+        seed: overrides ``sim.seed``: an integer >= 0.
         progress: called after each step with (steps done, steps in all).
 
     Returns:
         The :class:`RunResult`: ``.metrics``, ``.to_pandas()``, ``.plot()``, ``.write(DIR)``.
 
     Raises:
-        ScenarioError: bad input (a ``ValueError``), one line naming the file, key and value.
+        InvalidInput: bad input (a ``ValueError``; a ``ScenarioError`` for the scenario and
+            the overrides), one line naming the argument or the file (``overrides`` for an
+            override at fault), the key and value.
     """
     return prepare(name_or_file, overrides, seed).run(progress)
 
