@@ -26,7 +26,8 @@ from swarmband.io import read_run
 
 runner = CliRunner()
 
-RUN_FILES = {"scenario.toml", "trajectory.parquet", "formation.parquet", "metrics.json", "figures"}
+RUN_FILES = {"scenario.toml", "trajectory.parquet", "formation.parquet", "metrics.json", "figures",
+             ".swarmband-manifest.json"}  # fmt: skip
 TRAJECTORY_COLUMNS = ["t", "robot", "x", "y", "heading", "speed", "active"]
 FORMATION_COLUMNS = [
     "t", "xc", "yc", "phi", "R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "n_active",

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from swarmband.cli.writing import writing
 from swarmband.errors import InvalidInput
 
 MCAP_FILE = "run.mcap"
@@ -43,8 +44,8 @@ def export_command(
     """Export a run folder (the help text is :data:`HELP`)."""
     if not mcap_format:
         raise InvalidInput(f"export: no format given; the formats are: {', '.join(FORMATS)}")
+    from swarmband.io import read_run, record
     from swarmband.io.mcap import write_mcap  # foxglove only for the command that writes it
-    from swarmband.io.runfolder import read_run
 
     traj = read_run(folder)  # RunFolderError (an InvalidInput) -> one line, exit 2
     target = out if out is not None else folder / MCAP_FILE
@@ -54,7 +55,15 @@ def export_command(
         raise InvalidInput(f"{target}: exists already; pass --force to replace it")
     if not target.parent.is_dir():
         raise InvalidInput(f"--out {target}: no such folder {target.parent}")
-    typer.echo(str(write_mcap(target, traj)))
+    full = f"{target.name} was not written; free some space, or export elsewhere with --out"
+    with writing(target, no_space=full):
+        write_mcap(target, traj)
+        try:
+            record(folder, [target])  # a run folder's manifest lists it: --force replaces it
+        except OSError:
+            target.unlink(missing_ok=True)  # not left where --force would refuse the folder
+            raise
+    typer.echo(str(target))
 
 
 def register(app: typer.Typer) -> None:

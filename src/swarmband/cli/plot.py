@@ -9,6 +9,7 @@ import typer
 
 from swarmband import scenarios
 from swarmband.cli.errors import user_input
+from swarmband.cli.writing import writing
 from swarmband.formations import Formation
 
 HELP = (
@@ -46,12 +47,15 @@ def plot_command(
     ] = True,
 ) -> None:
     """Redraw a run folder's figures (the help text is :data:`HELP`)."""
-    from swarmband.io import FIGURES, read_run
+    from swarmband.io import FIGURES, read_run, record
     from swarmband.plot import draw_all  # Matplotlib only for the commands that draw
 
     traj = read_run(folder)  # RunFolderError (a ValueError) -> one line, exit 2
     formation = run_formation(folder)  # a malformed scenario.toml is reported, not skipped
-    paths = draw_all(traj, folder / FIGURES, formation=formation, animation=gif)
+    full = "the figures are not all drawn; free some space and run 'swarmband plot' again"
+    with writing(folder / FIGURES, no_space=full):
+        paths = draw_all(traj, folder / FIGURES, formation=formation, animation=gif)
+        record(folder, paths)  # listed in the manifest: --force may replace them
     for p in paths:
         typer.echo(str(p))
 

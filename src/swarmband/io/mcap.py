@@ -27,7 +27,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -232,6 +232,8 @@ def write_mcap(path: str | Path, traj: Trajectory) -> Path:
     Raises:
         InvalidInput: an empty trajectory (no recorded step), negative or non-finite times,
             mismatched array shapes, or a malformed GPS frame in ``traj.meta``.
+        OSError: the file cannot be written (a read-only folder, a full disk: ``errno`` says
+            which; the filename is ``path``); nothing is left behind.
     """
     _check(traj)
     out = Path(path)
@@ -239,16 +241,62 @@ def write_mcap(path: str | Path, traj: Trajectory) -> Path:
     to_latlon = local_to_latlon(traj.meta)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
-        _write(tmp, traj, times, to_latlon)
+        with open(tmp, "wb") as fh:
+            sink = _Sink(fh)
+            _write(sink, traj, times, to_latlon)
+            if sink.error is not None:
+                raise sink.error
         os.replace(tmp, out)
+    except OSError as e:
+        raise OSError(e.errno, e.strerror or str(e), str(out)) from None
     finally:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(OSError):
             tmp.unlink()
     return out
 
 
+class _Sink:
+    """The file foxglove's MCAP writer writes into, which never fails.
+
+    After a failed write the writer prints a line for every message logged later (thousands
+    on a full disk) and then raises an error that does not say why. So the first ``OSError``
+    is kept, the rest of the writing goes nowhere (the positions the writer asks for are
+    still counted), and :func:`write_mcap` raises that error once the writer is done.
+    """
+
+    def __init__(self, fh: BinaryIO) -> None:
+        self.fh = fh
+        self.error: OSError | None = None
+        self.pos = 0
+        self.end = 0
+
+    def _do(self, op: Callable[[], object]) -> None:
+        if self.error is None:
+            try:
+                op()
+            except OSError as e:
+                self.error = e
+
+    def write(self, data: bytes) -> int:
+        self._do(lambda: self.fh.write(data))
+        self.pos += len(data)
+        self.end = max(self.end, self.pos)
+        return len(data)
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        if whence == os.SEEK_CUR and offset == 0:  # tell, without flushing the buffer
+            return self.pos
+        self.pos = offset + (0, self.pos, self.end)[whence]
+        pos = self.pos
+        self._do(lambda: self.fh.seek(pos))
+        return pos
+
+    def flush(self) -> None:
+        self._do(self.fh.flush)
+
+
 def _write(
-    tmp: Path,
+    sink: _Sink,
     traj: Trajectory,
     times: list[int],
     to_latlon: Callable[[FloatArray], tuple[FloatArray, FloatArray]] | None,
@@ -283,7 +331,7 @@ def _write(
 
     # a context of its own: no other logger's channels end up in the file, nor ours in theirs
     ctx = foxglove.Context()
-    with foxglove.open_mcap(tmp, allow_overwrite=True, context=ctx) as writer:
+    with foxglove.open_mcap(cast(BinaryIO, sink), context=ctx) as writer:
         meta = {k: str(traj.meta[k]) for k in _META_KEYS if traj.meta.get(k) is not None}
         writer.write_metadata("swarmband", meta)
         robots = PosesInFrameChannel("/robots", context=ctx)
