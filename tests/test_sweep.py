@@ -191,15 +191,19 @@ def test_a_grid_on_a_local_cluster_gives_the_metrics_of_direct_runs(
 def test_a_run_that_fails_on_its_worker_returns_its_error(tmp_path: Path) -> None:
     scenario = tmp_path / "mine.toml"
     scenario.write_text(builtin_text("paper-circle"))
-    ok = run_one(str(scenario), SHORT, 3)
+    plan = plan_sweep(str(scenario), tmp_path / "sweep", seeds=[3], overrides=SHORT)
+    (resolved,) = plan.scenarios.values()  # what a worker is given: the scenario resolved
+    ok = run_one(resolved, 3, source=str(scenario))
     assert ok["status"] == "ok" and ok["error"] is None
     assert ok["metrics"] == pytest.approx(
         swarmband.simulate(str(scenario), overrides=SHORT, seed=3).metrics, nan_ok=True
     )
-    scenario.unlink()  # gone after the sweep checked it: that run fails, nothing raises
-    bad = run_one(str(scenario), SHORT, 3)
+    scenario.unlink()  # gone after the sweep checked it: the run never reads it
+    again = run_one(resolved, 3, source=str(scenario))["metrics"]
+    assert again == pytest.approx(ok["metrics"], nan_ok=True)
+    bad = run_one(resolved.replace("n_robots = 10", "n_robots = 0"), 3, source=str(scenario))
     assert bad["status"] == "error" and bad["metrics"] == {}
-    assert "no such scenario file" in bad["error"] and "\n" not in bad["error"]
+    assert bad["error"].startswith(f"{scenario}: swarm.n_robots: ") and "\n" not in bad["error"]
 
 
 def test_a_failed_run_is_recorded_with_its_error_and_the_others_go_on(

@@ -321,7 +321,7 @@ def test_the_command_says_which_goals_hold_per_cell(tmp_path: Path) -> None:
     goals = ["spacing_cv<=0.55", "collisions<=0", "time_to_band<=60"]
     before = _descendants()
     res = runner.invoke(app, [*base, "--workers", "1", *[a for g in goals for a in ("--goal", g)]])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code in (0, 3), res.output  # 3: a goal is missed in some cell
     assert "4 of 4 runs" in res.stdout and "goals (spacing_cv<=0.55, " in res.stdout
 
     rows = pq.read_table(out / "runs.parquet").to_pylist()
@@ -344,18 +344,21 @@ def test_the_command_says_which_goals_hold_per_cell(tmp_path: Path) -> None:
         never = [r for r in rows if r["swarm.n_robots"] == n and math.isnan(r["time_to_band"])]
         assert cell["goals"]["time_to_band<=60"]["met"] <= 2 - len(never)
     missed = [c for c in summary["cells"] if c["all_hold"] is False]
+    assert res.exit_code == (3 if missed else 0), res.output
     assert any(line.startswith("Goals missed: ") for line in md)
     assert bool(missed) == any(line.startswith("Goals missed: swarm.n_robots=") for line in md)
 
     # Other goals: nothing runs again, the summary and sweep.toml take the new goals.
     again = runner.invoke(app, [*base, "--goal", "collisions<=0"])
-    assert again.exit_code == 0, again.output
+    assert again.exit_code in (0, 3), again.output
     assert "0 ran now, 4 from an earlier call" in again.stdout
     assert tomllib.loads((out / "sweep.toml").read_text())["goals"] == ["collisions<=0"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["goals"] == ["collisions<=0"]
     for cell, n in zip(summary["cells"], (4, 6), strict=True):
         assert cell["goals"] == {"collisions<=0": _expected(rows, parse_goal("collisions<=0"), n)}
+    held = all(c["all_hold"] for c in summary["cells"])
+    assert again.exit_code == (0 if held else 3), again.output
     assert "| cell | collisions<=0 | all hold |" in (out / "summary.md").read_text()
 
     # A bad goal: exit 2, one line, the folder as it was; a new folder is not made.

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import difflib
+import errno
 import os
+import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -53,6 +55,29 @@ def resolve(name_or_file: str) -> tuple[Formation, str]:
     )
 
 
+#: A write's errors that say the disk is full (or a quota is reached).
+_NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
+
+
+def _check_writable(out: Path) -> None:
+    """Whether FILE's folder can be written, before anything is drawn: that folder, or the
+    nearest one above it (where it will be made), by making and removing a file there (a
+    read-only mount refuses root too, which permissions do not).
+
+    Raises:
+        InputError: it cannot be written there, one line saying why.
+    """
+    where = out.absolute().parent
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    try:
+        with tempfile.TemporaryFile(prefix=".swarmband-", dir=where):
+            pass
+    except OSError as e:
+        reason = (e.strerror or type(e).__name__).lower()
+        raise InputError(f"cannot write there ({reason})", source=str(out)) from None
+
+
 def field_command(
     name_or_file: Annotated[
         str,
@@ -79,6 +104,7 @@ def field_command(
         raise InputError(
             "exists; choose another --out, or add --force to replace it", source=str(out)
         )
+    _check_writable(out)
     formation, label = resolve(name_or_file)
     fig = field_figure(formation, name=label)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -94,6 +120,13 @@ def field_command(
     try:
         fig.savefig(part, dpi=120, format=fmt)
         os.replace(part, out)
+    except OSError as e:
+        if e.errno not in _NO_SPACE:
+            raise
+        raise InputError(
+            "no space left on the disk while writing the image (nothing was kept); free "
+            "some space", source=str(out),
+        ) from None  # fmt: skip
     finally:
         part.unlink(missing_ok=True)
     typer.echo(str(out))

@@ -14,7 +14,10 @@ guarantees:
   ``incomplete`` (failed or missing runs), and how many runs meet it.
 - Ctrl-C or SIGTERM cancels the runs left, keeps the finished ones (``DIR/parts``), writes
   ``runs.parquet`` and the summary of what is in, and exits 130 / 143; the same command
-  resumes.
+  resumes; with ``--retry-failed`` it also runs again the runs recorded as failed.
+- A sweep that ran to its end exits 0 only when every run succeeded and every goal holds:
+  :data:`EXIT_RUNS_FAILED` (4) when a run failed or is missing, else
+  :data:`EXIT_GOALS_MISSED` (3) when a goal is missed in a cell (see :data:`HELP`).
 """
 
 from __future__ import annotations
@@ -32,6 +35,22 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from swarmband.sweep import SweepPlan, SweepProgress
+
+#: Exit code of a sweep whose runs all succeeded where a goal is missed in some cell.
+EXIT_GOALS_MISSED = 3
+#: Exit code of a sweep with a failed run (or one missing, lost by the cluster), whatever
+#: its goals.
+EXIT_RUNS_FAILED = 4
+
+HELP = (
+    "Run a scenario over a grid of values and seeds on Dask.\n\n"
+    "Exit codes: 0 every run succeeded and every --goal holds; "
+    f"{EXIT_GOALS_MISSED} every run succeeded and a goal is missed in some cell; "
+    f"{EXIT_RUNS_FAILED} a run failed or is missing (--retry-failed runs the failed ones "
+    "again); 2 bad input, a folder that cannot be written or a full disk (one line on "
+    "stderr; the finished runs are kept); 1 internal error; 130 / 143 interrupted (the same "
+    "command resumes)."
+)
 
 
 def _stop() -> bool:
@@ -124,6 +143,14 @@ def sweep(
     figures: Annotated[
         bool, typer.Option("--figures/--no-figures", help="Draw DIR/figures/.")
     ] = True,
+    retry_failed: Annotated[
+        bool,
+        typer.Option(
+            "--retry-failed",
+            help="Resuming DIR: also run again the runs it records as failed (each keeps its "
+            "error until its new result is in).",
+        ),
+    ] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Print only the sweep folder's path.")
     ] = False,
@@ -150,6 +177,7 @@ def sweep(
     df = _run(
         plan, err.is_terminal and not quiet, err,
         workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
+        retry_failed=retry_failed,
     )  # fmt: skip
     attrs = df.attrs
     path = Path(out)
@@ -168,6 +196,31 @@ def sweep(
         )
         signals.mark_reported()
         raise typer.Exit(signals.exit_code())
+    code = _outcome(total - len(df), failed, attrs)
+    if code:
+        raise typer.Exit(code)
+
+
+def _outcome(missing: int, failed: int, attrs: dict[str, Any]) -> int:
+    """The exit code of a sweep that ran to its end, with one line on stderr when not 0."""
+    if failed or missing:
+        what = f"{failed} runs failed" + (f", {missing} are missing" if missing else "")
+        typer.echo(
+            f"{PROG}: {what} (summary.md has the errors); the same command runs the missing "
+            f"ones, with --retry-failed the failed ones too (exit {EXIT_RUNS_FAILED})",
+            err=True,
+        )
+        return EXIT_RUNS_FAILED
+    cells = attrs.get("all_hold") or {}
+    missed = sum(1 for v in cells.values() if v is False)
+    if missed:
+        typer.echo(
+            f"{PROG}: goals missed in {missed} of {len(cells)} cells (summary.md) "
+            f"(exit {EXIT_GOALS_MISSED})",
+            err=True,
+        )
+        return EXIT_GOALS_MISSED
+    return 0
 
 
 def _report(out: Path, n_in: int, total: int, attrs: dict[str, Any], failed: int) -> None:
@@ -204,4 +257,4 @@ def _report_goals(attrs: dict[str, Any]) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command("sweep", help="Run a scenario over a grid of values and seeds on Dask.")(sweep)
+    app.command("sweep", help=HELP)(sweep)

@@ -9,6 +9,8 @@ is shut down, and its processes ended, whichever way the block is left.
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import importlib
 import logging
 import signal
@@ -21,6 +23,8 @@ from swarmband.sweep.spec import SweepError
 
 #: Seconds to wait for an existing scheduler to answer.
 CONNECT_TIMEOUT = 30.0
+#: Seconds the handshake's probe may take beyond it (Dask's own timeout speaks first).
+_PROBE_MARGIN = 5.0
 #: Dask settings of the local cluster: its scheduler's HTTP server has only the health check.
 _LOCAL_CONFIG = {"distributed.scheduler.http.routes": ["distributed.http.health"]}
 
@@ -59,6 +63,44 @@ def distributed() -> Any:
         ) from None
 
 
+def _probe(dd: Any, address: str, timeout: float) -> None:
+    """Open and close one Dask connection to ``address``, its handshake included, within
+    ``timeout`` (and a margin).
+
+    Dask's ``Client(address, timeout=...)`` bounds the TCP connection, not the handshake
+    that follows: a listener that never answers holds it forever, and one that answers in
+    another protocol (an HTTP or SSH server) is read as a message of exabytes. The probe
+    runs on an event loop of its own, in a thread, so that it works where the caller's
+    thread already runs one (Jupyter).
+
+    Raises:
+        SweepError: no connection, no answer in time, or an answer that is not Dask's.
+    """
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(
+            dd.comm.connect(address, timeout=timeout), timeout + _PROBE_MARGIN
+        )
+        await comm.close()
+
+    where = f"--scheduler {address}"
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="swarmband-probe") as ex:
+        try:
+            ex.submit(asyncio.run, handshake()).result()
+        except TimeoutError:  # (an OSError: first) connected, and no answer came
+            raise SweepError(
+                f"{where}: no Dask scheduler answered within {timeout + _PROBE_MARGIN:g} s "
+                "(is it one?)"
+            ) from None
+        except (OSError, ValueError) as e:  # refused, unreachable, a malformed address
+            raise SweepError(f"{where}: cannot connect ({' '.join(str(e).split())})") from None
+        except Exception as e:  # whatever the bytes of another protocol were read as
+            raise SweepError(
+                f"{where}: not a Dask scheduler: it answered in another protocol "
+                f"({type(e).__name__} reading its reply)"
+            ) from None
+
+
 @contextmanager
 def open_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A Dask client for the block: on ``scheduler`` (an address such as
@@ -67,10 +109,12 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
     Raises:
         SweepError: Dask distributed is not installed, ``workers`` is below 1, or the
-            scheduler cannot be reached.
+            scheduler cannot be reached or is not a Dask scheduler (within
+            :data:`CONNECT_TIMEOUT` seconds and a margin).
     """
     dd = distributed()
     if scheduler is not None:
+        _probe(dd, scheduler, CONNECT_TIMEOUT)
         try:
             client = dd.Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as e:

@@ -3,12 +3,14 @@
 1. :func:`plan_sweep` checks everything before any run: the grid's, seeds' and goals'
    form, the folder (new, empty, or the same sweep begun earlier; its goals may differ,
    they change no run), and every grid value and every combination of them against the
-   scenario (each loaded and built as a run would be). Nothing is created on disk until
-   it has passed.
-2. :meth:`SweepPlan.run` writes ``sweep.toml``, reads back the runs finished earlier
-   (``parts/``), submits the others to the cluster, and keeps each result as it arrives.
-   A run that fails is recorded with its error; the others go on. ``stop()`` (the command
-   line's Ctrl-C / SIGTERM) cancels what is left: the next call runs only that.
+   scenario (each loaded and built as a run would be), which resolves each cell's
+   scenario once: the runs are given that text, not the file. Nothing is created on disk
+   until it has passed.
+2. :meth:`SweepPlan.run` checks that the folder can be written, writes ``sweep.toml``,
+   reads back the runs finished earlier (``parts/``; with ``retry_failed``, those that
+   failed are run again), submits the others to the cluster, and keeps each result as it
+   arrives. A run that fails is recorded with its error; the others go on. ``stop()`` (the
+   command line's Ctrl-C / SIGTERM) cancels what is left: the next call runs only that.
 3. ``runs.parquet``, ``summary.json`` and ``summary.md`` (with which goals hold per cell,
    :mod:`~swarmband.sweep.goals`) are written from the parts, at the end and on a stop;
    when every run is in, the figures too (the distributions, and the
@@ -17,6 +19,8 @@
 
 from __future__ import annotations
 
+import errno
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -35,6 +39,8 @@ from swarmband.sweep.spec import (
     SweepError,
     SweepSpec,
     make_spec,
+    resolved_digest,
+    scenario_identity,
     value_text,
 )
 from swarmband.sweep.tasks import one_line, run_one, snapshot_png
@@ -49,6 +55,8 @@ Future = Any
 #: Seconds between looks at ``stop()`` while no result arrives.
 POLL = 0.1
 RUNS = "runs"
+#: A write's errors that say the disk is full (or a quota is reached).
+NO_SPACE = frozenset({errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)})
 
 
 @dataclass
@@ -105,13 +113,37 @@ def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
         old = SweepSpec.from_toml(f.read_text(encoding="utf-8"))
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise SweepError(f"--out {out}: cannot read its {SWEEP_FILE} ({e})") from None
+    _refuse_other(out, old, spec)
+    return old
+
+
+def check_writable(out: Path) -> None:
+    """Whether the sweep's folder can be written, before anything runs: ``out`` when it
+    exists, else the nearest folder above it (where it will be made), by making and removing
+    a file there (a read-only mount refuses root too, which permissions do not).
+
+    Raises:
+        SweepError: it cannot be written there, one line saying why.
+    """
+    where = out.absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    try:
+        with tempfile.TemporaryFile(prefix=".swarmband-", dir=where):
+            pass
+    except OSError as e:
+        reason = (e.strerror or type(e).__name__).lower()
+        raise SweepError(f"--out {out}: cannot write there ({reason})") from None
+
+
+def _refuse_other(out: Path, old: SweepSpec, spec: SweepSpec) -> None:
+    """Raises SweepError where ``spec`` is not the sweep ``out`` holds (``old``)."""
     diffs = old.differences(spec)
     if diffs:
         raise SweepError(
             f"--out {out}: holds another sweep: {'; '.join(diffs)}; choose another --out "
             "(or the same settings, to resume it)"
         )
-    return old
 
 
 def _grid_error(err: InvalidInput, item: str) -> ScenarioError:
@@ -132,7 +164,27 @@ def validate(spec: SweepSpec) -> list[Notice]:
         ScenarioError: the scenario or ``--set`` is at fault (as ``swarmband run`` says it),
             or a grid value or combination (named as ``--grid KEY=VALUE``).
     """
-    from swarmband.workflow import prepare
+    return resolve(spec)[0]
+
+
+def resolve(spec: SweepSpec) -> tuple[list[Notice], dict[str, str]]:
+    """:func:`validate`, and each cell's scenario fully resolved: the scenario file, ``--set``
+    and the cell's values as one TOML text with every key given and file names absolute
+    (:func:`swarmband.scenarios.resolved_toml`, what a run folder's ``scenario.toml``
+    holds). The runs are given that text, never the file: one edited while its sweep runs
+    changes none of them.
+
+    Returns:
+        (the warnings, as :func:`validate`; ``{cell name: resolved TOML}``).
+
+    Raises:
+        ScenarioError: as :func:`validate`.
+    """
+    from swarmband.scenarios import resolved_toml
+    from swarmband.workflow import Prepared, prepare
+
+    def resolved(plan: Prepared) -> str:
+        return resolved_toml(plan.loaded.scenario, base_dir=plan.loaded.base_dir)
 
     seed = spec.seeds[0]
     base = prepare(spec.scenario, spec.overrides, seed)  # the scenario and --set alone
@@ -149,8 +201,10 @@ def validate(spec: SweepSpec) -> list[Notice]:
             except InvalidInput as e:
                 raise _grid_error(e, f"{key}={value_text(v)}") from None
     cells = spec.cells()
+    scenarios: dict[str, str] = {}
     if not spec.grid:
         note(base.warnings, "(no grid)")
+        scenarios[cells[0].name] = resolved(base)
     for cell in cells if spec.grid else []:  # then together (checks across keys)
         try:
             plan = prepare(spec.scenario, spec.run_overrides(cell), seed)
@@ -158,7 +212,18 @@ def validate(spec: SweepSpec) -> list[Notice]:
             together = " ".join(f"{k}={value_text(v)}" for k, v in cell.values.items())
             raise _grid_error(e, together) from None
         note(plan.warnings, cell.label)
-    return list(told.values())
+        scenarios[cell.name] = resolved(plan)
+    return list(told.values()), scenarios
+
+
+def _read_once(spec: SweepSpec) -> None:
+    """Raises SweepError where the scenario file is no longer the text the sweep read first
+    (``spec.digest``): edited while its cells were resolved, they may mix two versions."""
+    name, digest = scenario_identity(spec.scenario)
+    if digest != spec.digest:
+        raise SweepError(
+            f"{name}: changed while the sweep was being checked; run the command again"
+        )
 
 
 @dataclass
@@ -179,6 +244,8 @@ class SweepPlan:
     warnings: list[Notice]
     resuming: bool
     goals_changed: bool = False
+    scenarios: dict[str, str] = field(default_factory=dict)
+    record_again: bool = False
 
     def run(
         self,
@@ -187,13 +254,54 @@ class SweepPlan:
         scheduler: str | None = None,
         keep_runs: bool = False,
         figures: bool = True,
+        retry_failed: bool = False,
         progress: Callable[[SweepProgress], None] | None = None,
         stop: Callable[[], bool] | None = None,
     ) -> pd.DataFrame:
-        """Run what is missing and write the results (see :func:`run_sweep`)."""
+        """Run what is missing and write the results (see :func:`run_sweep`).
+
+        Raises:
+            SweepError: ``out`` cannot be written (checked before the cluster starts), or
+                the disk fills up (the runs kept so far stay; the same call resumes).
+        """
+        spec, out = self.spec, self.out
+        check_writable(out)
+        done = store.read_parts(out, spec)
+        try:
+            return self._run(
+                done, workers, scheduler, keep_runs, figures, retry_failed, progress, stop
+            )
+        except OSError as e:
+            if e.errno not in NO_SPACE and e.errno != errno.EROFS:
+                raise
+            reason = "no space left on the disk" if e.errno in NO_SPACE else (
+                "its file system is read-only"
+            )  # fmt: skip
+            kept = len(store.read_parts(out, spec))
+            raise SweepError(
+                f"--out {out}: cannot write the sweep's results: {reason}; the {kept} of "
+                f"{len(spec.runs())} runs finished are kept in {out / store.PARTS}: make "
+                "room and run the same command to resume"
+            ) from None
+
+    def _run(
+        self,
+        done: dict[str, dict[str, Any]],
+        workers: int | None,
+        scheduler: str | None,
+        keep_runs: bool,
+        figures: bool,
+        retry_failed: bool,
+        progress: Callable[[SweepProgress], None] | None,
+        stop: Callable[[], bool] | None,
+    ) -> pd.DataFrame:
         spec, out = self.spec, self.out
         should_stop = stop if stop is not None else (lambda: False)
-        done = store.read_parts(out, spec)
+        failed_before: dict[str, dict[str, Any]] = {}
+        if retry_failed:  # run again; each keeps its recorded error until its new result is in
+            failed_before = {n: b for n, b in done.items() if b["status"] == "error"}
+            for n in failed_before:
+                del done[n]
         runs = spec.runs()
         todo = [r for r in runs if r.name not in done]
         state = SweepProgress(
@@ -204,18 +312,22 @@ class SweepPlan:
         tell(state)
         stopped = False
         drawn: list[Path] = []
-        if (todo or figures) and not should_stop():
-            with open_client(workers, scheduler) as client:  # connected before DIR is made
+        try:
+            if (todo or figures) and not should_stop():
+                with open_client(workers, scheduler) as client:  # connected before DIR is made
+                    self._make_folder(keep_runs)
+                    stopped = should_stop() or self._submit(
+                        client, todo, done, state, tell, should_stop, keep_runs
+                    )
+                    complete = len(done) == len(runs)
+                    if complete and figures and not stopped:
+                        stopped = self._snapshots(client, done, should_stop, drawn)
+            else:
                 self._make_folder(keep_runs)
-                stopped = should_stop() or self._submit(
-                    client, todo, done, state, tell, should_stop, keep_runs
-                )
-                complete = len(done) == len(runs)
-                if complete and figures and not stopped:
-                    stopped = self._snapshots(client, done, should_stop, drawn)
-        else:
-            self._make_folder(keep_runs)
-            stopped = should_stop()
+                stopped = should_stop()
+        finally:
+            for n, b in failed_before.items():  # not run again (stopped): still a failure
+                done.setdefault(n, b)
         complete = len(done) == len(runs)
         table = store.build_table(spec, done)
         store.write_table(out, table)
@@ -232,16 +344,19 @@ class SweepPlan:
             interrupted=stopped, figures=[str(p) for p in drawn],
             goals=list(summary["goals"]),
             all_hold={c["cell"]: c["all_hold"] for c in summary["cells"]},
+            retried=len(failed_before),
         )  # fmt: skip
         return df
 
     def _make_folder(self, keep_runs: bool) -> None:
-        """Create the sweep's folder, its ``parts/`` (and ``runs/``) and ``sweep.toml`` (written
-        again when the goals changed)."""
+        """Create the sweep's folder, its ``sweep.toml`` (written again when the goals changed),
+        then ``parts/`` (and ``runs/``): a folder left without ``sweep.toml`` (a full disk)
+        is empty, and the same call resumes it."""
         out = self.out
-        (out / store.PARTS).mkdir(parents=True, exist_ok=True)
-        if self.goals_changed or not (out / SWEEP_FILE).is_file():
+        out.mkdir(parents=True, exist_ok=True)
+        if self.goals_changed or self.record_again or not (out / SWEEP_FILE).is_file():
             store.write_atomic(out / SWEEP_FILE, self.spec.to_toml().encode())
+        (out / store.PARTS).mkdir(exist_ok=True)
         if keep_runs:
             (out / RUNS).mkdir(exist_ok=True)
 
@@ -261,7 +376,7 @@ class SweepPlan:
         for r in todo:
             run_dir = str((out / RUNS / r.name).absolute()) if keep_runs else None
             fut = client.submit(
-                run_one, spec.scenario, spec.run_overrides(r.cell), r.seed, run_dir, pure=False
+                run_one, self.scenarios[r.cell.name], r.seed, run_dir, spec.scenario, pure=False
             )
             futures[fut] = r
         state.submitted = len(futures)
@@ -319,7 +434,7 @@ class SweepPlan:
             name = Path(spec.scenario).name
             title = f"{name}: {cell.label}, seed {seed} (worst {report.WORST_BY})"
             fut = client.submit(
-                snapshot_png, spec.scenario, spec.run_overrides(cell), seed, title, pure=False
+                snapshot_png, self.scenarios[cell.name], seed, title, spec.scenario, pure=False
             )
             futures[fut] = folder / f"worst-{cell.name}.png"
         try:
@@ -374,9 +489,14 @@ def plan_sweep(
     sweep with other goals is resumed: the plan's goals replace them (None, the default,
     keeps the recorded goals; ``[]`` clears them).
 
+    Each cell's scenario is resolved here, once (:func:`resolve`): the runs are given it,
+    never the file, and ``sweep.toml`` records its digest, so that a folder is resumed only
+    with a scenario whose runs are the same.
+
     Raises:
         SweepError: a malformed grid, seed list, ``--set`` or goal (or a goal's unknown
-            metric); a folder that is not this sweep's.
+            metric); a folder that is not this sweep's; a scenario file edited while it
+            was being checked.
         ScenarioError: a scenario, ``--set`` or grid value that is not valid.
     """
     spec = make_spec(scenario, grid, seeds, overrides, goals)
@@ -387,9 +507,17 @@ def plan_sweep(
         if goals is None:  # none given: the recorded goals stay
             spec = replace(spec, goals=old.goals)
         changed = [g.expr for g in old.goals] != [g.expr for g in spec.goals]
-        spec = replace(old, goals=spec.goals)
-    warnings = validate(spec)
-    return SweepPlan(spec, out, warnings, resuming=old is not None, goals_changed=changed)
+    plan_spec = spec if old is None else replace(old, goals=spec.goals)
+    warnings, scenarios = resolve(plan_spec)
+    _read_once(spec)  # the cells all come from the text that was read first
+    resolved = resolved_digest(scenarios)
+    if old is not None:  # now compared by what the runs are given (a comment edit is none)
+        _refuse_other(out, old, replace(spec, resolved=resolved))
+    return SweepPlan(
+        replace(plan_spec, resolved=resolved), out, warnings, resuming=old is not None,
+        goals_changed=changed, scenarios=scenarios,
+        record_again=old is not None and not old.resolved,
+    )  # fmt: skip
 
 
 def run_sweep(
@@ -404,6 +532,7 @@ def run_sweep(
     scheduler: str | None = None,
     keep_runs: bool = False,
     figures: bool = True,
+    retry_failed: bool = False,
     progress: Callable[[SweepProgress], None] | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> pd.DataFrame:
@@ -426,12 +555,14 @@ def run_sweep(
             does not), or ``incomplete`` (failed or missing runs), and how many runs meet
             it. Recorded in ``sweep.toml``; other goals resume the folder and replace them.
         workers: processes of the local cluster (this machine's cores by default).
-        scheduler: the address of an existing Dask scheduler to run on instead; the
-            scenario file and (with ``keep_runs``) ``out`` must be at the same paths on
-            its workers.
+        scheduler: the address of an existing Dask scheduler to run on instead; with
+            ``keep_runs``, ``out`` must be at the same path on its workers (the scenario
+            is sent to them resolved, its GPS tracks read at their absolute paths).
         keep_runs: also write each run's folder, ``out/runs/<cell>-seed<k>/`` (data and
             metrics; ``swarmband plot`` draws its figures).
         figures: draw ``out/figures/`` when every run is in.
+        retry_failed: also run again the runs the folder records as failed (each keeps
+            its recorded error until its new result is in).
         progress: called with a :class:`SweepProgress` as runs finish.
         stop: polled while runs are out; True cancels what is left (kept runs stay on
             disk, and the next call runs the rest).
@@ -439,18 +570,21 @@ def run_sweep(
     Returns:
         ``runs.parquet`` as a DataFrame: one row per finished run. ``df.attrs`` holds
         ``submitted`` (runs given to the cluster by this call), ``reused`` (read back from
-        an earlier call), ``complete``, ``interrupted``, ``out``, ``figures``, ``goals``
-        (their expressions) and ``all_hold`` (``{cell: True | False | None}``, None when
-        the cell is incomplete or there are no goals).
+        an earlier call), ``retried`` (failed runs run again), ``complete``,
+        ``interrupted``, ``out``, ``figures``, ``goals`` (their expressions) and
+        ``all_hold`` (``{cell: True | False | None}``, None when the cell is incomplete or
+        there are no goals).
 
     Raises:
         SweepError, ScenarioError: bad input (see :func:`plan_sweep`), before any run;
-            both ``workers`` and ``scheduler``; a scheduler that cannot be reached.
+            both ``workers`` and ``scheduler``; a scheduler that cannot be reached or is
+            not a Dask scheduler; ``out`` that cannot be written (before any run) or a
+            disk that fills up (the finished runs are kept).
     """
     if workers is not None and scheduler is not None:
         raise SweepError("--workers: applies to the local cluster only; not with --scheduler")
     plan = plan_sweep(scenario, out, grid, seeds, overrides, goals)
     return plan.run(
         workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
-        progress=progress, stop=stop,
+        retry_failed=retry_failed, progress=progress, stop=stop,
     )  # fmt: skip

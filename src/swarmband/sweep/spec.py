@@ -248,7 +248,10 @@ class SweepSpec:
         grid: ``{"section.key": [value, ...]}``, in the order given.
         seeds: the seeds, each run once per cell.
         overrides: ``{"section.key": value}`` applied to every run (``--set``).
-        digest: SHA-256 of the scenario's text, so that an edited file is not resumed.
+        digest: SHA-256 of the scenario's text, as it was read when the sweep was checked.
+        resolved: SHA-256 of every cell's fully resolved scenario (:func:`resolved_digest`),
+            what the runs are given: a sweep is resumed only where they are the same (a
+            folder begun before it was recorded compares :attr:`digest` instead).
         goals: what every run of a cell should achieve, judged in the summary. They change
             no run: :meth:`differences` ignores them, and a sweep resumed with other goals
             records those.
@@ -260,6 +263,7 @@ class SweepSpec:
     overrides: dict[str, Any] = field(default_factory=dict)
     digest: str = ""
     goals: tuple[Goal, ...] = ()
+    resolved: str = ""
 
     def cells(self) -> list[Cell]:
         """Every combination of the grid's values (one cell, with no values, for no grid)."""
@@ -285,6 +289,7 @@ class SweepSpec:
         data: dict[str, Any] = {
             "scenario": self.scenario,
             "scenario_sha256": self.digest,
+            "resolved_sha256": self.resolved,
             "seeds": list(self.seeds),
             "overrides": dict(self.overrides),
             "goals": [g.expr for g in self.goals],
@@ -307,16 +312,25 @@ class SweepSpec:
             overrides=dict(data.get("overrides", {})),
             digest=str(data.get("scenario_sha256", "")),
             goals=_recorded_goals(data.get("goals", [])),
+            resolved=str(data.get("resolved_sha256", "")),
         )
 
     def differences(self, other: SweepSpec) -> list[str]:
         """What differs between two sweeps' settings (empty: the same sweep). The order of
         the grid's keys and values and of the seeds does not matter; nor do the goals
-        (they change no run)."""
+        (they change no run). The scenarios are compared by what their runs are given
+        (:attr:`resolved`) where both record it, else by their text; ``other`` not yet
+        resolved is compared by that later."""
         out = []
         if self.scenario != other.scenario:
             out.append(f"scenario {other.scenario!r} (it holds {self.scenario!r})")
-        elif self.digest != other.digest:
+        elif self.resolved and other.resolved:
+            if self.resolved != other.resolved:
+                out.append(
+                    f"the scenario {self.scenario} has changed since (its runs would differ: "
+                    "the file was edited, or this swarmband resolves it otherwise)"
+                )
+        elif not self.resolved and self.digest != other.digest:
             out.append(f"the scenario file {self.scenario} has changed since")
         if _canonical_grid(self.grid) != _canonical_grid(other.grid):
             out.append(f"grid {_grid_text(other.grid)} (it holds {_grid_text(self.grid)})")
@@ -403,16 +417,18 @@ def seeds_text(seeds: Sequence[int]) -> str:
 
 def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
     """``"0-99"``, ``"0,3,7"``, ``"5"`` (or a mix, ``"0-9,20"``), an int or a list of ints
-    -> the seeds, in order, each once.
+    -> the seeds, in order.
 
     Raises:
-        SweepError: not that form, a negative seed, an empty range, or more than
-            :data:`MAX_SEEDS` seeds.
+        SweepError: not that form, a negative seed, an empty range, a seed given twice
+            (``0,0`` or ``0-5,3``), or more than :data:`MAX_SEEDS` seeds.
     """
     if isinstance(text, bool):
         raise SweepError(f"--seeds: {text!r} is not allowed: give seeds like 0-99, 0,3,7 or 5")
     items: list[int] = []
     if isinstance(text, int):
+        if text < 0:
+            raise SweepError(f"seeds: {text!r} is not allowed: must be a non-negative integer")
         items = [text]
     elif isinstance(text, str):
         for part in text.split(","):
@@ -437,11 +453,16 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
                 raise SweepError(f"seeds: {s!r} is not allowed: must be a non-negative integer")
             items.append(int(s))
-    seen: dict[int, None] = dict.fromkeys(items)
-    if not seen:
+    if not items:
         raise SweepError("--seeds: no seeds given")
-    if len(seen) > MAX_SEEDS:
-        raise SweepError(f"--seeds: {len(seen):,} seeds, at most {MAX_SEEDS:,} are allowed")
+    seen: dict[int, None] = {}
+    for s in items:  # each seed is one run per cell: a repeat would silently be dropped
+        if s in seen:
+            given = f" in {text!r}" if isinstance(text, str) else ""
+            raise SweepError(f"--seeds: seed {s} is given twice{given}; give each seed once")
+        seen[s] = None
+        if len(seen) > MAX_SEEDS:
+            raise SweepError(f"--seeds: more than {MAX_SEEDS:,} seeds are not allowed")
     return list(seen)
 
 
@@ -557,6 +578,15 @@ def make_spec(
     goal_list = parse_goals(goals)
     name, digest = scenario_identity(scenario)
     return SweepSpec(name, g, seed_list, o, digest, goal_list)
+
+
+def resolved_digest(scenarios: Mapping[str, str]) -> str:
+    """SHA-256 of the cells' resolved scenarios (``{cell name: TOML}``), whatever the order
+    of the grid's values."""
+    h = hashlib.sha256()
+    for text in sorted(scenarios.values()):
+        h.update(hashlib.sha256(text.encode()).digest())
+    return h.hexdigest()
 
 
 def scenario_identity(scenario: str) -> tuple[str, str]:

@@ -1,14 +1,21 @@
 """What a Dask worker runs: one run of a sweep, and the snapshots of a cell's worst seed.
 
-Plain functions of plain arguments (names, dicts, ints), so that they pickle by reference
-and run on any worker that has swarmband installed. They return what the client keeps: a
-run's metrics (never its trajectory), or a PNG's bytes.
+Plain functions of plain arguments (a cell's resolved scenario as TOML text, a seed), so
+that they pickle by reference and run on any worker that has swarmband installed, and no
+run reads the scenario file (edited meanwhile, or absent on the worker). They return what
+the client keeps: a run's metrics (never its trajectory), or a PNG's bytes.
 """
 
 from __future__ import annotations
 
+import tempfile
 import time
-from typing import Any
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from swarmband.workflow import Prepared
 
 #: Longest error message kept for a failed run.
 MAX_ERROR = 500
@@ -25,31 +32,53 @@ def one_line(exc: BaseException) -> str:
     return text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + "..."
 
 
+def prepare_resolved(scenario: str, seed: int, source: str = "scenario") -> Prepared:
+    """One run of a resolved scenario (:func:`swarmband.scenarios.resolved_toml`'s TOML: every
+    key given, file names absolute), loaded and built as :func:`swarmband.workflow.prepare`
+    does, with ``source`` (the sweep's scenario) as its name and in its errors.
+
+    Raises:
+        ScenarioError: the text is not a valid scenario, or the run cannot be built.
+    """
+    from swarmband.scenarios import ScenarioError
+    from swarmband.workflow import prepare
+
+    # The loader reads files: the text is given one for the call, in a folder of its own.
+    with tempfile.TemporaryDirectory(prefix="swarmband-run-") as tmp:
+        path = Path(tmp) / "scenario.toml"
+        path.write_text(scenario, encoding="utf-8")
+        try:
+            plan = prepare(str(path), seed=seed)
+        except ScenarioError as e:
+            named = source if e.source == str(path) else e.source
+            raise ScenarioError(named, e.key, e.message, e.at) from None
+    return replace(plan, loaded=replace(plan.loaded, source=source, base_dir=Path.cwd()))
+
+
 def run_one(
     scenario: str,
-    overrides: dict[str, Any],
     seed: int,
     run_dir: str | None = None,
+    source: str = "scenario",
 ) -> dict[str, Any]:
     """Simulate one run and return its record; a run that fails returns its error instead
     of raising, so that one bad run does not stop the sweep.
 
     Args:
-        scenario: a built-in name or a scenario file's path (on this worker).
-        overrides: ``{"section.key": value}``: the sweep's ``--set`` and the cell's values.
+        scenario: the cell's fully resolved scenario, as TOML text (the sweep resolves it
+            once; the file is never read again).
         seed: the run's seed.
         run_dir: write the run folder there (``--keep-runs``; replacing a run folder left
             by an interrupted sweep, never a folder with other files in it).
+        source: the sweep's scenario (a built-in name or a file), named in errors.
 
     Returns:
         ``{"status": "ok" | "error", "error": str | None, "metrics": {...},
         "elapsed_s": float}``.
     """
-    from swarmband.workflow import simulate
-
     t0 = time.perf_counter()
     try:
-        result = simulate(scenario, overrides=overrides, seed=seed)
+        result = prepare_resolved(scenario, seed, source).run()
         metrics = dict(result.metrics)
         if run_dir is not None:
             result.write(run_dir, force=True, figures=False)
@@ -68,15 +97,14 @@ def run_one(
     }
 
 
-def snapshot_png(scenario: str, overrides: dict[str, Any], seed: int, title: str) -> bytes:
-    """Run one seed again and draw its snapshots (:func:`swarmband.plot.snapshots_figure`)
-    as PNG bytes, titled ``title``."""
+def snapshot_png(scenario: str, seed: int, title: str, source: str = "scenario") -> bytes:
+    """Run one seed of a resolved scenario (as :func:`run_one`) again and draw its snapshots
+    (:func:`swarmband.plot.snapshots_figure`) as PNG bytes, titled ``title``."""
     import io
 
     from swarmband.plot import snapshots_figure
-    from swarmband.workflow import simulate
 
-    result = simulate(scenario, overrides=overrides, seed=seed)
+    result = prepare_resolved(scenario, seed, source).run()
     fig = snapshots_figure(result.trajectory)
     fig.suptitle(title, fontsize=9)
     buf = io.BytesIO()
