@@ -382,6 +382,24 @@ def test_a_full_disk_mid_sweep_is_one_line_and_the_finished_runs_resume(
     assert "4 of 4 runs" in res.stdout and "3 ran now, 1 from an earlier call" in res.stdout
 
 
+def test_a_full_disk_while_the_figures_are_drawn_leaves_no_half_figure(
+    scheduler: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from matplotlib.figure import Figure
+
+    def savefig(self: Figure, fname: Any, *args: Any, **kwargs: Any) -> None:
+        half = b"\x89PNG half"  # part of it written, then the disk is full
+        fname.write(half) if hasattr(fname, "write") else Path(fname).write_bytes(half)
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", savefig)  # this process's: the distributions
+    out = tmp_path / "sweep"
+    with pytest.raises(SweepError, match="no space left on the disk; the 2 of 2 runs finished"):
+        run_sweep("paper-circle", out, seeds=[0, 1], overrides=SHORT, scheduler=scheduler)
+    assert not (out / "figures" / "distributions.png").exists()
+    assert pq.read_table(out / "runs.parquet").num_rows == 2
+
+
 def test_field_into_a_read_only_folder_is_refused_before_drawing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -5,8 +5,9 @@
 ...                seeds="0-19", overrides={"sim.duration": 30})  # doctest: +SKIP
 >>> df.groupby("formation.gamma")["spacing_cv"].mean()  # doctest: +SKIP
 
-Every combination of the grid's values (a cell) runs once per seed, as a Dask task that
-calls :func:`swarmband.simulate` and returns the run's metrics. The folder gets
+Every combination of the grid's values (a cell) runs once per seed, as a Dask task that is
+given the cell's scenario as the sweep resolved it (never the file, which may be edited
+meanwhile), simulates it and returns the run's metrics. The folder gets
 ``runs.parquet`` (one row per run), ``sweep.toml`` (what it holds), ``summary.json`` and
 ``summary.md`` (per cell: runs, failures, mean and worst of each metric, and which goals
 hold, ``goals=["spacing_cv<=0.05", "collisions<=0"]``) and ``figures/``;

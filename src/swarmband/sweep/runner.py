@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import errno
+import io
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -338,7 +339,9 @@ class SweepPlan:
         if complete and figures:
             fig = report.distributions_figure(spec, df)
             (out / report.FIGURES).mkdir(exist_ok=True)
-            fig.savefig(out / report.FIGURES / report.DISTRIBUTIONS, dpi=report.DPI)
+            png = io.BytesIO()
+            fig.savefig(png, format="png", dpi=report.DPI)
+            store.write_atomic(out / report.FIGURES / report.DISTRIBUTIONS, png.getvalue())
         df.attrs.update(
             out=str(out), submitted=state.submitted, reused=state.reused, complete=complete,
             interrupted=stopped, figures=[str(p) for p in drawn],
