@@ -178,7 +178,7 @@ def run(
     from rich.console import Console
 
     from swarmband.io import FIGURES, StagedFolder, check_out
-    from swarmband.sim.resources import check_disk
+    from swarmband.sim.resources import check_disk, check_memory
     from swarmband.workflow import prepare
 
     if not out.strip():  # Path("") would be the current folder
@@ -186,6 +186,11 @@ def run(
     out_path = Path(out)
     check_out(out_path, force=force)  # before any work: no simulation for a folder refused
     plan = prepare(scenario, list(overrides or []), seed)  # checks the memory it needs too
+    if figures:  # a large swarm's figures need memory of their own: refused before the run too
+        try:
+            check_memory(plan.spec, figures=True)
+        except ValueError as e:
+            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
     for w in plan.warnings:
         _warn(plan.loaded.source, w.key, w.message)
     fs = plan.loaded.scenario.faults

@@ -31,6 +31,7 @@ from swarmband.sim import (
     track,
     waypoints,
 )
+from swarmband.sim.resources import check_start
 
 
 class StartOverlapWarning(UserWarning):
@@ -273,6 +274,10 @@ def build(
             keep_off = np.concatenate([keep_off, obstacles.position])
             edge = obstacles.radius + 2.0 * sc.swarm.vehicle_radius
             clearance = np.concatenate([clearance, edge])
+        try:  # before the start's pair list is built: a clear error, not the OOM killer
+            check_start(n, sc.init.spread, sc.swarm.vehicle_radius)
+        except ValueError as e:
+            raise ScenarioError(source, "init.spread", str(e)) from None
         init = _spread_out(
             rng_init, anchor, sc.init.spread, 4.0 * sc.swarm.vehicle_radius, keep_off, clearance
         )

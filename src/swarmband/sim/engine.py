@@ -157,6 +157,9 @@ class Engine:
     """Runs a :class:`RunSpec` step by step and records a :class:`Trajectory`."""
 
     def __init__(self, spec: RunSpec) -> None:
+        # Before the network's tables and the recorder ask for memory: a clear error, not
+        # the OOM killer.
+        check_memory(spec)
         self.spec = spec
         n = spec.swarm.n
         ss = np.random.SeedSequence(spec.seed)
@@ -444,7 +447,6 @@ class Engine:
         """
         spec = self.spec
         sw = spec.swarm
-        check_memory(spec)  # before the recorder asks for it: a clear error, not the OOM killer
         backend = self.backend()
         everyone = np.ones(sw.n, dtype=bool)
         known_all = np.full(sw.n, sw.n, dtype=np.int64)
