@@ -3,10 +3,9 @@ and a process that sends bad messages."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from swarmband.errors import InvalidInput
+from swarmband.runtime.limits import check_latency, check_loss
 from swarmband.scenarios.faults import Attack, Kill, Partition
 
 __all__ = ["ATTACK_KINDS", "Attack", "Faults", "Kill", "Partition"]
@@ -36,8 +35,7 @@ class Faults:
     attacks: tuple[Attack, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.loss is not None and not (0.0 <= self.loss < 1.0):
-            raise InvalidInput(f"--loss {self.loss!r} is not allowed: must be in [0, 1)")
-        lat = self.latency
-        if lat is not None and not (math.isfinite(lat) and lat >= 0):
-            raise InvalidInput(f"--latency {lat!r} is not allowed: must be >= 0 seconds")
+        if self.loss is not None:
+            check_loss(self.loss, "--loss")
+        if self.latency is not None:
+            check_latency(self.latency, "--latency")
