@@ -416,7 +416,7 @@ def check_start(n: int, spread: float, vehicle_radius: float,
     for _ in range(40):  # the smallest spread that fits, to 3 significant figures
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if start_memory(n, mid, gap) <= room else (mid, hi)
-    # and sparse enough that the rejection finds room: about one robot per 1.2 gap discs
+    # and sparse enough that the rejection finds room: about one other within the gap
     hi = max(hi, gap * math.sqrt(math.pi * n) / 2.0)
     k = expected_neighbours(n, spread, gap)
     raise InvalidInput(
