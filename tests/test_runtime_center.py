@@ -27,7 +27,7 @@ def test_the_centre_publisher_broadcasts_the_scenarios_path_signed() -> None:
     key = SwarmKey.generate()
     port = random.randint(20000, 60000)
     endpoint = f"tcp/127.0.0.1:{port}"
-    listener = open_session([endpoint], [])
+    listener = open_session([endpoint], [], key=key, swarm="field")
     got: list[tuple[bytes, str]] = []
     sub = listener.declare_subscriber(
         center_key("field"), lambda s: got.append((bytes(s.payload.to_bytes()), str(s.key_expr)))

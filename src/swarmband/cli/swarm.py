@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import sys
 import time
+import traceback
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.errors import DEBUG_ENV, EXIT_INTERNAL, PROG, InputError
 
 MCAP_FILE = "run.mcap"
 RUNTIME_FILE = "runtime.json"
@@ -41,52 +44,93 @@ def _need_runtime() -> None:
         )
 
 
+# The help's panels (each a table of its own, so no option's columns squeeze another's help).
+_OUTPUT = "Run folder"
+_FAULTS = "Faults to inject"
+
+
 def swarm(
     scenario: Annotated[
-        str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
+        str,
+        typer.Argument(
+            metavar="SCENARIO", help="A built-in scenario (see 'swarmband list') or a .toml file."
+        ),
     ],
     out: Annotated[
-        str, typer.Option("--out", "-o", help="The run folder to write: new, or empty.")
+        str,
+        typer.Option(
+            "--out", "-o", metavar="DIR", help="The run folder to write: new, or empty.",
+            rich_help_panel=_OUTPUT,
+        ),
     ],
-    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", min=0, metavar="N", help="Override sim.seed.")
+    ] = None,
     overrides: Annotated[
         list[str] | None,
-        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+        typer.Option(
+            "--set", metavar="KEY=VALUE", help="Override a scenario key: sim.duration=60."
+        ),
     ] = None,
     kill: Annotated[
         list[str] | None,
-        typer.Option("--kill", help="SIGKILL a share of the agents: PERCENT%@TIME, e.g. 30%@60."),
+        typer.Option(
+            "--kill", metavar="PERCENT%@TIME", help="SIGKILL a share of the agents: 30%@60.",
+            rich_help_panel=_FAULTS,
+        ),
     ] = None,
     loss: Annotated[
         float | None,
-        typer.Option("--loss", help="Packet loss at each receiver, [0, 1) (default: comms.loss)."),
+        typer.Option(
+            "--loss", metavar="P", help="Loss at each receiver, in [0, 1) (default: comms.loss).",
+            rich_help_panel=_FAULTS,
+        ),
     ] = None,
     latency: Annotated[
         float | None,
-        typer.Option("--latency", help="Seconds each message is held (default: comms.latency)."),
+        typer.Option(
+            "--latency", metavar="SECONDS", rich_help_panel=_FAULTS,
+            help="How long each message is held (default: comms.latency).",
+        ),
     ] = None,
     partition: Annotated[
         list[str] | None,
         typer.Option(
-            "--partition", help="Cut robots off for a while: ROBOTS@START-END, 0-4@30-50."
+            "--partition", metavar="ROBOTS@START-END", rich_help_panel=_FAULTS,
+            help="Cut robots off for a while: 0-4@30-50.",
         ),
     ] = None,
     attack: Annotated[
         list[str] | None,
-        typer.Option("--attack", help="Send COUNT bad messages of each kind at TIME: 1000@20."),
+        typer.Option(
+            "--attack", metavar="COUNT@TIME", rich_help_panel=_FAULTS,
+            help="Send COUNT bad messages of each kind at TIME: 1000@20.",
+        ),
     ] = None,
     time_scale: Annotated[
-        float, typer.Option("--time-scale", help="Scenario seconds per wall second (1: real time).")
+        float,
+        typer.Option(
+            "--time-scale", metavar="X", help="Scenario seconds per wall second (1: real time)."
+        ),
     ] = 1.0,
     rate: Annotated[
         float | None,
-        typer.Option("--rate", help="Control steps per scenario second (default: 1 / sim.dt)."),
+        typer.Option(
+            "--rate", metavar="HZ", help="Control steps per scenario second (default: 1 / sim.dt)."
+        ),
     ] = None,
     figures: Annotated[
-        bool, typer.Option("--figures/--no-figures", help="Draw the figures.")
+        bool,
+        typer.Option(
+            "--figures/--no-figures", metavar="", help="Draw the figures.", rich_help_panel=_OUTPUT
+        ),
     ] = True,
     force: Annotated[
-        bool, typer.Option("--force", help="Replace the run folder at --out, if there is one.")
+        bool,
+        typer.Option(
+            "--force", metavar="", help="Replace the run folder at --out, if there is one.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = False,
 ) -> None:
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
@@ -94,6 +138,7 @@ def swarm(
     _need_runtime()
     from swarmband.io import StagedFolder, check_out
     from swarmband.io.mcap import write_mcap
+    from swarmband.runtime.controller import supported
     from swarmband.runtime.faults import Attack, Faults, Kill
     from swarmband.runtime.launch import SwarmOptions
     from swarmband.scenarios.faults import Partition
@@ -104,6 +149,7 @@ def swarm(
     out_path = Path(out)
     check_out(out_path, force=force)
     plan = prepare(scenario, list(overrides or []), seed)
+    supported(plan.spec)  # a convoy escort is refused before anything is started or said
     n = plan.spec.swarm.n
     faults = Faults(
         kills=tuple(Kill.parse(k) for k in kill or []),
@@ -145,6 +191,14 @@ def swarm(
         f"  {rt['processes']} agent processes, {rt['deadline_miss_fraction']:.1%} of control "
         f"deadlines missed, messages dropped: {sum(rt['drops'].values())}"
     )
+    if done.failure is not None:  # status "failed": exit 1 as an internal error, in one line
+        if os.environ.get(DEBUG_ENV, "") not in ("", "0") and done.error is not None:
+            traceback.print_exception(done.error, file=sys.stderr)
+        typer.echo(
+            f"{PROG}: internal error: {done.failure}; {out_path} holds what was recorded", err=True
+        )
+        signals.mark_reported()
+        raise typer.Exit(EXIT_INTERNAL)
     if done.result.interrupted or _stop():
         typer.echo(f"{PROG}: interrupted: {out_path} holds what was recorded", err=True)
         signals.mark_reported()
@@ -180,42 +234,60 @@ def _run_with_progress(plan: Any, options: Any) -> Any:
 # The options `agent` and `center` share: how a process reaches the swarm, and its clock.
 Connect = Annotated[
     list[str] | None,
-    typer.Option("--connect", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."),
+    typer.Option(
+        "--connect", metavar="ENDPOINT", help="A Zenoh endpoint to reach the swarm: tcp/HOST:PORT."
+    ),
 ]
 Listen = Annotated[
     list[str] | None,
-    typer.Option("--listen", help="A Zenoh endpoint to listen on (default tcp/127.0.0.1:0)."),
+    typer.Option(
+        "--listen", metavar="ENDPOINT", help="A Zenoh endpoint to listen on (tcp/127.0.0.1:0)."
+    ),
 ]
-SwarmName = Annotated[str, typer.Option("--swarm", help="The swarm's name.")]
+SwarmName = Annotated[
+    str, typer.Option("--swarm", metavar="NAME", help="The swarm's name (the same for all).")
+]
 Epoch = Annotated[
     float | None,
-    typer.Option("--epoch", help="Wall-clock time (Unix s) of scenario time 0 (default: now)."),
+    typer.Option(
+        "--epoch", metavar="UNIX_S", help="Wall-clock time of scenario time 0 (default: now)."
+    ),
 ]
-TimeScale = Annotated[float, typer.Option("--time-scale", help="Scenario seconds per wall second.")]
+TimeScale = Annotated[
+    float, typer.Option("--time-scale", metavar="X", help="Scenario seconds per wall second.")
+]
+Overrides = Annotated[
+    list[str] | None,
+    typer.Option("--set", metavar="KEY=VALUE", help="Override a scenario key (repeatable)."),
+]
 
 
 def agent(
     scenario: Annotated[
-        str, typer.Argument(help="The swarm's scenario (name or .toml), the same for every agent.")
+        str,
+        typer.Argument(
+            metavar="SCENARIO", help="The swarm's scenario (name or .toml), every agent's."
+        ),
     ],
-    robot: Annotated[int, typer.Option("--robot", min=0, help="This robot's id.")],
+    robot: Annotated[int, typer.Option("--robot", min=0, metavar="ID", help="This robot's id.")],
     connect: Connect = None,
     listen: Listen = None,
     swarm_name: SwarmName = "swarm",
     epoch: Epoch = None,
     time_scale: TimeScale = 1.0,
-    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+    seed: Annotated[
+        int | None, typer.Option("--seed", min=0, metavar="N", help="Override sim.seed.")
     ] = None,
+    overrides: Overrides = None,
     stats: Annotated[
-        Path | None, typer.Option("--stats", help="Write the agent's counters (JSON) here.")
+        Path | None,
+        typer.Option("--stats", metavar="FILE", help="Write the agent's counters (JSON) here."),
     ] = None,
     adapter: Annotated[
         str | None,
         typer.Option(
             "--adapter",
+            metavar="MODULE:NAME",
             help="The vehicle to drive, MODULE:NAME or FILE.py:NAME, called as "
             "NAME(spec=..., robot=...) (default: the scenario's vehicle, simulated).",
         ),
@@ -223,7 +295,8 @@ def agent(
 ) -> None:
     """Run one robot: its controller on Zenoh, driving the built-in simulated vehicle or a
     real one through --adapter (swarmband.runtime.adapter; see docs/runtime.md). The swarm
-    key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers holding it
+    can connect (Zenoh's user-password authentication, derived from the key)."""
     _need_runtime()
     from swarmband.runtime.adapter import load_adapter
     from swarmband.runtime.agent import AgentConfig, run_agent
@@ -247,21 +320,20 @@ def agent(
 
 def center(
     scenario: Annotated[
-        str, typer.Argument(help="The swarm's scenario (name or .toml): its centre path.")
+        str,
+        typer.Argument(metavar="SCENARIO", help="The swarm's scenario (name or .toml)."),
     ],
     connect: Connect = None,
     listen: Listen = None,
     swarm_name: SwarmName = "swarm",
     epoch: Epoch = None,
     time_scale: TimeScale = 1.0,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
-    ] = None,
+    overrides: Overrides = None,
 ) -> None:
     """Publish the formation centre of a scenario (fixed, waypoints, a GPX track) until the
     scenario's end (Section VI-A): the centre publisher of a swarm whose agents run elsewhere.
-    The swarm key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY."""
+    The swarm key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers
+    holding it can connect."""
     _need_runtime()
     from swarmband.runtime.auth import SwarmKey
     from swarmband.runtime.center import CenterPublisher
@@ -273,7 +345,9 @@ def center(
     key = SwarmKey.from_env()
     plan = prepare(scenario, list(overrides or []))
     t0 = epoch if epoch is not None else time.time()
-    session = open_session(list(listen or ("tcp/127.0.0.1:0",)), list(connect or ()))
+    session = open_session(
+        list(listen or ("tcp/127.0.0.1:0",)), list(connect or ()), key=key, swarm=swarm_name
+    )
     try:
         pub = CenterPublisher(session, plan.spec, swarm_name, key, t0, time_scale)
         pub.start()

@@ -7,7 +7,8 @@
   dR_out, dR_avoid, n_active (and obs{j}_x, obs{j}_y for convoy vehicles; with several
   surfaces the columns are their template's, and dR_avoid_s{k} each surface's dR_avoid).
 - ``metrics.json``: the metrics (top-level keys, DESIGN.md's stable names), the package
-  version, seed, status ("complete" or "interrupted") and the run's log.
+  version, seed, status ("complete", "interrupted", or "failed": a part of the run that
+  failed, named in the log, e.g. a swarm's recorder) and the run's log.
 - ``figures/``: PNG figures and a GIF.
 
 How a folder is written so that it is never half-written: :mod:`swarmband.io.staging`.
@@ -162,9 +163,12 @@ def write_metrics(
     """
     if interrupted is None:
         interrupted = bool(traj.meta.get("interrupted"))
+    status = "interrupted" if interrupted else "complete"
+    if traj.meta.get("failed"):  # what failed is in the log
+        status = "failed"
     doc = {
         **metrics,
-        "status": "interrupted" if interrupted else "complete",
+        "status": status,
         "version": version,
         "seed": traj.meta.get("seed"),
         "scenario": traj.meta.get("scenario"),

@@ -111,6 +111,7 @@ class AgentStats:
     # server counted once among the processes that share them); Linux only
     ended: str = ""
     placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
+    tokens_ignored: int = 0  # liveliness tokens of ids outside the swarm
 
 
 class Membership:
@@ -190,8 +191,10 @@ class Agent:
 
     def _on_token(self, sample: Any) -> None:
         rid = robot_of_key(str(sample.key_expr))
-        if rid is not None:
+        if rid is not None and 0 <= rid < self.spec.swarm.n:  # a token is a hint, not proof
             self._tokens.append((rid, str(sample.kind).endswith("PUT")))
+        else:
+            self.stats.tokens_ignored += 1
 
     # -- one control step ---------------------------------------------------------------
 
@@ -213,6 +216,8 @@ class Agent:
     def _believed(self, t: float) -> dict[int, tuple[float, float, float]]:
         alive = self.members.alive(self._heard_at, t)
         for j in sorted(self.members.believed - alive):
+            if self.stop.is_set():  # the swarm is being stopped: a peer's leaving is no failure
+                break
             why = "liveliness lost" if j not in self.members.tokens else "timeout"
             self.stats.failures_noticed.append((j, round(t, 3), why))
         self.members.believed = alive
@@ -231,7 +236,7 @@ class Agent:
         """Run until the scenario's end, the deadline, or a stop; the stats."""
         cfg, spec = self.cfg, self.spec
         deadline = cfg.deadline if cfg.deadline is not None else self._wall(spec.duration) + 30.0
-        session = open_session(list(cfg.listen), list(cfg.connect))
+        session = open_session(list(cfg.listen), list(cfg.connect), key=self.key, swarm=cfg.swarm)
         token = pub = None
         try:
             session.declare_subscriber(swarm_pattern(cfg.swarm), self._on_sample)

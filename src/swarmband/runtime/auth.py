@@ -17,6 +17,11 @@ process's own user only. The command line takes a key *file* path instead.
 
 A key file's permissions are not checked (a group-readable file is not refused and draws no
 warning): keep it ``chmod 600``; :meth:`SwarmKey.write_file` creates files that way.
+
+The key also keeps strangers off the swarm's Zenoh network: :meth:`SwarmKey.zenoh_password`
+derives the password of Zenoh's own user-password authentication from it (HKDF-SHA256), so
+every holder of the key, and only a holder, can open a session with the swarm's peers
+(:mod:`swarmband.runtime.session`).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from pathlib import Path
 from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import hashes
 from cryptography.hazmat.primitives.hmac import HMAC
+from cryptography.hazmat.primitives.kdf.hkdf import HKDF
 
 from swarmband.errors import InvalidInput
 
@@ -41,6 +47,12 @@ TAG_BYTES = 32
 ENV_KEY = "SWARMBAND_SWARM_KEY"
 #: The environment variable holding the path of a key file.
 ENV_KEY_FILE = "SWARMBAND_SWARM_KEY_FILE"
+
+#: The user name every process of a swarm presents to Zenoh's user-password authentication.
+ZENOH_USER = "swarmband"
+#: HKDF's ``info`` for the Zenoh password, before the swarm's name (a label of its own, so the
+#: password is no message tag: every message starts with ``b"SB"``).
+ZENOH_PASSWORD_INFO = b"swarmband/v1 zenoh usrpwd\0"
 
 _HEX = re.compile(rb"(?:[0-9A-Fa-f]{2})+")
 
@@ -144,6 +156,17 @@ class SwarmKey:
         with os.fdopen(fd, "w", encoding="ascii") as f:
             f.write(self._secret.hex() + "\n")
 
+    def zenoh_password(self, swarm: str) -> str:
+        """The password of swarm ``swarm``'s processes in Zenoh's user-password
+        authentication (user :data:`ZENOH_USER`): HKDF-SHA256 (RFC 5869) of the key, no salt,
+        ``info`` = :data:`ZENOH_PASSWORD_INFO` + the swarm's name in UTF-8, 32 bytes, as 64
+        hex digits. Every holder of the key derives the same on any machine; another swarm's
+        name gives another password, so swarms sharing a key still cannot connect."""
+        info = ZENOH_PASSWORD_INFO + swarm.encode("utf-8")
+        return HKDF(algorithm=hashes.SHA256(), length=32, salt=None, info=info).derive(
+            self._secret
+        ).hex()
+
     def tag(self, data: bytes) -> bytes:
         """The 32-byte HMAC-SHA256 tag of ``data``."""
         h = self._hmac.copy()
@@ -171,4 +194,4 @@ class SwarmKey:
         raise TypeError("a SwarmKey is not picklable; pass it by key file or environment")
 
 
-__all__ = ["ENV_KEY", "ENV_KEY_FILE", "MIN_KEY_BYTES", "TAG_BYTES", "SwarmKey"]
+__all__ = ["ENV_KEY", "ENV_KEY_FILE", "MIN_KEY_BYTES", "TAG_BYTES", "ZENOH_USER", "SwarmKey"]

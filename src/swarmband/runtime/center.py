@@ -49,10 +49,18 @@ class CenterPublisher:
         self.sent = 0
         # Above any earlier publisher's numbers: a restarted one is not taken for a replay.
         self._seq = time.time_ns() // 1_000_000
-        self._thread = threading.Thread(target=self._run, name="center", daemon=True)
+        #: What ended its thread, if anything did but the end or :meth:`close`.
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._supervised, name="center", daemon=True)
 
     def start(self) -> None:
         self._thread.start()
+
+    def _supervised(self) -> None:
+        try:
+            self._run()
+        except BaseException as err:  # kept for whoever runs it (the launcher ends the run)
+            self.error = err
 
     def _run(self) -> None:
         end = self.spec.duration

@@ -5,16 +5,22 @@ One agent process per robot, started when the robot joins and SIGKILLed when the
 an attacker process for ``--attack``. Zenoh runs in peer mode on loopback only: the launcher
 listens on one port of 127.0.0.1, every process connects there, and gossip links the peers.
 
-Nothing outlives the launcher: every child is asked to die with it (``PR_SET_PDEATHSIG``),
-stops by itself at the scenario's end and at a wall-clock deadline, and is terminated, then
-killed, when the launcher stops (the end, an error, Ctrl-C or SIGTERM). Processes come from a
-fork server that imported the runtime once, so a joining robot starts in milliseconds.
+Nothing outlives the launcher: every child watches the launcher's pid and dies the moment it
+ends, however it ends (:mod:`.lifeline`; the fork server and the resource tracker then end with
+their last client), stops by itself at the scenario's end and at a wall-clock deadline, and is
+terminated, then killed, when the launcher stops (the end, an error, Ctrl-C or SIGTERM).
+Processes come from a fork server that imported the runtime once, so a joining robot starts in
+milliseconds. Every session authenticates with the swarm key (:mod:`.session`).
+
+A run ends in one of three ways: complete, interrupted (Ctrl-C, SIGTERM, ``stop()``: the
+recorder stops first, so the agents' shutdown is no failure and the metrics are those of what
+ran), or failed (a thread of the launcher, the recorder's or the centre publisher's, raised:
+:attr:`SwarmRun.failure` says which and why, and what was recorded is kept).
 """
 
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import json
 import math
 import multiprocessing as mp
@@ -37,6 +43,7 @@ from swarmband.runtime.auth import SwarmKey
 from swarmband.runtime.center import CenterPublisher
 from swarmband.runtime.controller import supported
 from swarmband.runtime.faults import Attack, Faults, Kill, Partition
+from swarmband.runtime.lifeline import die_with
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.runtime.session import open_session
 from swarmband.sim import RunSpec
@@ -70,32 +77,29 @@ class SwarmOptions:
 @dataclass
 class SwarmRun:
     """What a swarm run produced: the run result (its trajectory recorded from the messages)
-    and the runtime's own counters (``runtime.json`` in the run folder)."""
+    and the runtime's own counters (``runtime.json`` in the run folder); ``failure``, for a run
+    that failed, is one line saying what failed and why (None otherwise)."""
 
     result: RunResult
     runtime: dict[str, Any]
+    failure: str | None = None
+    error: BaseException | None = None  # the exception behind ``failure``, for a traceback
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to SIGKILL this process when its parent dies (a no-op elsewhere)."""
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-
-
-def _agent_process(spec: RunSpec, cfg: AgentConfig, key_file: str) -> None:
-    _die_with_parent()
+def _agent_process(spec: RunSpec, cfg: AgentConfig, key_file: str, launcher: int) -> None:
+    die_with(launcher)
     key = SwarmKey.from_file(key_file)
     run_agent(spec, cfg, key)
 
 
 def _attacker_process(
     swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, wait: float,
-    seed: int, report: str,
+    seed: int, report: str, launcher: int,
 ) -> None:  # fmt: skip
-    _die_with_parent()
+    die_with(launcher)
     key = SwarmKey.from_file(key_file)
-    session = open_session(["tcp/127.0.0.1:0"], [connect])
+    # An insider (it holds the key): an outsider could not even connect (test_runtime_security).
+    session = open_session(["tcp/127.0.0.1:0"], [connect], key=key, swarm=swarm)
     try:
         att = Attacker(session, swarm, n, key, seed)
         stop = threading.Event()
@@ -114,14 +118,16 @@ def _context() -> Any:
     return ctx
 
 
-def _open_hub(port: int | None, rng: np.random.Generator) -> tuple[Any, str]:
+def _open_hub(
+    port: int | None, rng: np.random.Generator, key: SwarmKey, swarm: str
+) -> tuple[Any, str]:
     """The launcher's session, listening on a loopback port."""
     tries = [port] if port is not None else [int(p) for p in rng.integers(20000, 60000, 20)]
     last: Exception | None = None
     for p in tries:
         endpoint = f"tcp/127.0.0.1:{p}"
         try:
-            return open_session([endpoint], []), endpoint
+            return open_session([endpoint], [], key=key, swarm=swarm), endpoint
         except InvalidInput as e:
             last = e
     raise InvalidInput(f"no loopback port to listen on ({last})")
@@ -147,6 +153,9 @@ class Launcher:
         self.procs: dict[int, Any] = {}
         self.killed: dict[int, tuple[float, str]] = {}
         self.log: list[str] = []
+        self.pid = os.getpid()  # every child dies with this process
+        self.failure: str | None = None
+        self.error: BaseException | None = None
 
     def _wall(self, t: float) -> float:
         return self.epoch + t / self.opt.time_scale
@@ -163,7 +172,9 @@ class Launcher:
             stats=self.workdir / f"agent-{i}.json", seed=spec.seed,
             start=float(spec.swarm.membership.join_time[i]),
         )  # fmt: skip
-        p = ctx.Process(target=_agent_process, args=(spec, cfg, key_file), name=f"agent-{i}")
+        p = ctx.Process(
+            target=_agent_process, args=(spec, cfg, key_file, self.pid), name=f"agent-{i}"
+        )
         p.start()
         self.procs[i] = p
 
@@ -188,12 +199,12 @@ class Launcher:
         key_file = self.workdir / "swarm.key"
         key.write_file(key_file)  # mode 600, in the launcher's private temporary folder
         ctx = _context()
-        hub, endpoint = _open_hub(opt.port, self.rng)
+        hub, endpoint = _open_hub(opt.port, self.rng, key, opt.swarm)
         join = spec.swarm.membership.join_time
         fail = spec.swarm.membership.fail_time
         starters = [i for i in range(n) if join[i] <= 0]
         # The fork server imports the runtime once, before the clock starts.
-        warm = ctx.Process(target=_die_with_parent, name="warm-up")
+        warm = ctx.Process(target=die_with, args=(self.pid,), name="warm-up")
         warm.start()
         warm.join(timeout=60.0)
         self.epoch = time.time() + 1.0 + STARTUP_PER_AGENT * len(starters)
@@ -201,6 +212,8 @@ class Launcher:
         center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
         interrupted = False
         attackers: list[Any] = []
+        # Interrupted: the recorder takes no sample from the moment it is asked to stop.
+        recorder.stopping = (lambda: False) if stop is None else stop
         try:
             recorder.start()
             center.start()
@@ -214,6 +227,8 @@ class Launcher:
             while time.time() < end_wall:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
+                if self._failed(recorder, center):
+                    break
                 t = self.now()
                 if progress is not None:
                     progress(min(max(t, 0.0), spec.duration), spec.duration)
@@ -237,7 +252,7 @@ class Launcher:
                         target=_attacker_process,
                         args=(opt.swarm, n, str(key_file), endpoint, a.count,
                               a.spread / opt.time_scale, wait, spec.seed + len(attackers),
-                              str(self.workdir / f"attacker-{len(attackers)}.json")),
+                              str(self.workdir / f"attacker-{len(attackers)}.json"), self.pid),
                         name="attacker",
                     )  # fmt: skip
                     pr.start()
@@ -247,14 +262,34 @@ class Launcher:
         except KeyboardInterrupt:
             interrupted = True
             self.log.append(f"interrupted at t = {max(self.now(), 0.0):.2f} s")
+        except Exception as err:  # the launcher's own loop: the run fails, what ran is kept
+            self._fail("the launcher", err)
         finally:
+            # The recording ends first: the agents' shutdown is neither recorded nor a failure.
+            recorder.finish()
             center.close()
             self._stop_all([*self.procs.values(), *attackers])
             recorder.close()
             hub.close()
             with contextlib.suppress(OSError):
                 key_file.unlink()
+        self._failed(recorder, center)  # a failure while stopping counts too
         return self._result(recorder, interrupted)
+
+    def _fail(self, what: str, err: BaseException) -> None:
+        if self.failure is not None:
+            return
+        self.error = err
+        self.failure = f"{what} failed: {type(err).__name__}: {' '.join(str(err).split())}"
+        self.log.append(f"failed at t = {max(self.now(), 0.0):.2f} s: {self.failure}")
+
+    def _failed(self, recorder: SwarmRecorder, center: CenterPublisher) -> bool:
+        """Whether the run has failed: the launcher, the recorder's thread or callbacks, or
+        the centre publisher's thread raised (the first failure is kept)."""
+        for what, err in (("the recorder", recorder.error), ("the centre publisher", center.error)):
+            if err is not None:
+                self._fail(what, err)
+        return self.failure is not None
 
     def _stop_all(self, procs: list[Any]) -> None:
         for p in procs:
@@ -284,8 +319,11 @@ class Launcher:
         )
         meta.update(
             seed=spec.seed, dt=spec.dt, record_every=spec.record_every, log=log,
-            interrupted=interrupted, steps_done=recorder.rec.count, runtime="processes",
+            interrupted=interrupted or self.failure is not None, steps_done=recorder.rec.count,
+            runtime="processes",
         )  # fmt: skip
+        if self.failure is not None:
+            meta["failed"] = self.failure  # metrics.json's status: "failed"
         traj = recorder.trajectory(meta)
         steps = [a.get("steps", 0) for a in agents.values()]
         missed = [a.get("deadlines_missed", 0) for a in agents.values()]
@@ -298,7 +336,10 @@ class Launcher:
             with contextlib.suppress(ValueError, OSError):
                 for k, v in json.loads(f.read_text(encoding="utf-8")).items():
                     sent[k] = sent.get(k, 0) + int(v)
+        status = "failed" if self.failure else "interrupted" if interrupted else "complete"
         runtime = {
+            "status": status,
+            **({"failure": self.failure} if self.failure else {}),
             "processes": len(self.procs),
             "time_scale": self.opt.time_scale,
             "faults": _faults_doc(self.opt.faults, self.loss, self.latency),
@@ -308,11 +349,15 @@ class Launcher:
             "deadline_miss_fraction": float(sum(missed) / max(sum(steps) + sum(missed), 1)),
             "drops": drops,
             "attack_sent": sent,
-            "recorder": {"messages": dict(recorder.messages), **recorder.inbox.report()},
+            "recorder": {
+                "messages": dict(recorder.messages),
+                **recorder.inbox.report(),
+                "tokens_ignored": recorder.report(),
+            },
             "agents": agents,
         }
         result = RunResult(self.plan.loaded, spec, traj, list(log))
-        return SwarmRun(result, runtime)
+        return SwarmRun(result, runtime, self.failure, self.error)
 
 
 def with_scenario_faults(faults: Faults, plan: Prepared) -> Faults:

@@ -8,6 +8,11 @@ liveliness token is up and it was heard within the comms timeout, as the agents 
 formation recorded is the one the scenario's plan gives for the members alive, around the
 centre broadcast last, so the run folder holds the same files, metrics and figures as a
 simulated run's.
+
+A liveliness token is a hint, never proof: one for an id outside the swarm is ignored, and
+one of a robot whose state was never accepted makes no member; both are counted
+(:meth:`SwarmRecorder.report`). A failure of its thread or of its Zenoh callbacks stops the
+recording and is kept in :attr:`SwarmRecorder.error` for the launcher, never swallowed.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import math
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -65,6 +71,13 @@ class SwarmRecorder:
         self.state[:, 2] = spec.swarm.init_heading
         self.heard_at = np.full(n, -math.inf)  # scenario time of each robot's last state
         self.tokens: set[int] = set()
+        self._token_seen: set[int] = set()  # every robot whose token came up
+        self.tokens_outside = 0  # token changes for ids outside the swarm, ignored
+        #: The first failure of the recording thread or a Zenoh callback; None while none.
+        self.error: BaseException | None = None
+        #: Asked before each sample: true once the run is being stopped (Ctrl-C, SIGTERM),
+        #: so that the shutdown of the agents is never recorded as their failure.
+        self.stopping: Callable[[], bool] = lambda: False
         self.center = (float(spec.center.position(0.0)[0]), float(spec.center.position(0.0)[1]))
         self.center_heading = float(spec.center.heading(0.0))
         self.log: list[str] = []
@@ -79,12 +92,30 @@ class SwarmRecorder:
                 alive_pattern(swarm), self._on_token, history=True
             ),
         ]
-        self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+        self._thread = threading.Thread(target=self._supervised, name="recorder", daemon=True)
 
     def now(self) -> float:
         return (time.time() - self.epoch) * self.scale
 
+    def _failed(self, err: BaseException) -> None:
+        with self._lock:
+            if self.error is None:
+                self.error = err
+        self.stop.set()
+
+    def _supervised(self) -> None:
+        try:
+            self._run()
+        except BaseException as err:  # kept for the launcher, which ends the run failed
+            self._failed(err)
+
     def _on_sample(self, sample: Any) -> None:
+        try:
+            self._take_sample(sample)
+        except BaseException as err:  # Zenoh's thread would only log it
+            self._failed(err)
+
+    def _take_sample(self, sample: Any) -> None:
         msg = self.inbox.accept(bytes(sample.payload.to_bytes()), str(sample.key_expr))
         t = self.now()
         with self._lock:
@@ -98,12 +129,19 @@ class SwarmRecorder:
                 self.messages["center"] += 1
 
     def _on_token(self, sample: Any) -> None:
+        try:
+            self._take_token(sample)
+        except BaseException as err:
+            self._failed(err)
+
+    def _take_token(self, sample: Any) -> None:
         rid = robot_of_key(str(sample.key_expr))
-        if rid is None:
-            return
         with self._lock:
-            if str(sample.kind).endswith("PUT"):
+            if rid is None or not 0 <= rid < self.n:
+                self.tokens_outside += 1
+            elif str(sample.kind).endswith("PUT"):
                 self.tokens.add(rid)
+                self._token_seen.add(rid)
             else:
                 self.tokens.discard(rid)
 
@@ -112,6 +150,8 @@ class SwarmRecorder:
 
     def _sample(self, t: float) -> None:
         spec = self.spec
+        if self.stopping():
+            return
         with self._lock:
             token = np.zeros(self.n, dtype=bool)
             token[list(self.tokens)] = True
@@ -165,11 +205,24 @@ class SwarmRecorder:
                 return
             k += 1
 
-    def close(self) -> None:
+    def finish(self) -> None:
+        """Stop recording (before the agents are stopped: their leaving is not recorded)."""
         self.stop.set()
-        self._thread.join(timeout=5.0)
+        if self._thread.ident is not None:  # started
+            self._thread.join(timeout=5.0)
+
+    def close(self) -> None:
+        self.finish()
         for s in self._subs:
             s.undeclare()
+
+    def report(self) -> dict[str, int]:
+        """The liveliness tokens ignored: ``outside_swarm`` (changes of tokens of ids outside
+        the swarm) and ``no_state`` (robots whose token came up but whose state was never
+        accepted)."""
+        with self._lock:
+            heard = {int(i) for i in np.nonzero(np.isfinite(self.heard_at))[0]}
+            return {"outside_swarm": self.tokens_outside, "no_state": len(self._token_seen - heard)}
 
     def trajectory(self, meta: dict[str, Any]) -> Trajectory:
         """What was recorded so far."""
