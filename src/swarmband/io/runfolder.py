@@ -7,8 +7,9 @@
   dR_out, dR_avoid, n_active (and obs{j}_x, obs{j}_y for convoy vehicles; with several
   surfaces the columns are their template's, and dR_avoid_s{k} each surface's dR_avoid).
 - ``metrics.json``: the metrics (top-level keys, DESIGN.md's stable names), the package
-  version, seed, status ("complete", "interrupted", or "failed": a part of the run that
-  failed, named in the log, e.g. a swarm's recorder) and the run's log.
+  version, seed, status ("complete", "interrupted", "failed": a part of the run that
+  failed, named in the log, e.g. a swarm's recorder, or "degraded": a swarm that lost agents
+  or missed more than 10 % of its control steps, why in the log) and the run's log.
 - ``figures/``: PNG figures and a GIF.
 
 How a folder is written so that it is never half-written: :mod:`swarmband.io.staging`.
@@ -164,6 +165,8 @@ def write_metrics(
     if interrupted is None:
         interrupted = bool(traj.meta.get("interrupted"))
     status = "interrupted" if interrupted else "complete"
+    if status == "complete" and traj.meta.get("degraded"):  # a swarm's lost agents, in the log
+        status = "degraded"
     if traj.meta.get("failed"):  # what failed is in the log
         status = "failed"
     doc = {
