@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import difflib
-import errno
 import os
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -55,29 +53,6 @@ def resolve(name_or_file: str) -> tuple[Formation, str]:
     )
 
 
-#: A write's errors that say the disk is full (or a quota is reached).
-_NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
-
-
-def _check_writable(out: Path) -> None:
-    """Whether FILE's folder can be written, before anything is drawn: that folder, or the
-    nearest one above it (where it will be made), by making and removing a file there (a
-    read-only mount refuses root too, which permissions do not).
-
-    Raises:
-        InputError: it cannot be written there, one line saying why.
-    """
-    where = out.absolute().parent
-    while not where.exists() and where != where.parent:
-        where = where.parent
-    try:
-        with tempfile.TemporaryFile(prefix=".swarmband-", dir=where):
-            pass
-    except OSError as e:
-        reason = (e.strerror or type(e).__name__).lower()
-        raise InputError(f"cannot write there ({reason})", source=str(out)) from None
-
-
 def field_command(
     name_or_file: Annotated[
         str,
@@ -96,6 +71,7 @@ def field_command(
     ] = False,
 ) -> None:
     """Draw a formation's field (the help text is :data:`HELP`)."""
+    from swarmband.io import disk
     from swarmband.plot import field_figure  # Matplotlib only for the commands that draw
 
     if out.is_dir() or str(out) in ("", "."):
@@ -104,7 +80,9 @@ def field_command(
         raise InputError(
             "exists; choose another --out, or add --force to replace it", source=str(out)
         )
-    _check_writable(out)
+    why = disk.unwritable(out.parent)
+    if why is not None:
+        raise InputError(f"cannot write there ({why})", source=str(out))
     formation, label = resolve(name_or_file)
     fig = field_figure(formation, name=label)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -121,7 +99,7 @@ def field_command(
         fig.savefig(part, dpi=120, format=fmt)
         os.replace(part, out)
     except OSError as e:
-        if e.errno not in _NO_SPACE:
+        if e.errno not in disk.NO_SPACE:
             raise
         raise InputError(
             "no space left on the disk while writing the image (nothing was kept); free "

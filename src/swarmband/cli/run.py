@@ -13,7 +13,6 @@ What it guarantees (DESIGN.md section 2):
 
 from __future__ import annotations
 
-import errno
 import sys
 import time
 from pathlib import Path
@@ -28,8 +27,6 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from swarmband.workflow import Prepared, RunResult
-
-_NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
 
 
 def _stop() -> bool:
@@ -177,7 +174,7 @@ def run(
     """Simulate a scenario and write its run folder (data, metrics and figures)."""
     from rich.console import Console
 
-    from swarmband.io import FIGURES, StagedFolder, check_out
+    from swarmband.io import FIGURES, StagedFolder, check_out, disk
     from swarmband.sim.resources import check_disk, check_memory
     from swarmband.workflow import prepare
 
@@ -210,7 +207,7 @@ def run(
         result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
     except OSError as e:
         stage.discard()
-        if e.errno in _NO_SPACE:
+        if e.errno in disk.NO_SPACE:
             raise InputError(
                 "no space left on the disk while writing the run folder (nothing was "
                 "kept); free some space, or raise sim.record_every",

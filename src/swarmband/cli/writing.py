@@ -3,14 +3,11 @@ other bad input (a read-only folder, a full disk, a quota)."""
 
 from __future__ import annotations
 
-import errno
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from swarmband.cli.errors import InputError
-
-NO_SPACE = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
 
 
 @contextmanager
@@ -24,7 +21,8 @@ def writing(target: Path, *, no_space: str) -> Iterator[None]:
     try:
         yield
     except OSError as e:
-        if e.errno in NO_SPACE:
+        from swarmband.io import disk  # PyArrow with it: only once something failed to write
+
+        if e.errno in disk.NO_SPACE:
             raise InputError(f"no space left on the disk: {no_space}", source=str(target)) from None
-        reason = (e.strerror or type(e).__name__).lower()
-        raise InputError(f"cannot write there ({reason})", source=str(target)) from None
+        raise InputError(f"cannot write there ({disk.reason(e)})", source=str(target)) from None

@@ -27,6 +27,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from swarmband.io import disk
 from swarmband.io.lock import FolderLock
 from swarmband.io.manifest import owned_files, remove_owned, write_manifest
 from swarmband.io.modes import as_new_folder
@@ -41,8 +42,7 @@ _TAKEN = (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR)
 
 
 def _cannot_write(out: Path, e: OSError) -> RunFolderError:
-    reason = (e.strerror or type(e).__name__).lower()
-    return RunFolderError(f"{out}: cannot write there ({reason})")
+    return RunFolderError(f"{out}: cannot write there ({disk.reason(e)})")
 
 
 def check_out(out: Path, *, force: bool = False) -> None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import errno
 import io
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from swarmband.errors import InvalidInput
+from swarmband.io import disk
 from swarmband.scenarios import ScenarioError
 from swarmband.sweep import goals as goals_report
 from swarmband.sweep import report, store
@@ -56,8 +56,6 @@ Future = Any
 #: Seconds between looks at ``stop()`` while no result arrives.
 POLL = 0.1
 RUNS = "runs"
-#: A write's errors that say the disk is full (or a quota is reached).
-NO_SPACE = frozenset({errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)})
 
 
 @dataclass
@@ -119,22 +117,15 @@ def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
 
 
 def check_writable(out: Path) -> None:
-    """Whether the sweep's folder can be written, before anything runs: ``out`` when it
-    exists, else the nearest folder above it (where it will be made), by making and removing
-    a file there (a read-only mount refuses root too, which permissions do not).
+    """Whether the sweep's folder can be written, before anything runs (``out``, or the
+    nearest folder above it, where it will be made).
 
     Raises:
         SweepError: it cannot be written there, one line saying why.
     """
-    where = out.absolute()
-    while not where.exists() and where != where.parent:
-        where = where.parent
-    try:
-        with tempfile.TemporaryFile(prefix=".swarmband-", dir=where):
-            pass
-    except OSError as e:
-        reason = (e.strerror or type(e).__name__).lower()
-        raise SweepError(f"--out {out}: cannot write there ({reason})") from None
+    why = disk.unwritable(out)
+    if why is not None:
+        raise SweepError(f"--out {out}: cannot write there ({why})")
 
 
 def _refuse_other(out: Path, old: SweepSpec, spec: SweepSpec) -> None:
@@ -273,11 +264,9 @@ class SweepPlan:
                 done, workers, scheduler, keep_runs, figures, retry_failed, progress, stop
             )
         except OSError as e:
-            if e.errno not in NO_SPACE and e.errno != errno.EROFS:
+            if e.errno not in disk.NO_SPACE and e.errno != errno.EROFS:
                 raise
-            reason = "no space left on the disk" if e.errno in NO_SPACE else (
-                "its file system is read-only"
-            )  # fmt: skip
+            reason = disk.reason(e)
             kept = len(store.read_parts(out, spec))
             raise SweepError(
                 f"--out {out}: cannot write the sweep's results: {reason}; the {kept} of "
