@@ -174,14 +174,14 @@ def test_an_outsider_without_the_key_reaches_nothing() -> None:
         _until(lambda: _zids(insider) == {str(hub.info.zid())}, 20.0, "the insider's session")
         insider.put(state_key("swarm", 2), encode(msg, KEY))
         _until(lambda: rec.messages["state"] == 1, 20.0, "the insider's state never arrived")
-        _until(lambda: rec.report()["outside_swarm"] == 1, 20.0, "the insider's token")
+        _until(lambda: rec.report()["tokens_outside_swarm"] == 1, 20.0, "the insider's token")
         # Not one outsider has a Zenoh session with the hub: nothing of theirs can arrive.
         assert _zids(hub) == {str(insider.info.zid())}
         for name, o in zip(outsiders, strangers, strict=True):
             assert _zids(o) == set(), name
         assert rec.tokens == set()  # no robot 3 token
         assert rec.inbox.report()["malformed"] == 0  # no junk
-        assert rec.report()["outside_swarm"] == 1 and rec.error is None
+        assert rec.report()["tokens_outside_swarm"] == 1 and rec.error is None
         rec.close()
 
 
@@ -255,7 +255,7 @@ def test_a_live_swarm_is_not_disturbed_by_an_outsider() -> None:
     every = spec.dt * max(spec.record_every, 1)
     assert traj.n_steps >= 0.9 * (math.floor(spec.duration / every + 1e-9) + 1)  # to the end
     assert math.isclose(float(traj.t[-1]), spec.duration)
-    assert done.runtime["recorder"]["tokens_ignored"]["outside_swarm"] == 0
+    assert done.runtime["recorder"]["tokens_outside_swarm"] == 0
 
 
 # -- liveliness is a hint ----------------------------------------------------------------
@@ -305,7 +305,7 @@ def test_the_recorder_ignores_and_counts_tokens_outside_the_swarm() -> None:
     rec._sample(0.5)
     traj = rec.trajectory({})
     assert traj.active[0].tolist() == [j < 9 for j in range(10)]
-    assert rec.report() == {"outside_swarm": 3, "no_state": 1}
+    assert rec.report() == {"tokens_outside_swarm": 3, "tokens_no_state": 1}
     assert rec.error is None and rec.log == []
 
 

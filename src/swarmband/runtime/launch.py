@@ -352,7 +352,7 @@ class Launcher:
             "recorder": {
                 "messages": dict(recorder.messages),
                 **recorder.inbox.report(),
-                "tokens_ignored": recorder.report(),
+                **recorder.report(),
             },
             "agents": agents,
         }

@@ -217,12 +217,15 @@ class SwarmRecorder:
             s.undeclare()
 
     def report(self) -> dict[str, int]:
-        """The liveliness tokens ignored: ``outside_swarm`` (changes of tokens of ids outside
-        the swarm) and ``no_state`` (robots whose token came up but whose state was never
-        accepted)."""
+        """The liveliness tokens ignored: ``tokens_outside_swarm`` (changes of tokens of ids
+        outside the swarm) and ``tokens_no_state`` (robots whose token came up but whose state
+        was never accepted)."""
         with self._lock:
             heard = {int(i) for i in np.nonzero(np.isfinite(self.heard_at))[0]}
-            return {"outside_swarm": self.tokens_outside, "no_state": len(self._token_seen - heard)}
+            return {
+                "tokens_outside_swarm": self.tokens_outside,
+                "tokens_no_state": len(self._token_seen - heard),
+            }
 
     def trajectory(self, meta: dict[str, Any]) -> Trajectory:
         """What was recorded so far."""
