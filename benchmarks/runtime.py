@@ -159,13 +159,13 @@ def scale(sizes: tuple[int, ...] = (10, 20, 30, 40, 60, 80)) -> None:
         ov = {"swarm.n_robots": n, "sim.duration": 20.0, "init.spread": 6.0 * n**0.5}
         live = swarm("paper-circle", ov, 0, 1.0, rate=10.0)
         rt = live.runtime
-        ag = list(rt["agents"].values())
+        ag = [a for a in rt["agents"].values() if a["reported"]]
         rows.append({
             "n": n, "deadline_miss_fraction": rt["deadline_miss_fraction"],
             "cpu_s_per_agent_per_s": float(np.mean([a["cpu_s"] for a in ag])) / 20.0,
             "max_rss_mb_per_agent": float(np.mean([a["max_rss_mb"] for a in ag])),
             "pss_mb_per_agent": float(np.mean([a.get("pss_mb", float("nan")) for a in ag])),
-            "agents_reporting": len(ag),
+            "agents_reporting": rt["agents_reported"],
         })  # fmt: skip
         print(rows[-1], flush=True)
         if rt["deadline_miss_fraction"] > 0.05:

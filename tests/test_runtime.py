@@ -558,7 +558,7 @@ def _run(
 
 
 def _survivors(done: Any) -> dict[int, dict[str, Any]]:
-    return {int(i): a for i, a in done.runtime["agents"].items()}
+    return {int(i): a for i, a in done.runtime["agents"].items() if a["reported"]}
 
 
 def _received(a: dict[str, Any]) -> int:
@@ -770,12 +770,13 @@ def test_cli_swarm_with_kill(tmp_path: Path) -> None:
         assert (out / name).is_file(), name
     assert (out / "run.mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-    assert doc["status"] == "complete"
+    assert doc["status"] in ("complete", "degraded")  # degraded: cores too busy for x4
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     killed = sorted(int(i) for i in rt["killed"])
     assert len(killed) == 3 and set(killed) <= set(range(10))
     assert all(k["why"] == "--kill 30%@6" and 6.0 <= k["t"] < 7.0 for k in rt["killed"].values())
-    assert sorted(int(i) for i in rt["agents"]) == sorted(set(range(10)) - set(killed))
+    reported = sorted(int(i) for i, a in rt["agents"].items() if a["reported"])
+    assert reported == sorted(set(range(10)) - set(killed))
     traj = read_run(out)
     assert not traj.active[-1, killed].any()
 
@@ -885,7 +886,7 @@ def test_cli_swarm_runs_a_leader_follower_line(tmp_path: Path) -> None:
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env())
     assert p.returncode == 0, p.stderr
     doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-    assert doc["status"] == "complete"
+    assert doc["status"] in ("complete", "degraded")  # degraded: cores too busy for x10
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     assert sorted(int(i) for i in rt["agents"]) == [0, 1, 2]
     traj = read_run(out)

@@ -249,7 +249,7 @@ def test_a_live_swarm_is_not_disturbed_by_an_outsider() -> None:
         done_evt.set()
         th.join(timeout=30.0)
     assert attempts == [0]  # it tried, and had no peer
-    assert done.failure is None and done.runtime["status"] == "complete"
+    assert done.failure is None and done.runtime["status"] in ("complete", "degraded")
     traj = done.result.trajectory
     spec = plan.spec
     every = spec.dt * max(spec.record_every, 1)

@@ -9,7 +9,6 @@ machine. See docs/runtime.md.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
@@ -141,9 +140,18 @@ def swarm(
     from swarmband.runtime.controller import supported
     from swarmband.runtime.faults import Attack, Faults, Kill
     from swarmband.runtime.launch import SwarmOptions
+    from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
     from swarmband.scenarios.faults import Partition
     from swarmband.workflow import prepare
 
+    # The ranges first (runtime.limits, the library's too): nonsense starts nothing.
+    check_time_scale(time_scale, "--time-scale")
+    for check, flag, value in (
+        (check_rate, "--rate", rate), (check_loss, "--loss", loss),
+        (check_latency, "--latency", latency),
+    ):  # fmt: skip
+        if value is not None:
+            check(value, flag)
     if not out.strip():
         raise InputError("must not be empty: name the run folder to write", source="--out")
     out_path = Path(out)
@@ -158,10 +166,6 @@ def swarm(
         partitions=tuple(Partition.parse(p, n) for p in partition or []),
         attacks=tuple(Attack.parse(a) for a in attack or []),
     )
-    if not (time_scale > 0 and math.isfinite(time_scale)):
-        raise InputError(f"--time-scale {time_scale!r} is not allowed: must be > 0")
-    if rate is not None and not (rate > 0 and math.isfinite(rate)):
-        raise InputError(f"--rate {rate!r} is not allowed: must be > 0 (Hz)")
     options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate)
     signals.check()
     stage = StagedFolder(out_path, force=force)
@@ -188,9 +192,12 @@ def swarm(
     typer.echo("  " + ", ".join(f"{k} = {m[k]:.3g}" for k in keys if k in m))
     rt = done.runtime
     typer.echo(
-        f"  {rt['processes']} agent processes, {rt['deadline_miss_fraction']:.1%} of control "
-        f"deadlines missed, messages dropped: {sum(rt['drops'].values())}"
+        f"  {rt['processes']} agent processes ({rt['agents_reported']} reported), "
+        f"{rt['deadline_miss_fraction']:.1%} of control steps missed, "
+        f"messages dropped: {sum(rt['drops'].values())}"
     )
+    if rt.get("degraded"):  # status "degraded": the run is kept, its numbers are suspect
+        typer.echo(f"{PROG}: warning: {rt['degraded']}; see {out_path / RUNTIME_FILE}", err=True)
     if done.failure is not None:  # status "failed": exit 1 as an internal error, in one line
         if os.environ.get(DEBUG_ENV, "") not in ("", "0") and done.error is not None:
             traceback.print_exception(done.error, file=sys.stderr)
@@ -301,8 +308,10 @@ def agent(
     from swarmband.runtime.adapter import load_adapter
     from swarmband.runtime.agent import AgentConfig, run_agent
     from swarmband.runtime.auth import SwarmKey
+    from swarmband.runtime.limits import check_time_scale
     from swarmband.workflow import prepare
 
+    check_time_scale(time_scale, "--time-scale")
     key = SwarmKey.from_env()
     plan = prepare(scenario, list(overrides or []), seed)
     if robot >= plan.spec.swarm.n:
@@ -337,11 +346,11 @@ def center(
     _need_runtime()
     from swarmband.runtime.auth import SwarmKey
     from swarmband.runtime.center import CenterPublisher
+    from swarmband.runtime.limits import check_time_scale
     from swarmband.runtime.session import open_session
     from swarmband.workflow import prepare
 
-    if not (time_scale > 0 and math.isfinite(time_scale)):
-        raise InputError(f"--time-scale {time_scale!r} is not allowed: must be > 0")
+    check_time_scale(time_scale, "--time-scale")
     key = SwarmKey.from_env()
     plan = prepare(scenario, list(overrides or []))
     t0 = epoch if epoch is not None else time.time()

@@ -24,6 +24,7 @@ import signal
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ from swarmband.runtime.adapter import SimulatedVehicle, VehicleAdapter
 from swarmband.runtime.auth import SwarmKey
 from swarmband.runtime.controller import CenterFix, RobotController
 from swarmband.runtime.inbox import Inbox
+from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
 from swarmband.runtime.link import CENTER, Link
 from swarmband.runtime.messages import (
     CenterState,
@@ -87,10 +89,11 @@ class AgentConfig:
     start: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.time_scale) and self.time_scale > 0):
-            raise InvalidInput(f"time_scale = {self.time_scale!r} is not allowed: must be > 0")
-        if self.rate is not None and not (math.isfinite(self.rate) and self.rate > 0):
-            raise InvalidInput(f"rate = {self.rate!r} is not allowed: must be > 0 (Hz)")
+        check_time_scale(self.time_scale)
+        if self.rate is not None:
+            check_rate(self.rate)
+        check_loss(self.loss)
+        check_latency(self.latency)
 
 
 @dataclass
@@ -112,6 +115,8 @@ class AgentStats:
     ended: str = ""
     placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
     tokens_ignored: int = 0  # liveliness tokens of ids outside the swarm
+    open_error: str | None = None  # why its Zenoh session could not be opened
+    close_error: str | None = None  # what failed while its token and session were closed
 
 
 class Membership:
@@ -232,11 +237,24 @@ class Agent:
         pub.put(encode(msg, self.key))
         self.stats.broadcasts += 1
 
+    #: Called once its liveliness token is up, with its stop event: the epoch its launcher
+    #: chose when every founding member was up (None: keep ``cfg.epoch``). Scenario time 0
+    #: set before hundreds of agents have their sessions is passed by the time they do.
+    await_epoch: Callable[[threading.Event], float | None] | None = None
+
     def run(self) -> AgentStats:
         """Run until the scenario's end, the deadline, or a stop; the stats."""
         cfg, spec = self.cfg, self.spec
         deadline = cfg.deadline if cfg.deadline is not None else self._wall(spec.duration) + 30.0
-        session = open_session(list(cfg.listen), list(cfg.connect), key=self.key, swarm=cfg.swarm)
+        try:
+            session = open_session(
+                list(cfg.listen), list(cfg.connect), key=self.key, swarm=cfg.swarm
+            )
+        except InvalidInput as e:  # no swarm to run in: the stats say why
+            self.stats.ended = "no session"
+            self.stats.open_error = str(e)
+            self._finish()
+            raise
         token = pub = None
         try:
             session.declare_subscriber(swarm_pattern(cfg.swarm), self._on_sample)
@@ -244,6 +262,10 @@ class Agent:
                 alive_pattern(cfg.swarm), self._on_token, history=True
             )
             token = session.liveliness().declare_token(alive_key(cfg.swarm, cfg.robot))
+            epoch = None if self.await_epoch is None else self.await_epoch(self.stop)
+            if epoch is not None:
+                deadline += epoch - self.epoch  # the deadline moves with scenario time 0
+                self.epoch = epoch
             pub = session.declare_publisher(state_key(cfg.swarm, cfg.robot))
             self._loop(pub, deadline)
             if self.stats.ended == "duration":
@@ -251,10 +273,30 @@ class Agent:
                 # stops everyone just after it): a token withdrawn at the end is no failure.
                 self.stop.wait(min(2.0, max(deadline - time.time(), 0.0)))
         finally:
-            if token is not None:
-                token.undeclare()
-            session.close()
-        return self._finish()
+            # The stats first: closing can time out when hundreds of sessions close at once,
+            # and the launcher kills an agent still there GRACE seconds after SIGTERM.
+            try:
+                self._finish()
+            finally:
+                self._close(session, token)
+        return self.stats
+
+    def _close(self, session: Any, token: Any) -> None:
+        """Withdraw the liveliness token and close the session; what fails (Zenoh's close
+        times out on a loaded machine) goes into the stats (``close_error``), never up."""
+        import zenoh
+
+        errors = []
+        steps = [("token", token.undeclare)] if token is not None else []
+        for what, close in [*steps, ("session", session.close)]:
+            try:
+                close()
+            except zenoh.ZError as e:
+                errors.append(f"{what}: {' '.join(str(e).split())}")
+        if errors:
+            self.stats.close_error = "; ".join(errors)
+            self._write_stats()
+
 
     def _loop(self, pub: Any, deadline: float) -> None:
         spec, period = self.spec, self.period
@@ -324,11 +366,14 @@ class Agent:
         st.cpu_s = ru.ru_utime + ru.ru_stime
         st.max_rss_mb = ru.ru_maxrss / 1024.0
         st.pss_mb = _pss_mb()
-        if self.cfg.stats is not None:
-            tmp = self.cfg.stats.with_suffix(".tmp")
-            tmp.write_text(json.dumps(asdict(st)) + "\n", encoding="utf-8")
-            os.replace(tmp, self.cfg.stats)
+        self._write_stats()
         return st
+
+    def _write_stats(self) -> None:
+        if self.cfg.stats is not None:  # whole or not at all: the launcher may read it any time
+            tmp = self.cfg.stats.with_suffix(".tmp")
+            tmp.write_text(json.dumps(asdict(self.stats)) + "\n", encoding="utf-8")
+            os.replace(tmp, self.cfg.stats)
 
 
 def _pss_mb() -> float:
@@ -344,11 +389,14 @@ def _pss_mb() -> float:
 
 
 def run_agent(
-    spec: RunSpec, cfg: AgentConfig, key: SwarmKey, vehicle: VehicleAdapter | None = None
-) -> AgentStats:
+    spec: RunSpec, cfg: AgentConfig, key: SwarmKey, vehicle: VehicleAdapter | None = None,
+    *, await_epoch: Callable[[threading.Event], float | None] | None = None,
+) -> AgentStats:  # fmt: skip
     """Run one agent in this process until it ends; SIGTERM and SIGINT stop it cleanly
-    (its liveliness token is withdrawn, its stats written)."""
+    (its liveliness token is withdrawn, its stats written). ``await_epoch``: see
+    :attr:`Agent.await_epoch`."""
     agent = Agent(spec, cfg, key, vehicle)
+    agent.await_epoch = await_epoch
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: agent.stop.set())

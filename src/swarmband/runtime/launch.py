@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from swarmband.errors import InvalidInput
+from swarmband.runtime.accounting import Started, account
 from swarmband.runtime.agent import AgentConfig, run_agent
 from swarmband.runtime.attacker import Attacker
 from swarmband.runtime.auth import SwarmKey
@@ -44,13 +45,22 @@ from swarmband.runtime.center import CenterPublisher
 from swarmband.runtime.controller import supported
 from swarmband.runtime.faults import Attack, Faults, Kill, Partition
 from swarmband.runtime.lifeline import die_with
+from swarmband.runtime.limits import check_rate, check_time_scale
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.runtime.session import open_session
 from swarmband.sim import RunSpec
 from swarmband.workflow import Prepared, RunResult
 
-#: Wall seconds between the start of the processes and scenario time 0, per agent started.
-STARTUP_PER_AGENT = 0.1
+#: Wall seconds from the moment every founding agent's liveliness token is up to scenario time 0
+#: (each announces its start pose 0.3 s before it).
+LEAD = 1.0
+#: Wall seconds the founding agents are given to come up once started, at most, per agent and
+#: in all: time 0 is then set whoever is up (the rest start late, and runtime.json counts their
+#: steps missed). 200 agents on 2 cores took minutes (a fixed 0.1 s each had them start late).
+STARTUP_PER_AGENT = 0.5
+STARTUP_BASE = 10.0
+#: Wall seconds per founding agent for Zenoh's gossip to connect the agents to each other.
+MESH_PER_AGENT = 0.1
 #: Wall seconds a process is given to stop after SIGTERM before it is killed.
 GRACE = 3.0
 
@@ -73,6 +83,11 @@ class SwarmOptions:
     port: int | None = None
     rate: float | None = None
 
+    def __post_init__(self) -> None:
+        check_time_scale(self.time_scale)
+        if self.rate is not None:
+            check_rate(self.rate)
+
 
 @dataclass
 class SwarmRun:
@@ -86,10 +101,29 @@ class SwarmRun:
     error: BaseException | None = None  # the exception behind ``failure``, for a traceback
 
 
-def _agent_process(spec: RunSpec, cfg: AgentConfig, key_file: str, launcher: int) -> None:
+def _agent_process(
+    spec: RunSpec, cfg: AgentConfig, key_file: str, launcher: int, go: tuple[Any, Any] | None
+) -> None:
     die_with(launcher)
     key = SwarmKey.from_file(key_file)
-    run_agent(spec, cfg, key)
+
+    def epoch(stop: threading.Event) -> float | None:
+        """Scenario time 0 as the launcher sets it once every founding agent is up (an
+        event and a shared double: no polling by hundreds of processes). The launcher sets
+        it within its bound or stops the agents, and dies with none left behind."""
+        if go is None:
+            return None
+        while not go[0].wait(0.2):
+            if stop.is_set():
+                return None
+        return float(go[1].value)
+
+    try:
+        run_agent(spec, cfg, key, await_epoch=epoch)
+    except InvalidInput:  # no session: its stats say why (open_error), runtime.json tells
+        raise SystemExit(2) from None
+
+
 
 
 def _attacker_process(
@@ -157,6 +191,12 @@ class Launcher:
         self.failure: str | None = None
         self.error: BaseException | None = None
 
+    _t_end = math.inf  # where the run stopped (scenario s)
+    startup: dict[str, Any] | None = None  # how long the founding agents took to come up
+    _go: tuple[Any, Any]  # an event and the epoch (a shared double): time 0 is set
+    epoch: float  # the wall clock (Unix s) of scenario time 0
+    _starting = 0.0  # when the founding agents began to be started (wall s)
+
     def _wall(self, t: float) -> float:
         return self.epoch + t / self.opt.time_scale
 
@@ -173,10 +213,43 @@ class Launcher:
             start=float(spec.swarm.membership.join_time[i]),
         )  # fmt: skip
         p = ctx.Process(
-            target=_agent_process, args=(spec, cfg, key_file, self.pid), name=f"agent-{i}"
+            target=_agent_process, args=(spec, cfg, key_file, self.pid, self._go),
+            name=f"agent-{i}",
         )
         p.start()
         self.procs[i] = p
+
+    def _await_starters(
+        self, starters: list[int], recorder: SwarmRecorder, center: CenterPublisher,
+        stop: Callable[[], bool] | None,
+    ) -> None:  # fmt: skip
+        """Set scenario time 0 :data:`LEAD` seconds after every founding agent's liveliness
+        token is up (or its process is gone), or after :data:`STARTUP_BASE` plus
+        :data:`STARTUP_PER_AGENT` each at the most, and tell every agent (each waits for it
+        once its own token is up). Starting the processes is not bounded: on a loaded machine
+        it is the slow part (200 agents on 2 cores: minutes)."""
+        begun, want = time.time(), set(starters)
+        latest = begun + STARTUP_BASE + STARTUP_PER_AGENT * len(want)
+        up: set[int] = set()
+        while True:
+            if stop is not None and stop():
+                raise KeyboardInterrupt
+            up = want & recorder.tokens
+            if up | {i for i in want - up if not self.procs[i].is_alive()} == want:
+                break
+            if time.time() >= latest:
+                break
+            time.sleep(0.05)
+        # Never sooner than LEAD plus MESH_PER_AGENT each from the first start: tokens seen
+        # by the launcher are not yet every agent connected to every other.
+        self.epoch = max(time.time(), self._starting + MESH_PER_AGENT * len(want)) + LEAD
+        self.startup = {
+            "agents": len(want), "tokens_up": len(up),
+            "start_s": round(begun - self._starting, 3), "wait_s": round(time.time() - begun, 3),
+        }  # fmt: skip
+        recorder.epoch = center.epoch = self.epoch
+        self._go[1].value = self.epoch
+        self._go[0].set()
 
     def _kill(self, i: int, t: float, why: str) -> None:
         p = self.procs.get(i)
@@ -207,7 +280,10 @@ class Launcher:
         warm = ctx.Process(target=die_with, args=(self.pid,), name="warm-up")
         warm.start()
         warm.join(timeout=60.0)
-        self.epoch = time.time() + 1.0 + STARTUP_PER_AGENT * len(starters)
+        # For now: scenario time 0 is set when the founding agents are up (_await_starters).
+        self._starting = time.time()
+        self.epoch = self._starting + LEAD + STARTUP_BASE + STARTUP_PER_AGENT * len(starters)
+        self._go = (ctx.Event(), ctx.Value("d", self.epoch))
         recorder = SwarmRecorder(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
         center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
         interrupted = False
@@ -215,10 +291,13 @@ class Launcher:
         # Interrupted: the recorder takes no sample from the moment it is asked to stop.
         recorder.stopping = (lambda: False) if stop is None else stop
         try:
-            recorder.start()
-            center.start()
-            for i in starters:
-                self._start_agent(ctx, i, str(key_file), endpoint)
+            try:
+                for i in starters:
+                    self._start_agent(ctx, i, str(key_file), endpoint)
+                self._await_starters(starters, recorder, center, stop)
+            finally:  # started whatever happens: stopping them below expects them running
+                recorder.start()
+                center.start()
             pending = sorted((float(join[i]), i) for i in range(n) if join[i] > 0)
             deaths = sorted((float(fail[i]), i) for i in range(n) if math.isfinite(fail[i]))
             kills = sorted(opt.faults.kills, key=lambda k: k.time)
@@ -265,6 +344,7 @@ class Launcher:
         except Exception as err:  # the launcher's own loop: the run fails, what ran is kept
             self._fail("the launcher", err)
         finally:
+            self._t_end = self.now()  # the agents' steps were due until here
             # The recording ends first: the agents' shutdown is neither recorded nor a failure.
             recorder.finish()
             center.close()
@@ -307,12 +387,20 @@ class Launcher:
 
     def _result(self, recorder: SwarmRecorder, interrupted: bool) -> SwarmRun:
         spec = self.spec
-        agents = {}
-        for i in range(self.n):
+        stats: dict[int, dict[str, Any]] = {}
+        for i in self.procs:
             f = self.workdir / f"agent-{i}.json"
             if f.is_file():
                 with contextlib.suppress(ValueError, OSError):
-                    agents[str(i)] = json.loads(f.read_text(encoding="utf-8"))
+                    stats[i] = json.loads(f.read_text(encoding="utf-8"))
+        join, end = spec.swarm.membership.join_time, min(spec.duration, self._t_end)
+        started = [
+            Started(i, p.exitcode, float(join[i]), end, killed=i in self.killed)
+            for i, p in self.procs.items()
+        ]
+        period = 1.0 / self.opt.rate if self.opt.rate is not None else spec.dt
+        acc = account(started, stats, period)
+        agents = acc["agents"]
         meta = spec.run_meta()
         log = sorted(
             [*recorder.log, *self.log], key=lambda s: float(s.split()[2]) if s[:4] == "t = " else 0
@@ -324,9 +412,11 @@ class Launcher:
         )  # fmt: skip
         if self.failure is not None:
             meta["failed"] = self.failure  # metrics.json's status: "failed"
+        degraded = acc.get("degraded")
+        if degraded:
+            meta["degraded"] = degraded  # metrics.json's status: "degraded", unless worse
+            log.append(f"degraded: {degraded}")
         traj = recorder.trajectory(meta)
-        steps = [a.get("steps", 0) for a in agents.values()]
-        missed = [a.get("deadlines_missed", 0) for a in agents.values()]
         drops: dict[str, int] = {}
         for a in agents.values():
             for k, v in a.get("drops", {}).items():
@@ -337,16 +427,23 @@ class Launcher:
                 for k, v in json.loads(f.read_text(encoding="utf-8")).items():
                     sent[k] = sent.get(k, 0) + int(v)
         status = "failed" if self.failure else "interrupted" if interrupted else "complete"
+        if status == "complete" and degraded:
+            status = "degraded"
         runtime = {
             "status": status,
             **({"failure": self.failure} if self.failure else {}),
-            "processes": len(self.procs),
+            **({"degraded": degraded} if degraded else {}),
+            "processes": acc["processes"],
+            "agents_reported": acc["agents_reported"],
+            "agents_unaccounted": acc["agents_unaccounted"],
+            **({"startup": self.startup} if self.startup is not None else {}),
             "time_scale": self.opt.time_scale,
             "faults": _faults_doc(self.opt.faults, self.loss, self.latency),
             "killed": {str(i): {"t": t, "why": w} for i, (t, w) in self.killed.items()},
-            "control_steps": int(sum(steps)),
-            "deadlines_missed": int(sum(missed)),
-            "deadline_miss_fraction": float(sum(missed) / max(sum(steps) + sum(missed), 1)),
+            "control_steps": acc["control_steps"],
+            "deadlines_missed": acc["deadlines_missed"],
+            "steps_missed": acc["steps_missed"],
+            "deadline_miss_fraction": acc["deadline_miss_fraction"],
             "drops": drops,
             "attack_sent": sent,
             "recorder": {
