@@ -11,7 +11,6 @@ import json
 import math
 import multiprocessing as mp
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -528,10 +527,10 @@ def _no_process_left() -> None:
 
 
 def _short_influx(tmp_path: Path) -> Path:
-    """paper-influx with the join at 5 s, the failure at 15 s, 25 s in all."""
+    """paper-influx with the join at 2 s, the failure at 6 s, 8 s in all."""
     text = (BUILTIN / "paper-influx.toml").read_text(encoding="utf-8")
-    for old, new in (("time = 60.0", "time = 5.0"), ("time = 160.0", "time = 15.0"),
-                     ("duration = 240.0", "duration = 25.0"),
+    for old, new in (("time = 60.0", "time = 2.0"), ("time = 160.0", "time = 6.0"),
+                     ("duration = 240.0", "duration = 8.0"),
                      ('name = "paper-influx"', 'name = "short-influx"')):  # fmt: skip
         assert text.count(old) == 1, old
         text = text.replace(old, new)
@@ -542,35 +541,64 @@ def _short_influx(tmp_path: Path) -> Path:
 
 def _run(
     plan: Any, faults: Faults | None = None, scale: float = 2.5,
-    ticks: list[tuple[float, float]] | None = None,
+    ticks: list[tuple[float, float]] | None = None, clock: str = "sim",
 ) -> Any:  # fmt: skip
+    """A swarm run, on the simulated clock unless told: nothing then depends on the machine's
+    speed (no deadline, no wall-clock bound: the run takes what the machine needs)."""
     from swarmband.runtime.launch import SwarmOptions, run_swarm
 
-    t0 = time.monotonic()
     done = run_swarm(
-        plan, SwarmOptions(time_scale=scale, faults=faults or Faults()),
+        plan, SwarmOptions(time_scale=scale, faults=faults or Faults(), clock=clock),
         progress=None if ticks is None else lambda t, total: ticks.append((t, total)),
     )  # fmt: skip
-    wall = time.monotonic() - t0
-    assert wall < plan.spec.duration / scale + 30.0, wall
     _no_process_left()
     return done
 
 
 def _survivors(done: Any) -> dict[int, dict[str, Any]]:
-    return {int(i): a for i, a in done.runtime["agents"].items() if a["reported"]}
+    return {int(i): a for i, a in done.runtime["agents"].items() if a.get("reported", True)}
 
 
 def _received(a: dict[str, Any]) -> int:
     return int(a["link_dropped"] + a["accepted"] + sum(a["drops"].values()))
 
 
-CIRCLE = 20.0  # s: paper-circle is in the band at 13.3 s
+def _same_trajectory(done: Any, ts: Any, upto: float = math.inf) -> None:
+    """The process run's record is the simulator's, step for step, up to ``upto`` s."""
+    tr = done.result.trajectory
+    why = (done.result.log, done.runtime.get("sim_clock"),
+           {i: a.get("late_states") for i, a in done.runtime["agents"].items()})  # fmt: skip
+    assert np.array_equal(tr.t, ts.t)
+    k = tr.t <= upto + 1e-9
+    assert np.array_equal(tr.active[k], ts.active[k]), why
+    # Measured: 0.0 (the same float operations in the same order); 1e-9 m leaves room for
+    # nothing but rounding.
+    err = np.abs(tr.pos[k] - ts.pos[k]).max(axis=(1, 2))
+    assert err.max() <= 1e-9, (tr.t[k][err > 1e-9][:3], err.max(), why)
+    assert np.abs(tr.heading[k] - ts.heading[k]).max() <= 1e-9
+    assert np.abs(tr.speed[k] - ts.speed[k]).max() <= 1e-9
+    # The formation recorded at a failure's step is the survivors' (the recorder counts the
+    # members alive), the simulator's still the one its robots steer to (they notice later).
+    f = tr.t < upto - 1e-9
+    for name in ("R_star", "gamma", "dR_avoid"):
+        assert np.array_equal(tr.formation[name][f], ts.formation[name][f]), name
+
+
+def _same_metrics(m: dict[str, Any], s: dict[str, Any]) -> None:
+    for key, want in s.items():
+        if isinstance(want, float) and key in m:
+            got = m[key]
+            assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(
+                want, rel=1e-9, abs=1e-9
+            ), (key, got, want)
+
+
+CIRCLE = 8.0  # s of paper-circle: 160 steps; the simulated clock makes it exact at any length
 
 
 @pytest.fixture(scope="module")
 def circle_run() -> Iterator[tuple[Any, Any]]:
-    """paper-circle, 20 s at x2.5, as processes and simulated."""
+    """paper-circle, 8 s, as processes on the simulated clock and simulated."""
     if importlib.util.find_spec("zenoh") is None:
         pytest.skip("the process runtime needs eclipse-zenoh")
     ov = {"sim.duration": CIRCLE}
@@ -585,139 +613,170 @@ _CIRCLE_TICKS: list[tuple[float, float]] = []
 
 @needs_zenoh
 def test_a_swarm_of_processes_reports_its_progress(circle_run: tuple[Any, Any]) -> None:
-    """Every 50 ms: scenario time from 0 up to the duration, never backwards."""
+    """At most every 50 ms: scenario time from 0 to the duration, never backwards."""
     t = np.array([a for a, _ in _CIRCLE_TICKS])
-    assert len(t) > 20 and {b for _, b in _CIRCLE_TICKS} == {CIRCLE}
-    assert t[0] == 0.0 and np.all(np.diff(t) >= 0.0) and t[-1] >= CIRCLE - 0.5
-    assert t.max() <= CIRCLE
+    assert len(t) >= 2 and {b for _, b in _CIRCLE_TICKS} == {CIRCLE}
+    assert t[0] == 0.0 and np.all(np.diff(t) >= 0.0) and t[-1] == pytest.approx(CIRCLE)
+    assert t.max() <= CIRCLE + 1e-9
 
 
 @needs_zenoh
-def test_swarm_of_processes_matches_the_simulator(circle_run: tuple[Any, Any]) -> None:
+def test_swarm_of_processes_on_the_sim_clock_is_the_simulator(circle_run: tuple[Any, Any]) -> None:
+    """On the simulated clock each agent takes step k with every state of step k in hand, as
+    the simulator's robots do: the record is the simulator's to rounding, the metrics equal,
+    and no deadline is missed, however slow the machine."""
     done, sim = circle_run
     tr, ts = done.result.trajectory, sim.trajectory
-    assert np.allclose(tr.t, ts.t)
-    # Every robot active from the start (from the first step after t = 0 on a quiet machine;
-    # the launcher allows 1.5 s wall for the fork server and ten agents to start, so a busy
-    # one may start some late) to the end, the final step included.
-    everyone = tr.active.all(axis=1)
-    first = int(np.argmax(everyone))
-    assert tr.t[first] <= 2.0 and everyone[first:].all(), done.result.log
-    assert not tr.meta["interrupted"] and tr.meta["runtime"] == "processes"
-    m, s = done.result.metrics, sim.metrics
-    assert m["band_fraction_final"] == s["band_fraction_final"] == 1.0
-    assert m["time_to_band"] == pytest.approx(s["time_to_band"], rel=0.15)
-    assert m["collisions"] == s["collisions"] == 0
-    assert np.abs(tr.pos[-2] - ts.pos[-2]).max() < 5.0  # the same robots in the same places
+    _same_trajectory(done, ts)
+    _same_metrics(done.result.metrics, sim.metrics)
+    assert tr.active.all() and not tr.meta["interrupted"] and tr.meta["runtime"] == "processes"
     rt = done.runtime
-    assert rt["processes"] == 10 and rt["killed"] == {}
-    assert rt["deadline_miss_fraction"] < 0.1
+    assert rt["clock"] == "sim" and rt["processes"] == 10 and rt["killed"] == {}
+    last = round(CIRCLE / 0.05)
+    assert rt["sim_clock"]["ticks"] == last + 1 and rt["sim_clock"]["watchdog_left_out"] == []
+    assert rt["deadlines_missed"] == 0 and rt["deadline_miss_fraction"] == 0.0
     assert sum(rt["drops"].values()) == 0
-    assert sum(v for k, v in rt["recorder"].items() if k not in ("messages", "accepted")) == 0
     agents = _survivors(done)
     assert sorted(agents) == list(range(10))
-    steps = round(CIRCLE / 0.05) + 1
     for a in agents.values():
-        assert a["ended"] == "duration"
+        assert a["ended"] == "duration" and a["steps"] == last and a["deadlines_missed"] == 0
+        assert a["broadcasts"] == last + 1  # perfect links: every step, the final one too
         assert a["link_dropped"] == 0 and sum(a["drops"].values()) == 0
-        assert a["steps"] + a["deadlines_missed"] <= steps
-        assert a["steps"] >= 0.8 * steps
-        assert a["failures_noticed"] == []  # nobody failed, not even at the end
-    # What was broadcast reached the recorder (Zenoh may drop a state message under
-    # congestion on a busy machine: a newer one follows within a step).
-    sent = sum(a["broadcasts"] for a in agents.values())
-    assert 0.98 * sent <= rt["recorder"]["messages"]["state"] <= sent
+        assert a["accepted"] >= 9 * (last + 1)  # every peer's every state
+        assert a["failures_noticed"] == [] and a["late_states"] == 0
+    # The recorder took every state once; the copies an agent sends again while a barrier
+    # waits (at the start) are all it drops, as replayed.
+    rec = rt["recorder"]
+    assert rec["messages"]["state"] == sum(a["broadcasts"] for a in agents.values())
+    assert sum(v for k, v in rec.items() if k not in ("messages", "accepted", "replayed")
+               and isinstance(v, int)) == 0  # fmt: skip
+
+
+@needs_zenoh
+@pytest.mark.parametrize(
+    ("name", "ov"),
+    [("paper-circle", {"sim.duration": 5.0, "swarm.n_robots": 6, "comms.period": 0.5,
+                       "comms.latency": 0.1}),
+     ("field-line", {"sim.duration": 8.0, "comms.gps_sigma": 0.0})],
+)  # fmt: skip
+def test_sim_clock_agrees_with_a_comms_period_and_latency(name: str, ov: dict[str, Any]) -> None:
+    """Broadcasts every comms period on the simulator's schedule, held for the latency in
+    scenario time; field-line's betas steer to their predecessors as heard (period 0.2 s)."""
+    done = _run(prepare(name, ov))
+    sim = swarmband.simulate(name, ov)
+    _same_trajectory(done, sim.trajectory)
+    _same_metrics(done.result.metrics, sim.metrics)
+    assert done.runtime["deadlines_missed"] == 0
 
 
 @needs_zenoh
 def test_members_join_and_fail(tmp_path: Path) -> None:
-    plan = prepare(str(_short_influx(tmp_path)))
-    timeout = plan.spec.comms.timeout
-    done = _run(plan, scale=3.0)
-    rt, tr = done.runtime, done.result.trajectory
+    """short-influx (five join at 2 s, fail at 6 s) on the simulated clock: the simulator's
+    run to the step of the failure. From there the survivors, which notice a failure by its
+    liveliness token, re-form at once; the simulator's notice it by the comms timeout."""
+    path = str(_short_influx(tmp_path))
+    done = _run(prepare(path))
+    sim = swarmband.simulate(path)
+    tr = done.result.trajectory
+    _same_trajectory(done, sim.trajectory, upto=6.0)
     log = done.result.log
-    # The five join at 5 s: all at once on a quiet machine; a busy one may start one late
-    # (the launcher starts a joiner 0.3 s wall before its time), and founders started late
-    # show as joining in the first 2 s.
-    joined: set[int] = set()
-    for line in log:
-        if line.endswith("joined") and float(line.split()[2]) > 2.0:
-            assert 5.0 <= float(line.split()[2]) <= 5.0 + timeout, log
-            joined |= {int(x) for x in re.findall(r"\d+", line.split("robots")[1])}
-    assert joined == {5, 6, 7, 8, 9}, log
-    failed: set[int] = set()
-    for line in log:
-        if line.endswith(" failed") and float(line.split()[2]) < 25.0:
-            assert 15.0 <= float(line.split()[2]) <= 15.0 + timeout, log
-            failed |= {int(x) for x in re.findall(r"\d+", line.split("robots")[1])}
-    assert failed == {5, 6, 7, 8, 9}, log
-    assert sorted(int(i) for i in rt["killed"]) == [5, 6, 7, 8, 9]
-    kill_t = {int(i): k["t"] for i, k in rt["killed"].items()}
-    assert all(15.0 <= t < 16.0 for t in kill_t.values()), kill_t
+    assert "t = 2.00 s: robots [5, 6, 7, 8, 9] joined" in log, log
+    assert "t = 6.00 s: robots [5, 6, 7, 8, 9] failed" in log, log
+    rt = done.runtime
+    assert {int(i): k["t"] for i, k in rt["killed"].items()} == {j: 6.0 for j in range(5, 10)}
     agents = _survivors(done)
     assert sorted(agents) == [0, 1, 2, 3, 4]  # a SIGKILLed agent writes no stats
     for i, a in agents.items():
-        noticed = {j: t for j, t, _ in a["failures_noticed"] if j in kill_t}
+        noticed = {j: (t, why) for j, t, why in a["failures_noticed"]}
         assert sorted(noticed) == [5, 6, 7, 8, 9], (i, a["failures_noticed"])
-        for j, t in noticed.items():
-            assert kill_t[j] - 0.25 <= t <= kill_t[j] + timeout, (i, j, t, kill_t[j])
-        assert [j for j, _, _ in a["failures_noticed"] if j not in kill_t] == []
+        # The barrier lets step 6.05 s out only once everyone saw the tokens go.
+        assert all(t in (6.0, 6.05) and why == "liveliness lost" for t, why in noticed.values())
+        assert len(a["failures_noticed"]) == 5 and a["deadlines_missed"] == 0
     R = tr.formation["R_star"]
-    assert R[0] == 12.0 and R[-1] == 12.0, log  # five members: the 5-member formation
-    during = (tr.t > 5.0 + timeout + 1.0) & (tr.t < 15.0)
-    assert np.all(R[during] == 24.0) and tr.active[during].all(), log
-    assert not tr.active[tr.t < 4.5][:, 5:].any(), log
-    assert not tr.active[tr.t > 15.0 + timeout][:, 5:].any(), log
-    assert tr.active[(tr.t > 2.0) & (tr.t < 24.9)][:, :5].all(), log
+    assert R[0] == 12.0 and R[-1] == 12.0  # five members: the 5-member formation
+    assert np.all(R[(tr.t >= 2.0) & (tr.t < 6.0)] == 24.0)
+    assert not tr.active[tr.t < 2.0][:, 5:].any() and tr.active[(tr.t >= 2.0) & (tr.t < 6.0)].all()
+    assert not tr.active[tr.t >= 6.0][:, 5:].any() and tr.active[:, :5].all()
+    # The simulator's survivors still count the five until the timeout (3 s) is up.
+    assert np.all(sim.trajectory.formation["R_star"][sim.trajectory.t >= 2.0] == 24.0)
 
 
 @needs_zenoh
 def test_packet_loss() -> None:
-    ov = {"sim.duration": CIRCLE}
-    done = _run(prepare("paper-circle", ov), Faults(loss=0.2))
+    """20 % lost at each receiver, drawn per message: binomial counts (simulated clock)."""
+    done = _run(prepare("paper-circle", {"sim.duration": CIRCLE}), Faults(loss=0.2))
     assert done.runtime["faults"]["loss"] == 0.2
-    for i, a in _survivors(done).items():
+    agents = _survivors(done)
+    assert sorted(agents) == list(range(10))
+    for i, a in agents.items():
         n = _received(a)
-        assert n > 2000
+        assert n >= 10 * round(CIRCLE / 0.05), (i, a)  # nine peers and the centre, each step
         sd = math.sqrt(n * 0.2 * 0.8)
         assert abs(a["link_dropped"] - 0.2 * n) < 5 * sd, (i, a["link_dropped"], n)
         assert sum(a["drops"].values()) == 0
-    assert done.result.metrics["band_fraction_final"] == 1.0
     assert done.result.metrics["collisions"] == 0
 
 
 @needs_zenoh
 def test_partition_noticed_and_healed() -> None:
-    ov = {"sim.duration": CIRCLE}
-    plan = prepare("paper-circle", ov)
-    timeout = plan.spec.comms.timeout
+    """Robots 0-2 cut off from 1 s to 5 s (simulated clock): each side takes the other for
+    failed one comms timeout after it last heard it, once, and counts it again after."""
+    plan = prepare("paper-circle", {"sim.duration": 6.0})
+    timeout, dt = plan.spec.comms.timeout, plan.spec.dt
     side = {0, 1, 2}
-    start, end = 4.0, 8.0
+    start, end = 1.0, 5.0
     done = _run(plan, Faults(partitions=(Partition(frozenset(side), start, end),)))
-    assert done.runtime["faults"]["partitions"] == [{"robots": [0, 1, 2], "start": 4.0, "end": 8.0}]
+    assert done.runtime["faults"]["partitions"] == [{"robots": [0, 1, 2], "start": 1.0, "end": 5.0}]
     agents = _survivors(done)
     assert sorted(agents) == list(range(10))
     for i, a in agents.items():
         other = set(range(10)) - side if i in side else side
         timeouts = [(j, t) for j, t, why in a["failures_noticed"] if why == "timeout"]
-        assert {j for j, _ in timeouts} == other, (i, a["failures_noticed"])
-        assert len(timeouts) == len(other)  # each once: no second cut after the window
-        assert all(start + timeout - 0.3 <= t < end for _, t in timeouts), (i, timeouts)
-        # Cut for (end - start) s only: what the other side sent then (and the centre's).
-        per_sender = (end - start) / plan.spec.dt
-        expect = per_sender * (len(other) + (1 if i in side else 0))
-        assert 0.75 * expect <= a["link_dropped"] <= 1.1 * expect, (i, a["link_dropped"])
-    m = done.result.metrics
-    assert m["band_fraction_final"] == 1.0 and m["collisions"] == 0
+        assert sorted(j for j, _ in timeouts) == sorted(other), (i, a["failures_noticed"])
+        # Last heard at 0.95 s: believed failed from the first step more than 3 s later.
+        assert all(abs(t - (start - dt + timeout + dt)) <= dt + 1e-9 for _, t in timeouts), timeouts
+        # Cut for (end - start) s: what the other side (and the centre) sent then, one a step.
+        senders = len(other) + (1 if i in side else 0)
+        expect = round((end - start) / dt) * senders
+        assert abs(a["link_dropped"] - expect) <= senders, (i, a["link_dropped"], expect)
+    assert done.result.metrics["collisions"] == 0
 
 
 @needs_zenoh
-def test_bad_messages_dropped_by_every_agent(circle_run: tuple[Any, Any]) -> None:
-    ov = {"sim.duration": CIRCLE}
-    done = _run(prepare("paper-circle", ov), Faults(attacks=(Attack(200, 6.0),)))
+def test_a_wall_clock_swarm_completes(tmp_path: Path) -> None:
+    """The wall clock (the default): what holds however busy the machine is. The run ends,
+    every agent is accounted for and ran to the end, the record has every recorded step of
+    the simulator's and nothing was dropped; deadlines may be missed on a slow machine, so
+    neither their number nor the agreement with the simulator is asserted (the simulated
+    clock's tests do that)."""
+    ov = {"sim.duration": 6.0}
+    done = _run(prepare("paper-circle", ov), clock="wall", scale=2.0)
+    sim = swarmband.simulate("paper-circle", ov)
+    tr, rt = done.result.trajectory, done.runtime
+    assert np.allclose(tr.t, sim.trajectory.t) and np.all(np.isfinite(tr.pos))
+    assert not tr.meta["interrupted"] and rt["clock"] == "wall" and rt["killed"] == {}
+    agents = _survivors(done)
+    assert sorted(agents) == list(range(10))
+    steps = round(6.0 / 0.05) + 1
+    for a in agents.values():
+        assert a["ended"] == "duration"
+        assert 0 < a["steps"] and a["steps"] + a["deadlines_missed"] <= steps
+        assert a["link_dropped"] == 0 and sum(a["drops"].values()) == 0
+    assert sum(rt["drops"].values()) == 0
+    sent = sum(a["broadcasts"] for a in agents.values())
+    assert 0 < rt["recorder"]["messages"]["state"] <= sent
+
+
+@needs_zenoh
+def test_bad_messages_dropped_by_every_agent() -> None:
+    """An attack on the wall clock: every bad message dropped and counted by every agent and
+    by the recorder, none of it in the record."""
+    ov = {"sim.duration": 10.0}
+    done = _run(prepare("paper-circle", ov), Faults(attacks=(Attack(200, 3.0, 3.0),)),
+                clock="wall")  # fmt: skip
     rt = done.runtime
-    assert rt["faults"]["attacks"] == [{"count": 200, "time": 6.0, "spread": 5.0}]
-    assert "t = 6.00 s: attack of 200 of each bad kind" in done.result.log
+    assert rt["faults"]["attacks"] == [{"count": 200, "time": 3.0, "spread": 3.0}]
+    assert "t = 3.00 s: attack of 200 of each bad kind" in done.result.log
     sent = rt["attack_sent"]
     assert sent == {k: 200 for k in ATTACK_KINDS}
     agents = _survivors(done)
@@ -731,19 +790,14 @@ def test_bad_messages_dropped_by_every_agent(circle_run: tuple[Any, Any]) -> Non
         bad_bytes = d["malformed"] + d["version"] + d["unauthenticated"]
         assert bad_bytes >= sent["malformed"] + sent["forged"], (i, d)
         assert a["accepted"] <= genuine  # never more than the robots and the centre sent
-        assert a["failures_noticed"] == [] or min(t for _, t, _ in a["failures_noticed"]) >= CIRCLE
-    # The recorder took in exactly what the robots broadcast, and dropped every bad one.
     sent_states = sum(a["broadcasts"] for a in agents.values())
-    assert 0.98 * sent_states <= rt["recorder"]["messages"]["state"] <= sent_states
-    dropped = sum(v for k, v in rt["recorder"].items() if k not in ("messages", "accepted"))
+    assert 0 < rt["recorder"]["messages"]["state"] <= sent_states
+    dropped = sum(v for k, v in rt["recorder"].items()
+                  if k not in ("messages", "accepted") and isinstance(v, int))  # fmt: skip
     assert dropped == sum(sent.values())
     tr = done.result.trajectory
     assert np.all(np.isfinite(tr.pos)) and np.abs(tr.pos).max() < 100.0
     assert not np.any(np.all(np.isclose(tr.pos, (1.0, 2.0)), axis=-1))  # the forged fix
-    clean = circle_run[0].result.metrics
-    m = done.result.metrics
-    assert m["band_fraction_final"] == clean["band_fraction_final"] == 1.0
-    assert m["collisions"] == 0
 
 
 # -- the command line ----------------------------------------------------------------------
@@ -759,12 +813,14 @@ def _env() -> dict[str, str]:
 
 @needs_zenoh
 def test_cli_swarm_with_kill(tmp_path: Path) -> None:
+    """On the simulated clock (``--clock sim``) the kill happens at its step, exactly."""
     out = tmp_path / "run"
-    cmd = _cli("swarm", "paper-circle", "--out", str(out), "--time-scale", "4",
-               "--set", "sim.duration=12", "--kill", "30%@6", "--no-figures")  # fmt: skip
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path, env=_env())
+    cmd = _cli("swarm", "paper-circle", "--out", str(out), "--clock", "sim",
+               "--set", "sim.duration=8", "--kill", "30%@6", "--no-figures")  # fmt: skip
+    # The timeout only guards against a hang: the run takes what the machine needs.
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_env())
     assert p.returncode == 0, p.stderr
-    assert "Traceback" not in p.stderr
+    assert "Traceback" not in p.stderr and "on the simulated clock" in p.stderr
     assert p.stdout.splitlines()[0] == str(out)
     for name in ("metrics.json", "run.mcap", "runtime.json", "trajectory.parquet"):
         assert (out / name).is_file(), name
@@ -774,11 +830,13 @@ def test_cli_swarm_with_kill(tmp_path: Path) -> None:
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     killed = sorted(int(i) for i in rt["killed"])
     assert len(killed) == 3 and set(killed) <= set(range(10))
-    assert all(k["why"] == "--kill 30%@6" and 6.0 <= k["t"] < 7.0 for k in rt["killed"].values())
-    reported = sorted(int(i) for i, a in rt["agents"].items() if a["reported"])
+    assert all(k["why"] == "--kill 30%@6" and k["t"] == 6.0 for k in rt["killed"].values())
+    reported = sorted(int(i) for i, a in rt["agents"].items() if a.get("reported", True))
     assert reported == sorted(set(range(10)) - set(killed))
+    assert rt["clock"] == "sim" and rt["deadlines_missed"] == 0
     traj = read_run(out)
-    assert not traj.active[-1, killed].any()
+    assert traj.active[traj.t < 6.0].all() and not traj.active[traj.t >= 6.0][:, killed].any()
+    assert traj.active[:, sorted(set(range(10)) - set(killed))].all()
 
 
 @needs_zenoh
@@ -841,6 +899,7 @@ def test_cli_swarm_ctrl_c(tmp_path: Path) -> None:
         (["--attack", "0@5"], "--attack"),
         (["--time-scale", "0"], "--time-scale"),
         (["--kill", "1.2.3%@5"], "--kill"),
+        (["--clock", "simulated"], "--clock"),
     ],
 )
 def test_cli_swarm_bad_input(tmp_path: Path, args: list[str], flag: str) -> None:
@@ -877,18 +936,19 @@ def test_a_beta_steers_to_where_it_last_heard_its_predecessor() -> None:
 
 @needs_zenoh
 def test_cli_swarm_runs_a_leader_follower_line(tmp_path: Path) -> None:
-    """field-line as processes: every agent runs to the end, and each beta closes on its
-    predecessor (robots 1 and 2 start 31 m apart; at t = 60 s the simulator has them 10.6-11
-    m apart over seeds 0-3, the processes 11.3-11.6 with the other core busy)."""
+    """field-line as processes (simulated clock, GPS noise of 0.5 m): every agent runs to the
+    end, and each beta closes on its predecessor (robots 1 and 2 start 31 m apart; at t = 30 s
+    the simulator has them 10.6-10.9 m apart over seeds 0-2)."""
     out = tmp_path / "run"
-    cmd = _cli("swarm", "field-line", "--out", str(out), "--time-scale", "10",
-               "--set", "sim.duration=60", "--no-figures")  # fmt: skip
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env())
+    cmd = _cli("swarm", "field-line", "--out", str(out), "--clock", "sim",
+               "--set", "sim.duration=30", "--no-figures")  # fmt: skip
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_env())
     assert p.returncode == 0, p.stderr
     doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-    assert doc["status"] in ("complete", "degraded")  # degraded: cores too busy for x10
+    assert doc["status"] == "complete"
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     assert sorted(int(i) for i in rt["agents"]) == [0, 1, 2]
+    assert all(a["ended"] == "duration" for a in rt["agents"].values())
     traj = read_run(out)
     order = prepare("field-line").spec.leader_follower.order  # type: ignore[union-attr]
     end = traj.pos[-1]

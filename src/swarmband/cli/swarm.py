@@ -118,6 +118,14 @@ def swarm(
             "--rate", metavar="HZ", help="Control steps per scenario second (default: 1 / sim.dt)."
         ),
     ] = None,
+    clock: Annotated[
+        str,
+        typer.Option(
+            "--clock", metavar="wall|sim",
+            help="wall: every process steps on the wall clock (at --time-scale); sim: the "
+            "launcher steps the swarm, as fast as the machine goes, no deadline missed.",
+        ),
+    ] = "wall",
     figures: Annotated[
         bool,
         typer.Option(
@@ -137,6 +145,7 @@ def swarm(
     _need_runtime()
     from swarmband.io import StagedFolder, check_out
     from swarmband.io.mcap import write_mcap
+    from swarmband.runtime.clock import check_clock
     from swarmband.runtime.controller import supported
     from swarmband.runtime.faults import Attack, Faults, Kill
     from swarmband.runtime.launch import SwarmOptions
@@ -146,6 +155,7 @@ def swarm(
 
     # The ranges first (runtime.limits, the library's too): nonsense starts nothing.
     check_time_scale(time_scale, "--time-scale")
+    check_clock(clock)
     for check, flag, value in (
         (check_rate, "--rate", rate), (check_loss, "--loss", loss),
         (check_latency, "--latency", latency),
@@ -166,13 +176,14 @@ def swarm(
         partitions=tuple(Partition.parse(p, n) for p in partition or []),
         attacks=tuple(Attack.parse(a) for a in attack or []),
     )
-    options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate)
+    options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate, clock=clock)
     signals.check()
     stage = StagedFolder(out_path, force=force)
     try:
         typer.echo(
             f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
-            f"{plan.spec.duration:g} s at x{time_scale:g}",
+            f"{plan.spec.duration:g} s "
+            + ("on the simulated clock" if clock == "sim" else f"at x{time_scale:g}"),
             err=True,
         )
         done = _run_with_progress(plan, options)

@@ -8,9 +8,13 @@ liveliness token is up and who was heard within the comms timeout (Table III); a
 noticed by whichever of the two ends first, and every agent re-chooses the formation from the
 members it believes alive.
 
-Time: scenario time ``t = (wall clock - epoch) * time_scale``; the launcher gives every agent
-the same epoch. Every loop ends: at the scenario's duration, at ``deadline`` (wall clock), or
-on SIGTERM / SIGINT.
+Time: under the wall clock (the default), scenario time ``t = (wall clock - epoch) *
+time_scale``; the launcher gives every agent the same epoch. Under the simulated clock
+(``clock = "sim"``, :mod:`.clock`) the agent takes step k when the launcher's tick k comes and
+its peers' step-k broadcasts have arrived, and acknowledges it: the simulator's step, over
+Zenoh. Every loop ends: at the scenario's duration, at ``deadline`` (wall clock) or when the
+simulated clock has been silent for :data:`~.clock.CLOCK_SILENCE` seconds, or on SIGTERM /
+SIGINT.
 """
 
 from __future__ import annotations
@@ -32,17 +36,31 @@ from typing import Any
 import numpy as np
 
 from swarmband.errors import InvalidInput
-from swarmband.runtime.adapter import SimulatedVehicle, VehicleAdapter
+from swarmband.runtime.adapter import Pose, SimulatedVehicle, VehicleAdapter
 from swarmband.runtime.auth import SwarmKey
+from swarmband.runtime.clock import (
+    CLOCK_SILENCE,
+    RESEND,
+    block_publisher,
+    broadcast_due,
+    check_clock,
+    digest,
+    steps_of,
+)
 from swarmband.runtime.controller import CenterFix, RobotController
 from swarmband.runtime.inbox import Inbox
 from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
 from swarmband.runtime.link import CENTER, Link
 from swarmband.runtime.messages import (
+    BadMessage,
     CenterState,
+    ClockTick,
     RobotState,
+    StepAck,
+    ack_key,
     alive_key,
     alive_pattern,
+    decode,
     encode,
     robot_of_key,
     state_key,
@@ -71,6 +89,8 @@ class AgentConfig:
         stats: where to write the agent's counters (JSON) when it stops; None: nowhere.
         start: scenario time (s) of its first control step (a member that joins later).
         seed: the seed of its GPS noise and losses (with the robot id).
+        clock: "wall" (step on the wall clock) or "sim" (on the launcher's ticks, :mod:`.clock`;
+            ``epoch`` and ``time_scale`` are then unused).
     """
 
     robot: int
@@ -87,8 +107,10 @@ class AgentConfig:
     stats: Path | None = None
     seed: int = 0
     start: float = 0.0
+    clock: str = "wall"
 
     def __post_init__(self) -> None:
+        check_clock(self.clock)
         check_time_scale(self.time_scale)
         if self.rate is not None:
             check_rate(self.rate)
@@ -113,6 +135,8 @@ class AgentStats:
     pss_mb: float = math.nan  # its share of memory at the end (pages shared with the fork
     # server counted once among the processes that share them); Linux only
     ended: str = ""
+    copies: int = 0  # sim clock: states received again (sent again while a barrier waited)
+    late_states: int = 0  # sim clock: peers' states of a step not in when it was taken
     placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
     tokens_ignored: int = 0  # liveliness tokens of ids outside the swarm
     open_error: str | None = None  # why its Zenoh session could not be opened
@@ -166,7 +190,22 @@ class Agent:
         )  # fmt: skip
         self.link = Link(cfg.robot, cfg.loss, cfg.latency, cfg.partitions, link_rng)
         sw = spec.swarm
-        self.inbox = Inbox(key, swarm=cfg.swarm, max_robots=sw.n, clock=time.time)
+        self.sim = cfg.clock == "sim"
+        self._t = 0.0  # sim clock: the scenario time of the step reached
+        # Stamps are the sender's clock: scenario seconds under the simulated one.
+        clock = (lambda: self._t) if self.sim else time.time
+        self.inbox = Inbox(key, swarm=cfg.swarm, max_robots=sw.n, clock=clock)
+        # Ticks and acknowledgements (sim clock): bookkeeping, not radio, so no link.
+        self.control = Inbox(key, swarm=cfg.swarm, max_robots=sw.n, clock=clock)
+        self._cond = threading.Condition()
+        self._ticks: deque[ClockTick] = deque()
+        self._peers: set[int] = set()  # robots whose acknowledgements it has heard
+        self._gone: set[int] = set()  # robots whose liveliness token it saw withdrawn
+        self._sent_at: dict[int, float] = {}  # each peer's newest state stamp (sim clock)
+        self._state_bytes: tuple[int, bytes] | None = None  # its newest state, with its step
+        self._due = np.zeros(0, dtype=bool)  # the broadcast steps (sim clock)
+        self._pub: Any = None
+        self._active: tuple[int, np.ndarray] = (-1, np.zeros(0, dtype=bool))  # step, who
         self.members = Membership(cfg.robot, spec.comms.timeout)
         self.stats = AgentStats(cfg.robot)
         self.epoch = cfg.epoch if cfg.epoch is not None else time.time()
@@ -192,24 +231,73 @@ class Agent:
     # -- Zenoh callbacks (Zenoh's threads: they only queue) ---------------------------
 
     def _on_sample(self, sample: Any) -> None:
-        self._arrived.append((self.now(), bytes(sample.payload.to_bytes()), str(sample.key_expr)))
+        payload, key = bytes(sample.payload.to_bytes()), str(sample.key_expr)
+        if not self.sim:
+            self._arrived.append((self.now(), payload, key))
+            return
+        if key.endswith(("/clock", "/ack")):
+            msg = self.control.accept(payload, key)
+            with self._cond:
+                if isinstance(msg, ClockTick):
+                    self._ticks.append(msg)
+                elif isinstance(msg, StepAck) and msg.robot != self.cfg.robot:
+                    self._peers.add(msg.robot)
+                self._cond.notify_all()
+            return
+        with self._cond:
+            self._arrived.append((self._t, payload, key))
+            self._cond.notify_all()
 
     def _on_token(self, sample: Any) -> None:
         rid = robot_of_key(str(sample.key_expr))
         if rid is not None and 0 <= rid < self.spec.swarm.n:  # a token is a hint, not proof
             self._tokens.append((rid, str(sample.kind).endswith("PUT")))
+            if self.sim:
+                with self._cond:
+                    self._cond.notify_all()
         else:
             self.stats.tokens_ignored += 1
 
     # -- one control step ---------------------------------------------------------------
 
-    def _receive(self, t: float) -> None:
+    def _intake(self) -> None:
+        """Tokens and arrived messages into the membership and the radio link."""
         while self._tokens:
-            self.members.token(*self._tokens.popleft())
+            rid, up = self._tokens.popleft()
+            self.members.token(rid, up)
+            if up:
+                self._gone.discard(rid)
+            else:
+                self._gone.add(rid)
         while self._arrived:
             at, payload, key = self._arrived.popleft()
             sender = robot_of_key(key)
+            if self.sim:  # it arrived when it was sent: the stamp of the sender's step
+                at, again = self._peek(payload, sender, at)
+                if again:  # a copy sent again while the barrier waited: the first counts
+                    self.stats.copies += 1
+                    continue
             self.link.offer(at, CENTER if sender is None else sender, payload, key)
+
+    def _peek(self, payload: bytes, sender: int | None, at: float) -> tuple[float, bool]:
+        """Under the sim clock: a genuine message's stamp (its sender's step; a state's is
+        noted), else ``at``; and whether it is a state of a step already had from that
+        sender (a copy). The inbox judges it again when the link delivers it."""
+        try:
+            msg = decode(payload, self.key)
+        except BadMessage:
+            return at, False
+        if not isinstance(msg, RobotState | CenterState) or not math.isfinite(msg.stamp):
+            return at, False
+        if isinstance(msg, RobotState) and msg.robot == sender:
+            had = self._sent_at.get(sender, -math.inf)
+            if msg.stamp <= had:
+                return msg.stamp, True
+            self._sent_at[sender] = msg.stamp
+        return msg.stamp, False
+
+    def _receive(self, t: float) -> None:
+        self._intake()
         for payload, key in self.link.deliver(t):
             msg = self.inbox.accept(payload, key)
             if isinstance(msg, RobotState) and msg.robot != self.cfg.robot:
@@ -228,14 +316,18 @@ class Agent:
         self.members.believed = alive
         return {j: self._heard[j] for j in alive}
 
-    def _broadcast(self, pub: Any, t: float) -> None:
+    def _broadcast(self, pub: Any, t: float, step: int | None = None) -> None:
         p = self.vehicle.pose()
         self._seq += 1
+        stamp = t if self.sim else time.time()
         msg = RobotState(
-            self.cfg.robot, self._incarnation, self._seq, time.time(), p.x, p.y, p.heading, p.speed
+            self.cfg.robot, self._incarnation, self._seq, stamp, p.x, p.y, p.heading, p.speed
         )
-        pub.put(encode(msg, self.key))
+        data = encode(msg, self.key)
+        pub.put(data)
         self.stats.broadcasts += 1
+        if step is not None:  # sim clock: sent again while the barrier waits (_next_tick)
+            self._state_bytes = (step, data)
 
     #: Called once its liveliness token is up, with its stop event: the epoch its launcher
     #: chose when every founding member was up (None: keep ``cfg.epoch``). Scenario time 0
@@ -245,7 +337,10 @@ class Agent:
     def run(self) -> AgentStats:
         """Run until the scenario's end, the deadline, or a stop; the stats."""
         cfg, spec = self.cfg, self.spec
-        deadline = cfg.deadline if cfg.deadline is not None else self._wall(spec.duration) + 30.0
+        if cfg.deadline is not None:
+            deadline = cfg.deadline
+        else:
+            deadline = math.inf if self.sim else self._wall(spec.duration) + 30.0
         try:
             session = open_session(
                 list(cfg.listen), list(cfg.connect), key=self.key, swarm=cfg.swarm
@@ -262,12 +357,18 @@ class Agent:
                 alive_pattern(cfg.swarm), self._on_token, history=True
             )
             token = session.liveliness().declare_token(alive_key(cfg.swarm, cfg.robot))
-            epoch = None if self.await_epoch is None else self.await_epoch(self.stop)
+            # The simulated clock needs no epoch: its ticks are the time.
+            epoch = None if self.await_epoch is None or self.sim else self.await_epoch(self.stop)
             if epoch is not None:
                 deadline += epoch - self.epoch  # the deadline moves with scenario time 0
                 self.epoch = epoch
-            pub = session.declare_publisher(state_key(cfg.swarm, cfg.robot))
-            self._loop(pub, deadline)
+            if self.sim:
+                pub = block_publisher(session, state_key(cfg.swarm, cfg.robot))
+                acks = block_publisher(session, ack_key(cfg.swarm, cfg.robot))
+                self._loop_sim(pub, acks, deadline)
+            else:
+                pub = session.declare_publisher(state_key(cfg.swarm, cfg.robot))
+                self._loop(pub, deadline)
             if self.stats.ended == "duration":
                 # Stay a member until the recorder has taken the final step (the launcher
                 # stops everyone just after it): a token withdrawn at the end is no failure.
@@ -296,7 +397,6 @@ class Agent:
         if errors:
             self.stats.close_error = "; ".join(errors)
             self._write_stats()
-
 
     def _loop(self, pub: Any, deadline: float) -> None:
         spec, period = self.spec, self.period
@@ -342,6 +442,125 @@ class Agent:
             self.stats.steps += 1
             k += 1
         self.stats.ended = "stopped"
+
+    # -- the simulated clock --------------------------------------------------------------
+
+    def _ready_for(self, step: int) -> tuple[set[int], set[int]]:
+        """The peers this agent is ready to take step ``step`` with: it hears their
+        acknowledgements and sees their token, and has their state of the step where it is a
+        broadcast step and the scenario has them active (the digest of this set is what the
+        launcher's barrier compares with the live agents); and the peers it hears."""
+        t = step * self.period
+        need = bool(self._due[step]) if step < self._due.shape[0] else False
+        if self._active[0] != step:
+            self._active = (step, self.spec.swarm.membership.active(t))
+        active = self._active[1]
+        with self._cond:
+            peers = self._peers - self._gone
+        ready = {
+            j for j in peers
+            if j in self.members.tokens and 0 <= j < active.shape[0]
+            and not (need and active[j] and self._sent_at.get(j, -math.inf) < t - 1e-9)
+        }  # fmt: skip
+        return ready, peers
+
+    def _ack(self, pub: Any, step: int) -> int:
+        """Acknowledge that every step below ``step`` is done: its pose there, the digests of
+        the peers it hears and of those it is ready to take ``step`` with (returned)."""
+        self._intake()
+        ready, peers = self._ready_for(step)
+        heard = digest(ready)
+        v = self.vehicle  # the record's pose: a simulated vehicle's truth, not its GPS fix
+        p = Pose(*(float(a) for a in v.state[0])) if isinstance(v, SimulatedVehicle) else v.pose()
+        self._seq += 1
+        msg = StepAck(
+            self.cfg.robot, self._incarnation, self._seq, step * self.period, step,
+            p.x, p.y, p.heading, p.speed, digest(peers), heard,
+        )  # fmt: skip
+        pub.put(encode(msg, self.key))
+        return heard
+
+    def _next_tick(self, step: int, acks: Any, deadline: float) -> ClockTick | None:
+        """Tick ``step`` (or a later one) when it comes; None on a stop, at ``deadline`` or
+        after :data:`CLOCK_SILENCE` seconds without one. Meanwhile it acknowledges again as
+        soon as it is ready with every peer it hears, and every :data:`RESEND` seconds in any
+        case, with its state of the step sent again (a peer whose link to it came up after
+        the first sending, at the start or on joining, gets it so; receivers keep only the
+        first copy)."""
+        silence = time.monotonic() + CLOCK_SILENCE
+        sent = self._ack(acks, step)
+        again = time.monotonic() + RESEND
+        while not self.stop.is_set() and time.time() < deadline:
+            with self._cond:
+                while self._ticks and self._ticks[0].step < step:
+                    self._ticks.popleft()
+                if self._ticks:
+                    return self._ticks.popleft()
+                self._cond.wait(max(min(again - time.monotonic(), RESEND), 0.0))
+                if self._ticks:
+                    continue
+            now = time.monotonic()
+            if now > silence:
+                self.stats.ended = "clock lost"
+                return None
+            self._intake()
+            if now >= again:
+                if self._state_bytes is not None and self._state_bytes[0] == step:
+                    self._pub.put(self._state_bytes[1])
+                sent, again = self._ack(acks, step), now + RESEND
+                continue
+            ready, peers = self._ready_for(step)
+            if ready == peers and digest(ready) != sent:  # partial news helps no barrier
+                sent = self._ack(acks, step)
+        return None
+
+    def _loop_sim(self, pub: Any, acks: Any, deadline: float) -> None:
+        """Steps on the launcher's clock (see :mod:`.clock`)."""
+        spec, period, me = self.spec, self.period, self.cfg.robot
+        last = steps_of(spec.duration, period)
+        self._due = due = broadcast_due(last, period, spec.comms.period)
+        self._pub = pub
+        membership = spec.swarm.membership
+        k = min(max(math.ceil(max(self.cfg.start, 0.0) / period - 1e-9), 0), last)
+        self._t = k * period
+        if due[k] and membership.active(self._t)[me]:
+            self._broadcast(pub, self._t, step=k)
+        while k < last and not self.stop.is_set():
+            tick = self._next_tick(k, acks, deadline)
+            if tick is None:
+                if not self.stats.ended:
+                    self.stats.ended = "deadline" if time.time() >= deadline else "stopped"
+                return
+            k = tick.step
+            t = self._t = k * period
+            # The barrier let the tick out once everyone was ready with everyone: every
+            # state of this step has arrived (counted where not: a clock gone on unsure).
+            self._receive(t)
+            if due[k]:
+                active = membership.active(t)
+                self.stats.late_states += sum(
+                    1 for j in np.nonzero(active)[0].tolist()
+                    if j != me and j not in self._gone
+                    and self._sent_at.get(j, -math.inf) < t - 1e-9
+                )  # fmt: skip
+            heard = self._believed(t)
+            if self.stats.steps == 0 and self.cfg.start > 0:
+                self._place(t, heard)
+            # The centre as the simulator's robots have it: the path's at t, or (with
+            # [center] broadcast) the controller's own model of the centre's radio.
+            d = self.controller.decide(t, self.vehicle.pose().array(), heard, None)
+            self.vehicle.command(d.u, period)
+            self.stats.steps += 1
+            k += 1
+            self._t = k * period
+            if due[k] and membership.active(self._t)[me]:
+                self._broadcast(pub, self._t, step=k)
+        if k >= last and not self.stop.is_set():
+            # Until the launcher's last tick says the final step is recorded (acknowledging
+            # meanwhile, as the barrier may still wait for everyone to hear everyone).
+            self._next_tick(last, acks, deadline)
+        if not self.stats.ended:
+            self.stats.ended = "duration" if k >= last else "stopped"
 
     def _place(self, t: float, heard: dict[int, tuple[float, float, float]]) -> None:
         """A simulated robot that joins appears off any member standing where it was to

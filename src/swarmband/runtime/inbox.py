@@ -5,20 +5,26 @@ None after counting why it was dropped. It never raises: a receiver must survive
 attacker or a broken peer sends. The checks run cheapest and safest first, and each message is
 counted exactly once, under the first check it fails:
 
-1. ``wrong_key``: the key expression is not this swarm's state or centre key (string work only).
+1. ``wrong_key``: the key expression is not this swarm's state, centre, clock or ack key (string
+   work only).
 2. ``malformed``, ``version``, ``unauthenticated``: :func:`~swarmband.runtime.messages.decode`
    (length, magic and version, then the HMAC tag; nothing is unpacked before the tag verifies).
 3. ``wrong_key``: the content does not match the key (a robot's state under another robot's
-   key, a centre message on a state key or the reverse): an insider speaking for someone else.
+   key, a centre message on a state key or the reverse, a tick off the clock key, an ack under
+   another robot's key): an insider speaking for someone else.
 4. ``out_of_range``: a number that is not finite, a position farther than ``max_range`` from
-   ``origin``, a speed (or centre velocity) above ``max_speed``, a robot id ``>= max_robots``.
-5. ``stale``: a stamp more than ``max_age`` seconds before or after the receiver's clock.
+   ``origin``, a speed (or centre velocity) above ``max_speed``, a robot id ``>= max_robots``,
+   a tick's time below 0.
+5. ``stale``: a stamp more than ``max_age`` seconds before or after the receiver's clock (a
+   tick has no stamp: it is the clock).
 6. ``replayed``: for the same (robot, incarnation), a ``seq`` no higher than the highest already
-   accepted; for the centre, a ``seq`` no higher than the highest accepted. A message that
-   arrives out of order is dropped too: only newer state is of use.
-7. ``conflict``: a robot id claimed by another incarnation than the one held, while the held one
-   was heard within ``claim_timeout`` seconds. Silent longer than that, the held one is taken
-   over by the newcomer (a restarted robot), and :meth:`Inbox.forget` releases it at once.
+   accepted; for the centre and the clock, a ``seq`` no higher than the highest accepted; for
+   a step acknowledgement, as for a state (its own count). A message that arrives out of order
+   is dropped too: only newer state is of use.
+7. ``conflict`` (states only): a robot id claimed by another incarnation than the one held,
+   while the held one was heard within ``claim_timeout`` seconds. Silent longer than that, the
+   held one is taken over by the newcomer (a restarted robot), and :meth:`Inbox.forget`
+   releases it at once.
 
 Any unexpected exception inside counts as ``malformed``. The (robot, incarnation) -> highest
 seq history is never pruned (one entry per incarnation ever accepted, at most a few per robot
@@ -44,7 +50,10 @@ from swarmband.runtime.messages import (
     MAX_ROBOT_ID,
     BadMessage,
     CenterState,
+    ClockTick,
+    Message,
     RobotState,
+    StepAck,
     decode,
     parse_key,
     validate_swarm,
@@ -138,11 +147,11 @@ class Inbox:
         # (robot, incarnation) -> highest seq accepted; kept for good (see the module docstring).
         self._highest: dict[tuple[int, int], int] = {}
         self._center_seq: int | None = None
+        self._clock_seq: int | None = None
+        self._ack_highest: dict[tuple[int, int], int] = {}
         self._lock = threading.Lock()
 
-    def accept(
-        self, payload: bytes | bytearray | memoryview, key_expr: str
-    ) -> RobotState | CenterState | None:
+    def accept(self, payload: bytes | bytearray | memoryview, key_expr: str) -> Message | None:
         """The message in ``payload`` (received on ``key_expr``) if accepted, else None.
 
         Never raises. A drop increments ``drops[kind]`` once; an acceptance ``accepted``.
@@ -158,7 +167,7 @@ class Inbox:
             self.accepted += 1
             return verdict
 
-    def _judge(self, payload: object, key_expr: object) -> RobotState | CenterState | str:
+    def _judge(self, payload: object, key_expr: object) -> Message | str:
         """The accepted (and recorded) message, or the drop kind; may raise on a bug."""
         # 1. The key expression, before any crypto: a string split.
         parsed = parse_key(str(key_expr))
@@ -176,6 +185,12 @@ class Inbox:
             if parsed.kind != "state" or parsed.robot != msg.robot:
                 return "wrong_key"
             return self._judge_state(msg)
+        if isinstance(msg, StepAck):
+            if parsed.kind != "ack" or parsed.robot != msg.robot:
+                return "wrong_key"
+            return self._judge_ack(msg)
+        if isinstance(msg, ClockTick):
+            return self._judge_clock(msg) if parsed.kind == "clock" else "wrong_key"
         if parsed.kind != "center":
             return "wrong_key"
         return self._judge_center(msg)
@@ -233,6 +248,32 @@ class Inbox:
         self._center_seq = msg.seq
         self.center = msg
         self.center_heard_at = now
+        return msg
+
+    def _judge_ack(self, msg: StepAck) -> StepAck | str:
+        numbers = (msg.stamp, msg.x, msg.y, msg.heading, msg.speed)
+        if (
+            msg.robot >= self.max_robots
+            or not all(math.isfinite(v) for v in numbers)
+            or self._far(msg.x, msg.y)
+            or not abs(msg.speed) <= self.max_speed
+        ):
+            return "out_of_range"
+        if self._stale(msg.stamp, self._clock()):
+            return "stale"
+        ident = (msg.robot, msg.incarnation)
+        highest = self._ack_highest.get(ident)
+        if highest is not None and msg.seq <= highest:
+            return "replayed"
+        self._ack_highest[ident] = msg.seq
+        return msg
+
+    def _judge_clock(self, msg: ClockTick) -> ClockTick | str:
+        if not (math.isfinite(msg.t) and msg.t >= 0.0):
+            return "out_of_range"
+        if self._clock_seq is not None and msg.seq <= self._clock_seq:
+            return "replayed"
+        self._clock_seq = msg.seq
         return msg
 
     def forget(self, robot: int) -> None:

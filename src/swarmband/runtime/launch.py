@@ -26,6 +26,7 @@ import math
 import multiprocessing as mp
 import os
 import signal
+import socket
 import tempfile
 import threading
 import time
@@ -42,6 +43,7 @@ from swarmband.runtime.agent import AgentConfig, run_agent
 from swarmband.runtime.attacker import Attacker
 from swarmband.runtime.auth import SwarmKey
 from swarmband.runtime.center import CenterPublisher
+from swarmband.runtime.clock import SimClock, check_clock, steps_of
 from swarmband.runtime.controller import supported
 from swarmband.runtime.faults import Attack, Faults, Kill, Partition
 from swarmband.runtime.lifeline import die_with
@@ -75,6 +77,9 @@ class SwarmOptions:
         swarm: the swarm's name on Zenoh.
         port: the launcher's loopback port; None: a free one is tried at random.
         rate: every agent's control steps per scenario second; None: 1 / sim.dt.
+        clock: "wall" (every process steps on the wall clock, at ``time_scale``) or "sim"
+            (the launcher steps the swarm, :mod:`.clock`: no deadline is missed, the run
+            takes what the machine needs, ``time_scale`` is unused).
     """
 
     time_scale: float = 1.0
@@ -82,8 +87,10 @@ class SwarmOptions:
     swarm: str = "swarm"
     port: int | None = None
     rate: float | None = None
+    clock: str = "wall"
 
     def __post_init__(self) -> None:
+        check_clock(self.clock)
         check_time_scale(self.time_scale)
         if self.rate is not None:
             check_rate(self.rate)
@@ -124,8 +131,6 @@ def _agent_process(
         raise SystemExit(2) from None
 
 
-
-
 def _attacker_process(
     swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, wait: float,
     seed: int, report: str, launcher: int,
@@ -144,6 +149,14 @@ def _attacker_process(
         att.close()
     finally:
         session.close()
+
+
+def _free_port() -> int:
+    """A loopback port free now (an agent listens there; the simulated clock's agents connect
+    to each other by it)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def _context() -> Any:
@@ -190,34 +203,132 @@ class Launcher:
         self.pid = os.getpid()  # every child dies with this process
         self.failure: str | None = None
         self.error: BaseException | None = None
+        self._ends = {}
 
+    def _wall(self, t: float) -> float:
+        return self.epoch + t / self.opt.time_scale
+
+    _sim_t = 0.0  # the simulated clock's scenario time (clock = "sim")
+    _ends: dict[int, str]  # sim clock: each agent's endpoint
     _t_end = math.inf  # where the run stopped (scenario s)
     startup: dict[str, Any] | None = None  # how long the founding agents took to come up
     _go: tuple[Any, Any]  # an event and the epoch (a shared double): time 0 is set
     epoch: float  # the wall clock (Unix s) of scenario time 0
     _starting = 0.0  # when the founding agents began to be started (wall s)
-
-    def _wall(self, t: float) -> float:
-        return self.epoch + t / self.opt.time_scale
+    _clock: SimClock | None = None
 
     def now(self) -> float:
+        if self.opt.clock == "sim":
+            return self._sim_t
         return (time.time() - self.epoch) * self.opt.time_scale
 
     def _start_agent(self, ctx: Any, i: int, key_file: str, connect: str) -> None:
         spec, opt = self.spec, self.opt
+        listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+        links: tuple[str, ...] = (connect,)
+        if opt.clock == "sim":
+            # Every agent connects to each one running (Zenoh retries these; a gossiped link
+            # may never come up on a loaded machine, and peers do not forward for each other).
+            links = (connect, *(self._ends[j] for j, p in sorted(self.procs.items())
+                                if j in self._ends and j not in self.killed and p.is_alive()))
+            self._ends[i] = f"tcp/127.0.0.1:{_free_port()}"
+            listen = (self._ends[i],)
         cfg = AgentConfig(
-            robot=i, swarm=opt.swarm, connect=(connect,), epoch=self.epoch,
+            robot=i, swarm=opt.swarm, connect=links, listen=listen, epoch=self.epoch,
             time_scale=opt.time_scale, rate=opt.rate, loss=self.loss, latency=self.latency,
-            partitions=opt.faults.partitions, deadline=self._wall(spec.duration) + 20.0,
+            partitions=opt.faults.partitions, clock=opt.clock,
+            deadline=None if opt.clock == "sim" else self._wall(spec.duration) + 20.0,
             stats=self.workdir / f"agent-{i}.json", seed=spec.seed,
             start=float(spec.swarm.membership.join_time[i]),
         )  # fmt: skip
+        go = None if opt.clock == "sim" else self._go
         p = ctx.Process(
-            target=_agent_process, args=(spec, cfg, key_file, self.pid, self._go),
-            name=f"agent-{i}",
+            target=_agent_process, args=(spec, cfg, key_file, self.pid, go), name=f"agent-{i}"
         )
         p.start()
         self.procs[i] = p
+
+    def _sim_loop(
+        self, ctx: Any, key_file: str, endpoint: str, clock: SimClock, recorder: SwarmRecorder,
+        center: CenterPublisher, stop: Callable[[], bool] | None,
+        progress: Callable[[float, float], None] | None, attackers: list[Any],
+    ) -> None:
+        """The run on the simulated clock (:mod:`.clock`): tick k goes out when every live
+        agent has acknowledged step k and hears the others; joins, the scenario's failures,
+        ``--kill`` and ``--attack`` happen at their step, the record is taken at each
+        recorded step from the poses acknowledged."""
+        spec, opt, n = self.spec, self.opt, self.n
+        period = clock.period
+        last = steps_of(spec.duration, period)
+        membership = spec.swarm.membership
+        lead = math.ceil(1.0 / period)  # a joiner's process starts a scenario second early
+        kills = sorted(opt.faults.kills, key=lambda k: k.time)
+        attacks = sorted(opt.faults.attacks, key=lambda a: a.time)
+        every = spec.dt * max(spec.record_every, 1)
+        next_record, shown = 0.0, 0.0
+        state = np.zeros((n, 4))
+        state[:, :2] = spec.swarm.init_pos
+        state[:, 2] = spec.swarm.init_heading
+
+        def live() -> set[int]:
+            return {i for i, p in self.procs.items() if i not in self.killed and p.is_alive()}
+
+        for k in range(last + 1):
+            t = self._sim_t = k * period
+            soon = membership.active((k + lead) * period) | membership.active(t)
+            for i in np.nonzero(soon)[0].tolist():
+                if i not in self.procs:
+                    self._start_agent(ctx, i, key_file, endpoint)
+            sure = clock.unsure is None
+            for i in clock.wait(k, live, stop):
+                a = clock.acks.get(i)
+                if a is None or a.step < k:
+                    self._kill(i, t, f"no acknowledgement of step {k} in time")
+            if sure and clock.unsure is not None:
+                self.log.append(f"t = {t:.2f} s: the simulated clock went on {clock.unsure}")
+            if self._failed(recorder, center):
+                return
+            for i in sorted(self.procs):
+                if membership.fail_time[i] <= t + 1e-9:
+                    self._kill(i, t, "the scenario's failure")
+            while kills and kills[0].time <= t + 1e-9:
+                kl = kills.pop(0)
+                running = sorted(live())
+                m = round(kl.fraction * len(running))
+                for i in sorted(self.rng.choice(running, size=m, replace=False).tolist()):
+                    self._kill(int(i), t, f"--kill {kl.fraction:.0%}@{kl.time:g}")
+            while attacks and attacks[0].time <= t + 1e-9:
+                at = attacks.pop(0)
+                pr = ctx.Process(
+                    target=_attacker_process,
+                    args=(opt.swarm, n, key_file, endpoint, at.count, at.spread, 0.5,
+                          spec.seed + len(attackers),
+                          str(self.workdir / f"attacker-{len(attackers)}.json"), self.pid),
+                    name="attacker",
+                )  # fmt: skip
+                pr.start()
+                attackers.append(pr)
+                self.log.append(f"t = {at.time:.2f} s: attack of {at.count} of each bad kind")
+            if k == last or t + 1e-9 >= next_record:
+                alive = live()
+                active = np.zeros(n, dtype=bool)
+                for i, a in list(clock.acks.items()):
+                    if a.step <= k:  # a joiner's first acknowledgement is of a later step
+                        state[i] = (a.x, a.y, a.heading, a.speed)
+                        active[i] = i in alive and a.step == k
+                recorder.record(t, state, active)
+                while next_record <= t + 1e-9:
+                    next_record += every
+            if k == last:
+                clock.tick(last)  # the end: the final step is recorded
+                if progress is not None:
+                    progress(t, spec.duration)
+                return
+            center.publish_due(t)
+            clock.tick(k)
+            if progress is not None and time.monotonic() >= shown:
+                shown = time.monotonic() + 0.05
+                progress(t, spec.duration)
 
     def _await_starters(
         self, starters: list[int], recorder: SwarmRecorder, center: CenterPublisher,
@@ -284,8 +395,11 @@ class Launcher:
         self._starting = time.time()
         self.epoch = self._starting + LEAD + STARTUP_BASE + STARTUP_PER_AGENT * len(starters)
         self._go = (ctx.Event(), ctx.Value("d", self.epoch))
-        recorder = SwarmRecorder(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
-        center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale)
+        sim = opt.clock == "sim"
+        recorder = SwarmRecorder(
+            hub, spec, opt.swarm, key, self.epoch, opt.time_scale, self.now if sim else None
+        )
+        center = CenterPublisher(hub, spec, opt.swarm, key, self.epoch, opt.time_scale, sim=sim)
         interrupted = False
         attackers: list[Any] = []
         # Interrupted: the recorder takes no sample from the moment it is asked to stop.
@@ -294,7 +408,8 @@ class Launcher:
             try:
                 for i in starters:
                     self._start_agent(ctx, i, str(key_file), endpoint)
-                self._await_starters(starters, recorder, center, stop)
+                if not sim:
+                    self._await_starters(starters, recorder, center, stop)
             finally:  # started whatever happens: stopping them below expects them running
                 recorder.start()
                 center.start()
@@ -303,6 +418,13 @@ class Launcher:
             kills = sorted(opt.faults.kills, key=lambda k: k.time)
             attacks = sorted(opt.faults.attacks, key=lambda a: a.time)
             end_wall = self._wall(spec.duration) + 0.5
+            if sim:  # the launcher steps the swarm; the wall-clock loop below is skipped
+                end_wall = -math.inf
+                period = 1.0 / opt.rate if opt.rate is not None else spec.dt
+                clock = SimClock(hub, opt.swarm, key, n, period)
+                self._clock = clock
+                self._sim_loop(ctx, str(key_file), endpoint, clock, recorder, center, stop,
+                               progress, attackers)  # fmt: skip
             while time.time() < end_wall:
                 if stop is not None and stop():
                     raise KeyboardInterrupt
@@ -399,7 +521,7 @@ class Launcher:
             for i, p in self.procs.items()
         ]
         period = 1.0 / self.opt.rate if self.opt.rate is not None else spec.dt
-        acc = account(started, stats, period)
+        acc = account(started, stats, None if self.opt.clock == "sim" else period)
         agents = acc["agents"]
         meta = spec.run_meta()
         log = sorted(
@@ -438,6 +560,8 @@ class Launcher:
             "agents_unaccounted": acc["agents_unaccounted"],
             **({"startup": self.startup} if self.startup is not None else {}),
             "time_scale": self.opt.time_scale,
+            "clock": self.opt.clock,
+            **({"sim_clock": self._clock.report()} if self._clock is not None else {}),
             "faults": _faults_doc(self.opt.faults, self.loss, self.latency),
             "killed": {str(i): {"t": t, "why": w} for i, (t, w) in self.killed.items()},
             "control_steps": acc["control_steps"],

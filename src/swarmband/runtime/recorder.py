@@ -49,16 +49,19 @@ class SwarmRecorder:
         swarm: the swarm's name.
         key: the swarm key.
         epoch, time_scale: scenario time ``(wall - epoch) * time_scale``.
+        clock: the simulated clock's scenario time (runtime.clock): the launcher records
+            each step with :meth:`record` and no thread samples; None: the wall clock.
     """
 
     def __init__(
         self, session: Any, spec: RunSpec, swarm: str, key: SwarmKey, epoch: float,
-        time_scale: float = 1.0,
+        time_scale: float = 1.0, clock: Callable[[], float] | None = None,
     ) -> None:  # fmt: skip
         self.spec, self.epoch, self.scale = spec, epoch, time_scale
         n = spec.swarm.n
         self.n = n
-        self.inbox = Inbox(key, swarm=swarm, max_robots=n, clock=time.time)
+        self.driven = clock is not None
+        self.inbox = Inbox(key, swarm=swarm, max_robots=n, clock=clock or time.time)
         self.every = spec.dt * max(spec.record_every, 1)
         steps = math.floor(spec.duration / self.every + 1e-9) + 2
         obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
@@ -148,7 +151,12 @@ class SwarmRecorder:
     def start(self) -> None:
         self._thread.start()
 
-    def _sample(self, t: float) -> None:
+    def record(self, t: float, state: np.ndarray, active: np.ndarray) -> None:
+        """Sim clock: record step ``t`` from every robot's acknowledged state ``[n, 4]`` and
+        who is ``active [n]``, around the path's centre at ``t`` (the simulator's record)."""
+        self._sample(t, (state, active))
+
+    def _sample(self, t: float, given: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         spec = self.spec
         if self.stopping():
             return
@@ -158,6 +166,10 @@ class SwarmRecorder:
             active = token & (t - self.heard_at <= spec.comms.timeout)
             state = self.state.copy()
             center, heading = self.center, self.center_heading
+        if given is not None:  # the simulated clock's step: the poses acknowledged
+            state, active = given[0].copy(), given[1].copy()
+            p = spec.center.position(t)
+            center, heading = (float(p[0]), float(p[1])), float(spec.center.heading(t))
         joined, left = active & ~self._was, ~active & self._was
         if joined.any() and t > 0:
             self.log.append(f"t = {t:.2f} s: robots {np.nonzero(joined)[0].tolist()} joined")
@@ -193,6 +205,8 @@ class SwarmRecorder:
         )
 
     def _run(self) -> None:
+        if self.driven:  # the launcher records on the simulated clock
+            return
         k = 0
         end = self.spec.duration
         while not self.stop.is_set() and self.rec.count < self.rec.t.shape[0] - 1:
