@@ -39,6 +39,7 @@ from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.sim import Engine
 from swarmband.sim.backends import Heard, NumpyStep, Snapshot
 from swarmband.workflow import prepare
+from zenoh_fakes import FakeSession, Sample
 
 needs_zenoh = pytest.mark.skipif(
     importlib.util.find_spec("zenoh") is None,
@@ -405,45 +406,21 @@ def test_every_bad_message_is_dropped_and_counted() -> None:
 # -- the recorder at the scenario's end ----------------------------------------------------
 
 
-class _Sample:
-    def __init__(self, key: str, payload: bytes = b"", kind: str = "SampleKind.PUT") -> None:
-        self.key_expr, self.kind = key, kind
-        self.payload = type("P", (), {"to_bytes": lambda _self: payload})()
-
-
-class _FakeSession:
-    """What SwarmRecorder asks of a Zenoh session; the callbacks are called by the test."""
-
-    def __init__(self) -> None:
-        self.on_sample: Any = None
-        self.on_token: Any = None
-
-    def declare_subscriber(self, _pattern: str, cb: Any, **_: Any) -> Any:
-        if self.on_sample is None:
-            self.on_sample = cb
-        else:
-            self.on_token = cb
-        return type("Sub", (), {"undeclare": lambda _self: None})()
-
-    def liveliness(self) -> _FakeSession:
-        return self
-
-
 def test_recorder_final_step_keeps_robots_that_ran_to_the_end() -> None:
     spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
-    session = _FakeSession()
+    session = FakeSession()
     rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
     for j in range(10):
-        session.on_token(_Sample(alive_key("swarm", j)))
+        session.on_token(Sample(alive_key("swarm", j)))
     for j in range(10):
-        session.on_sample(_Sample(*reversed(_state_msg(j, 1, x=float(j)))))
+        session.on_sample(Sample(*reversed(_state_msg(j, 1, x=float(j)))))
     rec._sample(0.0)
     for j in range(10):  # every agent's last step, at t = duration
-        session.on_sample(_Sample(*reversed(_state_msg(j, 2, x=float(j)))))
+        session.on_sample(Sample(*reversed(_state_msg(j, 2, x=float(j)))))
     # An agent that ran to the end keeps its token until the launcher stops it, after the
     # recorder's own last sample (Agent.run lingers): that sample finds everyone.
     rec._sample(spec.duration)
-    session.on_token(_Sample(alive_key("swarm", 1), kind="SampleKind.DELETE"))
+    session.on_token(Sample(alive_key("swarm", 1), kind="SampleKind.DELETE"))
     traj = rec.trajectory({})
     assert traj.active.all()
     assert not any("failed" in line for line in rec.log)
@@ -456,13 +433,13 @@ def test_recorder_sample_layout() -> None:
     """The fake session above drives the recorder as Zenoh would (the test above relies on
     it): its key expressions and sample kinds are the ones it listens for."""
     spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
-    session = _FakeSession()
+    session = FakeSession()
     rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
     for j in range(10):
-        session.on_token(_Sample(alive_key("swarm", j)))
-        session.on_sample(_Sample(*reversed(_state_msg(j, 1, x=float(j)))))
-    session.on_token(_Sample(alive_key("swarm", 4), kind="SampleKind.DELETE"))
-    session.on_sample(_Sample(state_key("swarm", 3), b"junk"))
+        session.on_token(Sample(alive_key("swarm", j)))
+        session.on_sample(Sample(*reversed(_state_msg(j, 1, x=float(j)))))
+    session.on_token(Sample(alive_key("swarm", 4), kind="SampleKind.DELETE"))
+    session.on_sample(Sample(state_key("swarm", 3), b"junk"))
     rec._sample(0.0)
     rec._sample(0.5)
     traj = rec.trajectory({})

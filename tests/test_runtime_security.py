@@ -32,6 +32,7 @@ from swarmband.runtime.auth import ZENOH_USER, SwarmKey
 from swarmband.runtime.messages import RobotState, alive_key, encode, state_key
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.workflow import prepare
+from zenoh_fakes import FakeSession, Sample
 
 needs_zenoh = pytest.mark.skipif(
     importlib.util.find_spec("zenoh") is None,
@@ -261,46 +262,22 @@ def test_a_live_swarm_is_not_disturbed_by_an_outsider() -> None:
 # -- liveliness is a hint ----------------------------------------------------------------
 
 
-class _Sample:
-    def __init__(self, key: str, payload: bytes = b"", kind: str = "SampleKind.PUT") -> None:
-        self.key_expr, self.kind = key, kind
-        self.payload = type("P", (), {"to_bytes": lambda _self: payload})()
-
-
-class _FakeSession:
-    """What SwarmRecorder asks of a Zenoh session; the callbacks are called by the test."""
-
-    def __init__(self) -> None:
-        self.on_sample: Any = None
-        self.on_token: Any = None
-
-    def declare_subscriber(self, _pattern: str, cb: Any, **_: Any) -> Any:
-        if self.on_sample is None:
-            self.on_sample = cb
-        else:
-            self.on_token = cb
-        return type("Sub", (), {"undeclare": lambda _self: None})()
-
-    def liveliness(self) -> _FakeSession:
-        return self
-
-
-def _state(robot: int, seq: int) -> _Sample:
+def _state(robot: int, seq: int) -> Sample:
     msg = RobotState(robot, 5, seq, time.time(), float(robot), 0.0, 0.0, 0.0)
-    return _Sample(state_key("swarm", robot), encode(msg, KEY))
+    return Sample(state_key("swarm", robot), encode(msg, KEY))
 
 
 def test_the_recorder_ignores_and_counts_tokens_outside_the_swarm() -> None:
     spec = prepare("paper-circle", {"sim.duration": 1.0}).spec  # robots 0..9
-    session = _FakeSession()
+    session = FakeSession()
     rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
     for j in range(9):  # robot 9 never says anything
-        session.on_token(_Sample(alive_key("swarm", j)))
+        session.on_token(Sample(alive_key("swarm", j)))
         session.on_sample(_state(j, 1))
-    session.on_token(_Sample(alive_key("swarm", 10)))  # an id outside the swarm
-    session.on_token(_Sample(alive_key("swarm", 65535)))
-    session.on_token(_Sample(alive_key("swarm", 10), kind="SampleKind.DELETE"))
-    session.on_token(_Sample(alive_key("swarm", 9)))  # a token with no state behind it
+    session.on_token(Sample(alive_key("swarm", 10)))  # an id outside the swarm
+    session.on_token(Sample(alive_key("swarm", 65535)))
+    session.on_token(Sample(alive_key("swarm", 10), kind="SampleKind.DELETE"))
+    session.on_token(Sample(alive_key("swarm", 9)))  # a token with no state behind it
     rec._sample(0.0)
     rec._sample(0.5)
     traj = rec.trajectory({})
@@ -311,7 +288,7 @@ def test_the_recorder_ignores_and_counts_tokens_outside_the_swarm() -> None:
 
 def test_a_failing_recorder_callback_is_kept_not_lost() -> None:
     spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
-    session = _FakeSession()
+    session = FakeSession()
     rec = SwarmRecorder(session, spec, "swarm", KEY, epoch=time.time(), time_scale=1.0)
     session.on_sample(object())  # no payload: an AttributeError in Zenoh's thread
     assert isinstance(rec.error, AttributeError) and rec.stop.is_set()
@@ -320,8 +297,8 @@ def test_a_failing_recorder_callback_is_kept_not_lost() -> None:
 def test_an_agent_ignores_and_counts_tokens_outside_the_swarm() -> None:
     spec = prepare("paper-circle", {"sim.duration": 1.0}).spec
     agent = Agent(spec, AgentConfig(robot=0, epoch=time.time()), KEY)
-    agent._on_token(_Sample(alive_key("swarm", 10)))
-    agent._on_token(_Sample(alive_key("swarm", 4)))
+    agent._on_token(Sample(alive_key("swarm", 10)))
+    agent._on_token(Sample(alive_key("swarm", 4)))
     agent._receive(0.0)
     assert agent.members.tokens == {4}
     assert agent.stats.tokens_ignored == 1

@@ -49,7 +49,7 @@ from swarmband.runtime.clock import (
 )
 from swarmband.runtime.controller import CenterFix, RobotController
 from swarmband.runtime.inbox import Inbox
-from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
+from swarmband.runtime.limits import check_latency, check_loss, check_pace
 from swarmband.runtime.link import CENTER, Link
 from swarmband.runtime.messages import (
     BadMessage,
@@ -111,9 +111,7 @@ class AgentConfig:
 
     def __post_init__(self) -> None:
         check_clock(self.clock)
-        check_time_scale(self.time_scale)
-        if self.rate is not None:
-            check_rate(self.rate)
+        check_pace(self.time_scale, self.rate)
         check_loss(self.loss)
         check_latency(self.latency)
 

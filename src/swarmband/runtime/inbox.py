@@ -202,14 +202,19 @@ class Inbox:
     def _stale(self, stamp: float, now: float) -> bool:
         return not abs(now - stamp) <= self.max_age
 
-    def _judge_state(self, msg: RobotState) -> RobotState | str:
+    def _pose_out_of_range(self, msg: RobotState | StepAck) -> bool:
+        """A robot's pose that no robot of this swarm can have: an id beyond it, a number not
+        finite, too far from the origin or too fast."""
         numbers = (msg.stamp, msg.x, msg.y, msg.heading, msg.speed)
-        if (
+        return (
             msg.robot >= self.max_robots
             or not all(math.isfinite(v) for v in numbers)
             or self._far(msg.x, msg.y)
             or not abs(msg.speed) <= self.max_speed
-        ):
+        )
+
+    def _judge_state(self, msg: RobotState) -> RobotState | str:
+        if self._pose_out_of_range(msg):
             return "out_of_range"
         now = self._clock()
         if self._stale(msg.stamp, now):
@@ -251,13 +256,7 @@ class Inbox:
         return msg
 
     def _judge_ack(self, msg: StepAck) -> StepAck | str:
-        numbers = (msg.stamp, msg.x, msg.y, msg.heading, msg.speed)
-        if (
-            msg.robot >= self.max_robots
-            or not all(math.isfinite(v) for v in numbers)
-            or self._far(msg.x, msg.y)
-            or not abs(msg.speed) <= self.max_speed
-        ):
+        if self._pose_out_of_range(msg):
             return "out_of_range"
         if self._stale(msg.stamp, self._clock()):
             return "stale"

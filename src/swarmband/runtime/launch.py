@@ -47,7 +47,7 @@ from swarmband.runtime.clock import SimClock, check_clock, steps_of
 from swarmband.runtime.controller import supported
 from swarmband.runtime.faults import Attack, Faults, Kill, Partition
 from swarmband.runtime.lifeline import die_with
-from swarmband.runtime.limits import check_rate, check_time_scale
+from swarmband.runtime.limits import check_pace
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.runtime.session import open_session
 from swarmband.sim import RunSpec
@@ -91,9 +91,7 @@ class SwarmOptions:
 
     def __post_init__(self) -> None:
         check_clock(self.clock)
-        check_time_scale(self.time_scale)
-        if self.rate is not None:
-            check_rate(self.rate)
+        check_pace(self.time_scale, self.rate)
 
 
 @dataclass
@@ -270,9 +268,6 @@ class Launcher:
         state[:, :2] = spec.swarm.init_pos
         state[:, 2] = spec.swarm.init_heading
 
-        def live() -> set[int]:
-            return {i for i, p in self.procs.items() if i not in self.killed and p.is_alive()}
-
         for k in range(last + 1):
             t = self._sim_t = k * period
             soon = membership.active((k + lead) * period) | membership.active(t)
@@ -280,7 +275,7 @@ class Launcher:
                 if i not in self.procs:
                     self._start_agent(ctx, i, key_file, endpoint)
             sure = clock.unsure is None
-            for i in clock.wait(k, live, stop):
+            for i in clock.wait(k, self._live, stop):
                 a = clock.acks.get(i)
                 if a is None or a.step < k:
                     self._kill(i, t, f"no acknowledgement of step {k} in time")
@@ -292,25 +287,11 @@ class Launcher:
                 if membership.fail_time[i] <= t + 1e-9:
                     self._kill(i, t, "the scenario's failure")
             while kills and kills[0].time <= t + 1e-9:
-                kl = kills.pop(0)
-                running = sorted(live())
-                m = round(kl.fraction * len(running))
-                for i in sorted(self.rng.choice(running, size=m, replace=False).tolist()):
-                    self._kill(int(i), t, f"--kill {kl.fraction:.0%}@{kl.time:g}")
+                self._kill_share(kills.pop(0), t)
             while attacks and attacks[0].time <= t + 1e-9:
-                at = attacks.pop(0)
-                pr = ctx.Process(
-                    target=_attacker_process,
-                    args=(opt.swarm, n, key_file, endpoint, at.count, at.spread, 0.5,
-                          spec.seed + len(attackers),
-                          str(self.workdir / f"attacker-{len(attackers)}.json"), self.pid),
-                    name="attacker",
-                )  # fmt: skip
-                pr.start()
-                attackers.append(pr)
-                self.log.append(f"t = {at.time:.2f} s: attack of {at.count} of each bad kind")
+                self._start_attacker(ctx, attacks.pop(0), key_file, endpoint, attackers, 0.5)
             if k == last or t + 1e-9 >= next_record:
-                alive = live()
+                alive = self._live()
                 active = np.zeros(n, dtype=bool)
                 for i, a in list(clock.acks.items()):
                     if a.step <= k:  # a joiner's first acknowledgement is of a later step
@@ -361,6 +342,36 @@ class Launcher:
         recorder.epoch = center.epoch = self.epoch
         self._go[1].value = self.epoch
         self._go[0].set()
+
+    def _live(self) -> set[int]:
+        """The agents running that no failure or ``--kill`` has ended."""
+        return {i for i, p in self.procs.items() if i not in self.killed and p.is_alive()}
+
+    def _kill_share(self, kill: Kill, t: float) -> None:
+        """``--kill``: SIGKILL its share of the running agents, drawn with the run's seed."""
+        running = sorted(self._live())
+        m = round(kill.fraction * len(running))
+        for i in sorted(self.rng.choice(running, size=m, replace=False).tolist()):
+            self._kill(int(i), t, f"--kill {kill.fraction:.0%}@{kill.time:g}")
+
+    def _start_attacker(
+        self, ctx: Any, attack: Attack, key_file: str, endpoint: str, attackers: list[Any],
+        wait: float,
+    ) -> None:  # fmt: skip
+        """``--attack``: a process that listens for ``wait`` wall seconds (a replay needs
+        genuine messages), then sends its bad messages over the attack's spread."""
+        k = len(attackers)
+        scale = 1.0 if self.opt.clock == "sim" else self.opt.time_scale  # scenario s per s
+        pr = ctx.Process(
+            target=_attacker_process,
+            args=(self.opt.swarm, self.n, key_file, endpoint, attack.count,
+                  attack.spread / scale, wait, self.spec.seed + k,
+                  str(self.workdir / f"attacker-{k}.json"), self.pid),
+            name="attacker",
+        )  # fmt: skip
+        pr.start()
+        attackers.append(pr)
+        self.log.append(f"t = {attack.time:.2f} s: attack of {attack.count} of each bad kind")
 
     def _kill(self, i: int, t: float, why: str) -> None:
         p = self.procs.get(i)
@@ -440,25 +451,11 @@ class Launcher:
                 while deaths and deaths[0][0] <= t:
                     self._kill(deaths.pop(0)[1], t, "the scenario's failure")
                 while kills and kills[0].time <= t:
-                    k = kills.pop(0)
-                    running = [i for i, p in self.procs.items()
-                               if p.is_alive() and i not in self.killed]  # fmt: skip
-                    m = round(k.fraction * len(running))
-                    for i in sorted(self.rng.choice(running, size=m, replace=False).tolist()):
-                        self._kill(int(i), t, f"--kill {k.fraction:.0%}@{k.time:g}")
+                    self._kill_share(kills.pop(0), t)
                 while attacks and attacks[0].time <= t + 2.0 * opt.time_scale:
                     a = attacks.pop(0)
                     wait = max(self._wall(a.time) - time.time(), 0.0)
-                    pr = ctx.Process(
-                        target=_attacker_process,
-                        args=(opt.swarm, n, str(key_file), endpoint, a.count,
-                              a.spread / opt.time_scale, wait, spec.seed + len(attackers),
-                              str(self.workdir / f"attacker-{len(attackers)}.json"), self.pid),
-                        name="attacker",
-                    )  # fmt: skip
-                    pr.start()
-                    attackers.append(pr)
-                    self.log.append(f"t = {a.time:.2f} s: attack of {a.count} of each bad kind")
+                    self._start_attacker(ctx, a, str(key_file), endpoint, attackers, wait)
                 time.sleep(0.05)
         except KeyboardInterrupt:
             interrupted = True

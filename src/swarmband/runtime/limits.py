@@ -42,6 +42,14 @@ def check_time_scale(scale: float, name: str = "time_scale") -> float:
     return scale
 
 
+def check_pace(time_scale: float, rate: float | None) -> None:
+    """A run's time scale and control rate (None: the scenario's 1 / sim.dt), each in its
+    range (:func:`check_time_scale`, :func:`check_rate`)."""
+    check_time_scale(time_scale)
+    if rate is not None:
+        check_rate(rate)
+
+
 def check_latency(latency: float, name: str = "latency") -> float:
     """``latency`` (s) if it is in [0, :data:`MAX_LATENCY`], else InvalidInput naming ``name``."""
     if not (math.isfinite(latency) and 0.0 <= latency <= MAX_LATENCY):
@@ -62,6 +70,7 @@ __all__ = [
     "MAX_TIME_SCALE",
     "check_latency",
     "check_loss",
+    "check_pace",
     "check_rate",
     "check_time_scale",
 ]
