@@ -6,8 +6,10 @@ agent runs against a fake Zenoh session, and the launcher's result is fed a run'
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 import threading
 import time
 import types
@@ -282,6 +284,31 @@ def test_swarm_warns_of_a_degraded_run_and_keeps_it(
     assert "3 agent processes (2 reported), 33.3% of control steps missed" in res.stdout
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     assert rt["status"] == "degraded" and rt["agents"]["1"]["reported"] is False
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EROFS], ids=["full", "read-only"])
+def test_swarm_whose_run_folder_cannot_be_written_is_one_line(
+    code: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import swarmband.io.mcap as mcap_module
+
+    done = _lost_agent_run(tmp_path)
+    monkeypatch.setattr(launch, "run_swarm", lambda *a, **k: done)
+
+    def refused(path: str | Path, *a: object, **k: object) -> Any:
+        raise OSError(code, os.strerror(code), str(path))
+
+    monkeypatch.setattr(mcap_module, "open", refused, raising=False)
+    out = tmp_path / "run"
+    res = runner.invoke(app, ["swarm", "paper-circle", "--out", str(out), "--no-figures",
+                              "--set", "swarm.n_robots=3", "--set", "sim.duration=2"])  # fmt: skip
+    assert res.exit_code == 2, (res.exit_code, res.stderr)
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("swarmband: error: ")]
+    assert len(lines) == 1 and str(out) in lines[0], res.stderr
+    want = "no space left on the disk" if code == errno.ENOSPC else "read-only file system"
+    assert want in lines[0], lines[0]
+    assert "Traceback" not in res.stderr
+    assert not out.exists() and not list(tmp_path.glob("run.incomplete-*"))
 
 
 # -- scenario time 0 once the founding agents are up ----------------------------------------------

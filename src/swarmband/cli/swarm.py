@@ -20,6 +20,7 @@ import typer
 
 from swarmband.cli import signals
 from swarmband.cli.errors import DEBUG_ENV, EXIT_INTERNAL, PROG, InputError
+from swarmband.cli.writing import writing
 
 MCAP_FILE = "run.mcap"
 RUNTIME_FILE = "runtime.json"
@@ -151,6 +152,7 @@ def swarm(
     from swarmband.runtime.launch import SwarmOptions
     from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
     from swarmband.scenarios.faults import Partition
+    from swarmband.sim.resources import check_disk
     from swarmband.workflow import prepare
 
     # The ranges first (runtime.limits, the library's too): nonsense starts nothing.
@@ -180,6 +182,10 @@ def swarm(
     signals.check()
     stage = StagedFolder(out_path, force=force)
     try:
+        try:
+            check_disk(plan.spec, stage.path.parent)
+        except ValueError as e:
+            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
         typer.echo(
             f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
             f"{plan.spec.duration:g} s "
@@ -188,12 +194,15 @@ def swarm(
         )
         done = _run_with_progress(plan, options)
         traj = done.result.trajectory
-        (stage.path / RUNTIME_FILE).write_text(
-            json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
-        )
-        if traj.n_steps:
-            write_mcap(stage.path / MCAP_FILE, traj)
-        done.result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
+        with writing(out_path, no_space="nothing of the run was kept; free some space"):
+            (stage.path / RUNTIME_FILE).write_text(
+                json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
+            )
+            if traj.n_steps:
+                write_mcap(stage.path / MCAP_FILE, traj)
+            done.result.write(
+                out_path, figures=figures, stage=stage, interruptible=signals.raising
+            )
     except BaseException:
         stage.discard()
         raise
