@@ -1,5 +1,5 @@
-"""``swarmband list`` and ``swarmband run``: the run folder and the error contract of
-DESIGN.md section 2, end to end (a fresh interpreter) and in process (typer's CliRunner)."""
+"""``swarmband list`` and ``swarmband run``: the run folder and the error contract
+(exit codes 0/1/2), end to end (a fresh interpreter) and in process (typer's CliRunner)."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ TRAJECTORY_COLUMNS = ["t", "robot", "x", "y", "heading", "speed", "active"]
 FORMATION_COLUMNS = [
     "t", "xc", "yc", "phi", "R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "n_active",
 ]  # fmt: skip
-# DESIGN.md section 2, "Metrics (names are stable)"
+# the stable metric names of metrics.json
 METRIC_NAMES = {
     "band_fraction_final", "time_to_band", "min_separation", "min_separation_all",
     "collisions", "spacing_cv", "front_fraction", "center_lag",

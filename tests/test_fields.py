@@ -1,7 +1,7 @@
 """Layer 0 (swarmband.fields): hand-computed values from the paper's tables and numerical safety.
 
-Equation numbers (n) are those of Barnes, Fields & Valavanis (2009); E-numbers are the errata of
-DESIGN.md section 3. Every test here runs with warnings turned into errors, so a field function
+Equation numbers (n) are those of Barnes, Fields & Valavanis (2009); E-numbers are those of
+docs/errata.md. Every test here runs with warnings turned into errors, so a field function
 that overflows, divides by zero or produces NaN internally fails its test.
 """
 

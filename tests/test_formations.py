@@ -85,7 +85,7 @@ def test_non_finite_center_is_rejected(center):
 
 
 def test_unknown_keyword_is_an_error_naming_it():
-    """DESIGN.md: unknown configuration keys are errors, never silently ignored."""
+    """Unknown configuration keys are errors, never silently ignored."""
     with pytest.raises(ValueError) as excinfo:
         make(R_Star=30.0)
     assert "R_Star" in str(excinfo.value)

@@ -1,6 +1,6 @@
 """Hypothesis properties of the fields over random valid formations.
 
-The invariants are those the paper and DESIGN.md section 3 state: W(R*) = 0 (Appendix), the field
+The invariants are those the paper and docs/errata.md state: W(R*) = 0 (Appendix), the field
 pushes out inside the R* ellipse and pulls in outside it, the band R_in <= r <= R_out traps a lone
 robot (11), everything is finite, the fields do not depend on where the world's origin and axes
 are, and the repulsion (25)-(26) is symmetric and dies out with distance.

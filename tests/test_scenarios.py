@@ -1,4 +1,4 @@
-"""Acceptance tests of the built-in scenarios: the paper's claims of DESIGN.md section 4.
+"""Acceptance tests of the built-in scenarios: the paper's claims (docs/reproduction.md).
 
 Each built-in scenario has a test of its claim, measured with the stable metrics. Runs are
 shortened (``sim.dt`` / ``sim.record_every`` overrides) only where the claim is measured the

@@ -1,4 +1,4 @@
-"""Scenario input checks (DESIGN.md section 2): strict types, ranges a run can handle, and
+"""Scenario input checks: strict types, ranges a run can handle, and
 ``--set`` named as the source of the values it brought.
 
 Every bad value is one line naming the source, the key path, the value and what is allowed.

@@ -1,4 +1,4 @@
-"""``swarmband sweep`` and ``swarmband.sweep.run_sweep``: many runs on Dask (DESIGN.md section 2).
+"""``swarmband sweep`` and ``swarmband.sweep.run_sweep``: many runs on Dask.
 
 Real runs, tiny ones (paper-circle for 2 s at dt = 0.1), on one local cluster of two worker
 processes shared by the module (loopback only, no dashboard), plus one command in a fresh

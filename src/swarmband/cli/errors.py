@@ -1,6 +1,6 @@
 """How the ``swarmband`` command reports failures: one mechanism for every command.
 
-Exit codes (DESIGN.md section 2):
+Exit codes:
 
 - 0: success.
 - 2: bad input. One line on stderr,

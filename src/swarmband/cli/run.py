@@ -1,6 +1,6 @@
 """``swarmband run NAME_OR_FILE --out DIR [--seed S] [--set section.key=value ...] [--force]``.
 
-What it guarantees (DESIGN.md section 2):
+What it guarantees:
 
 - ``DIR`` is checked before the simulation starts: a file, the current folder or a non-empty
   folder is refused (exit 2) unless ``--force``, which replaces a run folder whole; a run

@@ -1,4 +1,4 @@
-"""The run folder of DESIGN.md: what ``swarmband run`` writes and ``swarmband plot`` reads.
+"""The run folder: what ``swarmband run`` writes and ``swarmband plot`` reads.
 
 - ``scenario.toml``: the fully resolved scenario.
 - ``trajectory.parquet``: one row per recorded step and robot: t, robot, x, y, heading,
@@ -6,7 +6,7 @@
 - ``formation.parquet``: one row per recorded step: t, xc, yc, phi, R_star, gamma, dR_in,
   dR_out, dR_avoid, n_active (and obs{j}_x, obs{j}_y for convoy vehicles; with several
   surfaces the columns are their template's, and dR_avoid_s{k} each surface's dR_avoid).
-- ``metrics.json``: the metrics (top-level keys, DESIGN.md's stable names), the package
+- ``metrics.json``: the metrics (top-level keys, their stable names), the package
   version, seed, status ("complete", "interrupted", "failed": a part of the run that
   failed, named in the log, e.g. a swarm's recorder, or "degraded": a swarm that lost agents
   or missed more than 10 % of its control steps, why in the log) and the run's log.

@@ -1,6 +1,6 @@
 """Layer 3: metrics, plain functions of a :class:`~swarmband.sim.trajectory.Trajectory`.
 
-The stable metric names of DESIGN.md (``band_fraction_final``, ``time_to_band``,
+The stable metric names (``band_fraction_final``, ``time_to_band``,
 ``min_separation``, ``min_separation_all``, ``collisions``, ``spacing_cv``,
 ``front_fraction``, ``center_lag``) are functions of the same name; :func:`all_metrics`
 returns them all. Each function's docstring is its exact definition. Only robots active at

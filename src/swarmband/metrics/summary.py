@@ -1,4 +1,4 @@
-"""All the stable metrics of a run at once (DESIGN.md section 2, "Metrics")."""
+"""All the stable metrics of a run at once (the keys of ``metrics.json``)."""
 
 from __future__ import annotations
 

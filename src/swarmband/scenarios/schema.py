@@ -1,7 +1,7 @@
 """The scenario file schema (TOML), validated with pydantic. Keys use the paper's symbols.
 
-Unknown keys are errors, never ignored; every value is range-checked. DESIGN.md section 2
-lists the keys that must exist; the rest are documented on each field.
+Unknown keys are errors, never ignored; every value is range-checked. Each key is
+documented on its field.
 
 Types are strict: a number field takes TOML floats and integers (``2`` for ``2.0``), never
 booleans or strings; an integer field takes integers only, a boolean field ``true`` or

@@ -64,7 +64,7 @@ class RunResult:
 
     @cached_property
     def metrics(self) -> dict[str, float]:
-        """DESIGN.md's metrics of the run (``swarmband.metrics.all_metrics``); empty for a run
+        """The stable metrics of the run (``swarmband.metrics.all_metrics``); empty for a run
         that recorded nothing."""
         return all_metrics(self.trajectory) if self.trajectory.n_steps else {}
 
@@ -122,7 +122,7 @@ class RunResult:
         stage: StagedFolder | None = None,
         interruptible: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
     ) -> Path:
-        """Write the run folder (DESIGN.md section 2) whole: beside ``out`` first, then moved
+        """Write the run folder whole: beside ``out`` first, then moved
         there (:class:`swarmband.io.StagedFolder`), metrics.json last.
 
         Args:
