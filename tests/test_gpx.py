@@ -1,4 +1,4 @@
-"""GPX-driven runs on the real GPS tracks of ../shared/data/gpx (DESIGN.md section 5).
+"""GPX-driven runs on the real GPS tracks shipped in examples/gpx (gpxpy's test files).
 
 The tracks live beside the project, not in it: the tests that need them skip, saying why,
 where the folder is absent. Bad GPX input (missing, malformed, without timestamps) needs no
@@ -28,7 +28,7 @@ from swarmband.cli import app
 from swarmband.io import read_run
 from swarmband.sim import CenterPath, gpx_path
 
-GPX_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "gpx"
+GPX_DIR = Path(__file__).resolve().parents[1] / "examples" / "gpx"
 WALK = "cerknicko-jezero.gpx"  # a walk with GPS jumps of tens of m/s
 WALK2 = "korita-zbevnica.gpx"  # a walk with points without time
 DRIVE = "around-visnjan-with-car.gpx"  # a drive, ~8 m/s median, with gaps
@@ -38,12 +38,9 @@ runner = CliRunner()
 
 
 def track(name: str) -> Path:
-    """The GPX file, or skip saying why it is not here."""
-    if not GPX_DIR.is_dir():
-        pytest.skip(f"the GPS tracks are absent: no folder {GPX_DIR} (../shared/data/gpx)")
+    """The GPX file, shipped with the examples."""
     p = GPX_DIR / name
-    if not p.is_file():
-        pytest.skip(f"the GPS track {p} is absent")
+    assert p.is_file(), f"the GPS track {p} is missing from the project"
     return p
 
 

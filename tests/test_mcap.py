@@ -31,7 +31,7 @@ from swarmband.io.mcap import ellipse_points, write_mcap
 from swarmband.sim.trajectory import Trajectory
 
 runner = CliRunner()
-GPX_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "gpx"
+GPX_DIR = Path(__file__).resolve().parents[1] / "examples" / "gpx"
 WALK = "cerknicko-jezero.gpx"
 SCHEMAS = {
     "/robots": "foxglove.PosesInFrame",
@@ -366,8 +366,7 @@ def test_malformed_gps_frame_is_invalid_input(tmp_path: Path) -> None:
 
 
 def test_gpx_walk_run_has_a_plausible_track(tmp_path: Path) -> None:
-    if not (GPX_DIR / WALK).is_file():
-        pytest.skip(f"the GPS track is absent: no {GPX_DIR / WALK} (../shared/data/gpx)")
+    assert (GPX_DIR / WALK).is_file(), f"the GPS track {GPX_DIR / WALK} is missing"
     scn = tmp_path / "walk.toml"
     scn.write_text(
         f'name = "gpx-walk"\n[swarm]\nn_robots = 4\nvehicle = "holonomic"\n'

@@ -1,10 +1,10 @@
 """A run folder's scenario.toml is self-contained and repeats the run bit for bit
-(DESIGN.md section 2, "Run folder").
+(the README's run folder).
 
 For every built-in scenario and the GPX examples: load, write the resolved scenario to another
 folder, load that, and compare the scenarios, the RunSpecs (starting positions, headings, the
 centre's path) and a short simulation of each, bit for bit. The GPX examples read the tracks
-of ../shared/data/gpx and skip, saying why, where they are absent.
+shipped in examples/gpx.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from swarmband.scenarios.registry import FILE_KEYS, resolved_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-GPX_DIR = ROOT.parent / "shared" / "data" / "gpx"
 GPX_EXAMPLES = ("gpx-walk.toml", "gpx-convoy.toml")
 SHORT = ["sim.duration=3"]
 # Other examples, made small enough to run here (the million-robot ring with 200 robots).
@@ -33,15 +32,13 @@ SMALL_EXAMPLES = {"million.toml": ["swarm.n_robots=200", "sim.duration=2"]}
 
 
 def example(name: str) -> str:
-    """The example file; a GPX example skips, saying why, where its track is absent."""
+    """The example file; its GPS track, if it names one, ships beside it."""
     p = EXAMPLES / name
-    if not p.is_file():
-        pytest.skip(f"no example {p}")
+    assert p.is_file(), f"no example {p}"
     for section, key in FILE_KEYS:
         gpx = tomllib.loads(p.read_text(encoding="utf-8")).get(section, {}).get(key)
-        if gpx is not None and not (p.parent / gpx).is_file():
-            pytest.skip(f"the GPS track {(p.parent / gpx).resolve()} is absent "
-                        f"(../shared/data/gpx, expected at {GPX_DIR})")  # fmt: skip
+        if gpx is not None:
+            assert (p.parent / gpx).is_file(), f"the GPS track {p.parent / gpx} is missing"
     return str(p)
 
 
