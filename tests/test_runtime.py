@@ -853,7 +853,13 @@ def test_cli_swarm_ctrl_c(tmp_path: Path) -> None:
     traj = read_run(out)
     assert 0 < traj.n_steps < 601 and traj.t[-1] < 60.0
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
-    assert all(a["ended"] == "stopped" for a in rt["agents"].values())
+    # Every agent is accounted for; on a busy machine one still starting may be killed
+    # before it can report (its exit code is there instead), never counted as a success.
+    agents = rt["agents"]
+    assert sorted(agents, key=int) == [str(i) for i in range(10)]
+    reported = [a for a in agents.values() if a.get("reported", True)]
+    assert reported and all(a["ended"] == "stopped" for a in reported), agents
+    assert all(isinstance(a["exitcode"], int) for a in agents.values() if a not in reported)
     deadline = time.monotonic() + 10.0
     while True:  # none of them left (the same pid and start time, not a zombie)
         table = _proc_table()

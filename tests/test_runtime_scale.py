@@ -157,6 +157,25 @@ def test_an_agent_whose_close_times_out_keeps_its_stats(
     assert st.close_error == doc["close_error"] and doc["robot"] == 0
 
 
+def test_an_agent_stopped_before_it_began_reports_without_a_session(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """SIGTERM while an agent is still being built (a launcher stopping a swarm that is
+    still starting, on a busy machine): it reports "stopped" at once, no session opened."""
+    spec = prepare("paper-circle", SMALL).spec
+    stats = tmp_path / "agent-2.json"
+
+    def no_session(*a: Any, **k: Any) -> Any:
+        raise AssertionError("a stopped agent opened a session")
+
+    monkeypatch.setattr(agent_module, "open_session", no_session)
+    agent = Agent(spec, AgentConfig(robot=2, stats=stats), KEY)
+    agent.stop.set()
+    st = agent.run()
+    doc = json.loads(stats.read_text(encoding="utf-8"))
+    assert st.ended == doc["ended"] == "stopped" and doc["steps"] == 0
+
+
 def test_an_agent_without_a_session_says_why(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

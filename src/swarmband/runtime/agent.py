@@ -335,6 +335,9 @@ class Agent:
     def run(self) -> AgentStats:
         """Run until the scenario's end, the deadline, or a stop; the stats."""
         cfg, spec = self.cfg, self.spec
+        if self.stop.is_set():  # stopped before it began: no session to open and close
+            self.stats.ended = "stopped"
+            return self._finish()
         if cfg.deadline is not None:
             deadline = cfg.deadline
         else:
@@ -612,9 +615,13 @@ def run_agent(
     """Run one agent in this process until it ends; SIGTERM and SIGINT stop it cleanly
     (its liveliness token is withdrawn, its stats written). ``await_epoch``: see
     :attr:`Agent.await_epoch`."""
-    agent = Agent(spec, cfg, key, vehicle)
-    agent.await_epoch = await_epoch
+    # The handlers first: a launcher that stops its swarm while this agent is still being
+    # built must find it stopping cleanly (its stats written), not killed by the signal.
+    stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda *_: agent.stop.set())
+            signal.signal(sig, lambda *_: stop.set())
+    agent = Agent(spec, cfg, key, vehicle)
+    agent.stop = stop
+    agent.await_epoch = await_epoch
     return agent.run()
