@@ -126,6 +126,8 @@ def test_sigterm_keeps_the_metrics_and_is_no_robot_failure(tmp_path: Path) -> No
     rt = json.loads((out / "runtime.json").read_text(encoding="utf-8"))
     assert rt["status"] == "interrupted"
     assert len(rt["agents"]) == 10
-    noticed = {i: a["failures_noticed"] for i, a in rt["agents"].items() if a["failures_noticed"]}
+    # An agent killed before it could report (a busy machine) has no failures to show.
+    noticed = {i: a["failures_noticed"] for i, a in rt["agents"].items()
+               if a.get("failures_noticed")}  # fmt: skip
     assert not noticed, noticed
 

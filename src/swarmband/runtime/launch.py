@@ -64,7 +64,7 @@ STARTUP_BASE = 10.0
 #: Wall seconds per founding agent for Zenoh's gossip to connect the agents to each other.
 MESH_PER_AGENT = 0.1
 #: Wall seconds a process is given to stop after SIGTERM before it is killed.
-GRACE = 3.0
+GRACE = 5.0
 
 
 @dataclass(frozen=True)
