@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 
-def one_line(stderr: str) -> str:
-    """The one line of a bad-input error (``swarmband: error: ...``), with no traceback."""
+def one_line(stderr: str, start: str = "swarmband: error: ") -> str:
+    """The one line of stderr, starting with ``start`` (by default a bad-input error's
+    ``swarmband: error: ``), with no traceback."""
     assert "Traceback" not in stderr, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
-    assert lines[0].startswith("swarmband: error: "), lines[0]
+    assert lines[0].startswith(start), lines[0]
     return lines[0]

@@ -28,6 +28,7 @@ import pytest
 from typer.testing import CliRunner
 
 import swarmband
+from cli_output import one_line
 from swarmband.cli import app
 from swarmband.metrics import METRIC_NAMES
 from swarmband.scenarios import builtin_text
@@ -108,14 +109,6 @@ def _same(a: float | None, b: float) -> bool:
     if a is None or (isinstance(a, float) and math.isnan(a)):
         return isinstance(b, float) and math.isnan(b)
     return a == b
-
-
-def _one_line(stderr: str, start: str = "swarmband: error: ") -> str:
-    assert "Traceback" not in stderr, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1, stderr
-    assert lines[0].startswith(start), lines[0]
-    return lines[0]
 
 
 def _folder_only(out: Path, spec_seeds: list[int]) -> None:
@@ -292,7 +285,7 @@ def test_a_bad_grid_or_seed_list_is_one_line_and_nothing_is_created(
     out = tmp_path / "sweep"
     res = runner.invoke(app, ["sweep", "paper-circle", "--out", str(out), *args, *SHORT_SET])
     assert res.exit_code == 2, res.output
-    assert says in _one_line(res.stderr)
+    assert says in one_line(res.stderr)
     assert not out.exists()
 
 
@@ -307,7 +300,7 @@ def test_a_grid_reaches_an_entry_of_an_array_of_tables(tmp_path: Path) -> None:
     res = runner.invoke(app, ["sweep", "surfaces-rings", "--out", str(out), "--grid",
                               "surfaces.2.R_star=24,30", *SHORT_SET])  # fmt: skip
     assert res.exit_code == 2, res.output
-    assert "surfaces has 2 entries: name one by its index, 0-1" in _one_line(res.stderr)
+    assert "surfaces has 2 entries: name one by its index, 0-1" in one_line(res.stderr)
     assert not out.exists()
 
 
@@ -323,17 +316,17 @@ def test_a_folder_of_another_sweep_or_of_other_files_is_refused(tmp_path: Path) 
     ):
         res = runner.invoke(app, [*base, *extra])
         assert res.exit_code == 2, res.output
-        line = _one_line(res.stderr)
+        line = one_line(res.stderr)
         assert "holds another sweep" in line and says in line, line
     res = runner.invoke(app, ["sweep", "paper-ellipse", "--out", str(out), "--seeds", "0-1",
                               *SHORT_SET])  # fmt: skip
-    assert res.exit_code == 2 and "scenario 'paper-ellipse'" in _one_line(res.stderr)
+    assert res.exit_code == 2 and "scenario 'paper-ellipse'" in one_line(res.stderr)
     assert (out / "sweep.toml").read_text() == recorded
     other = tmp_path / "other"
     other.mkdir()
     (other / "notes.txt").write_text("mine")
     res = runner.invoke(app, ["sweep", "paper-circle", "--out", str(other)])
-    assert res.exit_code == 2 and "is not a sweep folder" in _one_line(res.stderr)
+    assert res.exit_code == 2 and "is not a sweep folder" in one_line(res.stderr)
     assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
 
 
@@ -357,7 +350,7 @@ def test_the_command_runs_a_sweep_and_a_second_call_runs_nothing(
     assert again.exit_code == 0, again.output
     assert "0 ran now, 4 from an earlier call" in again.stdout
     both = runner.invoke(app, [*args, "--workers", "2"])
-    assert both.exit_code == 2 and "--workers" in _one_line(both.stderr)
+    assert both.exit_code == 2 and "--workers" in one_line(both.stderr)
 
 
 def test_ctrl_c_ends_the_command_keeps_the_finished_runs_and_leaves_no_process(
@@ -390,7 +383,7 @@ def test_ctrl_c_ends_the_command_keeps_the_finished_runs_and_leaves_no_process(
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
     assert proc.returncode == 130, stderr
-    line = _one_line(stderr, "swarmband: interrupted: ")
+    line = one_line(stderr, "swarmband: interrupted: ")
     n_in = len(list((out / "parts").glob("*.json")))
     assert f"{n_in} of 8 runs are in" in line and 1 <= n_in < 8, (n_in, stderr)
     assert pq.read_table(out / "runs.parquet").num_rows == n_in

@@ -21,6 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 import swarmband.metrics
+from cli_output import one_line
 from swarmband.cli import app
 from swarmband.sweep import Goal, SweepError, SweepSpec, parse_goal, parse_goals, plan_sweep
 from swarmband.sweep import goals as goals_mod
@@ -29,14 +30,6 @@ from test_sweep import _descendants
 
 runner = CliRunner()
 SHORT: dict[str, Any] = {"sim.duration": 2.0, "sim.dt": 0.1}
-
-
-def _one_line(stderr: str, start: str = "swarmband: error: ") -> str:
-    assert "Traceback" not in stderr, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1, stderr
-    assert lines[0].startswith(start), lines[0]
-    return lines[0]
 
 
 # -- parsing ------------------------------------------------------------------------------------
@@ -365,12 +358,12 @@ def test_the_command_says_which_goals_hold_per_cell(tmp_path: Path) -> None:
     recorded = (out / "sweep.toml").read_text()
     bad = runner.invoke(app, [*base, "--goal", "spacing_cv<0.05"])
     assert bad.exit_code == 2, bad.output
-    line = _one_line(bad.stderr)
+    line = one_line(bad.stderr)
     assert "--goal 'spacing_cv<0.05': expected METRIC<=NUMBER" in line
     assert (out / "sweep.toml").read_text() == recorded
     fresh = tmp_path / "fresh"
     bad = runner.invoke(app, ["sweep", "paper-circle", "--out", str(fresh), "--goal", "nope>=1"])
-    assert bad.exit_code == 2 and "'nope' is not a metric" in _one_line(bad.stderr)
+    assert bad.exit_code == 2 and "'nope' is not a metric" in one_line(bad.stderr)
     assert not fresh.exists()
 
     deadline = time.monotonic() + 30  # the local cluster's worker has ended with it

@@ -28,6 +28,7 @@ import pytest
 from typer.testing import CliRunner
 
 import swarmband
+from cli_output import one_line
 from swarmband.cli import app
 from swarmband.scenarios import builtin_text
 from swarmband.sweep import SweepError, parse_seeds, plan_sweep, run_sweep
@@ -51,14 +52,6 @@ def scheduler() -> Iterator[str]:
         started = _descendants() - before
         yield str(client.scheduler.address)
     _assert_gone(started)
-
-
-def _one_line(stderr: str, start: str = "swarmband: error: ") -> str:
-    assert "Traceback" not in stderr, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1, stderr
-    assert lines[0].startswith(start), lines[0]
-    return lines[0]
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -129,7 +122,7 @@ def test_a_file_edited_while_the_sweep_is_checked_is_refused(
     out = tmp_path / "sweep"
     res = runner.invoke(app, ["sweep", str(scenario), "--out", str(out), *SHORT_SET])
     assert res.exit_code == 2, res.output
-    assert "changed while the sweep was being checked" in _one_line(res.stderr)
+    assert "changed while the sweep was being checked" in one_line(res.stderr)
     assert not out.exists()
 
 
@@ -197,7 +190,7 @@ def test_the_command_exits_4_for_failed_runs_3_for_missed_goals_0_when_all_hold(
             "--scheduler", scheduler, "--no-figures", "--keep-runs"]  # fmt: skip
     res = runner.invoke(app, [*base, "--goal", "collisions>=0"])
     assert res.exit_code == 4, res.output
-    line = _one_line(res.stderr, "swarmband: 1 runs failed")
+    line = one_line(res.stderr, "swarmband: 1 runs failed")
     assert "--retry-failed" in line and "(exit 4)" in line
     assert "3 of 3 runs" in res.stdout
 
@@ -208,7 +201,7 @@ def test_the_command_exits_4_for_failed_runs_3_for_missed_goals_0_when_all_hold(
 
     res = runner.invoke(app, [*base, "--goal", "spacing_cv<=0"])  # 2 s: never that even
     assert res.exit_code == 3, res.output
-    assert "goals missed in 1 of 1 cells" in _one_line(res.stderr, "swarmband: goals missed")
+    assert "goals missed in 1 of 1 cells" in one_line(res.stderr, "swarmband: goals missed")
     assert "0 ran now" in res.stdout
     help_text = runner.invoke(app, ["sweep", "--help"]).stdout
     assert "Exit codes:" in help_text and "--retry-failed" in help_text
@@ -235,7 +228,7 @@ def test_the_command_refuses_a_seed_given_twice_before_anything_runs(tmp_path: P
     out = tmp_path / "sweep"
     res = runner.invoke(app, ["sweep", "paper-circle", "--out", str(out), "--seeds", "0,0,0"])
     assert res.exit_code == 2, res.output
-    assert "seed 0 is given twice" in _one_line(res.stderr)
+    assert "seed 0 is given twice" in one_line(res.stderr)
     assert not out.exists()
 
 
@@ -314,7 +307,7 @@ def test_a_scheduler_address_that_is_not_a_dask_scheduler_is_one_line_in_bounded
             "--scheduler", fake_server.address]  # fmt: skip
     res = _bounded(lambda: runner.invoke(app, args), 60.0)
     assert res.exit_code == 2, res.output
-    line = _one_line(res.stderr)
+    line = one_line(res.stderr)
     assert line.startswith(f"swarmband: error: --scheduler {fake_server.address}: "), line
     assert says in line and "EiB" not in line
     assert fake_server.accepted, "it was connected to"
@@ -348,7 +341,7 @@ def test_a_read_only_folder_is_refused_before_the_cluster_starts(
         res = runner.invoke(app, ["sweep", "paper-circle", "--out", str(out), "--seeds", "0",
                                   *SHORT_SET, "--workers", "1"])  # fmt: skip
         assert res.exit_code == 2, res.output
-        line = _one_line(res.stderr)
+        line = one_line(res.stderr)
         assert line == f"swarmband: error: --out {out}: cannot write there (read-only file system)"
     assert list(ro.iterdir()) == [] and _descendants() == before, "nothing made, no cluster"
 
@@ -371,7 +364,7 @@ def test_a_full_disk_mid_sweep_is_one_line_and_the_finished_runs_resume(
             "--scheduler", scheduler, "--no-figures"]  # fmt: skip
     res = runner.invoke(app, args)
     assert res.exit_code == 2, res.output
-    line = _one_line(res.stderr)
+    line = one_line(res.stderr)
     assert f"--out {out}: cannot write the sweep's results: no space left on the disk" in line
     assert f"the 1 of 4 runs finished are kept in {out / 'parts'}" in line
     assert len(list((out / "parts").glob("*.json"))) == 1
@@ -413,7 +406,7 @@ def test_field_into_a_read_only_folder_is_refused_before_drawing(
     for out in (ro / "arc.png", ro / "figs" / "arc.png"):
         res = runner.invoke(app, ["field", "paper-arc", "--out", str(out)])
         assert res.exit_code == 2, res.output
-        assert _one_line(res.stderr) == (
+        assert one_line(res.stderr) == (
             f"swarmband: error: {out}: cannot write there (read-only file system)"
         )
     assert not drawn and list(ro.iterdir()) == []
@@ -432,7 +425,7 @@ def test_field_on_a_full_disk_is_one_line_and_leaves_no_file(
     out = tmp_path / "arc.png"
     res = runner.invoke(app, ["field", "paper-arc", "--out", str(out)])
     assert res.exit_code == 2, res.output
-    assert _one_line(res.stderr) == (
+    assert one_line(res.stderr) == (
         f"swarmband: error: {out}: no space left on the disk while writing the image (nothing "
         "was kept); free some space"
     )
