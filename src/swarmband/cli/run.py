@@ -22,6 +22,7 @@ import typer
 
 from swarmband.cli import signals
 from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.folder import run_folder, staged
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -147,76 +148,58 @@ def _warn(source: str, key: str, message: object) -> None:
     typer.echo(f"{PROG}: warning: {source}: {key}: {message}", err=True)
 
 
+Scenario = Annotated[
+    str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
+]
+Figures = Annotated[bool, typer.Option("--figures/--no-figures", help="Draw the figures.")]
+_Out = Annotated[
+    str, typer.Option("--out", "-o", help="The run folder to write: new, or empty (see --force).")
+]
+_Seed = Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")]
+_Overrides = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
+]
+_Force = Annotated[
+    bool, typer.Option("--force", help="Replace the run folder at --out, if there is one, whole.")
+]
+_Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Print only the run folder's path.")]
+
+
 def run(
-    scenario: Annotated[
-        str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
-    ],
-    out: Annotated[
-        str,
-        typer.Option("--out", "-o", help="The run folder to write: new, or empty (see --force)."),
-    ],
-    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Override sim.seed.")] = None,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a scenario key: section.key=value (repeatable)."),
-    ] = None,
-    figures: Annotated[
-        bool, typer.Option("--figures/--no-figures", help="Draw the figures.")
-    ] = True,
-    force: Annotated[
-        bool,
-        typer.Option("--force", help="Replace the run folder at --out, if there is one, whole."),
-    ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print only the run folder's path.")
-    ] = False,
+    scenario: Scenario,
+    out: _Out,
+    seed: _Seed = None,
+    overrides: _Overrides = None,
+    figures: Figures = True,
+    force: _Force = False,
+    quiet: _Quiet = False,
 ) -> None:
     """Simulate a scenario and write its run folder (data, metrics and figures)."""
     from rich.console import Console
 
-    from swarmband.io import FIGURES, StagedFolder, check_out, disk
-    from swarmband.sim.resources import check_disk, check_memory
+    from swarmband.io import FIGURES, disk
     from swarmband.workflow import prepare
 
-    if not out.strip():  # Path("") would be the current folder
-        raise InputError("must not be empty: name the run folder to write", source="--out")
-    out_path = Path(out)
-    check_out(out_path, force=force)  # before any work: no simulation for a folder refused
+    out_path = run_folder(out, force=force)
     plan = prepare(scenario, list(overrides or []), seed)  # checks the memory it needs too
-    if figures:  # a large swarm's figures need memory of their own: refused before the run too
-        try:
-            check_memory(plan.spec, figures=True)
-        except ValueError as e:
-            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
-    for w in plan.warnings:
-        _warn(plan.loaded.source, w.key, w.message)
-    fs = plan.loaded.scenario.faults
-    if fs is not None and (fs.kill or fs.partition or fs.attack):
-        _warn(plan.loaded.source, "faults", "applies to 'swarmband swarm' only: not simulated")
+    _check_plan(plan, figures)
     err = Console(stderr=True)
     signals.check()  # interrupted during start-up: nothing computed, nothing to write
     # From here on a first signal ends the simulation at its next step, and what was
     # computed is written whole (see swarmband.cli.signals).
-    stage = StagedFolder(out_path, force=force)
-    try:
+    with staged(plan, out_path, force=force) as stage:
         try:
-            check_disk(plan.spec, stage.path.parent)
-        except ValueError as e:
-            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
-        result = _simulate(plan, show_progress=err.is_terminal and not quiet, console=err)
-        result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
-    except OSError as e:
-        stage.discard()
-        if e.errno in disk.NO_SPACE:
-            raise InputError(
-                "no space left on the disk while writing the run folder (nothing was "
-                "kept); free some space, or raise sim.record_every",
-                source=str(out_path),
-            ) from None
-        raise
-    except BaseException:
-        stage.discard()
-        raise
+            result = _simulate(plan, show_progress=err.is_terminal and not quiet, console=err)
+            result.write(out_path, figures=figures, stage=stage, interruptible=signals.raising)
+        except OSError as e:
+            if e.errno in disk.NO_SPACE:
+                raise InputError(
+                    "no space left on the disk while writing the run folder (nothing was "
+                    "kept); free some space, or raise sim.record_every",
+                    source=str(out_path),
+                ) from None
+            raise
     if quiet:
         typer.echo(str(out_path))
     else:
@@ -229,6 +212,22 @@ def run(
         )
         signals.mark_reported()
         raise typer.Exit(signals.exit_code())
+
+
+def _check_plan(plan: Prepared, figures: bool) -> None:
+    """Refuse a run whose figures would not fit in memory; say the scenario's warnings."""
+    from swarmband.sim.resources import check_memory
+
+    if figures:  # a large swarm's figures need memory of their own: refused before the run too
+        try:
+            check_memory(plan.spec, figures=True)
+        except ValueError as e:
+            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
+    for w in plan.warnings:
+        _warn(plan.loaded.source, w.key, w.message)
+    fs = plan.loaded.scenario.faults
+    if fs is not None and (fs.kill or fs.partition or fs.attack):
+        _warn(plan.loaded.source, "faults", "applies to 'swarmband swarm' only: not simulated")
 
 
 def _summary(result: RunResult, out: Path, drawn: list[Path]) -> None:

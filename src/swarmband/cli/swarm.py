@@ -14,13 +14,17 @@ import sys
 import time
 import traceback
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from swarmband.cli import signals
 from swarmband.cli.errors import DEBUG_ENV, EXIT_INTERNAL, PROG, InputError
+from swarmband.cli.folder import run_folder, staged
 from swarmband.cli.writing import writing
+
+if TYPE_CHECKING:
+    from swarmband.runtime.faults import Faults
 
 MCAP_FILE = "run.mcap"
 RUNTIME_FILE = "runtime.json"
@@ -49,113 +53,142 @@ _OUTPUT = "Run folder"
 _FAULTS = "Faults to inject"
 
 
+def _fault(flag: str, metavar: str, help: str) -> Any:
+    """A ``swarmband swarm`` option of the faults panel."""
+    return typer.Option(flag, metavar=metavar, help=help, rich_help_panel=_FAULTS)
+
+
+_Scenario = Annotated[
+    str,
+    typer.Argument(
+        metavar="SCENARIO", help="A built-in scenario (see 'swarmband list') or a .toml file."
+    ),
+]
+_Out = Annotated[
+    str,
+    typer.Option(
+        "--out", "-o", metavar="DIR", help="The run folder to write: new, or empty.",
+        rich_help_panel=_OUTPUT,
+    ),
+]  # fmt: skip
+Seed = Annotated[int | None, typer.Option("--seed", min=0, metavar="N", help="Override sim.seed.")]
+_Overrides = Annotated[
+    list[str] | None,
+    typer.Option("--set", metavar="KEY=VALUE", help="Override a scenario key: sim.duration=60."),
+]
+_Kill = Annotated[
+    list[str] | None, _fault("--kill", "PERCENT%@TIME", "SIGKILL a share of the agents: 30%@60.")
+]
+_Loss = Annotated[
+    float | None, _fault("--loss", "P", "Loss at each receiver, in [0, 1) (default: comms.loss).")
+]
+_Latency = Annotated[
+    float | None,
+    _fault("--latency", "SECONDS", "How long each message is held (default: comms.latency)."),
+]
+_Partition = Annotated[
+    list[str] | None,
+    _fault("--partition", "ROBOTS@START-END", "Cut robots off for a while: 0-4@30-50."),
+]
+_Attack = Annotated[
+    list[str] | None,
+    _fault("--attack", "COUNT@TIME", "Send COUNT bad messages of each kind at TIME: 1000@20."),
+]
+_SwarmTimeScale = Annotated[
+    float,
+    typer.Option(
+        "--time-scale", metavar="X", help="Scenario seconds per wall second (1: real time)."
+    ),
+]
+_Rate = Annotated[
+    float | None,
+    typer.Option(
+        "--rate", metavar="HZ", help="Control steps per scenario second (default: 1 / sim.dt)."
+    ),
+]
+_Clock = Annotated[
+    str,
+    typer.Option(
+        "--clock", metavar="wall|sim",
+        help="wall: every process steps on the wall clock (at --time-scale); sim: the "
+        "launcher steps the swarm, as fast as the machine goes, no deadline missed.",
+    ),
+]  # fmt: skip
+_Figures = Annotated[
+    bool,
+    typer.Option(
+        "--figures/--no-figures", metavar="", help="Draw the figures.", rich_help_panel=_OUTPUT
+    ),
+]
+_Force = Annotated[
+    bool,
+    typer.Option(
+        "--force", metavar="", help="Replace the run folder at --out, if there is one.",
+        rich_help_panel=_OUTPUT,
+    ),
+]  # fmt: skip
+
+
 def swarm(
-    scenario: Annotated[
-        str,
-        typer.Argument(
-            metavar="SCENARIO", help="A built-in scenario (see 'swarmband list') or a .toml file."
-        ),
-    ],
-    out: Annotated[
-        str,
-        typer.Option(
-            "--out", "-o", metavar="DIR", help="The run folder to write: new, or empty.",
-            rich_help_panel=_OUTPUT,
-        ),
-    ],
-    seed: Annotated[
-        int | None, typer.Option("--seed", min=0, metavar="N", help="Override sim.seed.")
-    ] = None,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--set", metavar="KEY=VALUE", help="Override a scenario key: sim.duration=60."
-        ),
-    ] = None,
-    kill: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--kill", metavar="PERCENT%@TIME", help="SIGKILL a share of the agents: 30%@60.",
-            rich_help_panel=_FAULTS,
-        ),
-    ] = None,
-    loss: Annotated[
-        float | None,
-        typer.Option(
-            "--loss", metavar="P", help="Loss at each receiver, in [0, 1) (default: comms.loss).",
-            rich_help_panel=_FAULTS,
-        ),
-    ] = None,
-    latency: Annotated[
-        float | None,
-        typer.Option(
-            "--latency", metavar="SECONDS", rich_help_panel=_FAULTS,
-            help="How long each message is held (default: comms.latency).",
-        ),
-    ] = None,
-    partition: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--partition", metavar="ROBOTS@START-END", rich_help_panel=_FAULTS,
-            help="Cut robots off for a while: 0-4@30-50.",
-        ),
-    ] = None,
-    attack: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--attack", metavar="COUNT@TIME", rich_help_panel=_FAULTS,
-            help="Send COUNT bad messages of each kind at TIME: 1000@20.",
-        ),
-    ] = None,
-    time_scale: Annotated[
-        float,
-        typer.Option(
-            "--time-scale", metavar="X", help="Scenario seconds per wall second (1: real time)."
-        ),
-    ] = 1.0,
-    rate: Annotated[
-        float | None,
-        typer.Option(
-            "--rate", metavar="HZ", help="Control steps per scenario second (default: 1 / sim.dt)."
-        ),
-    ] = None,
-    clock: Annotated[
-        str,
-        typer.Option(
-            "--clock", metavar="wall|sim",
-            help="wall: every process steps on the wall clock (at --time-scale); sim: the "
-            "launcher steps the swarm, as fast as the machine goes, no deadline missed.",
-        ),
-    ] = "wall",
-    figures: Annotated[
-        bool,
-        typer.Option(
-            "--figures/--no-figures", metavar="", help="Draw the figures.", rich_help_panel=_OUTPUT
-        ),
-    ] = True,
-    force: Annotated[
-        bool,
-        typer.Option(
-            "--force", metavar="", help="Replace the run folder at --out, if there is one.",
-            rich_help_panel=_OUTPUT,
-        ),
-    ] = False,
+    scenario: _Scenario,
+    out: _Out,
+    seed: Seed = None,
+    overrides: _Overrides = None,
+    kill: _Kill = None,
+    loss: _Loss = None,
+    latency: _Latency = None,
+    partition: _Partition = None,
+    attack: _Attack = None,
+    time_scale: _SwarmTimeScale = 1.0,
+    rate: _Rate = None,
+    clock: _Clock = "wall",
+    figures: _Figures = True,
+    force: _Force = False,
 ) -> None:
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
     centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
     _need_runtime()
-    from swarmband.io import StagedFolder, check_out
     from swarmband.io.mcap import write_mcap
-    from swarmband.runtime.clock import check_clock
     from swarmband.runtime.controller import supported
-    from swarmband.runtime.faults import Attack, Faults, Kill
     from swarmband.runtime.launch import SwarmOptions
-    from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
-    from swarmband.scenarios.faults import Partition
-    from swarmband.sim.resources import check_disk
     from swarmband.workflow import prepare
 
-    # The ranges first (runtime.limits, the library's too): nonsense starts nothing.
+    _check_ranges(time_scale, clock, rate=rate, loss=loss, latency=latency)
+    out_path = run_folder(out, force=force)
+    plan = prepare(scenario, list(overrides or []), seed)
+    supported(plan.spec)  # a convoy escort is refused before anything is started or said
+    n = plan.spec.swarm.n
+    faults = _faults(n, kill, loss, latency, partition, attack)
+    options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate, clock=clock)
+    signals.check()
+    with staged(plan, out_path, force=force) as stage:
+        typer.echo(
+            f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
+            f"{plan.spec.duration:g} s "
+            + ("on the simulated clock" if clock == "sim" else f"at x{time_scale:g}"),
+            err=True,
+        )
+        done = _run_with_progress(plan, options)
+        with writing(out_path, no_space="nothing of the run was kept; free some space"):
+            (stage.path / RUNTIME_FILE).write_text(
+                json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
+            )
+            if done.result.trajectory.n_steps:
+                write_mcap(stage.path / MCAP_FILE, done.result.trajectory)
+            done.result.write(
+                out_path, figures=figures, stage=stage, interruptible=signals.raising
+            )
+    _report(done, out_path)
+
+
+def _check_ranges(
+    time_scale: float, clock: str, *, rate: float | None, loss: float | None,
+    latency: float | None,
+) -> None:  # fmt: skip
+    """The ranges first (runtime.limits, the library's too): nonsense starts nothing."""
+    from swarmband.runtime.clock import check_clock
+    from swarmband.runtime.limits import check_latency, check_loss, check_rate, check_time_scale
+
     check_time_scale(time_scale, "--time-scale")
     check_clock(clock)
     for check, flag, value in (
@@ -164,48 +197,27 @@ def swarm(
     ):  # fmt: skip
         if value is not None:
             check(value, flag)
-    if not out.strip():
-        raise InputError("must not be empty: name the run folder to write", source="--out")
-    out_path = Path(out)
-    check_out(out_path, force=force)
-    plan = prepare(scenario, list(overrides or []), seed)
-    supported(plan.spec)  # a convoy escort is refused before anything is started or said
-    n = plan.spec.swarm.n
-    faults = Faults(
+
+
+def _faults(
+    n: int, kill: list[str] | None, loss: float | None, latency: float | None,
+    partition: list[str] | None, attack: list[str] | None,
+) -> Faults:  # fmt: skip
+    """The faults of the command line, for a swarm of ``n`` robots."""
+    from swarmband.runtime.faults import Attack, Faults, Kill
+    from swarmband.scenarios.faults import Partition
+
+    return Faults(
         kills=tuple(Kill.parse(k) for k in kill or []),
         loss=loss,
         latency=latency,
         partitions=tuple(Partition.parse(p, n) for p in partition or []),
         attacks=tuple(Attack.parse(a) for a in attack or []),
     )
-    options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate, clock=clock)
-    signals.check()
-    stage = StagedFolder(out_path, force=force)
-    try:
-        try:
-            check_disk(plan.spec, stage.path.parent)
-        except ValueError as e:
-            raise InputError(str(e), source=plan.loaded.source, key="sim") from None
-        typer.echo(
-            f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
-            f"{plan.spec.duration:g} s "
-            + ("on the simulated clock" if clock == "sim" else f"at x{time_scale:g}"),
-            err=True,
-        )
-        done = _run_with_progress(plan, options)
-        traj = done.result.trajectory
-        with writing(out_path, no_space="nothing of the run was kept; free some space"):
-            (stage.path / RUNTIME_FILE).write_text(
-                json.dumps(done.runtime, indent=2) + "\n", encoding="utf-8"
-            )
-            if traj.n_steps:
-                write_mcap(stage.path / MCAP_FILE, traj)
-            done.result.write(
-                out_path, figures=figures, stage=stage, interruptible=signals.raising
-            )
-    except BaseException:
-        stage.discard()
-        raise
+
+
+def _report(done: Any, out_path: Path) -> None:
+    """What the swarm achieved (stdout), its warnings and its end (stderr, the exit code)."""
     m = done.result.metrics
     typer.echo(str(out_path))
     keys = ("band_fraction_final", "time_to_band", "spacing_cv", "collisions")
@@ -302,9 +314,7 @@ def agent(
     swarm_name: SwarmName = "swarm",
     epoch: Epoch = None,
     time_scale: TimeScale = 1.0,
-    seed: Annotated[
-        int | None, typer.Option("--seed", min=0, metavar="N", help="Override sim.seed.")
-    ] = None,
+    seed: Seed = None,
     overrides: Overrides = None,
     stats: Annotated[
         Path | None,

@@ -30,11 +30,12 @@ import typer
 
 from swarmband.cli import signals
 from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.run import Scenario
 
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from swarmband.sweep import SweepPlan, SweepProgress
+    from swarmband.sweep import SweepOptions, SweepPlan, SweepProgress
 
 #: Exit code of a sweep whose runs all succeeded where a goal is missed in some cell.
 EXIT_GOALS_MISSED = 3
@@ -57,12 +58,11 @@ def _stop() -> bool:
     return signals.received() is not None
 
 
-def _run(
-    plan: SweepPlan, show_progress: bool, console: Console, **options: Any
-) -> Any:
-    """Run the plan, with a progress bar on stderr when it is a terminal."""
+def _run(plan: SweepPlan, show_progress: bool, console: Console, options: SweepOptions) -> Any:
+    """Run the plan (stopped by a signal), with a progress bar on stderr when it is a terminal."""
+    options["stop"] = _stop
     if not show_progress:
-        return plan.run(stop=_stop, **options)
+        return plan.run(**options)
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -87,73 +87,78 @@ def _run(
         def tick(s: SweepProgress) -> None:
             bar.update(task, completed=s.done, total=s.total, failed=s.failed)
 
-        return plan.run(stop=_stop, progress=tick, **options)
+        options["progress"] = tick
+        return plan.run(**options)
+
+
+_Out = Annotated[
+    str,
+    typer.Option(
+        "--out",
+        "-o",
+        help="The sweep's folder: new, empty, or this same sweep begun earlier (resumed).",
+    ),
+]
+_Grid = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--grid",
+        help="A scenario key and the values to sweep: section.key=V1,V2,... (repeatable; "
+        "every combination runs).",
+    ),
+]
+_Seeds = Annotated[str, typer.Option("--seeds", help="The seeds of each cell: 0-99, 0,3,7 or 5.")]
+_Overrides = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a scenario key in every run: section.key=value."),
+]
+_Goal = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--goal",
+        help="What every run of a cell should achieve: METRIC<=NUMBER, METRIC>=NUMBER or "
+        "METRIC==NUMBER, e.g. spacing_cv<=0.05 (repeatable; METRIC: a metric column of "
+        "runs.parquet). The summary says per cell which goals hold.",
+    ),
+]
+_Scheduler = Annotated[
+    str | None,
+    typer.Option("--scheduler", help="Run on an existing Dask scheduler (e.g. tcp://host:8786)."),
+]
+_Workers = Annotated[
+    int | None,
+    typer.Option("--workers", min=1, help="Processes of the local cluster (default: cores)."),
+]
+_KeepRuns = Annotated[
+    bool, typer.Option("--keep-runs", help="Also write each run's folder under DIR/runs/.")
+]
+_Figures = Annotated[bool, typer.Option("--figures/--no-figures", help="Draw DIR/figures/.")]
+_RetryFailed = Annotated[
+    bool,
+    typer.Option(
+        "--retry-failed",
+        help="Resuming DIR: also run again the runs it records as failed (each keeps its "
+        "error until its new result is in).",
+    ),
+]
+_Quiet = Annotated[
+    bool, typer.Option("--quiet", "-q", help="Print only the sweep folder's path.")
+]
 
 
 def sweep(
-    scenario: Annotated[
-        str, typer.Argument(help="A built-in scenario name (see 'swarmband list') or a .toml file.")
-    ],
-    out: Annotated[
-        str,
-        typer.Option(
-            "--out",
-            "-o",
-            help="The sweep's folder: new, empty, or this same sweep begun earlier (resumed).",
-        ),
-    ],
-    grid: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--grid",
-            help="A scenario key and the values to sweep: section.key=V1,V2,... (repeatable; "
-            "every combination runs).",
-        ),
-    ] = None,
-    seeds: Annotated[
-        str, typer.Option("--seeds", help="The seeds of each cell: 0-99, 0,3,7 or 5.")
-    ] = "0-9",
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a scenario key in every run: section.key=value."),
-    ] = None,
-    goal: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--goal",
-            help="What every run of a cell should achieve: METRIC<=NUMBER, METRIC>=NUMBER or "
-            "METRIC==NUMBER, e.g. spacing_cv<=0.05 (repeatable; METRIC: a metric column of "
-            "runs.parquet). The summary says per cell which goals hold.",
-        ),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler", help="Run on an existing Dask scheduler (e.g. tcp://host:8786)."
-        ),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", min=1, help="Processes of the local cluster (default: cores)."),
-    ] = None,
-    keep_runs: Annotated[
-        bool,
-        typer.Option("--keep-runs", help="Also write each run's folder under DIR/runs/."),
-    ] = False,
-    figures: Annotated[
-        bool, typer.Option("--figures/--no-figures", help="Draw DIR/figures/.")
-    ] = True,
-    retry_failed: Annotated[
-        bool,
-        typer.Option(
-            "--retry-failed",
-            help="Resuming DIR: also run again the runs it records as failed (each keeps its "
-            "error until its new result is in).",
-        ),
-    ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print only the sweep folder's path.")
-    ] = False,
+    scenario: Scenario,
+    out: _Out,
+    grid: _Grid = None,
+    seeds: _Seeds = "0-9",
+    overrides: _Overrides = None,
+    goal: _Goal = None,
+    scheduler: _Scheduler = None,
+    workers: _Workers = None,
+    keep_runs: _KeepRuns = False,
+    figures: _Figures = True,
+    retry_failed: _RetryFailed = False,
+    quiet: _Quiet = False,
 ) -> None:
     """Run a scenario over a grid of parameter values and seeds on Dask."""
     from rich.console import Console
@@ -174,14 +179,17 @@ def sweep(
         typer.echo(f"{PROG}: warning: {scenario}: {w.key}: {w.message}{cells}", err=True)
     signals.check()  # interrupted while checking: nothing was written
     err = Console(stderr=True)
-    df = _run(
-        plan, err.is_terminal and not quiet, err,
-        workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
-        retry_failed=retry_failed,
-    )  # fmt: skip
+    options: SweepOptions = {
+        "workers": workers, "scheduler": scheduler, "keep_runs": keep_runs, "figures": figures,
+        "retry_failed": retry_failed,
+    }  # fmt: skip
+    df = _run(plan, err.is_terminal and not quiet, err, options)
+    _end(df, Path(out), len(plan.spec.runs()), quiet)
+
+
+def _end(df: Any, path: Path, total: int, quiet: bool) -> None:
+    """Say what the sweep holds (stdout) and end it: interrupted, or its outcome's exit code."""
     attrs = df.attrs
-    path = Path(out)
-    total = len(plan.spec.runs())
     failed = int((df["status"] == "error").sum()) if len(df) else 0
     if quiet:
         typer.echo(str(path))

@@ -23,7 +23,15 @@ runs. A script that starts a local cluster must guard its work with
 ``if __name__ == "__main__":`` (the workers are new Python processes that import it).
 """
 
-from swarmband.sweep.runner import Notice, SweepPlan, SweepProgress, plan_sweep, run_sweep, validate
+from swarmband.sweep.runner import (
+    Notice,
+    SweepOptions,
+    SweepPlan,
+    SweepProgress,
+    plan_sweep,
+    run_sweep,
+    validate,
+)
 from swarmband.sweep.spec import (
     Cell,
     Goal,
@@ -43,6 +51,7 @@ __all__ = [
     "Notice",
     "Run",
     "SweepError",
+    "SweepOptions",
     "SweepPlan",
     "SweepProgress",
     "SweepSpec",

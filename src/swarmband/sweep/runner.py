@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypedDict, Unpack
 
 from swarmband.errors import InvalidInput
 from swarmband.io import disk
@@ -218,6 +218,33 @@ def _read_once(spec: SweepSpec) -> None:
         )
 
 
+class SweepOptions(TypedDict, total=False):
+    """How a sweep runs: the keywords of :func:`run_sweep` and :meth:`SweepPlan.run`.
+
+    Keys:
+        workers: processes of the local cluster (this machine's cores by default).
+        scheduler: the address of an existing Dask scheduler to run on instead; with
+            ``keep_runs``, ``out`` must be at the same path on its workers (the scenario
+            is sent to them resolved, its GPS tracks read at their absolute paths).
+        keep_runs: also write each run's folder, ``out/runs/<cell>-seed<k>/`` (data and
+            metrics; ``swarmband plot`` draws its figures); default False.
+        figures: draw ``out/figures/`` when every run is in; default True.
+        retry_failed: also run again the runs the folder records as failed (each keeps
+            its recorded error until its new result is in); default False.
+        progress: called with a :class:`SweepProgress` as runs finish.
+        stop: polled while runs are out; True cancels what is left (kept runs stay on
+            disk, and the next call runs the rest).
+    """
+
+    workers: int | None
+    scheduler: str | None
+    keep_runs: bool
+    figures: bool
+    retry_failed: bool
+    progress: Callable[[SweepProgress], None] | None
+    stop: Callable[[], bool] | None
+
+
 @dataclass
 class SweepPlan:
     """A sweep checked and ready to run (see :func:`plan_sweep`).
@@ -239,18 +266,9 @@ class SweepPlan:
     scenarios: dict[str, str] = field(default_factory=dict)
     record_again: bool = False
 
-    def run(
-        self,
-        *,
-        workers: int | None = None,
-        scheduler: str | None = None,
-        keep_runs: bool = False,
-        figures: bool = True,
-        retry_failed: bool = False,
-        progress: Callable[[SweepProgress], None] | None = None,
-        stop: Callable[[], bool] | None = None,
-    ) -> pd.DataFrame:
-        """Run what is missing and write the results (see :func:`run_sweep`).
+    def run(self, **options: Unpack[SweepOptions]) -> pd.DataFrame:
+        """Run what is missing and write the results (see :func:`run_sweep`, and
+        :class:`SweepOptions` for the options).
 
         Raises:
             SweepError: ``out`` cannot be written (checked before the cluster starts), or
@@ -260,9 +278,7 @@ class SweepPlan:
         check_writable(out)
         done = store.read_parts(out, spec)
         try:
-            return self._run(
-                done, workers, scheduler, keep_runs, figures, retry_failed, progress, stop
-            )
+            return self._run(done, options)
         except OSError as e:
             if e.errno not in disk.NO_SPACE and e.errno != errno.EROFS:
                 raise
@@ -274,21 +290,13 @@ class SweepPlan:
                 "room and run the same command to resume"
             ) from None
 
-    def _run(
-        self,
-        done: dict[str, dict[str, Any]],
-        workers: int | None,
-        scheduler: str | None,
-        keep_runs: bool,
-        figures: bool,
-        retry_failed: bool,
-        progress: Callable[[SweepProgress], None] | None,
-        stop: Callable[[], bool] | None,
-    ) -> pd.DataFrame:
+    def _run(self, done: dict[str, dict[str, Any]], options: SweepOptions) -> pd.DataFrame:
         spec, out = self.spec, self.out
-        should_stop = stop if stop is not None else (lambda: False)
+        keep_runs, figures = options.get("keep_runs", False), options.get("figures", True)
+        should_stop = options.get("stop") or (lambda: False)
         failed_before: dict[str, dict[str, Any]] = {}
-        if retry_failed:  # run again; each keeps its recorded error until its new result is in
+        # Failed runs to run again: each keeps its recorded error until its new result is in.
+        if options.get("retry_failed", False):
             failed_before = {n: b for n, b in done.items() if b["status"] == "error"}
             for n in failed_before:
                 del done[n]
@@ -298,13 +306,13 @@ class SweepPlan:
             total=len(runs), done=len(done), reused=len(done),
             failed=sum(1 for b in done.values() if b["status"] == "error"),
         )  # fmt: skip
-        tell = progress if progress is not None else (lambda s: None)
+        tell = options.get("progress") or (lambda s: None)
         tell(state)
         stopped = False
         drawn: list[Path] = []
         try:
-            if (todo or figures) and not should_stop():
-                with open_client(workers, scheduler) as client:  # connected before DIR is made
+            if (todo or figures) and not should_stop():  # the client before DIR is made
+                with open_client(options.get("workers"), options.get("scheduler")) as client:
                     self._make_folder(keep_runs)
                     stopped = should_stop() or self._submit(
                         client, todo, done, state, tell, should_stop, keep_runs
@@ -519,14 +527,7 @@ def run_sweep(
     seeds: str | int | Sequence[int] = (0,),
     overrides: Mapping[str, Any] | Sequence[str] | None = None,
     goals: GoalsArg = None,
-    *,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    keep_runs: bool = False,
-    figures: bool = True,
-    retry_failed: bool = False,
-    progress: Callable[[SweepProgress], None] | None = None,
-    stop: Callable[[], bool] | None = None,
+    **options: Unpack[SweepOptions],
 ) -> pd.DataFrame:
     """Run a scenario for every combination of the grid's values and every seed, on Dask.
 
@@ -546,18 +547,8 @@ def run_sweep(
             summary says per cell whether each holds (every successful run meets it; NaN
             does not), or ``incomplete`` (failed or missing runs), and how many runs meet
             it. Recorded in ``sweep.toml``; other goals resume the folder and replace them.
-        workers: processes of the local cluster (this machine's cores by default).
-        scheduler: the address of an existing Dask scheduler to run on instead; with
-            ``keep_runs``, ``out`` must be at the same path on its workers (the scenario
-            is sent to them resolved, its GPS tracks read at their absolute paths).
-        keep_runs: also write each run's folder, ``out/runs/<cell>-seed<k>/`` (data and
-            metrics; ``swarmband plot`` draws its figures).
-        figures: draw ``out/figures/`` when every run is in.
-        retry_failed: also run again the runs the folder records as failed (each keeps
-            its recorded error until its new result is in).
-        progress: called with a :class:`SweepProgress` as runs finish.
-        stop: polled while runs are out; True cancels what is left (kept runs stay on
-            disk, and the next call runs the rest).
+        options: how it runs: ``workers``, ``scheduler``, ``keep_runs``, ``figures``,
+            ``retry_failed``, ``progress``, ``stop`` (see :class:`SweepOptions`).
 
     Returns:
         ``runs.parquet`` as a DataFrame: one row per finished run. ``df.attrs`` holds
@@ -573,10 +564,6 @@ def run_sweep(
             not a Dask scheduler; ``out`` that cannot be written (before any run) or a
             disk that fills up (the finished runs are kept).
     """
-    if workers is not None and scheduler is not None:
+    if options.get("workers") is not None and options.get("scheduler") is not None:
         raise SweepError("--workers: applies to the local cluster only; not with --scheduler")
-    plan = plan_sweep(scenario, out, grid, seeds, overrides, goals)
-    return plan.run(
-        workers=workers, scheduler=scheduler, keep_runs=keep_runs, figures=figures,
-        retry_failed=retry_failed, progress=progress, stop=stop,
-    )  # fmt: skip
+    return plan_sweep(scenario, out, grid, seeds, overrides, goals).run(**options)
