@@ -27,7 +27,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, BinaryIO, cast
+from typing import Any, BinaryIO, NamedTuple, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -295,6 +295,99 @@ class _Sink:
         self._do(self.fh.flush)
 
 
+class _Step(NamedTuple):
+    """One recorded step as the messages draw it: the robots shown, their poses, the centre."""
+
+    k: int
+    ids: list[int]  # the robots drawn
+    xy: list[list[float]]  # [n][2]
+    yaw: list[float]  # [n]
+    xc: float
+    yc: float
+    phi: float
+    gamma: float
+
+
+class _Run:
+    """The run's arrays as the writer reads them, step by step (:meth:`at`)."""
+
+    def __init__(
+        self,
+        traj: Trajectory,
+        to_latlon: Callable[[FloatArray], tuple[FloatArray, FloatArray]] | None,
+    ) -> None:
+        f = self.formation = traj.formation
+        self.pos = np.asarray(traj.pos, dtype=np.float64)
+        self.heading = np.asarray(traj.heading, dtype=np.float64)
+        # a robot is drawn where it takes part and its numbers are usable
+        self.shown = (
+            np.asarray(traj.active, dtype=bool)
+            & np.isfinite(self.pos).all(-1)
+            & np.isfinite(self.heading)
+        )
+        self.radius = np.asarray(traj.vehicle_radius, dtype=np.float64).tolist()
+        self.obs, self.obs_radii = _obstacles(traj)
+        self.center = np.stack([f["xc"], f["yc"]], axis=-1).astype(np.float64)  # [T, 2]
+        self.levels = {
+            "R_star": f["R_star"],
+            "band_inner": f["R_star"] - f["dR_in"],
+            "band_outer": f["R_star"] + f["dR_out"],
+        }
+        # (lat, lon) of the centre, each [T], and of the robots, each [T, n]
+        self.latlon = None if to_latlon is None else (to_latlon(self.center), to_latlon(self.pos))
+
+    def at(self, k: int) -> _Step:
+        xc, yc = self.center[k].tolist()
+        f = self.formation
+        return _Step(
+            k, np.flatnonzero(self.shown[k]).tolist(), self.pos[k].tolist(),
+            self.heading[k].tolist(), xc, yc, float(f["phi"][k]), float(f["gamma"][k]),
+        )  # fmt: skip
+
+    def entities(self, sc: _Scene, s: _Step, stamp: Any) -> list[Any]:
+        """The ``/scene`` entities of step ``s``: the ellipses, centre, robots, obstacles."""
+        fm, k = sc.fm, s.k
+        entities = []
+        for name, level in self.levels.items():
+            r = float(level[k])
+            if r > 0.0 and math.isfinite(r) and math.isfinite(s.gamma) and s.gamma > 0.0:
+                pts = ellipse_points(r, s.gamma, s.phi, (s.xc, s.yc))
+                rgba = _R_STAR_COLOR if name == "R_star" else _BAND_COLOR
+                entities.append(sc.entity(stamp, name, lines=[sc.loop(pts, rgba)]))
+        sphere = fm.SpherePrimitive(
+            pose=sc.pose(s.xc, s.yc, s.phi),
+            size=fm.Vector3(x=CENTER_DIAMETER, y=CENTER_DIAMETER, z=CENTER_DIAMETER),
+            color=sc.color(_CENTER_COLOR),
+        )
+        entities.append(sc.entity(stamp, "center", spheres=[sphere]))
+        radius = self.radius
+        for i in s.ids:
+            x, y = s.xy[i]
+            entities.append(
+                sc.entity(
+                    stamp,
+                    f"robot{i}",
+                    cylinders=[sc.cylinder(x, y, radius[i], _ROBOT_COLOR)],
+                    arrows=[sc.arrow(x, y, s.yaw[i], radius[i])],
+                )
+            )
+        for j, (ox, oy) in enumerate(self.obs[k].tolist()):
+            if math.isfinite(ox) and math.isfinite(oy):
+                cyl = sc.cylinder(ox, oy, self.obs_radii[j], _OBSTACLE_COLOR)
+                entities.append(sc.entity(stamp, f"obstacle{j}", cylinders=[cyl]))
+        return entities
+
+    def fixes(self, sc: _Scene, s: _Step, stamp: Any) -> list[tuple[str, float, float]]:
+        """``(frame, lat, lon)`` of step ``s``'s ``/gps`` fix (the centre) and then of its
+        ``/gps/robots`` fixes (the robots drawn); none for a run without a GPS frame."""
+        if self.latlon is None:
+            return []
+        (c_lat, c_lon), (r_lat, r_lon) = self.latlon
+        k = s.k
+        robots = [(f"robot{i}", float(r_lat[k, i]), float(r_lon[k, i])) for i in s.ids]
+        return [("center", float(c_lat[k]), float(c_lon[k])), *robots]
+
+
 def _write(
     sink: _Sink,
     traj: Trajectory,
@@ -311,24 +404,7 @@ def _write(
 
     sc = _Scene()
     fm = sc.fm
-    f = traj.formation
-    T = traj.n_steps
-    pos = np.asarray(traj.pos, dtype=np.float64)
-    heading = np.asarray(traj.heading, dtype=np.float64)
-    # a robot is drawn where it takes part and its numbers are usable
-    shown = np.asarray(traj.active, dtype=bool) & np.isfinite(pos).all(-1) & np.isfinite(heading)
-    radius = np.asarray(traj.vehicle_radius, dtype=np.float64).tolist()
-    obs, obs_radii = _obstacles(traj)
-    center = np.stack([f["xc"], f["yc"]], axis=-1).astype(np.float64)  # [T, 2]
-    levels = {
-        "R_star": f["R_star"],
-        "band_inner": f["R_star"] - f["dR_in"],
-        "band_outer": f["R_star"] + f["dR_out"],
-    }
-    if to_latlon is not None:
-        c_lat, c_lon = to_latlon(center)  # [T] each
-        r_lat, r_lon = to_latlon(pos)  # [T, n] each
-
+    run = _Run(traj, to_latlon)
     # a context of its own: no other logger's channels end up in the file, nor ours in theirs
     ctx = foxglove.Context()
     with foxglove.open_mcap(cast(BinaryIO, sink), context=ctx) as writer:
@@ -340,79 +416,26 @@ def _write(
         gps = LocationFixChannel("/gps", context=ctx) if to_latlon else None
         gps_robots = LocationFixChannel("/gps/robots", context=ctx) if to_latlon else None
 
-        for k in range(T):
+        for k in range(traj.n_steps):
             ns = times[k]
             stamp = fm.Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
-            ids = np.flatnonzero(shown[k]).tolist()
-            xy = pos[k].tolist()
-            yaw = heading[k].tolist()
-            xc, yc = center[k].tolist()
-            phi, gamma = float(f["phi"][k]), float(f["gamma"][k])
-
-            robots.log(
-                fm.PosesInFrame(
-                    timestamp=stamp,
-                    frame_id=FRAME,
-                    poses=[sc.pose(xy[i][0], xy[i][1], yaw[i]) for i in ids],
-                ),
-                log_time=ns,
-            )
+            s = run.at(k)
+            poses = [sc.pose(s.xy[i][0], s.xy[i][1], s.yaw[i]) for i in s.ids]
+            robots.log(fm.PosesInFrame(timestamp=stamp, frame_id=FRAME, poses=poses), log_time=ns)
             centre.log(
-                fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=sc.pose(xc, yc, phi)),
+                fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=sc.pose(s.xc, s.yc, s.phi)),
                 log_time=ns,
             )
-
-            entities = []
-            for name, level in levels.items():
-                r = float(level[k])
-                if r > 0.0 and math.isfinite(r) and math.isfinite(gamma) and gamma > 0.0:
-                    pts = ellipse_points(r, gamma, phi, (xc, yc))
-                    rgba = _R_STAR_COLOR if name == "R_star" else _BAND_COLOR
-                    entities.append(sc.entity(stamp, name, lines=[sc.loop(pts, rgba)]))
-            sphere = fm.SpherePrimitive(
-                pose=sc.pose(xc, yc, phi),
-                size=fm.Vector3(x=CENTER_DIAMETER, y=CENTER_DIAMETER, z=CENTER_DIAMETER),
-                color=sc.color(_CENTER_COLOR),
-            )
-            entities.append(sc.entity(stamp, "center", spheres=[sphere]))
-            for i in ids:
-                x, y = xy[i]
-                entities.append(
-                    sc.entity(
-                        stamp,
-                        f"robot{i}",
-                        cylinders=[sc.cylinder(x, y, radius[i], _ROBOT_COLOR)],
-                        arrows=[sc.arrow(x, y, yaw[i], radius[i])],
-                    )
-                )
-            for j, (ox, oy) in enumerate(obs[k].tolist()):
-                if math.isfinite(ox) and math.isfinite(oy):
-                    cyl = sc.cylinder(ox, oy, obs_radii[j], _OBSTACLE_COLOR)
-                    entities.append(sc.entity(stamp, f"obstacle{j}", cylinders=[cyl]))
             # each update is a whole snapshot: a failed robot's body must not linger
             clear = fm.SceneEntityDeletion(timestamp=stamp, type=fm.SceneEntityDeletionType.All)
-            scene.log(fm.SceneUpdate(deletions=[clear], entities=entities), log_time=ns)
-
+            update = fm.SceneUpdate(deletions=[clear], entities=run.entities(sc, s, stamp))
+            scene.log(update, log_time=ns)
             if gps is not None and gps_robots is not None:
-                gps.log(
-                    fm.LocationFix(
-                        timestamp=stamp,
-                        frame_id="center",
-                        latitude=float(c_lat[k]),
-                        longitude=float(c_lon[k]),
-                    ),
-                    log_time=ns,
-                )
-                for i in ids:
-                    gps_robots.log(
-                        fm.LocationFix(
-                            timestamp=stamp,
-                            frame_id=f"robot{i}",
-                            latitude=float(r_lat[k, i]),
-                            longitude=float(r_lon[k, i]),
-                        ),
-                        log_time=ns,
+                for j, (frame, lat, lon) in enumerate(run.fixes(sc, s, stamp)):
+                    fix = fm.LocationFix(
+                        timestamp=stamp, frame_id=frame, latitude=lat, longitude=lon
                     )
+                    (gps if j == 0 else gps_robots).log(fix, log_time=ns)
         for ch in (robots, scene, centre, gps, gps_robots):
             if ch is not None:
                 ch.close()
