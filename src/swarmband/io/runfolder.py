@@ -241,15 +241,7 @@ def read_run(folder: str | Path) -> Trajectory:
             the message names the file.
     """
     d = Path(folder)
-    if not d.is_dir():
-        raise RunFolderError(f"{d}: no such run folder")
-    if (d / INCOMPLETE_FILE).exists():
-        raise RunFolderError(
-            f"{d}: incomplete run folder (its run stopped before the folder was written whole)"
-        )
-    missing = [f for f in (TRAJECTORY_FILE, FORMATION_FILE) if not (d / f).is_file()]
-    if missing:
-        raise RunFolderError(f"{d}: not a run folder (no {missing[0]})")
+    _check_run_folder(d)
     tt = _read_table(d / TRAJECTORY_FILE, ("t", "robot", "x", "y", "heading", "speed", "active"))
     ft = _read_table(d / FORMATION_FILE, ("t", *FORMATION_COLUMNS))
     t = ft.column("t").to_numpy()
@@ -266,45 +258,13 @@ def read_run(folder: str | Path) -> Trajectory:
         g: np.ndarray[Any, Any] = tt.column(name).to_numpy(zero_copy_only=False).reshape(T, n)
         return g
 
-    raw_meta = {k.decode(): v.decode() for k, v in (tt.schema.metadata or {}).items()}
-    meta: dict[str, Any] = {k.removeprefix("swarmband."): v for k, v in raw_meta.items()}
-    try:
-        vr = np.asarray(
-            json.loads(meta.pop("vehicle_radius", "[]")) or [0.3] * n, dtype=np.float64
-        ).reshape(-1)
-    except (ValueError, TypeError):
-        raise RunFolderError(
-            f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.vehicle_radius"
-        ) from None
-    if "obstacle_radii" in meta:
-        try:
-            meta["obstacle_radii"] = [float(r) for r in json.loads(meta["obstacle_radii"])]
-        except (ValueError, TypeError):
-            raise RunFolderError(
-                f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.obstacle_radii"
-            ) from None
-    if "surfaces" in meta:
-        try:
-            surfaces = Surfaces.from_json(meta["surfaces"])
-        except ValueError as err:
-            raise RunFolderError(
-                f"{d / TRAJECTORY_FILE}: malformed metadata swarmband.surfaces ({err})"
-            ) from None
-        if surfaces.n != n:
-            raise RunFolderError(
-                f"{d / TRAJECTORY_FILE}: metadata swarmband.surfaces places {surfaces.n} "
-                f"robots, the trajectory has {n}"
-            )
+    meta, vr = _read_meta(tt, n, d / TRAJECTORY_FILE)
     form = {
         k: ft.column(k).to_numpy().astype(np.float64)
         for k in (*FORMATION_COLUMNS, *(c for c in ft.column_names
                                         if c.startswith(SURFACE_AVOID_PREFIX)))
     }  # fmt: skip
-    k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
-    obs = np.zeros((T, k_obs, 2))
-    for j in range(k_obs):
-        obs[:, j, 0] = ft.column(f"obs{j}_x").to_numpy()
-        obs[:, j, 1] = ft.column(f"obs{j}_y").to_numpy()
+    obs = _obstacle_tracks(ft, T)
     m = read_metrics(d)
     log = m.get("log", [])
     meta.update(
@@ -323,3 +283,60 @@ def read_run(folder: str | Path) -> Trajectory:
         obstacles=obs,
         meta=meta,
     )
+
+
+def _check_run_folder(d: Path) -> None:
+    """Raise RunFolderError unless ``d`` is a run folder written whole, with its two tables."""
+    if not d.is_dir():
+        raise RunFolderError(f"{d}: no such run folder")
+    if (d / INCOMPLETE_FILE).exists():
+        raise RunFolderError(
+            f"{d}: incomplete run folder (its run stopped before the folder was written whole)"
+        )
+    missing = [f for f in (TRAJECTORY_FILE, FORMATION_FILE) if not (d / f).is_file()]
+    if missing:
+        raise RunFolderError(f"{d}: not a run folder (no {missing[0]})")
+
+
+def _read_meta(
+    tt: pa.Table, n: int, path: Path
+) -> tuple[dict[str, Any], np.ndarray[Any, np.dtype[np.float64]]]:
+    """The run's meta from the metadata of trajectory.parquet (``path``, of ``n`` robots),
+    ``swarmband.`` dropped from the keys, and its vehicle radii ``[n]`` (0.3 m where none
+    are recorded); obstacle_radii parsed, surfaces checked against ``n``."""
+    raw_meta = {k.decode(): v.decode() for k, v in (tt.schema.metadata or {}).items()}
+    meta: dict[str, Any] = {k.removeprefix("swarmband."): v for k, v in raw_meta.items()}
+    try:
+        vr = np.asarray(
+            json.loads(meta.pop("vehicle_radius", "[]")) or [0.3] * n, dtype=np.float64
+        ).reshape(-1)
+    except (ValueError, TypeError):
+        raise RunFolderError(f"{path}: malformed metadata swarmband.vehicle_radius") from None
+    if "obstacle_radii" in meta:
+        try:
+            meta["obstacle_radii"] = [float(r) for r in json.loads(meta["obstacle_radii"])]
+        except (ValueError, TypeError):
+            raise RunFolderError(f"{path}: malformed metadata swarmband.obstacle_radii") from None
+    if "surfaces" in meta:
+        try:
+            surfaces = Surfaces.from_json(meta["surfaces"])
+        except ValueError as err:
+            raise RunFolderError(
+                f"{path}: malformed metadata swarmband.surfaces ({err})"
+            ) from None
+        if surfaces.n != n:
+            raise RunFolderError(
+                f"{path}: metadata swarmband.surfaces places {surfaces.n} "
+                f"robots, the trajectory has {n}"
+            )
+    return meta, vr
+
+
+def _obstacle_tracks(ft: pa.Table, T: int) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """``[T, k, 2]`` obstacle positions from formation.parquet's ``obs{j}_x``, ``obs{j}_y``."""
+    k_obs = sum(1 for name in ft.column_names if name.startswith("obs") and name.endswith("_x"))
+    obs = np.zeros((T, k_obs, 2))
+    for j in range(k_obs):
+        obs[:, j, 0] = ft.column(f"obs{j}_x").to_numpy()
+        obs[:, j, 1] = ft.column(f"obs{j}_y").to_numpy()
+    return obs
