@@ -107,11 +107,20 @@ def field_figure(formation: Formation, name: str | None = None) -> Figure:
         name: what to call it in the title (a scenario or preset name).
     """
     f = formation
-    grid = field_grid(f)
     fig = new_figure((13.0, 6.6))
     fig.get_layout_engine().set(h_pad=0.12)  # type: ignore[union-attr, call-arg]
     sub = cast(Any, fig.subfigures(1, 2, width_ratios=[1.45, 1.0]))
-    ax = sub[0].add_subplot(1, 1, 1)
+    _draw_field(sub[0], f, field_grid(f))
+    _draw_weights(sub[1], f)
+    label = name if name else "formation"
+    fig.suptitle(f"{label}: vector field and weighting functions\n{_params_line(f)}")
+    return fig
+
+
+def _draw_field(panel: Any, f: Formation, grid: FieldGrid) -> None:
+    """The left panel: the field's arrows on ``grid``, the band flow on R*, the three
+    ellipses and the centre, with the colour bar of the outward component."""
+    ax = panel.add_subplot(1, 1, 1)
     step = float(np.diff(grid.x[0, :2])[0])
     norm = Normalize(-1.0, 1.0)
     q = ax.quiver(grid.x, grid.y, grid.u, grid.v, grid.radial, cmap=RADIAL_CMAP, norm=norm,
@@ -125,7 +134,7 @@ def field_figure(formation: Formation, name: str | None = None) -> Figure:
                   scale_units="xy", scale=1.0 / (0.9 * step), width=0.0042, headwidth=3.5,
                   headlength=4.0, zorder=6, label=r"flow along the band on $R^*$ ($N_\perp$)")
     cax = ax.inset_axes((1.03, 0.0, 0.035, 1.0))  # as tall as the (equal-aspect) map
-    cb = sub[0].colorbar(q, cax=cax)
+    cb = panel.colorbar(q, cax=cax)
     cb.set_ticks([-1.0, -0.5, 0.0, 0.5, 1.0],
                  labels=["−1 in", "−0.5", "0 along", "0.5", "+1 out"])
     cb.set_label("outward component of the arrow")
@@ -146,10 +155,14 @@ def field_figure(formation: Formation, name: str | None = None) -> Figure:
     ax.set_ylabel("y (m)")
     kind = "line field (30): −S_out n" if f.is_line else "field (23): W(r) n + SGN N⊥(r) t"
     ax.set_title(f"vector field, {kind}", fontsize="medium")
-    sub[0].legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncols=3,
-                  fontsize="small", frameon=False)
+    panel.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncols=3,
+                 fontsize="small", frameon=False)
 
-    axs = sub[1].subplots(2, 1, sharex=True)
+
+def _draw_weights(panel: Any, f: Formation) -> None:
+    """The right panel: S_in, S_out and N_perp against r (Fig. 6) above the outward weight
+    W (Fig. 7; -S_out for a line), with R_in, R* and R_out marked."""
+    axs = panel.subplots(2, 1, sharex=True)
     r0 = max(0.0, f.R_in - 3.0 * f.dR_in)
     r1 = f.R_out + 3.0 * f.dR_out
     r = np.linspace(r0, r1, 600)
@@ -196,6 +209,3 @@ def field_figure(formation: Formation, name: str | None = None) -> Figure:
         tl[0].set_horizontalalignment("right")
     if f.dR_out < close:
         tl[2].set_horizontalalignment("left")
-    label = name if name else "formation"
-    fig.suptitle(f"{label}: vector field and weighting functions\n{_params_line(f)}")
-    return fig
