@@ -167,14 +167,9 @@ _Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Print only the run 
 
 
 def run(
-    scenario: Scenario,
-    out: _Out,
-    seed: _Seed = None,
-    overrides: _Overrides = None,
-    figures: Figures = True,
-    force: _Force = False,
-    quiet: _Quiet = False,
-) -> None:
+    scenario: Scenario, out: _Out, seed: _Seed = None, overrides: _Overrides = None,
+    figures: Figures = True, force: _Force = False, quiet: _Quiet = False,
+) -> None:  # fmt: skip
     """Simulate a scenario and write its run folder (data, metrics and figures)."""
     from rich.console import Console
 

@@ -130,21 +130,11 @@ _Force = Annotated[
 
 
 def swarm(
-    scenario: _Scenario,
-    out: _Out,
-    seed: Seed = None,
-    overrides: _Overrides = None,
-    kill: _Kill = None,
-    loss: _Loss = None,
-    latency: _Latency = None,
-    partition: _Partition = None,
-    attack: _Attack = None,
-    time_scale: _SwarmTimeScale = 1.0,
-    rate: _Rate = None,
-    clock: _Clock = "wall",
-    figures: _Figures = True,
-    force: _Force = False,
-) -> None:
+    scenario: _Scenario, out: _Out, seed: Seed = None, overrides: _Overrides = None,
+    kill: _Kill = None, loss: _Loss = None, latency: _Latency = None,
+    partition: _Partition = None, attack: _Attack = None, time_scale: _SwarmTimeScale = 1.0,
+    rate: _Rate = None, clock: _Clock = "wall", figures: _Figures = True, force: _Force = False,
+) -> None:  # fmt: skip
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
     centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
     _need_runtime()
@@ -309,12 +299,8 @@ def agent(
         ),
     ],
     robot: Annotated[int, typer.Option("--robot", min=0, metavar="ID", help="This robot's id.")],
-    connect: Connect = None,
-    listen: Listen = None,
-    swarm_name: SwarmName = "swarm",
-    epoch: Epoch = None,
-    time_scale: TimeScale = 1.0,
-    seed: Seed = None,
+    connect: Connect = None, listen: Listen = None, swarm_name: SwarmName = "swarm",
+    epoch: Epoch = None, time_scale: TimeScale = 1.0, seed: Seed = None,
     overrides: Overrides = None,
     stats: Annotated[
         Path | None,
@@ -329,7 +315,7 @@ def agent(
             "NAME(spec=..., robot=...) (default: the scenario's vehicle, simulated).",
         ),
     ] = None,
-) -> None:
+) -> None:  # fmt: skip
     """Run one robot: its controller on Zenoh, driving the built-in simulated vehicle or a
     real one through --adapter (swarmband.runtime.adapter; see docs/runtime.md). The swarm
     key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers holding it
@@ -362,13 +348,9 @@ def center(
         str,
         typer.Argument(metavar="SCENARIO", help="The swarm's scenario (name or .toml)."),
     ],
-    connect: Connect = None,
-    listen: Listen = None,
-    swarm_name: SwarmName = "swarm",
-    epoch: Epoch = None,
-    time_scale: TimeScale = 1.0,
-    overrides: Overrides = None,
-) -> None:
+    connect: Connect = None, listen: Listen = None, swarm_name: SwarmName = "swarm",
+    epoch: Epoch = None, time_scale: TimeScale = 1.0, overrides: Overrides = None,
+) -> None:  # fmt: skip
     """Publish the formation centre of a scenario (fixed, waypoints, a GPX track) until the
     scenario's end (Section VI-A): the centre publisher of a swarm whose agents run elsewhere.
     The swarm key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers

@@ -147,19 +147,11 @@ _Quiet = Annotated[
 
 
 def sweep(
-    scenario: Scenario,
-    out: _Out,
-    grid: _Grid = None,
-    seeds: _Seeds = "0-9",
-    overrides: _Overrides = None,
-    goal: _Goal = None,
-    scheduler: _Scheduler = None,
-    workers: _Workers = None,
-    keep_runs: _KeepRuns = False,
-    figures: _Figures = True,
-    retry_failed: _RetryFailed = False,
-    quiet: _Quiet = False,
-) -> None:
+    scenario: Scenario, out: _Out, grid: _Grid = None, seeds: _Seeds = "0-9",
+    overrides: _Overrides = None, goal: _Goal = None, scheduler: _Scheduler = None,
+    workers: _Workers = None, keep_runs: _KeepRuns = False, figures: _Figures = True,
+    retry_failed: _RetryFailed = False, quiet: _Quiet = False,
+) -> None:  # fmt: skip
     """Run a scenario over a grid of parameter values and seeds on Dask."""
     from rich.console import Console
 

@@ -395,9 +395,7 @@ class Launcher:
         key.write_file(key_file)  # mode 600, in the launcher's private temporary folder
         ctx = _context()
         hub, endpoint = _open_hub(opt.port, self.rng, key, opt.swarm)
-        join = spec.swarm.membership.join_time
-        fail = spec.swarm.membership.fail_time
-        starters = [i for i in range(n) if join[i] <= 0]
+        starters = [i for i in range(n) if spec.swarm.membership.join_time[i] <= 0]
         # The fork server imports the runtime once, before the clock starts.
         warm = ctx.Process(target=die_with, args=(self.pid,), name="warm-up")
         warm.start()
@@ -424,39 +422,15 @@ class Launcher:
             finally:  # started whatever happens: stopping them below expects them running
                 recorder.start()
                 center.start()
-            pending = sorted((float(join[i]), i) for i in range(n) if join[i] > 0)
-            deaths = sorted((float(fail[i]), i) for i in range(n) if math.isfinite(fail[i]))
-            kills = sorted(opt.faults.kills, key=lambda k: k.time)
-            attacks = sorted(opt.faults.attacks, key=lambda a: a.time)
-            end_wall = self._wall(spec.duration) + 0.5
-            if sim:  # the launcher steps the swarm; the wall-clock loop below is skipped
-                end_wall = -math.inf
+            if sim:  # the launcher steps the swarm
                 period = 1.0 / opt.rate if opt.rate is not None else spec.dt
                 clock = SimClock(hub, opt.swarm, key, n, period)
                 self._clock = clock
                 self._sim_loop(ctx, str(key_file), endpoint, clock, recorder, center, stop,
                                progress, attackers)  # fmt: skip
-            while time.time() < end_wall:
-                if stop is not None and stop():
-                    raise KeyboardInterrupt
-                if self._failed(recorder, center):
-                    break
-                t = self.now()
-                if progress is not None:
-                    progress(min(max(t, 0.0), spec.duration), spec.duration)
-                # A joiner's process starts a second early and waits for its join time.
-                lead = 1.0 * opt.time_scale
-                while pending and pending[0][0] - lead <= t:
-                    self._start_agent(ctx, pending.pop(0)[1], str(key_file), endpoint)
-                while deaths and deaths[0][0] <= t:
-                    self._kill(deaths.pop(0)[1], t, "the scenario's failure")
-                while kills and kills[0].time <= t:
-                    self._kill_share(kills.pop(0), t)
-                while attacks and attacks[0].time <= t + 2.0 * opt.time_scale:
-                    a = attacks.pop(0)
-                    wait = max(self._wall(a.time) - time.time(), 0.0)
-                    self._start_attacker(ctx, a, str(key_file), endpoint, attackers, wait)
-                time.sleep(0.05)
+            else:
+                self._wall_loop(ctx, str(key_file), endpoint, recorder, center, stop, progress,
+                                attackers)  # fmt: skip
         except KeyboardInterrupt:
             interrupted = True
             self.log.append(f"interrupted at t = {max(self.now(), 0.0):.2f} s")
@@ -474,6 +448,44 @@ class Launcher:
                 key_file.unlink()
         self._failed(recorder, center)  # a failure while stopping counts too
         return self._result(recorder, interrupted)
+
+    def _wall_loop(
+        self, ctx: Any, key_file: str, endpoint: str, recorder: SwarmRecorder,
+        center: CenterPublisher, stop: Callable[[], bool] | None,
+        progress: Callable[[float, float], None] | None, attackers: list[Any],
+    ) -> None:  # fmt: skip
+        """The run on the wall clock, every 50 ms until half a second past its end: joins
+        (a second early), the scenario's failures, ``--kill`` and ``--attack`` (two scenario
+        seconds early: the attacker listens first) happen at their time."""
+        spec, opt, n = self.spec, self.opt, self.n
+        join = spec.swarm.membership.join_time
+        fail = spec.swarm.membership.fail_time
+        pending = sorted((float(join[i]), i) for i in range(n) if join[i] > 0)
+        deaths = sorted((float(fail[i]), i) for i in range(n) if math.isfinite(fail[i]))
+        kills = sorted(opt.faults.kills, key=lambda k: k.time)
+        attacks = sorted(opt.faults.attacks, key=lambda a: a.time)
+        end_wall = self._wall(spec.duration) + 0.5
+        while time.time() < end_wall:
+            if stop is not None and stop():
+                raise KeyboardInterrupt
+            if self._failed(recorder, center):
+                break
+            t = self.now()
+            if progress is not None:
+                progress(min(max(t, 0.0), spec.duration), spec.duration)
+            # A joiner's process starts a second early and waits for its join time.
+            lead = 1.0 * opt.time_scale
+            while pending and pending[0][0] - lead <= t:
+                self._start_agent(ctx, pending.pop(0)[1], key_file, endpoint)
+            while deaths and deaths[0][0] <= t:
+                self._kill(deaths.pop(0)[1], t, "the scenario's failure")
+            while kills and kills[0].time <= t:
+                self._kill_share(kills.pop(0), t)
+            while attacks and attacks[0].time <= t + 2.0 * opt.time_scale:
+                a = attacks.pop(0)
+                wait = max(self._wall(a.time) - time.time(), 0.0)
+                self._start_attacker(ctx, a, key_file, endpoint, attackers, wait)
+            time.sleep(0.05)
 
     def _fail(self, what: str, err: BaseException) -> None:
         if self.failure is not None:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import errno
 import io
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypedDict, Unpack
@@ -36,7 +36,10 @@ from swarmband.sweep.cluster import distributed, open_client
 from swarmband.sweep.spec import (
     SWEEP_FILE,
     GoalsArg,
+    GridArg,
+    OverridesArg,
     Run,
+    SeedsArg,
     SweepError,
     SweepSpec,
     make_spec,
@@ -474,13 +477,9 @@ def _record(fut: Future) -> dict[str, Any] | None:
 
 
 def plan_sweep(
-    scenario: str,
-    out: str | Path,
-    grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
-    seeds: str | int | Sequence[int] = (0,),
-    overrides: Mapping[str, Any] | Sequence[str] | None = None,
-    goals: GoalsArg = None,
-) -> SweepPlan:
+    scenario: str, out: str | Path, grid: GridArg = None, seeds: SeedsArg = (0,),
+    overrides: OverridesArg = None, goals: GoalsArg = None,
+) -> SweepPlan:  # fmt: skip
     """Check a sweep before running anything (nothing is written): the settings' form, the
     goals, the folder, and every grid value and combination against the scenario.
 
@@ -521,14 +520,9 @@ def plan_sweep(
 
 
 def run_sweep(
-    scenario: str,
-    out: str | Path,
-    grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
-    seeds: str | int | Sequence[int] = (0,),
-    overrides: Mapping[str, Any] | Sequence[str] | None = None,
-    goals: GoalsArg = None,
-    **options: Unpack[SweepOptions],
-) -> pd.DataFrame:
+    scenario: str, out: str | Path, grid: GridArg = None, seeds: SeedsArg = (0,),
+    overrides: OverridesArg = None, goals: GoalsArg = None, **options: Unpack[SweepOptions],
+) -> pd.DataFrame:  # fmt: skip
     """Run a scenario for every combination of the grid's values and every seed, on Dask.
 
     >>> df = run_sweep("paper-circle", "sweeps/n", grid={"swarm.n_robots": [5, 10]},

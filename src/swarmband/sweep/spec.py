@@ -153,6 +153,12 @@ def _goal_of(metric: Any, op: Any, value: Any) -> Goal:
 
 #: What a caller may give as a sweep's goals (see :func:`parse_goals`).
 GoalsArg = str | Goal | Mapping[str, Sequence[Any]] | Sequence[Any] | None
+#: A grid as callers give it: ``{"section.key": [values]}`` or ``["KEY=V1,V2", ...]``.
+GridArg = Mapping[str, Sequence[Any]] | Sequence[str] | None
+#: Seeds as callers give them: ``"0-99"``, ``"0,3,7"``, ``5`` or a list of seeds.
+SeedsArg = str | int | Sequence[int]
+#: Overrides as callers give them: ``{"section.key": value}`` or ``["KEY=VALUE", ...]``.
+OverridesArg = Mapping[str, Any] | Sequence[str] | None
 
 
 def parse_goals(goals: GoalsArg) -> tuple[Goal, ...]:
@@ -521,11 +527,7 @@ def parse_set_item(item: str) -> tuple[str, Any]:
 
 
 def make_spec(
-    scenario: str,
-    grid: Mapping[str, Sequence[Any]] | Sequence[str] | None,
-    seeds: str | int | Sequence[int],
-    overrides: Mapping[str, Any] | Sequence[str] | None,
-    goals: GoalsArg = None,
+    scenario: str, grid: GridArg, seeds: SeedsArg, overrides: OverridesArg, goals: GoalsArg = None
 ) -> SweepSpec:
     """The sweep's settings from what a caller gives (mappings, or the command line's
     ``KEY=...`` strings), checked for form; the values are checked against the scenario by
