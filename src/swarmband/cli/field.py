@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import os
 from pathlib import Path
 from typing import Annotated
@@ -11,6 +10,7 @@ import typer
 
 from swarmband import scenarios
 from swarmband.cli.errors import InputError
+from swarmband.cli.resolve import unknown_name
 from swarmband.formations import PRESETS, Formation
 
 HELP = (
@@ -44,13 +44,8 @@ def resolve(name_or_file: str) -> tuple[Formation, str]:
         return loaded.scenario.formation.formation(), label
     if name_or_file in PRESETS:
         return PRESETS[name_or_file].formation, name_or_file
-    close = difflib.get_close_matches(name_or_file, known_names(), n=1)
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise InputError(
-        f"unknown name{hint}; not a built-in scenario, a formation preset or a .toml file; "
-        f"known names: {', '.join(known_names())}",
-        source=name_or_file,
-    )
+    what = "a built-in scenario, a formation preset or a .toml file"
+    raise unknown_name(name_or_file, known_names(), what)
 
 
 def field_command(

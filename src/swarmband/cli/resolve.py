@@ -30,13 +30,13 @@ def _looks_like_file(name_or_file: str) -> bool:
     )
 
 
-def _unknown_name(name: str) -> InputError:
-    close = difflib.get_close_matches(name, known_names(), n=1)
+def unknown_name(name: str, known: list[str], what: str) -> InputError:
+    """The error for a NAME_OR_FILE that is none of ``what``: the closest of the ``known``
+    names as a hint, then all of them."""
+    close = difflib.get_close_matches(name, known, n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return InputError(
-        f"unknown name{hint}; not a built-in formation or a scenario file; "
-        f"known names: {', '.join(known_names())}",
-        source=name,
+        f"unknown name{hint}; not {what}; known names: {', '.join(known)}", source=name
     )
 
 
@@ -69,7 +69,7 @@ def resolve_formation(name_or_file: str) -> tuple[Formation, int, str]:
             return preset.formation, preset.n_robots, preset.name
         if name_or_file in builtin_names() or _looks_like_file(name_or_file):
             return _from_scenario(name_or_file)
-        raise _unknown_name(name_or_file)
+        raise unknown_name(name_or_file, known_names(), "a built-in formation or a scenario file")
 
 
 def resolve_after(name_or_file: str) -> tuple[Formation, int] | None:

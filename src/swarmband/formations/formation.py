@@ -62,6 +62,12 @@ def robot_count(n_robots: Any, name: str = "n_robots") -> int:
     return int(n_robots)
 
 
+def band_edges(R_star: float, dR_in: float, dR_out: float) -> tuple[float, float]:
+    """``(R_in, R_out)``, the band's inner and outer edges (6), (7): R* - dR_in and
+    R* + dR_out, in metres."""
+    return R_star - dR_in, R_star + dR_out
+
+
 class Formation(BaseModel):
     """Parameters of one elliptical formation (Table I), immutable and validated.
 
@@ -158,12 +164,12 @@ class Formation(BaseModel):
     @property
     def R_in(self) -> float:
         """Inner edge of the band, (6)."""
-        return self.R_star - self.dR_in
+        return band_edges(self.R_star, self.dR_in, self.dR_out)[0]
 
     @property
     def R_out(self) -> float:
         """Outer edge of the band, (7)."""
-        return self.R_star + self.dR_out
+        return band_edges(self.R_star, self.dR_in, self.dR_out)[1]
 
     @property
     def alpha_in(self) -> float:

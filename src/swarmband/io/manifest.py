@@ -27,20 +27,10 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from swarmband.io.modes import as_new_file
-from swarmband.io.runfolder import (
-    FIGURES,
-    FORMATION_FILE,
-    INCOMPLETE_FILE,
-    METRICS_FILE,
-    SCENARIO_FILE,
-    TRAJECTORY_FILE,
-    RunFolderError,
-)
+from swarmband.io.runfolder import DATA_FILES, FIGURES, INCOMPLETE_FILE, RunFolderError
 
 MANIFEST_FILE = ".swarmband-manifest.json"
 
-#: The files every run folder holds.
-DATA_FILES = (SCENARIO_FILE, TRAJECTORY_FILE, FORMATION_FILE, METRICS_FILE)
 #: The top-level files a run folder written without a manifest may hold (``swarmband swarm``
 #: adds runtime.json and run.mcap, ``swarmband export`` run.mcap).
 LEGACY_FILES = frozenset({*DATA_FILES, "run.mcap", "runtime.json", INCOMPLETE_FILE})

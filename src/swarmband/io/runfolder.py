@@ -39,6 +39,8 @@ FORMATION_FILE = "formation.parquet"
 METRICS_FILE = "metrics.json"
 FIGURES = "figures"
 INCOMPLETE_FILE = "INCOMPLETE"  # present while a folder is being written
+#: The files every run folder holds.
+DATA_FILES = (SCENARIO_FILE, TRAJECTORY_FILE, FORMATION_FILE, METRICS_FILE)
 
 _META_KEYS = ("utm_epsg", "utm_zone", "origin_easting", "origin_northing", "scenario", "source")
 

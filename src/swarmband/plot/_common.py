@@ -16,6 +16,7 @@ import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from swarmband.formations.formation import band_edges
 from swarmband.sim.trajectory import Trajectory, surface_columns
 
 FloatArray = npt.NDArray[np.float64]
@@ -106,12 +107,9 @@ class StepFormation(NamedTuple):
         return ellipse_xy(self.xc, self.yc, self.phi, radius, self.gamma * radius, n)
 
     @property
-    def R_in(self) -> float:
-        return self.R_star - self.dR_in
-
-    @property
-    def R_out(self) -> float:
-        return self.R_star + self.dR_out
+    def band(self) -> tuple[float, float]:
+        """``(R_in, R_out)``, the band's edges (6), (7)."""
+        return band_edges(self.R_star, self.dR_in, self.dR_out)
 
 
 def _at_step(f: dict[str, npt.NDArray[np.float64]], k: int) -> StepFormation:
@@ -204,7 +202,7 @@ def step_box(traj: Trajectory, k: int) -> Box:
     parts = [traj.pos[k], obstacles_at(traj, k)]
     for sf in step_formations(traj, k):
         if sf.ok:
-            parts.append(sf.ellipse(max(sf.R_out, sf.R_star), 121))
+            parts.append(sf.ellipse(max(sf.band[1], sf.R_star), 121))
             parts.append(np.array([[sf.xc, sf.yc]]))
     pts = np.concatenate([np.asarray(q, dtype=np.float64).reshape(-1, 2) for q in parts])
     box = bounding_box(pts)

@@ -94,7 +94,8 @@ class Scene:
             gap = np.array([[np.nan, np.nan]])
             bands, edges, rstar = [], [], []
             for sf in shown:
-                outer, inner = sf.ellipse(sf.R_out), sf.ellipse(max(sf.R_in, 0.0))
+                r_in, r_out = sf.band
+                outer, inner = sf.ellipse(r_out), sf.ellipse(max(r_in, 0.0))
                 bands.append(_band_path(outer, inner))
                 edges += [outer, gap, inner, gap]
                 rstar += [sf.ellipse(sf.R_star), gap]
