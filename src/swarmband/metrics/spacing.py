@@ -67,6 +67,15 @@ def final_arc_spacing(traj: Trajectory) -> FloatArray:
     return arc_spacing(traj, -1)
 
 
+def _two_gaps(traj: Trajectory, step: int) -> FloatArray | None:
+    """:func:`arc_spacing` at ``step`` where it has two gaps or more (two active robots),
+    else None (an empty trajectory too): the metrics of the gaps are NaN there."""
+    if traj.n_steps == 0:
+        return None
+    gaps = arc_spacing(traj, step)
+    return gaps if gaps.size >= 2 else None
+
+
 @per_surface(worst_max)
 def spacing_cv(traj: Trajectory, step: int = -1) -> float:
     """``spacing_cv``: coefficient of variation of the arc-length gaps at ``step`` (default:
@@ -76,10 +85,8 @@ def spacing_cv(traj: Trajectory, step: int = -1) -> float:
     0 means perfectly even spacing; m robots at one point give ``sqrt(m - 1)``. NaN with
     fewer than two active robots, a zero perimeter or an empty trajectory.
     """
-    if traj.n_steps == 0:
-        return NAN
-    gaps = arc_spacing(traj, step)
-    if gaps.size < 2:
+    gaps = _two_gaps(traj, step)
+    if gaps is None:
         return NAN
     mean = float(gaps.mean())
     return float(gaps.std() / mean) if mean > 0.0 else NAN
@@ -154,10 +161,8 @@ def arc_coverage(traj: Trajectory, step: int = -1) -> float:
     ellipse, ``1 - largest gap / P``, at ``step`` (default: the end). An arc's
     ``arc_fraction`` is what it aims for; evenly spaced robots all round give ``1 - 1/N``.
     NaN with fewer than two active robots."""
-    if traj.n_steps == 0:
-        return NAN
-    gaps = arc_spacing(traj, step)
-    if gaps.size < 2:
+    gaps = _two_gaps(traj, step)
+    if gaps is None:
         return NAN
     P = float(gaps.sum())
     return float(1.0 - gaps.max() / P) if P > 0 else NAN
