@@ -106,7 +106,7 @@ import operator
 import re
 import struct
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from swarmband.errors import InvalidInput
 from swarmband.runtime.auth import TAG_BYTES, SwarmKey
@@ -181,39 +181,46 @@ def validate_robot(robot: int) -> int:
     return rid
 
 
+def _key(swarm: str, tail: str, robot: Any = None) -> str:
+    """``swarmband/v1/<swarm>/<tail>``, the swarm name checked first, then the robot id that
+    stands for ``{id}`` in ``tail``."""
+    head = f"{KEY_PREFIX}/{validate_swarm(swarm)}/"
+    return head + (tail.format(id=validate_robot(robot)) if "{id}" in tail else tail)
+
+
 def state_key(swarm: str, robot: int) -> str:
     """``swarmband/v1/<swarm>/robot/<id>/state``: where robot ``robot`` publishes its state."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/robot/{validate_robot(robot)}/state"
+    return _key(swarm, "robot/{id}/state", robot)
 
 
 def center_key(swarm: str) -> str:
     """``swarmband/v1/<swarm>/center``: where the formation centre is published."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/center"
+    return _key(swarm, "center")
 
 
 def clock_key(swarm: str) -> str:
     """``swarmband/v1/<swarm>/clock``: where the simulated clock's ticks are published."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/clock"
+    return _key(swarm, "clock")
 
 
 def ack_key(swarm: str, robot: int) -> str:
     """``swarmband/v1/<swarm>/robot/<id>/ack``: where robot ``robot`` acknowledges a step."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/robot/{validate_robot(robot)}/ack"
+    return _key(swarm, "robot/{id}/ack", robot)
 
 
 def alive_key(swarm: str, robot: int) -> str:
     """``swarmband/v1/<swarm>/alive/<id>``: robot ``robot``'s liveliness token."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/alive/{validate_robot(robot)}"
+    return _key(swarm, "alive/{id}", robot)
 
 
 def alive_pattern(swarm: str) -> str:
     """``swarmband/v1/<swarm>/alive/*``: the liveliness tokens of every robot of ``swarm``."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/alive/*"
+    return _key(swarm, "alive/*")
 
 
 def swarm_pattern(swarm: str) -> str:
     """``swarmband/v1/<swarm>/**``: every key expression of ``swarm``."""
-    return f"{KEY_PREFIX}/{validate_swarm(swarm)}/**"
+    return _key(swarm, "**")
 
 
 class ParsedKey(NamedTuple):
