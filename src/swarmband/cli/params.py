@@ -16,8 +16,9 @@ from swarmband.cli.errors import PROG, InputError
 from swarmband.cli.resolve import known_names, resolve_after, resolve_formation, resolve_surfaces
 from swarmband.formations import DispersionWarning, Formation, check_dispersion
 
-# Rows of the table: key -> (unit and meaning, the paper's equations). Inputs first.
-INPUT_ROWS: dict[str, tuple[str, str]] = {
+# Rows of the table: key -> (unit and meaning, the paper's equations). The inputs, then from
+# FIRST_DERIVED on what formation.derived() gives.
+ROWS: dict[str, tuple[str, str]] = {
     "shape": ("formation shape", "Sec. IV"),
     "R_star": ("m; R*, semi-axis A along the heading", "(4)"),
     "gamma": ("B / A, the axis ratio", "(1), (16)"),
@@ -29,8 +30,6 @@ INPUT_ROWS: dict[str, tuple[str, str]] = {
     "center": ("m; centre, world frame", "(3)"),
     "heading": ("rad; direction of the x-axis", "(3)"),
     "n_robots": ("N, robots sharing the ellipse", "(29)"),
-}
-DERIVED_ROWS: dict[str, tuple[str, str]] = {
     "R_in": ("m; inner band edge, R* - dR_in", "(6)"),
     "R_out": ("m; outer band edge, R* + dR_out", "(7)"),
     "alpha_in": ("1/m; slope of S_in", "(18)"),
@@ -42,6 +41,7 @@ DERIVED_ROWS: dict[str, tuple[str, str]] = {
     "perimeter": ("m; of the R* ellipse (Ramanujan)", "(29)"),
     "dR_avoid_max": ("m; even-spread bound, perimeter / N", "(29)"),
 }
+FIRST_DERIVED = "R_in"
 CAPTION = "Equation numbers are the paper's; several are corrected, see docs/errata.md."
 
 
@@ -86,10 +86,9 @@ def _table(title: str, record: dict[str, Any]) -> Table:
     table.add_column("value", justify="right", no_wrap=True)
     table.add_column("unit / meaning")
     table.add_column("eq.", no_wrap=True)
-    for key, (meaning, eq) in INPUT_ROWS.items():
-        table.add_row(key, _fmt(record[key]), meaning, eq)
-    table.add_section()
-    for key, (meaning, eq) in DERIVED_ROWS.items():
+    for key, (meaning, eq) in ROWS.items():
+        if key == FIRST_DERIVED:
+            table.add_section()
         table.add_row(key, _fmt(record[key]), meaning, eq)
     return table
 
