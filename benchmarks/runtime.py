@@ -4,6 +4,7 @@
     python benchmarks/runtime.py faults   # 20 robots, 30 % killed at once, 20 % loss, even mode
     python benchmarks/runtime.py attack   # 1000 of each bad kind into a running swarm
     python benchmarks/runtime.py scale    # the largest swarm held at 10 Hz, < 5 % deadlines missed
+    python benchmarks/runtime.py decide   # one robot's decision time vs N, 8 neighbours heard
     python benchmarks/runtime.py all
 
 Each writes its rows into benchmarks/runtime-results.json (with the CPU it ran on) and prints
@@ -27,6 +28,7 @@ from machine import cpu_model
 
 import swarmband as sb
 from swarmband.fields import elliptic_distance, to_formation_frame
+from swarmband.runtime.controller import RobotController
 from swarmband.runtime.faults import Attack, Faults, Kill
 from swarmband.runtime.launch import SwarmOptions, run_swarm
 from swarmband.workflow import prepare
@@ -175,12 +177,37 @@ def scale(sizes: tuple[int, ...] = (10, 20, 30, 40, 60, 80)) -> None:
                    "largest_held": max(held) if held else None})  # fmt: skip
 
 
+def decide(sizes: tuple[int, ...] = (10, 40, 100, 200, 1000), heard: int = 8) -> None:
+    """One robot's decision (:meth:`RobotController.decide`) per step, median of 200 steps,
+    for N robots known to the scenario of which robot 0 hears its ``heard`` nearest: the
+    paper's field (paper-circle) and the even mode (even-circle)."""
+    rows = []
+    for name in ("paper-circle", "even-circle"):
+        for n in sizes:
+            ov = {"swarm.n_robots": n, "init.spread": 6.0 * n**0.5}
+            spec = prepare(name, ov, 0).spec
+            ctl = RobotController(spec, 0)
+            pos = spec.swarm.init_pos
+            near = np.argsort(np.hypot(*(pos - pos[0]).T))[1 : heard + 1]
+            told = {int(j): (float(pos[j, 0]), float(pos[j, 1]), 0.0) for j in near}
+            own = ctl.start_pose()
+            times = []
+            for k in range(220):
+                t0 = time.perf_counter()
+                ctl.decide(k * spec.dt, own, told, None)
+                times.append(time.perf_counter() - t0)
+            rows.append({"scenario": name, "n": n, "heard": len(told),
+                         "decide_us_median": 1e6 * float(np.median(times[20:]))})  # fmt: skip
+            print(rows[-1], flush=True)
+    save("decide", {"rows": rows})
+
+
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("which", choices=["agree", "faults", "attack", "scale", "all"])
+    ap.add_argument("which", choices=["agree", "faults", "attack", "scale", "decide", "all"])
     ap.add_argument("--sizes", default="10,20,30,40,50,60,80", help="scale: the swarm sizes")
     a = ap.parse_args(argv)
-    todo = ["agree", "faults", "attack", "scale"] if a.which == "all" else [a.which]
+    todo = ["agree", "faults", "attack", "scale", "decide"] if a.which == "all" else [a.which]
     for w in todo:
         if w == "scale":
             scale(tuple(int(x) for x in a.sizes.split(",")))

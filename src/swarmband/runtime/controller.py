@@ -1,27 +1,39 @@
-"""One robot's decision in the process runtime, computed by the simulator's own functions.
+"""One robot's decision in the process runtime, computed by the simulator's own functions over
+the robots it hears.
 
 An agent knows its own pose, the last positions it heard from the members it believes alive,
-and the last centre broadcast. :class:`RobotController` lays that out as the simulator's
-:class:`~swarmband.sim.backends.Snapshot` of the whole swarm, with only this robot active, and
-asks the reference step backend (:class:`~swarmband.sim.backends.NumpyStep`) for its command:
-the same formation choice (R*, dR_avoid re-chosen from the members known, Table III), the same
-field (28)/(30) or even-spacing command, the same repulsion and contact guard. Only the centre
-differs: it is the one the robot last heard (Section VI-A), not the exact path.
+and the last centre broadcast. :class:`RobotController` lays out only those: itself and the
+members it heard, in the order of their ids (m robots, not the swarm's N), and computes its
+command as the simulator's reference step (:class:`~swarmband.sim.backends.NumpyStep`) does
+for a swarm in which only this robot is active: the same formation choice (R*, dR_avoid
+re-chosen from the members known, Table III), the same field (28)/(30) or even-spacing
+command, the same repulsion and contact guard. Its cost per step grows with the members it
+hears, not with N. Only the centre differs: it is the one the robot last heard (Section VI-A),
+not the exact path.
+
+:class:`LocalStep` is the one place that uses the simulator's parts.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.sim import Engine, RunSpec
-from swarmband.sim.backends import Heard, NumpyStep, Snapshot
+from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance
+from swarmband.fields.even import spacing_correction
+from swarmband.formations import Formation, Surfaces
+from swarmband.sim import RunSpec
+from swarmband.sim.backends import obstacle_avoidance
+from swarmband.sim.radio import CenterRadio
+from swarmband.sim.spacing import Guard, even_commands
+from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
 
 
 @dataclass(frozen=True)
@@ -81,16 +93,8 @@ class RobotController:
         self.spec = spec
         self.robot = robot
         self.n = n
-        self._engine = Engine(spec)  # its formation choice (cached per member count)
-        self._step = NumpyStep(spec)
+        self._step = LocalStep(spec, robot)
         self._gain = float(np.broadcast_to(spec.swarm.gain, (n,))[robot])
-        obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
-        self._obstacles = obs
-        self._active = np.zeros(n, dtype=bool)
-        self._active[robot] = True
-        # Where each member was last heard (at first: where the scenario starts it). A
-        # leader-follower beta steers to its predecessor's, heard or not.
-        self._last = np.array(spec.swarm.init_pos, dtype=np.float64)
 
     def decide(
         self,
@@ -111,47 +115,28 @@ class RobotController:
         Returns:
             The :class:`Decision`.
         """
-        spec, n, me = self.spec, self.n, self.robot
-        heading = np.zeros(n)
-        fresh = np.zeros(n, dtype=bool)
-        for j, (x, y, h) in heard.items():
-            if 0 <= j < n and j != me:
-                self._last[j] = (x, y)
-                heading[j] = h
-                fresh[j] = True
-        fixes = self._last.copy()  # only the fresh ones are neighbours; see __init__
-        fixes[me] = own[:2]
-        heading[me] = own[2]
-        fresh[me] = True
-        n_known = int(fresh.sum())
-        known = np.full(n, n_known, dtype=np.int64)
+        n, me = self.n, self.robot
+        self._step.hear(heard)
+        # Itself and the members it heard, in the order of their ids (the simulator's order:
+        # the even mode breaks ties between coincident robots by it).
+        ids = sorted({int(j) for j in heard if 0 <= j < n and j != me} | {me})
+        mine = ids.index(me)
+        poses = np.array([own[:3] if j == me else heard[j] for j in ids], dtype=np.float64)
         fix = (
             None
             if center is None
             else ((center.x, center.y), center.phi, np.array([center.vx, center.vy]))
         )
-        tg = self._engine.targets(
-            t, fixes, self._active, known, None, center_fix=fix, members=fresh
-        )
-        obs = self._obstacles
-        perp = 1.0 if spec.plan.perp_on(t) else 0.0
-        snap = Snapshot(
-            t, fixes, self._active, tg, perp,
-            None if obs is None else obs.at(t), Heard(fixes, fresh),
-            None if obs is None else obs.radius, None if obs is None else obs.kappa,
-        )  # fmt: skip
-        state = np.zeros((n, 4))
-        state[:, :2] = fixes
-        state[:, 2] = heading
-        state[me] = own
-        u = np.array(self._step.commands(snap, state)[me], dtype=np.float64)
-        if spec.feedforward:  # the paper's remedy for lag (Section VI-C), as the simulator
+        rows = np.asarray(ids, dtype=np.intp)
+        tg = self._step.targets(t, rows, mine, fix)
+        u = self._step.command(t, rows, mine, poses, tg)
+        if self.spec.feedforward:  # the paper's remedy for lag (Section VI-C), as the simulator
             cv = np.asarray(tg.center_velocity, dtype=np.float64).reshape(-1, 2)
-            u = u + cv[0 if cv.shape[0] == 1 else me] / self._gain
+            u = u + cv[0 if cv.shape[0] == 1 else mine] / self._gain
         if not np.all(np.isfinite(u)):  # never hand a vehicle NaN: stand still instead
             u = np.zeros(2)
         f = tg.record
-        return Decision(u, n_known, float(f.R_star), float(f.dR_avoid))
+        return Decision(u, len(ids), float(f.R_star), float(f.dR_avoid))
 
     def start_pose(self) -> Array:
         """``[4]`` where the scenario starts this robot: ``(x, y, heading, 0)``."""
@@ -167,3 +152,222 @@ class RobotController:
         """Seconds into the run at which the scenario has this robot fail (inf: never)."""
         v = float(self.spec.swarm.membership.fail_time[self.robot])
         return v if math.isfinite(v) else math.inf
+
+
+# -- the simulator's parts -----------------------------------------------------------------
+
+
+def _rows(fp: FieldParams, m: int) -> FieldParams:
+    """One robot's formation constants as ``[m]`` arrays (the simulator's per-robot form)."""
+    return FieldParams(*(np.full(m, float(np.ravel(x)[0])) for x in fp))
+
+
+def _pick(fp: FieldParams, row: int) -> FieldParams:
+    """The constants of one row, as the simulator's functions take them for that row."""
+    return FieldParams(*(np.asarray(x)[row : row + 1] if np.ndim(x) else x for x in fp))
+
+
+class LocalStep:
+    """The simulator's step for robot ``robot`` over the m robots it hears (rows ``rows``, in
+    id order, its own at ``mine``), with only itself active: what
+    :meth:`swarmband.sim.Engine.targets` and :meth:`swarmband.sim.backends.NumpyStep.commands`
+    compute for its row of the whole swarm.
+
+    The simulator's terms that are per robot there (a leader-follower line, the centre over
+    the radio, several surfaces) are ``[m]`` arrays here, every row this robot's own (only its
+    row is active: the others' rows are never read into its command).
+    """
+
+    def __init__(self, spec: RunSpec, robot: int) -> None:
+        self.spec, self.me = spec, robot
+        sw, cm, plan = spec.swarm, spec.comms, spec.plan
+        self._cache: dict[tuple[int, int], tuple[Formation, FieldParams]] = {}
+        self._surfaces: dict[tuple[int, int], tuple[Surfaces, Formation, int]] = {}
+        self.radio = (
+            CenterRadio(sw.n, cm.period, cm.latency, cm.loss,
+                        np.random.default_rng(np.random.SeedSequence([spec.seed, 7])))
+            if spec.center_broadcast else None
+        )  # fmt: skip
+        lf = spec.leader_follower
+        self.pred: int | None = None  # a beta's predecessor: where it was last heard
+        self.pred_pos = np.zeros(2)
+        self.alpha = lf.order[0] if lf is not None else None
+        if lf is not None:
+            if sorted(lf.order) != list(range(sw.n)):
+                raise InvalidInput("leader_follower.order must list every robot once")
+            at = lf.order.index(robot)
+            self.pred = lf.order[at - 1] if at > 0 else None
+            if self.pred is not None:
+                self.pred_pos = np.array(sw.init_pos[self.pred], dtype=np.float64)
+            self.beta: FieldParams = plan.base.replace(
+                shape="line", R_star=lf.spacing, gamma=1.0, dR_in=lf.dR, dR_out=lf.dR,
+                center=(0.0, 0.0), heading=0.0,
+            ).field_params()  # fmt: skip
+        even = plan.even
+        self.guard = None if even is None else Guard.of(even, sw.fleet, sw.vehicle_radius)
+        self.sqrt = plan.base.avoid == "sqrt"  # (25)'s printed reading (E6)
+        obs = spec.obstacles
+        self.obstacles = obs if obs is not None and obs.k else None
+
+    def hear(self, heard: dict[int, tuple[float, float, float]]) -> None:
+        """Keep where the predecessor was last heard (a beta steers there, heard or not)."""
+        if self.pred is not None and self.pred in heard:
+            self.pred_pos = np.array(heard[self.pred][:2], dtype=np.float64)
+
+    def formation(self, t: float, n_known: int) -> tuple[Formation, FieldParams]:
+        """The plan's formation for ``n_known`` members and its constants, cached as the
+        engine caches it."""
+        plan = self.spec.plan
+        applied = sum(1 for c in plan.changes if c.time <= t + 1e-9)
+        got = self._cache.get((applied, n_known))
+        if got is None:
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            f = plan.formation(t, n_known, (0.0, 0.0), 0.0, None)
+            got = self._cache[(applied, n_known)] = (f, f.field_params())
+        return got
+
+    def surface(self, group: IntArray, mine: int) -> tuple[Surfaces, Formation, int]:
+        """This robot's surface ``(surfaces, formation, count)``: its surface's formation
+        (dR_avoid re-chosen by the even mode for the ``count`` members it hears there, itself
+        included) placed as the simulator's :meth:`~swarmband.formations.Surfaces.steer`
+        places it, for robot 0 of ``surfaces`` (k + 1 robots: itself, then one on each
+        surface, as a Surfaces must have every surface followed); the formation as given."""
+        sf = self.spec.surfaces
+        assert sf is not None
+        s = int(group[mine])
+        even = self.spec.plan.even
+        count = max(int(np.count_nonzero(group == s)), 1) if even is not None else 0
+        got = self._surfaces.get((s, count))
+        if got is None:
+            f = sf.formations[s] if even is None else even.shaped(sf.formations[s], count)
+            forms = tuple(f if k == s else g for k, g in enumerate(sf.formations))
+            ones = Surfaces(forms, np.concatenate([[s], np.arange(sf.k)]).astype(np.intp))
+            got = self._surfaces[(s, count)] = (ones, sf.formations[s], count)
+        return got
+
+    def centre(
+        self, t: float, center_fix: tuple[tuple[float, float], float, Array] | None
+    ) -> tuple[Array, float, Array]:
+        """The formation's centre ``(position [2], heading, velocity [2])``: the path's at
+        ``t``, or ``center_fix``, the one the robot heard."""
+        if center_fix is not None:
+            return np.asarray(center_fix[0], dtype=np.float64), center_fix[1], center_fix[2]
+        path = self.spec.center
+        p = path.position(t)
+        vel = path.velocity(t) if path.t.shape[0] > 1 else np.zeros(2)
+        return np.asarray((float(p[0]), float(p[1])), dtype=np.float64), path.heading(t), vel
+
+    def steered(
+        self, t: float, fp: FieldParams, line: bool, centre: tuple[Array, float, Array]
+    ) -> tuple[FieldParams, bool, Array, float, Array]:
+        """What this robot steers to before the surfaces, ``(fp, line, centre [2], heading,
+        centre velocity [2])``: the formation of constants ``fp`` (a line or not) around the
+        ``centre``, a beta's line around its predecessor, or the formation around the centre
+        it received over the radio."""
+        center, hdg, vel = centre
+        if self.pred is not None:  # a beta: the line field (30) around its predecessor
+            fp, line = self.beta, True
+            center, hdg, vel = self.pred_pos, 0.0, np.zeros(2)
+        if self.radio is not None:  # the centre of the newest broadcast it received
+            path = self.spec.center
+            sent = float(self.radio.heard(t)[self.me])
+            center, hdg = np.array(path.position(sent)), float(path.heading(sent))
+            vel = np.array(path.velocity(sent)) if path.t.shape[0] > 1 else np.zeros(2)
+        return fp, line, center, hdg, np.asarray(vel, dtype=np.float64)
+
+    def targets(
+        self,
+        t: float,
+        rows: IntArray,
+        mine: int,
+        center_fix: tuple[tuple[float, float], float, Array] | None,
+    ) -> Targets:
+        """The formation terms of the m robots heard (``rows`` ``[m]``), as
+        :meth:`~swarmband.sim.Engine.targets` gives this robot's row (recorded: the plan's
+        formation for the m members known, around the path's centre or ``center_fix``)."""
+        spec, m = self.spec, rows.shape[0]
+        f, fp0 = self.formation(t, m)
+        base = self.centre(t, center_fix)
+        fp, line, center, hdg, vel = self.steered(t, fp0, f.is_line, base)
+        per_robot = self.alpha is not None or self.radio is not None
+        even, sf = spec.plan.even, spec.surfaces
+        group: IntArray | None = None
+        counted = (f, m)
+        if sf is not None:  # (5): its own surface, around the centre
+            group = sf.which[rows]
+            ones, plain, count = self.surface(group, mine)
+            fp, c, h, ln = ones.steer(center, hdg)
+            fp, center, hdg, line = _pick(fp, 0), c[0], float(h[0]), bool(ln[0])
+            counted, per_robot = (plain, count), True
+        wall: Array | float = math.inf
+        reach = spec.swarm.sensing_radius
+        own_reach: Array | float | None = None
+        if even is not None:  # it listens (m + 1) even gaps of the members it counts
+            g, k = counted
+            reach = even.spacing_range([even.gap(g, k)], reach)
+            own_reach = reach if sf is None else np.full(m, reach)
+            if even.arc_fraction is not None:
+                wall = even.walls(g, k) if sf is None else np.full(m, even.walls(g, k))
+        rc = (float(base[0][0]), float(base[0][1]))
+        if not per_robot:
+            return Targets(center, hdg, fp, line, f, vel, rc, base[1], True, wall, reach,
+                           group, own_reach)  # fmt: skip
+        # The simulator's per-robot terms, every row this robot's own.
+        return Targets(
+            np.broadcast_to(center, (m, 2)), np.full(m, hdg), _rows(fp, m), np.full(m, line), f,
+            np.broadcast_to(vel, (m, 2)), rc, base[1], False, wall, reach, group, own_reach,
+        )  # fmt: skip
+
+    def command(self, t: float, rows: IntArray, mine: int, poses: Array, tg: Targets) -> Array:
+        """This robot's field vector (28)/(30), or the even mode's with its contact guard,
+        ``[2]``, from the poses ``[m, 3]`` ``(x, y, heading)`` of the robots heard."""
+        spec, sw = self.spec, self.spec.swarm
+        fixes = np.ascontiguousarray(poses[:, :2])
+        own = fixes[mine : mine + 1]
+        perp = 1.0 if spec.plan.perp_on(t) else 0.0
+        gap = np.hypot(*(own[0] - fixes).T)
+        others = np.arange(rows.shape[0]) != mine
+        sensed = (gap <= sw.sensing_radius) & others
+        fp = _pick(tg.fp, mine)
+        pairs = pairwise_avoidance(
+            own, fixes, sensed[None, :], fp.alpha_avoid, fp.dR_avoid, fp.kappa,
+            p_ids=rows[mine : mine + 1], q_ids=rows, sqrt=self.sqrt,
+        )  # fmt: skip
+        even = spec.plan.even
+        # (28)'s sum in the simulator's order: the field, the robots, then the obstacles.
+        if even is None:
+            v = field_by_shape(
+                fixes, tg.center, tg.heading, tg.fp, perp=perp, flow=spec.plan.flow,
+                line=tg.line,
+            )  # fmt: skip
+            rep = v[mine : mine + 1] + pairs
+        else:
+            rep = 0.0 + pairs
+        obs = self.obstacles
+        if obs is not None:
+            rep = rep + obstacle_avoidance(
+                own, obs.at(t), sw.sensing_radius, fp, obs.radius, obs.kappa, self.sqrt
+            )  # fmt: skip
+        if even is None:
+            out: Array = rep[0]
+            return out
+        if tg.spacing_range != sw.sensing_radius:
+            sensed = (gap <= tg.spacing_range) & others
+        j = np.flatnonzero(sensed)
+        active = ~others
+        repulsion = np.zeros_like(fixes)
+        repulsion[mine] = rep[0]
+        assert self.guard is not None
+        gd = self.guard
+        guard = replace(
+            gd, gain=gd.gain[rows], brake=gd.brake[rows], steered=gd.steered[rows],
+            turn_radius=gd.turn_radius[rows], reverse=gd.reverse[rows],
+            top_speed=gd.top_speed[rows],
+        )  # fmt: skip
+        u = even_commands(
+            even, fixes, tg, perp, spec.plan.flow, active, (fixes, np.full(j.size, mine), j),
+            repulsion, spacing_correction, guard, poses[:, 2],
+        )  # fmt: skip
+        mine_u: Array = u[mine]
+        return mine_u
