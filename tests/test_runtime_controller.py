@@ -201,7 +201,7 @@ def test_the_cases_cover_what_the_runtime_runs() -> None:
 
 def test_a_decision_costs_what_it_hears_not_the_swarm() -> None:
     """One robot hearing 8 members decides about as fast among 10 robots as among 5000 (the
-    whole-swarm layout took milliseconds there)."""
+    whole-swarm layout took milliseconds there, 10 times its time among 10)."""
 
     def cost(n: int) -> float:
         spec = prepare("paper-circle", {"swarm.n_robots": n, "init.spread": 6.0 * n**0.5}).spec
@@ -215,7 +215,7 @@ def test_a_decision_costs_what_it_hears_not_the_swarm() -> None:
             t0 = time.perf_counter()
             ctl.decide(0.05 * k, own, heard, None)
             times.append(time.perf_counter() - t0)
-        return float(np.median(times[10:]))
+        return min(times[10:])  # the least: what a busy machine leaves of it
 
     small, large = cost(10), cost(5000)
-    assert large < 3.0 * small + 2e-4, (small, large)
+    assert large < 2.0 * small + 2e-4, (small, large)
