@@ -102,6 +102,7 @@ CASES: list[tuple[str, dict[str, Any]]] = [(name, {}) for name in _runnable()] +
     ("even-circle", {"swarm.n_robots": 30, "sim.search": "kdtree"}),
     ("paper-circle", {"formation.reading.avoid": "sqrt"}),
     ("field-ellipse", {"comms.loss": 0.3, "comms.latency": 0.3}),
+    ("even-influx", {"center.broadcast": True, "comms.loss": 0.2}),
     ("even-surfaces", {"formation.dR_avoid": 8.0}),  # re-chosen on each ring for its count
 ]
 

@@ -290,7 +290,10 @@ class LocalStep:
         f, fp0 = self.formation(t, m)
         base = self.centre(t, center_fix)
         fp, line, center, hdg, vel = self.steered(t, fp0, f.is_line, base)
-        per_robot = self.alpha is not None or self.radio is not None
+        # Which terms the simulator has per robot: the formation's for a leader-follower line
+        # and several surfaces, the centre's for those and the centre over the radio.
+        own_form = self.alpha is not None
+        own_centre = own_form or self.radio is not None
         even, sf = spec.plan.even, spec.surfaces
         group: IntArray | None = None
         counted = (f, m)
@@ -299,7 +302,7 @@ class LocalStep:
             ones, plain, count = self.surface(group, mine)
             fp, c, h, ln = ones.steer(center, hdg)
             fp, center, hdg, line = _pick(fp, 0), c[0], float(h[0]), bool(ln[0])
-            counted, per_robot = (plain, count), True
+            counted, own_form, own_centre = (plain, count), True, True
         wall: Array | float = math.inf
         reach = spec.swarm.sensing_radius
         own_reach: Array | float | None = None
@@ -309,14 +312,17 @@ class LocalStep:
             own_reach = reach if sf is None else np.full(m, reach)
             if even.arc_fraction is not None:
                 wall = even.walls(g, k) if sf is None else np.full(m, even.walls(g, k))
-        rc = (float(base[0][0]), float(base[0][1]))
-        if not per_robot:
-            return Targets(center, hdg, fp, line, f, vel, rc, base[1], True, wall, reach,
-                           group, own_reach)  # fmt: skip
-        # The simulator's per-robot terms, every row this robot's own.
+        lines: npt.NDArray[np.bool_] | bool = line
+        if own_form:  # the simulator's per-robot terms, every row this robot's own
+            fp, lines = _rows(fp, m), np.full(m, line)
+        centers: Array = center
+        headings: Array | float = hdg
+        if own_centre:
+            centers, headings = np.broadcast_to(center, (m, 2)), np.full(m, hdg)
+            vel = np.broadcast_to(vel, (m, 2))
         return Targets(
-            np.broadcast_to(center, (m, 2)), np.full(m, hdg), _rows(fp, m), np.full(m, line), f,
-            np.broadcast_to(vel, (m, 2)), rc, base[1], False, wall, reach, group, own_reach,
+            centers, headings, fp, lines, f, vel, (float(base[0][0]), float(base[0][1])),
+            base[1], not own_centre, wall, reach, group, own_reach,
         )  # fmt: skip
 
     def command(self, t: float, rows: IntArray, mine: int, poses: Array, tg: Targets) -> Array:
