@@ -19,7 +19,9 @@ The models, one module each (vectorised over robots):
 - :mod:`~swarmband.dynamics.ackermann`: the kinematic bicycle of the paper's Ackermann-steered
   UGVs; command ``(a, delta)``, steering lock, acceleration limit, forward only.
 
-:class:`Fleet` mixes them, one model and parameter set per robot.
+:class:`Fleet` mixes them, one model and parameter set per robot. The holonomic and unicycle
+equations are written once, in :mod:`swarmband.fields.vehicle`: these modules evaluate them
+over arrays, the compiled kernels inline the same functions.
 
 >>> import numpy as np
 >>> from swarmband import dynamics as dyn

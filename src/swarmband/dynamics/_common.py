@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
+from swarmband.fields import vehicle
 from swarmband.fields._types import ArrayLike, FloatArray
 
 X, Y, THETA, V = 0, 1, 2, 3
@@ -34,13 +35,9 @@ ParamValue = float | FloatArray
 
 
 def wrap_angle(angle: ArrayLike) -> FloatArray:
-    """Angles wrapped into ``[-pi, pi)``, same shape as the input; angles already there are
-    returned unchanged (bit for bit)."""
-    a = np.asarray(angle, dtype=np.float64)
-    wrapped = (a + np.pi) % (2.0 * np.pi) - np.pi
-    wrapped = np.where(wrapped >= np.pi, wrapped - 2.0 * np.pi, wrapped)  # rounding to pi
-    inside = (a >= -np.pi) & (a < np.pi)
-    return np.asarray(np.where(inside, a, wrapped), dtype=np.float64)
+    """Angles wrapped into ``[-pi, pi)`` (:func:`swarmband.fields.vehicle.wrap`), same shape as
+    the input; angles already there are returned unchanged (bit for bit)."""
+    return np.asarray(vehicle.wrap(np.asarray(angle, dtype=np.float64)), dtype=np.float64)
 
 
 def make_state(
@@ -97,6 +94,27 @@ def check_command(command: ArrayLike, n: int, k: int, what: str) -> FloatArray:
     return c
 
 
+def heading_error(
+    state: FloatArray, u_desired: FloatArray, gain: ParamValue, max_speed: ParamValue
+) -> tuple[FloatArray, FloatArray]:
+    """``(v_des [n], err [n])``: the desired speed of :func:`desired_speed_heading` and the
+    heading error ``wrap(theta_des - theta)`` of a robot steered by its heading."""
+    v_des, theta_des = desired_speed_heading(state, u_desired, gain, max_speed)
+    return v_des, wrap_angle(theta_des - state[:, THETA])
+
+
+def heading_rates(state: FloatArray, speed: FloatArray, turn: FloatArray,
+                  accel: ArrayLike) -> FloatArray:
+    """``[n, 4]`` ``d state / dt`` of a robot moving along its heading: ``(speed cos theta,
+    speed sin theta, turn, accel)``."""
+    out = np.empty_like(state)
+    out[:, X] = speed * np.cos(state[:, THETA])
+    out[:, Y] = speed * np.sin(state[:, THETA])
+    out[:, THETA] = turn
+    out[:, V] = accel
+    return out
+
+
 def check_dt(dt: float) -> float:
     """``dt`` as a float; ValueError unless finite and > 0."""
     d = float(dt)
@@ -125,12 +143,11 @@ def desired_speed_heading(
         ``(speed [n], heading [n])``, speed in ``[0, max_speed]``, heading in ``[-pi, pi)``.
     """
     s, u = check_inputs(state, u_desired)
-    norm = np.hypot(u[:, 0], u[:, 1])
-    speed = np.minimum(np.asarray(gain, dtype=np.float64) * norm,
-                       np.asarray(max_speed, dtype=np.float64))
-    moving = speed >= STOP_SPEED
-    heading = np.where(moving, np.arctan2(u[:, 1], u[:, 0]), s[:, THETA])
-    return np.asarray(speed, dtype=np.float64), wrap_angle(heading)
+    speed, heading = vehicle.desired_speed_heading(
+        u[:, 0], u[:, 1], s[:, THETA], np.asarray(gain, dtype=np.float64),
+        np.asarray(max_speed, dtype=np.float64), STOP_SPEED,
+    )
+    return np.asarray(speed, dtype=np.float64), np.asarray(heading, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -218,6 +235,23 @@ class ModelParams:
                     f"{type(self).__name__}.{f.name} has {value.shape[0]} per-robot values "
                     f"but there are {n} robots"
                 )
+
+    def inputs(self, state: ArrayLike, u_desired: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``state`` ``[n, 4]`` and ``u_desired`` ``[n, 2]`` as float arrays for a model's
+        ``command`` or ``step``: shapes and the per-robot fields' lengths checked."""
+        s, u = check_inputs(state, u_desired)
+        self.check_n(s.shape[0])
+        return s, u
+
+    def command_inputs(
+        self, state: ArrayLike, command: ArrayLike, what: str
+    ) -> tuple[FloatArray, FloatArray]:
+        """``state`` ``[n, 4]`` and ``command`` ``[n, 2]`` as float arrays for a model's
+        ``derivative``, checked as :meth:`inputs`; ``what`` names the command's columns."""
+        s = np.asarray(state, dtype=np.float64)
+        check_state(s)
+        self.check_n(s.shape[0])
+        return s, check_command(command, s.shape[0], 2, what)
 
     def per_robot(self, name: str, n: int) -> FloatArray:
         """Field ``name`` as an ``[n]`` array (a scalar is repeated)."""

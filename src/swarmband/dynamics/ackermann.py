@@ -43,12 +43,10 @@ from swarmband.dynamics._common import (
     ModelParams,
     ParamValue,
     V,
-    check_command,
     check_dt,
-    check_inputs,
-    check_state,
     col,
-    desired_speed_heading,
+    heading_error,
+    heading_rates,
     wrap_angle,
 )
 from swarmband.fields._types import ArrayLike, FloatArray
@@ -133,12 +131,10 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: AckermannParams) -> 
         ``[n, 2]`` columns ``(a, delta)``: acceleration in ``[-max_accel, max_accel]`` m/s^2
         and steering angle in ``[-max_steer, max_steer]`` rad (positive turns left).
     """
-    s, u = check_inputs(state, u_desired)
-    params.check_n(s.shape[0])
+    s, u = params.inputs(state, u_desired)
     v = s[:, V]
     v_min = col(params.v_min)
-    v_des, theta_des = desired_speed_heading(s, u, params.gain, params.max_speed)
-    err = wrap_angle(theta_des - s[:, THETA])
+    v_des, err = heading_error(s, u, params.gain, params.max_speed)
     v_target = np.maximum(v_des * np.maximum(np.cos(err), 0.0), np.minimum(v_min, v_des))
     rev = col(params.max_reverse)
     back = (rev > 0.0) & (np.abs(err) > np.pi - REVERSE_CONE) & (v_des <= v_min)
@@ -176,20 +172,12 @@ def derivative(
     Returns:
         ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
     """
-    s = np.asarray(state, dtype=np.float64)
-    check_state(s)
-    n = s.shape[0]
-    params.check_n(n)
-    a, delta = _clip_command(check_command(command, n, 2, "a, delta"), params)
+    s, cmd = params.command_inputs(state, command, "a, delta")
+    a, delta = _clip_command(cmd, params)
     v_max, v_rev = col(params.max_speed), -col(params.max_reverse)
     v = np.clip(s[:, V], v_rev, v_max)
     a = np.where(((v >= v_max) & (a > 0.0)) | ((v <= v_rev) & (a < 0.0)), 0.0, a)
-    out = np.empty_like(s)
-    out[:, 0] = v * np.cos(s[:, THETA])
-    out[:, 1] = v * np.sin(s[:, THETA])
-    out[:, 2] = v * np.tan(delta) / col(params.wheelbase)
-    out[:, 3] = a
-    return out
+    return heading_rates(s, v, v * np.tan(delta) / col(params.wheelbase), a)
 
 
 def step(
@@ -223,7 +211,7 @@ def step(
         ``[-max_reverse, max_speed]`` (negative: backing up).
     """
     d = check_dt(dt)
-    s, u = check_inputs(state, u_desired)
+    s, u = params.inputs(state, u_desired)
     a, delta = _clip_command(command(s, u, params), params)
     v_max, v_rev = col(params.max_speed), -col(params.max_reverse)
     v = np.clip(s[:, V], v_rev, v_max)

@@ -21,14 +21,13 @@ from swarmband.dynamics._common import (
     ModelParams,
     ParamValue,
     V,
-    check_command,
+    X,
+    Y,
     check_dt,
-    check_inputs,
-    check_state,
     col,
-    wrap_angle,
 )
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.vehicle import holonomic_move, saturated
 
 __all__ = ["HolonomicParams", "command", "derivative", "step"]
 
@@ -50,10 +49,9 @@ class HolonomicParams(ModelParams):
 
 def _saturate(velocity: FloatArray, max_speed: ParamValue) -> FloatArray:
     """``velocity`` ``[n, 2]`` scaled down, direction kept, to at most ``max_speed``."""
-    norm = np.hypot(velocity[:, 0], velocity[:, 1])
-    limit = col(max_speed)
-    scale = np.where(norm > limit, limit / np.maximum(norm, np.finfo(np.float64).tiny), 1.0)
-    return np.asarray(velocity * scale[:, None], dtype=np.float64)
+    out = np.empty_like(velocity)
+    out[:, 0], out[:, 1] = saturated(velocity[:, 0], velocity[:, 1], col(max_speed))
+    return out
 
 
 def command(state: ArrayLike, u_desired: ArrayLike, params: HolonomicParams) -> FloatArray:
@@ -68,8 +66,7 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: HolonomicParams) -> 
         ``[n, 2]`` world-frame velocities ``(v_x, v_y)`` with ``|v| <= max_speed``, parallel
         to ``u_desired``.
     """
-    s, u = check_inputs(state, u_desired)
-    params.check_n(s.shape[0])
+    _, u = params.inputs(state, u_desired)
     return _saturate(col(params.gain)[..., None] * u, params.max_speed)
 
 
@@ -91,13 +88,9 @@ def derivative(
     Returns:
         ``[n, 4]``.
     """
-    s = np.asarray(state, dtype=np.float64)
-    check_state(s)
-    n = s.shape[0]
-    params.check_n(n)
-    vel = _saturate(check_command(command, n, 2, "v_x, v_y"), params.max_speed)
+    s, cmd = params.command_inputs(state, command, "v_x, v_y")
     out = np.zeros_like(s)
-    out[:, :2] = vel
+    out[:, :2] = _saturate(cmd, params.max_speed)
     return out
 
 
@@ -108,7 +101,7 @@ def step(
 
     The velocity is constant over the step, so explicit Euler is exact. The new heading is
     the direction of the velocity, or the old heading where ``|velocity| < STOP_SPEED``; the
-    new speed is ``|velocity|``.
+    new speed is ``|velocity|`` (:func:`swarmband.fields.vehicle.holonomic_move`).
 
     Args:
         state: ``[n, 4]`` states ``(x, y, theta, v)``.
@@ -120,11 +113,10 @@ def step(
         ``[n, 4]`` new states (a new array; the input is not modified).
     """
     d = check_dt(dt)
-    s, u = check_inputs(state, u_desired)
-    vel = command(s, u, params)
-    new = s + d * derivative(0.0, s, vel, params)
-    speed = np.hypot(vel[:, 0], vel[:, 1])
-    new[:, THETA] = np.where(speed >= STOP_SPEED, np.arctan2(vel[:, 1], vel[:, 0]), s[:, THETA])
-    new[:, THETA] = wrap_angle(new[:, THETA])
-    new[:, V] = speed
+    s, u = params.inputs(state, u_desired)
+    new = np.empty_like(s)
+    new[:, X], new[:, Y], new[:, THETA], new[:, V] = holonomic_move(
+        s[:, X], s[:, Y], s[:, THETA], u[:, 0], u[:, 1], col(params.gain), col(params.max_speed),
+        STOP_SPEED, d,
+    )
     return new

@@ -24,20 +24,21 @@ import numpy as np
 from swarmband.dynamics._common import (
     POSITIVE,
     POSITIVE_OR_INF,
+    STOP_SPEED,
     THETA,
     Interval,
     ModelParams,
     ParamValue,
     V,
-    check_command,
+    X,
+    Y,
     check_dt,
-    check_inputs,
-    check_state,
     col,
-    desired_speed_heading,
-    wrap_angle,
+    heading_error,
+    heading_rates,
 )
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.vehicle import VehicleLimits, heading_control, unicycle_move
 
 __all__ = ["UnicycleParams", "command", "derivative", "step"]
 
@@ -69,6 +70,12 @@ class UnicycleParams(ModelParams):
     k_heading: ParamValue = 2.0
     max_accel: ParamValue = float("inf")
 
+    @property
+    def limits(self) -> VehicleLimits:
+        """The parameters as the vehicle terms read them (``[n]`` arrays or floats)."""
+        return VehicleLimits(col(self.gain), col(self.max_speed), col(self.max_turn_rate),
+                             col(self.k_heading), col(self.max_accel), STOP_SPEED)
+
 
 def _clip_command(cmd: FloatArray, params: UnicycleParams) -> tuple[FloatArray, FloatArray]:
     """``(v_c [n], omega [n])`` clipped to the robot's limits."""
@@ -78,14 +85,9 @@ def _clip_command(cmd: FloatArray, params: UnicycleParams) -> tuple[FloatArray, 
     return np.asarray(v_c, dtype=np.float64), np.asarray(omega, dtype=np.float64)
 
 
-def _ramp(v: FloatArray, target: FloatArray, max_accel: ParamValue, dt: float) -> FloatArray:
-    """The speed after ``dt`` s moving from ``v`` towards ``target`` at most ``max_accel``."""
-    dv_max = col(max_accel) * dt  # inf * dt = inf: the speed jumps to the target
-    return np.asarray(v + np.clip(target - v, -dv_max, dv_max), dtype=np.float64)
-
-
 def command(state: ArrayLike, u_desired: ArrayLike, params: UnicycleParams) -> FloatArray:
-    """The ``(v_c, omega)`` command for a desired velocity (see the module docstring).
+    """The ``(v_c, omega)`` command for a desired velocity (see the module docstring and
+    :func:`swarmband.fields.vehicle.heading_control`).
 
     Args:
         state: ``[n, 4]`` states ``(x, y, theta, v)``.
@@ -96,16 +98,11 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: UnicycleParams) -> F
         ``[n, 2]`` columns ``(v_c, omega)``: speed in ``[0, max_speed]`` m/s and turn rate in
         ``[-max_turn_rate, max_turn_rate]`` rad/s.
     """
-    s, u = check_inputs(state, u_desired)
-    params.check_n(s.shape[0])
-    v_des, theta_des = desired_speed_heading(s, u, params.gain, params.max_speed)
-    err = wrap_angle(theta_des - s[:, THETA])
+    s, u = params.inputs(state, u_desired)
     cmd = np.empty((s.shape[0], 2), dtype=np.float64)
-    cmd[:, 0] = v_des * np.maximum(np.cos(err), 0.0)
-    cmd[:, 1] = col(params.k_heading) * err
-    v_c, omega = _clip_command(cmd, params)
-    cmd[:, 0] = v_c
-    cmd[:, 1] = omega
+    cmd[:, 0], cmd[:, 1] = heading_control(
+        *heading_error(s, u, params.gain, params.max_speed), params.limits
+    )
     return cmd
 
 
@@ -128,20 +125,13 @@ def derivative(
     Returns:
         ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
     """
-    s = np.asarray(state, dtype=np.float64)
-    check_state(s)
-    n = s.shape[0]
-    params.check_n(n)
-    v_c, omega = _clip_command(check_command(command, n, 2, "v, omega"), params)
-    accel = np.broadcast_to(col(params.max_accel), (n,))
+    s, cmd = params.command_inputs(state, command, "v, omega")
+    v_c, omega = _clip_command(cmd, params)
+    accel = np.broadcast_to(col(params.max_accel), (s.shape[0],))
     instant = np.isinf(accel)
     speed = np.where(instant, v_c, s[:, V])
-    out = np.empty_like(s)
-    out[:, 0] = speed * np.cos(s[:, THETA])
-    out[:, 1] = speed * np.sin(s[:, THETA])
-    out[:, 2] = omega
-    out[:, 3] = np.where(instant, 0.0, accel) * np.sign(v_c - s[:, V])  # no inf * 0
-    return out
+    # no inf * 0:
+    return heading_rates(s, speed, omega, np.where(instant, 0.0, accel) * np.sign(v_c - s[:, V]))
 
 
 def step(
@@ -149,7 +139,8 @@ def step(
 ) -> FloatArray:
     """Advance ``dt`` seconds with the command of :func:`command` held over the step.
 
-    Integration: explicit midpoint (RK2) for the pose, ``p += dt * v_mid (cos, sin)(theta_mid)``
+    Integration (:func:`swarmband.fields.vehicle.unicycle_move`): explicit midpoint (RK2) for
+    the pose, ``p += dt * v_mid (cos, sin)(theta_mid)``
     with ``theta_mid = theta + omega dt / 2``, which follows the arc of a turning robot to
     second order (Euler cuts every corner by the full turn of a step); the speed ramp is
     piecewise linear in time and is integrated exactly (no overshoot of ``v_c``).
@@ -164,13 +155,9 @@ def step(
         ``[n, 4]`` new states (a new array), heading wrapped into ``[-pi, pi)``.
     """
     d = check_dt(dt)
-    s, u = check_inputs(state, u_desired)
-    v_c, omega = _clip_command(command(s, u, params), params)
-    v_mid = _ramp(s[:, V], v_c, params.max_accel, 0.5 * d)
-    theta_mid = s[:, THETA] + 0.5 * d * omega
-    new = s.copy()
-    new[:, 0] += d * v_mid * np.cos(theta_mid)
-    new[:, 1] += d * v_mid * np.sin(theta_mid)
-    new[:, THETA] = wrap_angle(s[:, THETA] + d * omega)
-    new[:, V] = _ramp(s[:, V], v_c, params.max_accel, d)
+    s, u = params.inputs(state, u_desired)
+    new = np.empty_like(s)
+    new[:, X], new[:, Y], new[:, THETA], new[:, V] = unicycle_move(
+        s[:, X], s[:, Y], s[:, THETA], s[:, V], u[:, 0], u[:, 1], params.limits, d
+    )
     return new

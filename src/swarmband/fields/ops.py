@@ -48,3 +48,22 @@ def select(cond: Any, a: Any, b: Any) -> Any:
 def const(value: float, like: Any) -> Any:
     """``value`` in ``like``'s float type (NumPy keeps a Python float's array's dtype)."""
     return value
+
+# The vehicle terms' primitives (swarmband.fields.vehicle).
+arctan2 = np.arctan2
+cos = np.cos
+clip = np.clip
+magnitude = np.hypot
+"""The length of ``(x, y)``: NumPy's ``hypot``; the kernels' ``sqrt(x^2 + y^2)`` (vectorisable:
+for speeds and field vectors, far from overflow)."""
+
+
+def sincos(a: Any) -> tuple[Any, Any]:
+    """``(sin a, cos a)`` (the kernels compute both in one vectorisable pass)."""
+    return np.sin(a), np.cos(a)
+
+
+def remainder(x: Any, y: Any) -> Any:
+    """``x mod y`` in ``[0, y)`` for ``y > 0``: NumPy's floating remainder; the kernels'
+    ``x - y floor(x / y)``, equal to a few ulp of ``x`` (branch-free)."""
+    return x % y

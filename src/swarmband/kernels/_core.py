@@ -274,19 +274,16 @@ def fatan2(y: Any, x: Any) -> Any:
     return -r if y < zero else r
 
 
-@inline
-def wrap(a: Any) -> Any:
-    """``swarmband.dynamics.wrap_angle`` for one angle: into [-pi, pi), unchanged if there.
+# The vehicle models, written once in swarmband.fields.vehicle and lifted (kernels._lift).
+from swarmband.fields import vehicle as _vehicle  # noqa: E402
+from swarmband.kernels._lift import PRIMITIVES, lift  # noqa: E402
 
-    Branch-free: ``a - 2 pi floor((a + pi) / 2 pi)`` (then one correction for rounding) in
-    place of the reference's floating remainder; equal to it to a few ulp of ``a``.
-    """
-    pi = c(_PI, a)
-    two_pi = c(_TWO_PI, a)
-    w = a - two_pi * np.floor((a + pi) * c(1.0 / _TWO_PI, a))
-    w = blend(w >= pi, w - two_pi, w)
-    w = blend(w < -pi, w + two_pi, w)
-    return blend((a >= -pi) & (a < pi), a, w)
+# The kernels' atan2 is defined here, above; _lift cannot import it (this module imports _lift).
+PRIMITIVES["arctan2"] = fatan2
+
+wrap = lift(_vehicle.wrap)
+"""``swarmband.dynamics.wrap_angle`` for one angle (:func:`swarmband.fields.vehicle.wrap`,
+the remainder in its floor form, branch-free; equal to NumPy's to a few ulp of ``a``)."""
 
 
 @inline
@@ -304,53 +301,18 @@ def vehicle_params_of(veh: Arr, b: Any) -> Any:
                         veh[V_K_HEADING, b], veh[V_MAX_ACCEL, b], veh[V_STOP, b])
 
 
+_holonomic_move = lift(_vehicle.holonomic_move)
+
+
 @inline
 def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: Any,
               dt: Any) -> tuple[Any, Any, Any, Any]:
-    """``dynamics.holonomic.step`` for one robot: ``(x, y, theta, v)`` after dt.
-
-    velocity = gain u saturated at max_speed (direction kept); p += dt velocity; heading =
-    direction of travel (kept below the stop speed), speed = |velocity|. ``vp`` from
-    :func:`vehicle_params`. Branch-free.
-    """
-    one = c(1.0, px)
-    gain = vp.gain
-    vmax = vp.max_speed
-    vx = gain * ux
-    vy = gain * uy
-    norm = math.sqrt(vx * vx + vy * vy)
-    # where(norm > vmax, vmax / norm, 1), as a min (equal for every norm)
-    scale = min(one, vmax / max(norm, norm_floor(px)))
-    vx = vx * scale
-    vy = vy * scale
-    speed = math.sqrt(vx * vx + vy * vy)
-    heading = blend(speed >= vp.stop_speed, fatan2(vy, vx), th)
-    return px + dt * vx, py + dt * vy, wrap(heading), speed
+    """``dynamics.holonomic.step`` for one robot: ``(x, y, theta, v)`` after dt
+    (:func:`swarmband.fields.vehicle.holonomic_move`); ``vp`` from :func:`vehicle_params`.
+    Branch-free."""
+    return _holonomic_move(px, py, th, ux, uy, vp.gain, vp.max_speed, vp.stop_speed, dt)
 
 
-@inline
-def _ramp(v: Any, target: Any, dv_max: Any) -> Any:
-    """``unicycle._ramp``: ``v + clip(target - v, -dv_max, dv_max)`` (inf: the target)."""
-    return v + min(max(target - v, -dv_max), dv_max)
-
-
-@inline
-def unicycle(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: Any,
-             dt: Any) -> tuple[Any, Any, Any, Any]:
-    """``dynamics.unicycle.step`` for one robot (heading control, midpoint pose update)."""
-    gain, vmax, wmax, k_heading, max_accel = vp.gain, vp.max_speed, vp.max_turn, vp.k_heading, \
-        vp.max_accel
-    zero = c(0.0, px)
-    half = c(0.5, px)
-    norm = math.sqrt(ux * ux + uy * uy)
-    v_des = min(gain * norm, vmax)
-    th_des = wrap(blend(v_des >= vp.stop_speed, fatan2(uy, ux), th))
-    err = wrap(th_des - th)
-    v_c = min(max(v_des * max(c(fsincos(err)[1], px), zero), zero), vmax)
-    omega = min(max(k_heading * err, -wmax), wmax)
-    v_mid = _ramp(v, v_c, max_accel * (half * dt))
-    th_mid = th + half * dt * omega
-    step = dt * v_mid
-    s_mid, c_mid = fsincos(th_mid)
-    return (px + step * c(c_mid, px), py + step * c(s_mid, px), wrap(th + dt * omega),
-            _ramp(v, v_c, max_accel * dt))
+unicycle = lift(_vehicle.unicycle_move)
+"""``dynamics.unicycle.step`` for one robot, ``(px, py, th, v, ux, uy, vp, dt)`` with ``vp``
+from :func:`vehicle_params` (:func:`swarmband.fields.vehicle.unicycle_move`)."""

@@ -90,3 +90,48 @@ def lift(fn: F) -> F:
     lifted = inline(clone)
     _LIFTED[fn] = lifted
     return cast(F, lifted)
+
+
+# --- the vehicle terms' primitives (swarmband.fields.vehicle) --------------------------
+
+import numpy as np  # noqa: E402
+
+from swarmband.kernels._jit import fsincos  # noqa: E402
+
+
+@inline
+def _magnitude(x: Any, y: Any) -> Any:
+    return math.sqrt(x * x + y * y)
+
+
+@inline
+def _sincos(a: Any) -> tuple[Any, Any]:
+    s, co = fsincos(a)  # float64 for any float type: back to a's
+    return c(s, a), c(co, a)
+
+
+@inline
+def _cos(a: Any) -> Any:
+    return c(fsincos(a)[1], a)
+
+
+@inline
+def _clip(x: Any, lo: Any, hi: Any) -> Any:
+    return min(max(x, lo), hi)
+
+
+@inline
+def _remainder(x: Any, y: Any) -> Any:
+    return x - y * np.floor(x * (c(1.0, x) / y))
+
+
+# (and "arctan2", the kernels' fatan2, registered by kernels._core, where it is defined)
+PRIMITIVES.update(
+    {
+        "cos": _cos,
+        "clip": _clip,
+        "magnitude": _magnitude,
+        "sincos": _sincos,
+        "remainder": _remainder,
+    }
+)
