@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import swarmband as sb
-from swarmband.fields.guard import FLOOR, closing_limit, contact_guard
+from swarmband.fields.guard import FLOOR, Barrier, Movers, closing_limit, contact_guard
 from swarmband.scenarios import ScenarioError
 from swarmband.sim.events import clear_spot
 
@@ -26,8 +26,8 @@ def _guard(v, p, *, gain=2.0, clearance=1.0, contact=0.7, touch=0.6, rate=1.0, c
     i, j = np.nonzero(~np.eye(n, dtype=bool))
     kw = {**HOLO, **kw} if n == 2 else {"steered": np.zeros(n, bool), "heading": np.zeros(n),
                                           "brake": np.inf, **kw}  # fmt: skip
-    return contact_guard(v, p, i, p[j], gain=gain, clearance=clearance, contact=contact,
-                         touch=touch, rate=rate, crawl=crawl, **kw)  # fmt: skip
+    return contact_guard(v, p, i, p[j], movers=Movers(gain=gain, **kw),
+                         barrier=Barrier(clearance, contact, touch, rate, crawl))
 
 
 def test_the_closing_limit_is_zero_at_the_clearance_negative_inside_and_bounded_by_braking():
@@ -111,10 +111,11 @@ def test_the_prefilter_gives_the_result_of_every_pair(n: int, seed: int, box: fl
     p = rng.uniform(-box, box, (n, 2))
     v = rng.normal(0.0, 1.0, (n, 2)) * rng.choice([0.0, 0.3, 3.0], (n, 1))
     i, j = np.nonzero(~np.eye(n, dtype=bool))
-    kw = dict(gain=rng.choice([1.0, 2.0], n), clearance=1.0, contact=0.7, touch=0.6, rate=1.0,
-              crawl=0.2, brake=rng.choice([np.inf, 2.0], n), steered=rng.random(n) < 0.6,
-              heading=rng.uniform(-np.pi, np.pi, n), turn_radius=rng.choice([0.0, 0.6], n),
-              reverse=rng.choice([0.0, 0.5], n))  # fmt: skip
+    movers = Movers(gain=rng.choice([1.0, 2.0], n), brake=rng.choice([np.inf, 2.0], n),
+                    steered=rng.random(n) < 0.6, heading=rng.uniform(-np.pi, np.pi, n),
+                    turn_radius=rng.choice([0.0, 0.6], n), reverse=rng.choice([0.0, 0.5], n))
+    kw = dict(barrier=Barrier(clearance=1.0, contact=0.7, touch=0.6, rate=1.0, crawl=0.2),
+              movers=movers)  # fmt: skip
     fast = contact_guard(v, p, i, p[j], **kw)
     every = contact_guard(v, p, i, p[j], prefilter=False, **kw)
     np.testing.assert_array_equal(fast, every)

@@ -14,6 +14,7 @@ from swarmband import kernels
 from swarmband.fields import weight
 from swarmband.fields.even import (
     RAY_SHARE,
+    EvenWeights,
     arc_coordinate,
     arc_offsets,
     ellipse_perimeters,
@@ -153,13 +154,13 @@ def test_even_field_keeps_only_the_tangential_repulsion_on_the_band() -> None:
     on = np.stack([20 * np.cos(theta), 10 * np.sin(theta)], axis=-1)
     rho = np.tile([0.3, -0.4], (16, 1))
     v = even_field(on, (0.0, 0.0), 0.0, fp, rho, np.zeros(16), np.zeros(16, bool),
-                   gain=1.0, centring=0.5)  # fmt: skip
+                   weights=EvenWeights(gain=1.0, centring=0.5))  # fmt: skip
     n = outward_normal(to_formation_frame(on, (0.0, 0.0), 0.0), 0.5)
     np.testing.assert_allclose(np.sum(v * n, axis=-1), 0.0, atol=1e-9)  # no radial push
     # far outside, the band pulls in and the repulsion is whole
     far = on * 3.0
     v_far = even_field(far, (0.0, 0.0), 0.0, fp, rho, np.zeros(16), np.zeros(16, bool),
-                       gain=1.0, centring=0.5)  # fmt: skip
+                       weights=EvenWeights(gain=1.0, centring=0.5))  # fmt: skip
     n_far = outward_normal(to_formation_frame(far, (0.0, 0.0), 0.0), 0.5)
     w = weight(3 * 20.0, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
     assert w < -0.99
@@ -175,9 +176,10 @@ def test_far_from_the_band_the_pull_is_the_top_speed_in_the_band_unchanged() -> 
     fp = f.field_params()
     p = np.array([[60.0, 0.0], [20.0, 0.0], [21.0, 0.0]])  # far out, on R*, in the band
     z, lone = np.zeros(3), np.zeros(3, bool)
-    one = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone, gain=1.0, centring=0.5)
-    top = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone, gain=1.0, centring=0.5,
-                     approach=1.5)  # fmt: skip
+    one = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone,
+                     weights=EvenWeights(gain=1.0, centring=0.5))
+    top = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((3, 2)), z, lone,
+                     weights=EvenWeights(gain=1.0, centring=0.5, approach=1.5))  # fmt: skip
     assert top[0, 0] == pytest.approx(1.5 * one[0, 0], rel=1e-6) and one[0, 0] < -0.99
     np.testing.assert_allclose(top[1:], one[1:], atol=1e-3)  # beta ~ 1 in the band
 
@@ -195,7 +197,7 @@ def test_outside_the_band_robots_keep_their_arc_coordinate_better_than_along_the
         return np.arctan2(q[:, 1] / 0.3, q[:, 0])
 
     v = even_field(p, (0.0, 0.0), 0.0, fp, np.zeros((200, 2)), zeros, zeros.astype(bool),
-                   gain=1.0, centring=0.5)  # fmt: skip
+                   weights=EvenWeights(gain=1.0, centring=0.5))  # fmt: skip
     n = outward_normal(p, 0.3)
     step = 0.5
     moved_even = np.abs(np.angle(np.exp(1j * (theta(p + step * v) - theta(p)))))
@@ -209,8 +211,8 @@ def test_even_field_moves_along_the_band_by_the_correction_clipped() -> None:
     p = np.array([[20.0, 0.0], [20.0, 0.0], [20.0, 0.0]])
     delta = np.array([0.25, 50.0, -50.0])
     v = even_field(p, (0.0, 0.0), 0.0, f.field_params(), np.zeros((3, 2)), delta,
-                   np.zeros(3, bool), gain=2.0, centring=0.5, circulation=0.1,
-                   reverse=0.4)  # fmt: skip
+                   np.zeros(3, bool), weights=EvenWeights(gain=2.0, centring=0.5,
+                   circulation=0.1, reverse=0.4))  # fmt: skip
     # at the front point the counter-clockwise tangent is +y
     np.testing.assert_allclose(v[:, 0], 0.0, atol=1e-9)
     np.testing.assert_allclose(v[:, 1], [0.5 + 0.1, 1.0 + 0.1, -0.4 + 0.1])

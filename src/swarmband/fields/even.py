@@ -26,6 +26,9 @@ Arrays: ``[n]`` per robot, ``[K]`` per sensing pair ``(i_k, j_k)``: robot ``i_k`
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -38,6 +41,7 @@ from swarmband.fields.frame import (
     to_world_frame,
 )
 from swarmband.fields.limiting import n_perp, sgn, weight
+from swarmband.fields.ops import maximum, select
 from swarmband.fields.params import FieldParams
 from swarmband.fields.perimeter import ellipse_arc_length, ellipse_perimeters
 
@@ -169,17 +173,59 @@ def spacing_correction(
     w = np.minimum(na, nb)
     k = np.arange(m)[None, :]
     both = k < w[:, None]
-    diff = np.where(both, A0 - B0, 0.0)
-    delta = np.sum(diff, axis=1) / np.maximum(2 * w, 1)
-    only_b = (w == 0) & (nb > 0)
-    only_a = (w == 0) & (na > 0)
-    delta = np.where(only_b, 0.5 * np.maximum(cap - B0[:, 0], 0.0), delta)
-    delta = np.where(only_a, -0.5 * np.maximum(cap - A0[:, 0], 0.0), delta)
+    total = np.sum(np.where(both, A0 - B0, 0.0), axis=1)
+    delta = window_middle(total, w, na, nb, A0[:, 0], B0[:, 0], cap)
     lone = (na == 0) & (nb == 0)
     if wall_ahead is not None and wall_behind is not None:
-        delta = np.where(wa < 0.0, -cap, np.where(wb < 0.0, cap, delta))
+        delta = beyond_walls(delta, wa, wb, cap)
         lone = lone & (wa >= 0.0) & (wb >= 0.0)
     return np.asarray(delta, dtype=np.float64), np.asarray(lone, dtype=bool)
+
+
+def window_middle(total: Any, w: Any, na: Any, nb: Any, a_1: Any, b_1: Any, cap: Any) -> Any:
+    """Delta, the arc offset to the middle of a robot's neighbour window (a term,
+    ``swarmband.fields.ops``; shapes ``[n]`` or numbers).
+
+    ``total`` is ``sum_{k < w} (a_k - b_k)`` over the ``w = min(m, na, nb)`` pairs of the
+    window, ``na``/``nb`` the neighbours (and images) ahead and behind, ``a_1``/``b_1`` the
+    nearest of each (any value where there is none)::
+
+        Delta = total / (2 w);   w = 0: +max(cap - b_1, 0) / 2 (only behind),
+                                        -max(cap - a_1, 0) / 2 (only ahead), 0 (nobody)
+    """
+    delta = total / maximum(2 * w, 1)
+    delta = select((w == 0) & (nb > 0), 0.5 * maximum(cap - b_1, 0.0), delta)
+    return select((w == 0) & (na > 0), -0.5 * maximum(cap - a_1, 0.0), delta)
+
+
+def beyond_walls(delta: Any, wall_ahead: Any, wall_behind: Any, cap: Any) -> Any:
+    """Delta of a robot on an arc: ``-cap`` beyond the wall ahead (``wall_ahead < 0``), ``+cap``
+    beyond the one behind, else ``delta`` (a term; shapes ``[n]`` or numbers)."""
+    return select(wall_ahead < 0.0, -cap, select(wall_behind < 0.0, cap, delta))
+
+
+@dataclass(frozen=True)
+class EvenWeights:
+    """The weights of :func:`even_field`'s terms.
+
+    Attributes:
+        gain: field units per metre of Delta (k_s, > 0).
+        centring: weight of the spring to the R* ellipse inside the band (>= 0).
+        circulation: a constant tangential command (field units, counter-clockwise; scalar
+            or ``[n]``).
+        reverse: the largest backward spacing command (field units, >= 0).
+        perp: the N_perp weight (0 off, 1 on, or ``[n]``); flow: +1 front, -1 back.
+        approach: the pull far from the band (field units, >= 1; scalar or ``[n]``): a robot
+            on its way in drives at its top speed, ``max_speed / gain``.
+    """
+
+    gain: float
+    centring: float
+    circulation: ArrayLike = 0.0
+    reverse: float = 1.0
+    perp: ArrayLike = 1.0
+    flow: ArrayLike = 1.0
+    approach: ArrayLike = 1.0
 
 
 def even_field(
@@ -191,13 +237,7 @@ def even_field(
     delta: ArrayLike,
     lone: ArrayLike,
     *,
-    gain: float,
-    centring: float,
-    circulation: ArrayLike = 0.0,
-    reverse: float = 1.0,
-    perp: ArrayLike = 1.0,
-    flow: ArrayLike = 1.0,
-    approach: ArrayLike = 1.0,
+    weights: EvenWeights,
 ) -> FloatArray:
     """The even-spacing field: (23)'s band attraction with a spacing term along the band.
 
@@ -224,17 +264,12 @@ def even_field(
         repulsion: ``[n, 2]`` world-frame repulsion of each robot.
         delta: ``[n]`` the spacing correction (metres, :func:`spacing_correction`).
         lone: ``[n]`` robots that sense nobody (they keep the paper's N_perp flow).
-        gain: field units per metre of Delta (k_s, > 0).
-        centring: weight of the spring to the R* ellipse inside the band (>= 0).
-        circulation: a constant tangential command (field units, counter-clockwise).
-        reverse: the largest backward spacing command (field units, >= 0).
-        perp: the N_perp weight (0 off, 1 on, or ``[n]``); flow: +1 front, -1 back.
-        approach: the pull far from the band (field units, >= 1; scalar or ``[n]``): a robot
-            on its way in drives at its top speed, ``max_speed / gain``.
+        weights: the terms' weights.
 
     Returns:
         ``[n, 2]`` world-frame field vectors.
     """
+    wt = weights
     pf = to_formation_frame(p, center, heading)
     r = elliptic_distance(pf, fp.gamma)
     nrm = outward_normal(pf, fp.gamma)
@@ -242,30 +277,39 @@ def even_field(
     beta = 1.0 - np.abs(w)
     R = np.asarray(fp.R_star, dtype=np.float64)
     h = np.where(r < R, np.asarray(fp.dR_in, dtype=np.float64), fp.dR_out)
-    far = 1.0 + (np.asarray(approach, dtype=np.float64) - 1.0) * (1.0 - beta)
-    radial = w * far - centring * beta * np.clip((r - R) / h, -1.0, 1.0)
-    # Outside the band the pull leans towards the ray from the centre, which keeps the robot's
-    # elliptic angle (its arc coordinate): the normal alone gathers robots that start in the
-    # middle of a long ellipse onto its flat sides, far from its ends. In the band: the normal.
-    ray = pf / np.maximum(np.hypot(pf[..., 0], pf[..., 1]), 1e-12)[..., None]
-    lean = RAY_SHARE * (1.0 - beta)
-    mix = (1.0 - lean)[..., None] * nrm + lean[..., None] * ray
-    pull = mix / np.maximum(np.hypot(mix[..., 0], mix[..., 1]), 1e-12)[..., None]
+    far = 1.0 + (np.asarray(wt.approach, dtype=np.float64) - 1.0) * (1.0 - beta)
+    radial = w * far - wt.centring * beta * np.clip((r - R) / h, -1.0, 1.0)
     lone_flow = (
         np.asarray(lone, dtype=np.float64)
-        * np.asarray(perp, dtype=np.float64)
-        * np.asarray(flow, dtype=np.float64)
+        * np.asarray(wt.perp, dtype=np.float64)
+        * np.asarray(wt.flow, dtype=np.float64)
         * sgn(pf[..., 1], fp.alpha_perp_out)
         * n_perp(r, fp.R_star, fp.alpha_perp_in, fp.alpha_perp_out)
     )
     along = (
-        np.clip(gain * np.asarray(delta, dtype=np.float64), -reverse, 1.0)
-        + np.asarray(circulation, dtype=np.float64)
+        np.clip(wt.gain * np.asarray(delta, dtype=np.float64), -wt.reverse, 1.0)
+        + np.asarray(wt.circulation, dtype=np.float64)
         + lone_flow
     )
+    pull = _pull_direction(pf, nrm, beta)
     v = to_world_frame(radial[..., None] * pull + along[..., None] * tangent(nrm), heading)
     rho = np.asarray(repulsion, dtype=np.float64)
     n_world = to_world_frame(nrm, heading)
     rho_n = np.sum(rho * n_world, axis=-1)
     out: FloatArray = v + rho - (beta * rho_n)[..., None] * n_world
+    return out
+
+
+def _pull_direction(pf: FloatArray, nrm: FloatArray, beta: FloatArray) -> FloatArray:
+    """``[n, 2]`` m of :func:`even_field`, formation frame: the normal in the band, leaning
+    towards the ray from the centre outside it.
+
+    The ray keeps the robot's elliptic angle (its arc coordinate) on its way in: the normal
+    alone gathers robots that start in the middle of a long ellipse onto its flat sides, far
+    from its ends.
+    """
+    ray = pf / np.maximum(np.hypot(pf[..., 0], pf[..., 1]), 1e-12)[..., None]
+    lean = RAY_SHARE * (1.0 - beta)
+    mix = (1.0 - lean)[..., None] * nrm + lean[..., None] * ray
+    out: FloatArray = mix / np.maximum(np.hypot(mix[..., 0], mix[..., 1]), 1e-12)[..., None]
     return out

@@ -16,6 +16,7 @@ pair obey it, so ``d - c`` shrinks at most like ``exp(-2 rate t)`` and never rea
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -55,23 +56,76 @@ def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayL
     return out
 
 
+@dataclass(frozen=True)
+class Barrier:
+    """The guard's distances and speeds, one for every robot.
+
+    Attributes:
+        clearance: the centre distance kept (m, > contact).
+        contact: the centre distance no steered robot closes below (m, > touch).
+        touch: the centre distance at which two robots touch (m, > 0): a car may turn away
+            from a neighbour where the turn keeps it farther than this.
+        rate: the barrier's decay rate (1/s, > 0).
+        crawl: the closing speed left to steered robots inside the clearance (m/s, >= 0).
+    """
+
+    clearance: float
+    contact: float
+    touch: float
+    rate: float
+    crawl: float
+
+
+@dataclass(frozen=True)
+class Movers:
+    """How each robot moves, as the guard needs it (scalars or ``[n]`` each).
+
+    Attributes:
+        gain: m/s per field unit.
+        brake: braking limits (m/s^2, ``inf`` for none).
+        steered: ``[n]`` booleans, robots that move along their heading.
+        heading: ``[n]`` headings (rad; used for steered robots).
+        turn_radius: each robot's smallest turning radius (m; 0 for robots that turn on the
+            spot).
+        reverse: how fast each robot may back up (m/s; 0: it cannot).
+    """
+
+    gain: ArrayLike
+    brake: ArrayLike
+    steered: ArrayLike
+    heading: ArrayLike
+    turn_radius: ArrayLike = 0.0
+    reverse: ArrayLike = 0.0
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """The sensing pairs the guard works through, ``[K]`` each: the robot (``rows``), the unit
+    vector to the neighbour, its gain, closing limit ``a``, whether it is steered, ``e.u``
+    (``ahead``), its turning radius, the distance when it turns away (``d_turn``) and ``d``."""
+
+    rows: IntArray
+    u: FloatArray
+    g: FloatArray
+    a: FloatArray
+    steer: BoolArray
+    ahead: FloatArray
+    R: FloatArray
+    d_turn: FloatArray
+    d: FloatArray
+
+    def take(self, k: IntArray) -> _Pairs:
+        return _Pairs(*(getattr(self, f.name)[k] for f in fields(self)))
+
+
 def contact_guard(
     v: ArrayLike,
     p: ArrayLike,
     i: ArrayLike,
     q: ArrayLike,
     *,
-    gain: ArrayLike,
-    clearance: float,
-    contact: float,
-    touch: float,
-    rate: float,
-    crawl: float,
-    brake: ArrayLike,
-    steered: ArrayLike,
-    heading: ArrayLike,
-    turn_radius: ArrayLike = 0.0,
-    reverse: ArrayLike = 0.0,
+    barrier: Barrier,
+    movers: Movers,
     prefilter: bool = True,
 ) -> FloatArray:
     """Each robot's field vector with its closing speed on every sensed neighbour limited.
@@ -98,19 +152,7 @@ def contact_guard(
         p: ``[n, 2]`` each robot's own position.
         i: ``[K]`` the robot of each sensing pair.
         q: ``[K, 2]`` where that robot believes the neighbour is.
-        gain: scalar or ``[n]``, m/s per field unit.
-        clearance: the centre distance kept (m, > contact).
-        contact: the centre distance no steered robot closes below (m, > touch).
-        touch: the centre distance at which two robots touch (m, > 0): a car may turn away
-            from a neighbour where the turn keeps it farther than this.
-        rate: the barrier's decay rate (1/s, > 0).
-        crawl: the closing speed left to steered robots inside the clearance (m/s, >= 0).
-        brake: scalar or ``[n]`` braking limits (m/s^2, ``inf`` for none).
-        steered: ``[n]`` booleans, robots that move along their heading.
-        heading: ``[n]`` headings (rad; used for steered robots).
-        turn_radius: scalar or ``[n]``, each robot's smallest turning radius (m; 0 for
-            robots that turn on the spot).
-        reverse: scalar or ``[n]``, how fast each robot may back up (m/s; 0: it cannot).
+        barrier, movers: the guard's settings and the robots' motion.
         prefilter: work through only the pairs that can bind (the same result, faster);
             False: every pair.
 
@@ -118,53 +160,57 @@ def contact_guard(
         ``[n, 2]`` guarded field vectors (a new array).
     """
     out = np.array(v, dtype=np.float64)
-    n = out.shape[0]
-    rows = np.asarray(i, dtype=np.intp)
-    if rows.size == 0:
+    if np.asarray(i).size == 0:
         return out
-    off = np.asarray(q, dtype=np.float64) - np.asarray(p, dtype=np.float64)[rows]
-    d = np.hypot(off[:, 0], off[:, 1])
-    near = d > 0.0  # a neighbour at the very position gives no direction to guard
-    rows, off, d = rows[near], off[near], d[near]
-    u = off / d[:, None]
-    g = _of_pairs(gain, n, rows, np.float64)
-    brk = _of_pairs(brake, n, rows, np.float64)
-    steer = _of_pairs(steered, n, rows, np.bool_)
-    th_all = np.asarray(heading, dtype=np.float64)
-    if np.any(steer):
-        # A steered robot's distance is the closest it comes when it turns away at its
-        # smallest radius R: the circle of radius R tangent to its heading, on the side away
-        # from the neighbour, passes sqrt(d^2 + 2 d b R + R^2) - R from it,
-        # b = sqrt(1 - (e.u)^2) (d itself for robots that turn on the spot, or with the
-        # neighbour behind).
-        ahead_all = np.cos(th_all[rows]) * u[:, 0] + np.sin(th_all[rows]) * u[:, 1]
-        R_all = _of_pairs(turn_radius, n, rows, np.float64)
-        b = np.where(ahead_all > 0.0, np.sqrt(np.maximum(1.0 - ahead_all**2, 0.0)), 1.0)
-        d_turn = np.where(steer, np.sqrt(d**2 + 2.0 * d * b * R_all + R_all**2) - R_all, d)
-        a = np.where(
-            steer,
-            closing_limit(d_turn, contact, rate, brk),
-            closing_limit(d, clearance, rate, brk),
-        )
-    else:  # every robot holonomic: no heading, no turn (the same limits, fewer operations)
-        ahead_all = R_all = np.zeros_like(d)
-        d_turn = d
-        a = closing_limit(d, clearance, rate, brk)
+    pairs = _pairs(out, p, i, q, barrier, movers)
     # Only pairs that can bind are worked through: within the clearance (or turning
     # distance), or whose closing limit is below twice the robot's speed. The others are
     # checked afterwards against the fastest the robot's command became; should one have
     # bound after all, every pair is worked through (the result is the same either way).
+    rows, a, g, c = pairs.rows, pairs.a, pairs.g, barrier.clearance
     speed = g * np.hypot(out[rows, 0], out[rows, 1])
-    live = (a < 2.0 * speed) | (d < clearance) | (d_turn < clearance)
-    args = (n, clearance, touch, crawl, reverse, v, th_all)
+    live = (a < 2.0 * speed) | (pairs.d < c) | (pairs.d_turn < c)
+    args = (barrier, movers.reverse, v, np.asarray(movers.heading, dtype=np.float64))
     if not prefilter or np.all(live):
-        return _work_through(out, rows, u, g, a, steer, ahead_all, R_all, d_turn, d, *args)[0]
-    k = np.flatnonzero(live)
-    done, peak = _work_through(out.copy(), rows[k], u[k], g[k], a[k], steer[k], ahead_all[k],
-                               R_all[k], d_turn[k], d[k], *args)  # fmt: skip
+        return _work_through(out, pairs, *args)[0]
+    done, peak = _work_through(out.copy(), pairs.take(np.flatnonzero(live)), *args)
     if np.any(~live & (a < g * peak[rows])):
-        return _work_through(out, rows, u, g, a, steer, ahead_all, R_all, d_turn, d, *args)[0]
+        return _work_through(out, pairs, *args)[0]
     return done
+
+
+def _pairs(out: FloatArray, p: ArrayLike, i: ArrayLike, q: ArrayLike, barrier: Barrier,
+           movers: Movers) -> _Pairs:
+    """The pairs of :func:`contact_guard` at a distance (> 0: a neighbour at the very
+    position gives no direction to guard), with their closing limits."""
+    n = out.shape[0]
+    rows = np.asarray(i, dtype=np.intp)
+    off = np.asarray(q, dtype=np.float64) - np.asarray(p, dtype=np.float64)[rows]
+    d = np.hypot(off[:, 0], off[:, 1])
+    near = d > 0.0
+    rows, off, d = rows[near], off[near], d[near]
+    u = off / d[:, None]
+    g = _of_pairs(movers.gain, n, rows, np.float64)
+    brk = _of_pairs(movers.brake, n, rows, np.float64)
+    steer = _of_pairs(movers.steered, n, rows, np.bool_)
+    if not np.any(steer):  # every robot holonomic: no heading, no turn (fewer operations)
+        a = closing_limit(d, barrier.clearance, barrier.rate, brk)
+        return _Pairs(rows, u, g, a, steer, np.zeros_like(d), np.zeros_like(d), d, d)
+    # A steered robot's distance is the closest it comes when it turns away at its smallest
+    # radius R: the circle of radius R tangent to its heading, on the side away from the
+    # neighbour, passes sqrt(d^2 + 2 d b R + R^2) - R from it, b = sqrt(1 - (e.u)^2) (d
+    # itself for robots that turn on the spot, or with the neighbour behind).
+    th = np.asarray(movers.heading, dtype=np.float64)[rows]
+    ahead = np.cos(th) * u[:, 0] + np.sin(th) * u[:, 1]
+    R = _of_pairs(movers.turn_radius, n, rows, np.float64)
+    b = np.where(ahead > 0.0, np.sqrt(np.maximum(1.0 - ahead**2, 0.0)), 1.0)
+    d_turn = np.where(steer, np.sqrt(d**2 + 2.0 * d * b * R + R**2) - R, d)
+    a = np.where(
+        steer,
+        closing_limit(d_turn, barrier.contact, barrier.rate, brk),
+        closing_limit(d, barrier.clearance, barrier.rate, brk),
+    )
+    return _Pairs(rows, u, g, a, steer, ahead, R, d_turn, d)
 
 
 def _of_pairs(x: ArrayLike, n: int, rows: IntArray, dtype: type) -> npt.NDArray[Any]:
@@ -175,28 +221,17 @@ def _of_pairs(x: ArrayLike, n: int, rows: IntArray, dtype: type) -> npt.NDArray[
 
 def _work_through(
     out: FloatArray,
-    rows: IntArray,
-    u: FloatArray,
-    g: FloatArray,
-    a: FloatArray,
-    steer: BoolArray,
-    ahead_all: FloatArray,
-    R_all: FloatArray,
-    d_turn: FloatArray,
-    d: FloatArray,
-    n: int,
-    clearance: float,
-    touch: float,
-    crawl: float,
+    pairs: _Pairs,
+    barrier: Barrier,
     reverse: ArrayLike,
     v: ArrayLike,
     th_all: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """:func:`contact_guard`'s limits over the pairs given (``[K]`` each, ``a`` their closing
-    limits), applied to ``out`` in place; returns it and the largest ``|out|`` of each robot
-    on the way (``[n]``)."""
+    """:func:`contact_guard`'s limits over the pairs given, applied to ``out`` in place;
+    returns it and the largest ``|out|`` of each robot on the way (``[n]``)."""
     # The excess closing component, removed pair by pair (summed), a few passes: in a crowd
     # what one pair removes can push the robot at another.
+    rows, u, g, a = pairs.rows, pairs.u, pairs.g, pairs.a
     peak = np.hypot(out[:, 0], out[:, 1])
     for _ in range(PASSES):
         excess = np.maximum(g * np.sum(out[rows] * u, axis=1) - a, 0.0)
@@ -204,10 +239,32 @@ def _work_through(
             break
         np.add.at(out, rows, -(excess / g)[:, None] * u)
         peak = np.maximum(peak, np.hypot(out[:, 0], out[:, 1]))
-    if not np.any(steer):
+    if not np.any(pairs.steer):
         return out, peak
-    r, us, ast, gs = rows[steer], u[steer], a[steer], g[steer]
-    ahead, R, turn = ahead_all[steer], R_all[steer], d_turn[steer]
+    share, escape, back = _steered_limits(out, pairs.take(np.flatnonzero(pairs.steer)),
+                                          barrier, reverse, v, th_all)  # fmt: skip
+    peak = np.maximum(peak, np.hypot(out[:, 0], out[:, 1]))
+    scale = np.ones(out.shape[0])
+    r = rows[pairs.steer]
+    np.minimum.at(scale, r, np.maximum(np.where(escape | back[r], 1.0, share), FLOOR))
+    out *= scale[:, None]
+    return out, peak
+
+
+def _steered_limits(
+    out: FloatArray,
+    sp: _Pairs,
+    barrier: Barrier,
+    reverse: ArrayLike,
+    v: ArrayLike,
+    th_all: FloatArray,
+) -> tuple[FloatArray, BoolArray, BoolArray]:
+    """The steered robots' pairs ``sp``: the escapes and reversing set in ``out`` (in place);
+    returns each pair's share of the command left, which pairs escape, and ``[n]`` which
+    robots back up."""
+    n = out.shape[0]
+    r, us, ast, gs = sp.rows, sp.u, sp.a, sp.g
+    ahead, R, turn, crawl, clearance = sp.ahead, sp.R, sp.d_turn, barrier.crawl, barrier.clearance
     e = np.stack([np.cos(th_all[r]), np.sin(th_all[r])], axis=1)
     # A car inside the clearance facing a neighbour turns away at crawl, along the
     # perpendicular on its heading's side, where that turn does not touch. Facing: well in
@@ -215,7 +272,9 @@ def _work_through(
     # abreast would otherwise turn away from each other side by side for good).
     at = np.sum(np.asarray(v, dtype=np.float64)[r] * us, axis=1) > 0.0
     front = (ahead > AHEAD) | ((ahead > 0.0) & at)
-    threat = np.where((turn < clearance) & front & (R > 0.0) & (turn > touch), ahead, 0.0)
+    threat = np.where(
+        (turn < clearance) & front & (R > 0.0) & (turn > barrier.touch), ahead, 0.0
+    )
     worst = np.zeros(n)
     np.maximum.at(worst, r, threat)
     escape = (threat > 0.0) & (threat == worst[r])
@@ -237,12 +296,7 @@ def _work_through(
     back = np.zeros(n, dtype=bool)
     if np.any(blocked):
         back[r[blocked]] = True
-        back[r[(ahead <= 0.0) & (d[steer] < clearance)]] = False
+        back[r[(ahead <= 0.0) & (sp.d < clearance)]] = False
         backing = back[r]
         out[r[backing]] = -(crawl / gs[backing])[:, None] * e[backing]
-    share = np.where(escape | back[r], 1.0, share)
-    peak = np.maximum(peak, np.hypot(out[:, 0], out[:, 1]))
-    scale = np.ones(n)
-    np.minimum.at(scale, r, np.maximum(share, FLOOR))
-    out *= scale[:, None]
-    return out, peak
+    return share, escape, back

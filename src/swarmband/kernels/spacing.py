@@ -2,7 +2,8 @@
 
 One serial pass over the sensing pairs keeps, per robot, the m nearest arc offsets ahead
 and behind in two small sorted rows (insertion), with the walls' images of an arc; the
-NumPy reference sorts all pairs instead. Both sum the same terms in the same order.
+NumPy reference sorts all pairs instead. Both sum the same terms in the same order, and
+both take Delta from the window's sum by the same terms (``window_middle``, ``beyond_walls``).
 """
 
 from __future__ import annotations
@@ -14,9 +15,14 @@ import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.even import beyond_walls, window_middle
 from swarmband.kernels._jit import inline, kernel
+from swarmband.kernels._lift import lift
 
 Arr = Any
+
+_window_middle = lift(window_middle)
+_beyond_walls = lift(beyond_walls)
 
 
 @inline
@@ -38,8 +44,8 @@ def _insert(row: Arr, count: Arr, r: int, m: int, x: float) -> None:
 @kernel
 def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb: Arr,
                 walls: bool, delta: Arr, lone: Arr) -> None:  # fmt: skip
-    A = np.empty((n, m))
-    B = np.empty((n, m))
+    A = np.zeros((n, m))  # (zeros: the terms read row[r, 0] of an empty row, and discard it)
+    B = np.zeros((n, m))
     na = np.zeros(n, dtype=np.int64)
     nb = np.zeros(n, dtype=np.int64)
     for k in range(i.shape[0]):
@@ -66,17 +72,10 @@ def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb:
         acc = 0.0
         for k in range(w):
             acc += A[r, k] - B[r, k]
-        out = acc / max(2 * w, 1)
-        if w == 0 and nb[r] > 0:
-            out = 0.5 * max(cap[r] - B[r, 0], 0.0)
-        if w == 0 and na[r] > 0:
-            out = -0.5 * max(cap[r] - A[r, 0], 0.0)
+        out = _window_middle(acc, w, na[r], nb[r], A[r, 0], B[r, 0], cap[r])
         alone = na[r] == 0 and nb[r] == 0
         if walls:
-            if wa[r] < 0.0:
-                out = -cap[r]
-            elif wb[r] < 0.0:
-                out = cap[r]
+            out = _beyond_walls(out, wa[r], wb[r], cap[r])
             alone = alone and wa[r] >= 0.0 and wb[r] >= 0.0
         delta[r] = out
         lone[r] = alone
