@@ -49,6 +49,7 @@ def const(value: float, like: Any) -> Any:
     """``value`` in ``like``'s float type (NumPy keeps a Python float's array's dtype)."""
     return value
 
+
 # The vehicle terms' primitives (swarmband.fields.vehicle).
 arctan2 = np.arctan2
 cos = np.cos
