@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmband.kernels._jit import c, fexp, fsincos, inline
+from swarmband.kernels._jit import c, fexp, inline
 from swarmband.kernels._pack import (
     A_AVOID,
     A_IN,
@@ -56,8 +56,6 @@ from swarmband.kernels._pack import (
 
 Arr = Any  # a Numba array inside the kernels
 
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
 _TINY64 = float(np.finfo(np.float64).tiny)
 
 

@@ -17,8 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.fields.even import arc_coordinate, arc_offsets, even_field
-from swarmband.fields.guard import contact_guard
+from swarmband.fields.even import EvenWeights, arc_coordinate, arc_offsets, even_field
+from swarmband.fields.guard import Barrier, Movers, contact_guard
 from swarmband.formations import Formation
 
 Array = npt.NDArray[np.float64]
@@ -275,20 +275,18 @@ def even_commands(
         n, i, d, j > i, even.neighbours, cap,
         None if wall is None else wall - s_own, None if wall is None else wall + s_own,
     )  # fmt: skip
-    v = even_field(
-        own, center, heading, fp, repulsion, delta, lone, gain=even.gain,
-        centring=even.centring, circulation=even.circulation, reverse=even.reverse,
-        perp=perp, flow=flow,
+    weights = EvenWeights(
+        gain=even.gain, centring=even.centring, circulation=even.circulation,
+        reverse=even.reverse, perp=perp, flow=flow,
         approach=1.0 if guard is None else np.maximum(1.0, guard.top_speed / guard.gain),
     )  # fmt: skip
+    v = even_field(own, center, heading, fp, repulsion, delta, lone, weights=weights)
     if guard is not None:
-        v = contact_guard(
-            v, own, i_all, q_all, gain=guard.gain, clearance=guard.clearance, contact=guard.contact,
-            touch=guard.touch,
-            rate=guard.rate, crawl=CRAWL, brake=guard.brake, steered=guard.steered,
-            turn_radius=guard.turn_radius, reverse=guard.reverse,
-            heading=np.zeros(n) if heading_now is None else heading_now,
-        )  # fmt: skip
+        barrier = Barrier(guard.clearance, guard.contact, guard.touch, guard.rate, CRAWL)
+        movers = Movers(guard.gain, guard.brake, guard.steered,
+                        np.zeros(n) if heading_now is None else heading_now,
+                        guard.turn_radius, guard.reverse)  # fmt: skip
+        v = contact_guard(v, own, i_all, q_all, barrier=barrier, movers=movers)
     out: Array = np.where(active[:, None], v, 0.0)
     return out
 
