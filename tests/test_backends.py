@@ -120,7 +120,10 @@ def test_formations_of_their_own_and_silent_members_are_computed_compiled() -> N
     fresh[7] = False  # robot 2 silent but within the timeout, robot 7 given up
     last = pos.copy()
     last[2] += 1.5  # where robot 2 was last heard
-    snap = sim.Snapshot(100.0, pos, active, tg, 1.0, None, sim.Heard(last, fresh))
+    snap = sim.Snapshot(
+        t=100.0, fixes=pos, active=active, targets=tg, perp=1.0, obstacles=None,
+        heard=sim.Heard(positions=last, fresh=fresh),
+    )  # fmt: skip
     calls: list[int] = []
     real = backend.reference.commands
 
@@ -134,7 +137,7 @@ def test_formations_of_their_own_and_silent_members_are_computed_compiled() -> N
     ref = real(snap)
     np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-12)
     assert np.all(fast[~active] == 0.0)
-    gone = real(dataclasses.replace(snap, heard=sim.Heard(last, fresh & active)))
+    gone = real(dataclasses.replace(snap, heard=sim.Heard(positions=last, fresh=fresh & active)))
     assert np.abs(gone - ref).max() > 1e-3, "the silent member made no difference"
 
 

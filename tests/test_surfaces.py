@@ -358,7 +358,8 @@ def _window_deltas(spec: object, own: np.ndarray, group_on: bool) -> np.ndarray:
     active = np.ones(n, dtype=bool)
     tg = eng.targets(0.0, own, active, np.full(n, n), None)
     tg = tg if group_on else replace(tg, group=None)
-    nb = reference_neighbours(spec, own, active, Heard(own, active.copy()), tg.spacing_range)
+    heard = Heard(positions=own, fresh=active.copy())
+    nb = reference_neighbours(spec, own, active, heard, tg.spacing_range)
     got: list[np.ndarray] = []
 
     def recording(*args: object) -> tuple[np.ndarray, np.ndarray]:

@@ -1,10 +1,10 @@
-"""One swarm on the compiled path: :class:`FastSwarm`, :func:`field` and :func:`engine_step`.
+"""One swarm on the compiled path: :class:`FastSwarm`, :func:`field` and :func:`repulsion`.
 
 The meaning is that of the NumPy reference: :func:`field` is
 ``swarmband.control.swarm_velocity`` (perfect sensing within a radius), one
-:meth:`FastSwarm.step` is ``desired_velocities`` followed by the vehicle model's ``step``,
-and :func:`engine_step` is one iteration of ``swarmband.sim.engine.Engine.run`` for perfect
-communication (all positions heard at once, one formation for all active robots).
+:meth:`FastSwarm.step` is ``desired_velocities`` followed by the vehicle model's ``step``.
+The engine's compiled backend (``swarmband.sim.backends.CompiledStep``) steps a run's robots
+through an :class:`EngineWorkspace`'s swarm, :func:`repulsion` and :func:`integrate`.
 """
 
 from __future__ import annotations
@@ -16,14 +16,11 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.fields import Flow, pairwise_avoidance
+from swarmband.fields import Flow
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _dense
 from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 from swarmband.kernels._pack import (
-    A_AVOID,
-    DR_AVOID,
-    KAPPA,
     MODELS,
     N_PARAMS,
     V_GAIN,
@@ -357,7 +354,7 @@ def _fleet_vehicle(vehicle: FleetLike | Vehicle | None) -> Vehicle | None:
 
 
 def fast_path_supported(vehicle: FleetLike | Vehicle | None) -> bool:
-    """Whether :func:`engine_step` can take this fleet: one model (holonomic or unicycle)
+    """Whether the fused kernels can take this fleet: one model (holonomic or unicycle)
     and one value per parameter for the whole fleet."""
     try:
         pack_vehicle(_fleet_vehicle(vehicle))
@@ -367,27 +364,48 @@ def fast_path_supported(vehicle: FleetLike | Vehicle | None) -> bool:
 
 
 class EngineWorkspace:
-    """Buffers :func:`engine_step` keeps between calls (one per run): the compiled path's
-    sort buffers, grid and robot order survive from step to step instead of being rebuilt."""
+    """Buffers the compiled step keeps between calls (one per run): the compiled path's sort
+    buffers, grid and robot order survive from step to step instead of being rebuilt."""
 
     def __init__(self) -> None:
         self.swarm: FastSwarm | None = None
         self.key: tuple[Any, ...] | None = None
 
-    def swarm_for(self, state: FloatArray, formation: Formation | npt.NDArray[Any],
-                  key: tuple[Any, ...],
-                  ids: npt.NDArray[np.int64], **kw: Any) -> FastSwarm:
-        """A :class:`FastSwarm` holding ``state`` of the robots ``ids`` (distinct, from the
-        engine's active set): the kept one when ``key`` matches."""
+    def swarm_for(
+        self,
+        state: FloatArray,
+        formation: Formation,
+        *,
+        center: ArrayLike,
+        heading: float,
+        ids: npt.NDArray[np.int64],
+        vehicle: Vehicle | None,
+        sensing_radius: float,
+        perp: float,
+        flow: float,
+        search: Search = "auto",
+        dtype: Any = np.float64,
+    ) -> FastSwarm:
+        """A :class:`FastSwarm` of the robots ``ids`` (distinct: the caller's robot numbers,
+        for the tie-break of E23) at ``state`` ``[m, 4]``, steering to ``formation`` moved to
+        ``center`` ``[2]`` / ``heading``: the kept one, refilled, while the robots' count, the
+        search, the radius and the vehicle stay."""
+        fl: Flow = "front" if flow >= 0 else "back"
+        pk = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl,
+                            dtype=dtype)
+        p64 = pk.astype(np.float64)  # (float32 -> float64 -> float32 is exact)
+        set_pose(p64, center, heading)
+        pk = p64.astype(pk.dtype)
+        key = (ids.size, np.dtype(dtype).name, search, float(sensing_radius), vehicle)
         fs = self.swarm
         if fs is not None and self.key == key:
             fs.set_state(state)
-            fs.tie = ids
-            fs.pk = _packed(formation, fs.dtype, fs.sensing_radius, kw["perp"], kw["flow"])
-            return fs
-        fs = FastSwarm(state, formation, **kw)
+            fs.pk = _packed(pk, fs.dtype, fs.sensing_radius, perp, fl)
+        else:
+            fs = FastSwarm(state, pk, vehicle=vehicle, sensing_radius=sensing_radius, perp=perp,
+                           flow=fl, dtype=dtype, search=search)
+            self.swarm, self.key = fs, key
         fs.tie = ids
-        self.swarm, self.key = fs, key
         return fs
 
 
@@ -441,102 +459,6 @@ def repulsion(
         fs = FastSwarm(p, pk, sensing_radius=radius, search=search, ids=ids)
         ws.swarm, ws.key = fs, key
     return fs.velocities()
-
-
-def engine_step(
-    state: ArrayLike,
-    formation: Formation,
-    dt: float,
-    vehicle: FleetLike | Vehicle | None = None,
-    *,
-    center: ArrayLike | None = None,
-    heading: float | None = None,
-    sensing_radius: float = math.inf,
-    perp: float = 1.0,
-    flow: float | Flow = 1.0,
-    active: ArrayLike | None = None,
-    center_velocity: ArrayLike | None = None,
-    fixes: ArrayLike | None = None,
-    obstacles: ArrayLike | None = None,
-    search: Search = "auto",
-    dtype: Any = np.float64,
-    workspace: EngineWorkspace | None = None,
-) -> FloatArray:
-    """One iteration of the engine's loop for perfect communication: the new ``[n, 4]`` state.
-
-    The same as, in ``swarmband.sim.engine``::
-
-        u = desired_velocities(fixes, targets, perp, flow, active, neighbours, obstacles, R)
-        u = u + where(active, center_velocity / gain, 0)      # feedforward
-        new = fleet.step(state, u, dt)
-        state = where(active, new, state); state[~active, 3] = 0
-
-    with every active robot steering to ``formation`` at ``center``/``heading`` (defaults:
-    the formation's own), sensing the active robots within ``sensing_radius``.
-
-    Args:
-        state: ``[n, 4]`` true states.
-        formation: the formation the active robots steer to (its shape decides (23)/(30)).
-        dt: seconds.
-        vehicle: a one-model :class:`~swarmband.dynamics.Fleet` or a params object.
-        center, heading: the formation's pose this step.
-        sensing_radius, perp, flow: as in ``desired_velocities``.
-        active: ``[n]`` booleans (None: all).
-        center_velocity: ``[2]`` m/s for the feedforward term (None: none).
-        fixes: ``[n, 2]`` the positions the robots measure (GPS); None: the true ones.
-        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
-        search, dtype: as in :class:`FastSwarm`.
-        workspace: an :class:`EngineWorkspace` kept for the whole run (strongly advised
-            for large swarms: without it every call allocates and sorts anew).
-
-    Raises:
-        ValueError: a fleet the fast path does not support (see :func:`fast_path_supported`).
-    """
-    veh = _fleet_vehicle(vehicle)
-    s = np.array(state, dtype=np.float64)
-    if s.ndim != 2 or s.shape[1] != 4:
-        raise InvalidInput(f"state must have shape [n, 4], got {s.shape}")
-    n = s.shape[0]
-    act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    idx = np.flatnonzero(act)
-    fl: Flow = flow if isinstance(flow, str) else ("front" if flow >= 0 else "back")
-    f = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl, dtype=dtype)
-    if center is not None or heading is not None:
-        p64 = f.astype(np.float64)  # (float32 -> float64 -> float32 is exact)
-        set_pose(p64, formation.center if center is None else center, heading)
-        f = p64.astype(f.dtype)
-    obs = None if obstacles is None else np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)
-    if obs is not None and obs.shape[0] == 0:
-        obs = None
-    new = s.copy()
-    if idx.size:
-        sub = s[idx]
-        kw = {"vehicle": veh, "sensing_radius": sensing_radius, "perp": perp, "flow": flow,
-              "dtype": dtype, "search": search}
-        ws = workspace if workspace is not None else EngineWorkspace()
-        key = (idx.size, np.dtype(dtype).name, search, float(sensing_radius), veh)
-        tie = np.asarray(idx, dtype=np.int64)  # robot i is the engine's robot idx[i] (E23)
-        if fixes is None and obs is None:
-            fs = ws.swarm_for(sub, f, key, tie, **kw)
-            fs.step(dt, center_velocity=center_velocity)
-            new[idx] = fs.state
-        else:
-            own = sub[:, :2] if fixes is None else np.asarray(fixes, dtype=np.float64)[idx]
-            own4 = np.zeros((idx.size, 4))
-            own4[:, :2] = own
-            fs = ws.swarm_for(own4, f, key, tie, **kw)
-            u = fs.velocities()
-            if obs is not None:
-                d = own[:, None, :] - obs[None, :, :]
-                seen = np.hypot(d[..., 0], d[..., 1]) <= sensing_radius
-                pk = fs.pk[:, 0].astype(np.float64)
-                u = u + pairwise_avoidance(own, obs, seen, pk[A_AVOID], pk[DR_AVOID], pk[KAPPA],
-                                           p_ids=tie)
-            if center_velocity is not None:
-                u = u + np.asarray(center_velocity, dtype=np.float64) / float(fs.veh[V_GAIN])
-            new[idx] = integrate(sub, u, dt, veh, dtype=dtype)
-    new[~act, 3] = 0.0
-    return new
 
 
 def integrate(

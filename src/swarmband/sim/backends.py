@@ -1,17 +1,21 @@
-"""The step backends: given one snapshot, compute every robot's command and move them all.
+"""The step backends: given one snapshot, the command phase (every robot's field vector)
+and the vehicle phase (every robot moved), each backend saying which runs it supports.
 
-The engine's loop (:class:`swarmband.sim.Engine`) does what every backend shares: events,
-communication, the formation centre, recording. A backend, chosen once per run by
-:func:`choose_backend`, does "compute the commands and move":
+The engine's loop (:class:`swarmband.sim.Engine`) runs the phases every backend shares
+(membership, communication, targets, record); a backend, chosen once per run by
+:func:`choose_backend` (the first of the preferred ones whose :meth:`~StepBackend.supports`
+answers None) or named by the caller (:func:`backend_for`), runs the command and vehicle
+phases:
 
-- :class:`NumpyStep`, the reference: the vectorised functions of :mod:`swarmband.fields` and
-  :mod:`swarmband.dynamics`, for every vehicle model, per-robot formations, leader-follower
-  lines and the communication model.
-- :class:`CompiledStep`: the compiled kernels of :mod:`swarmband.kernels` for any run (every
-  vehicle model, per-robot formations, lossy links), state copied in and out each step.
-- :class:`ResidentStep`: the same kernels with the swarm kept inside them between steps,
-  where nothing per robot changes (all robots active, exact positions, perfect links, no
-  convoy, one holonomic or unicycle model); the state is read back only to record it.
+- :class:`NumpyStep` (``"numpy"``), the reference: the vectorised functions of
+  :mod:`swarmband.fields` and :mod:`swarmband.dynamics`; it supports every run.
+- :class:`CompiledStep` (``"compiled"``): the compiled kernels of :mod:`swarmband.kernels`
+  for any run the kernels can read (not (25)'s printed square root), state copied in and out
+  each step.
+- :class:`ResidentStep` (``"resident"``): the same kernels with the swarm kept inside them
+  between steps, where nothing per robot changes (all robots active, exact positions,
+  perfect links, no convoy, one holonomic or unicycle model); the state is read back only to
+  record it.
 
 ``sim.search`` is honoured by each: ``dense`` all pairs, ``kdtree`` a spatial index (a k-d
 tree for NumPy, the cell list compiled), ``auto`` by the swarm's size. The backends are
@@ -22,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -41,17 +45,12 @@ from swarmband.sim.targets import Targets
 if TYPE_CHECKING:
     from swarmband.kernels import FastSwarm
 
+# The compiled backends import swarmband.kernels where they run (typed, as every import):
+# Numba and the kernels take about half a second to import, which a run on the reference
+# backend (and every start of the command line) need not pay.
+
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-
-def _kernels() -> Any:
-    """:mod:`swarmband.kernels`, imported by the compiled backends only: Numba and the
-    kernels take about a second to import, which a run on the reference backend (and every
-    start of the command line) need not pay."""
-    import swarmband.kernels
-
-    return swarmband.kernels
 
 
 #: ``sim.search`` -> the compiled kernels' neighbour search.
@@ -65,7 +64,7 @@ COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
 DENSE_LIMIT = 400
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Heard:
     """What the robots believe of each other in one step (from :class:`~.comms.Network`).
 
@@ -83,7 +82,7 @@ class Heard:
         return self.positions.ndim == 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Snapshot:
     """What a step starts from: the time, what each robot measured of itself, who is active,
     what each steers to, N_perp on (1) or off (0), the obstacles (convoy vehicles), and what
@@ -103,9 +102,15 @@ class Snapshot:
 class StepBackend(Protocol):
     """Computes every robot's command from one snapshot, then moves them all."""
 
+    #: How a caller names it (``simulate(..., backend="numpy")``).
+    name: ClassVar[str]
     #: The backend holds the state between steps, and membership and positions are exact
     #: and fixed: the loop may skip its per-robot bookkeeping.
-    static: bool
+    static: ClassVar[bool]
+
+    def supports(self, spec: Any) -> str | None:
+        """None where the backend can run ``spec``; else why not, in one line."""
+        ...
 
     def step(self, state: Array, snap: Snapshot) -> Array:
         """The state ``[n, 4]`` after one step from ``state`` (a static backend returns its
@@ -262,9 +267,10 @@ def obstacle_avoidance(
 class NumpyStep:
     """The reference step: (28)/(30) from :mod:`swarmband.fields`, the repulsion over the
     neighbours each robot senses or hears (:func:`reference_neighbours`), the vehicle models
-    of the fleet."""
+    of the fleet. It supports every run."""
 
-    static = False
+    name: ClassVar[str] = "numpy"
+    static: ClassVar[bool] = False
 
     def __init__(self, spec: Any) -> None:
         self.spec = spec
@@ -276,12 +282,17 @@ class NumpyStep:
         )
         self.sqrt = spec.plan.base.avoid == "sqrt"  # (25)'s printed reading (E6)
 
+    @classmethod
+    def supports(cls, spec: Any) -> str | None:
+        return None
+
     def step(self, state: Array, snap: Snapshot) -> Array:
         return self.move(state, self.commands(snap, state), snap)
 
     def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
-        """Every robot's field vector (28)/(30), or the even mode's (zero for inactive
-        robots; with its contact guard where the ``state`` ``[n, 4]`` is given)."""
+        """The command phase: every robot's field vector (28)/(30), or the even mode's (zero
+        for inactive robots; with its contact guard where the ``state`` ``[n, 4]`` is
+        given)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
@@ -305,8 +316,9 @@ class NumpyStep:
         )  # fmt: skip
 
     def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
-        """The fleet's vehicle models driven by the field vectors ``u`` ``[n, 2]`` (plus the
-        formation's own motion where the run feeds it forward); inactive robots stay."""
+        """The vehicle phase: the fleet's vehicle models driven by the field vectors ``u``
+        ``[n, 2]`` (plus the formation's own motion where the run feeds it forward);
+        inactive robots stay."""
         spec = self.spec
         if spec.feedforward:
             # The paper's remedy for lag (Section VI-C): supply the formation's motion.
@@ -319,53 +331,111 @@ class NumpyStep:
         return state
 
 
+def _compiled_reason(spec: Any) -> str | None:
+    """Why the compiled kernels cannot run ``spec`` (None: they can)."""
+    if spec.plan.base.avoid == "sqrt":
+        return (
+            "formation.reading.avoid = 'sqrt' is not allowed with the compiled kernels: "
+            "it runs on sim.kernel = 'numpy' only"
+        )
+    return None
+
+
 class CompiledStep:
-    """The compiled step for any run, the state copied in and out.
+    """The compiled step for any run the kernels can read, the state copied in and out.
 
     Where every active robot steers to one formation, the fleet is one holonomic or unicycle
-    model and nobody silent is still avoided, the fused kernel of :mod:`swarmband.kernels`
-    takes the whole step (:func:`~swarmband.kernels.engine_step`). Otherwise (Ackermann or
-    mixed fleets, per-robot formations after a join or a failure, a leader-follower line,
-    silent members avoided until the timeout, lossy or latent links) the pair sums, the
-    O(n k) part, run compiled (:func:`~swarmband.kernels.repulsion`, or
-    :func:`~swarmband.kernels.table_repulsion` over what each robot heard), and the
-    per-robot O(n) parts (the formation terms, the vehicle models) are the reference's own
-    vectorised functions.
+    model and nobody silent is still avoided, the fused kernels take both phases of the step
+    (:meth:`fused`: an :class:`~swarmband.kernels.EngineWorkspace`'s swarm). Otherwise
+    (Ackermann or mixed fleets, per-robot formations after a join or a failure, a
+    leader-follower line, the even mode, discs, silent members avoided until the timeout,
+    lossy or latent links) the pair sums, the O(n k) part, run compiled
+    (:func:`~swarmband.kernels.repulsion`, or :func:`~swarmband.kernels.table_repulsion`
+    over what each robot heard), and the per-robot O(n) parts (the formation terms, the
+    vehicle models) are the reference's own vectorised functions.
     """
 
-    static = False
+    name: ClassVar[str] = "compiled"
+    static: ClassVar[bool] = False
 
-    def __init__(self, spec: Any, reference: NumpyStep) -> None:
+    def __init__(self, spec: Any) -> None:
+        from swarmband.kernels import EngineWorkspace, fast_path_supported
+
         self.spec = spec
-        self.reference = reference
-        self.k = _kernels()
-        self.workspace = self.k.EngineWorkspace()
-        self.repel_workspace = self.k.EngineWorkspace()
+        self.reference = NumpyStep(spec)
+        self.workspace = EngineWorkspace()
+        self.repel_workspace = EngineWorkspace()
         self.search = COMPILED_SEARCH[spec.search]
-        self.fused = self.k.fast_path_supported(spec.swarm.fleet)
+        fleet = spec.swarm.fleet
+        self.vehicle: HolonomicParams | UnicycleParams | None = (
+            fleet.params(fleet.kinds[0]) if fast_path_supported(fleet) else None
+        )
+
+    @classmethod
+    def supports(cls, spec: Any) -> str | None:
+        return _compiled_reason(spec)
 
     def step(self, state: Array, snap: Snapshot) -> Array:
         tg, heard = snap.targets, snap.heard
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
         even = self.spec.plan.even is not None
-        # The fused kernel avoids the convoy's vehicles only (points of the robots' kappa).
+        # The fused kernels avoid the convoy's vehicles only (points of the robots' kappa).
         discs = snap.obstacle_radii is not None
-        if even or discs or not (self.fused and tg.uniform and heard.shared and not silent):
+        fused = self.vehicle is not None and tg.uniform and heard.shared and not silent
+        if even or discs or not fused:
             return self.reference.move(state, self.commands(snap, state), snap)
-        spec, sw = self.spec, self.spec.swarm
-        new: Array = self.k.engine_step(
-            state, tg.record, spec.dt, sw.fleet, center=tg.record_center,
-            heading=tg.record_heading, sensing_radius=sw.sensing_radius, perp=snap.perp,
-            flow=spec.plan.flow, active=snap.active,
-            center_velocity=tg.center_velocity if spec.feedforward else None,
-            fixes=snap.fixes if spec.comms.gps_sigma > 0 else None, obstacles=snap.obstacles,
-            workspace=self.workspace, search=self.search,
-        )  # fmt: skip
+        return self.fused(state, snap)
+
+    def fused(self, state: Array, snap: Snapshot) -> Array:
+        """Both phases in the fused kernels: every active robot steers to the one formation
+        ``targets.record`` (at the record's pose) by its fix, senses the active robots and
+        the convoy's vehicles (points of the robots' kappa) within the sensing radius, and
+        moves; the inactive robots stand (speed 0). The new state ``[n, 4]``."""
+        from swarmband.kernels import integrate
+
+        spec, tg, vehicle = self.spec, snap.targets, self.vehicle
+        assert vehicle is not None
+        new = np.array(state, dtype=np.float64)
+        idx = np.flatnonzero(snap.active)
+        obs = snap.obstacles if snap.obstacles is not None and snap.obstacles.shape[0] else None
+        noisy = spec.comms.gps_sigma > 0  # the robots steer by their fixes
+        if idx.size:
+            sub, tie = new[idx], idx.astype(np.int64)  # robot i is the engine's idx[i] (E23)
+            own = snap.fixes[idx] if noisy else sub[:, :2]
+            at = sub
+            if noisy or obs is not None:  # the field at the fixes; the vehicles move apart
+                at = np.zeros((idx.size, 4))
+                at[:, :2] = own
+            fs = self.workspace.swarm_for(
+                at, tg.record, center=tg.record_center, heading=tg.record_heading, ids=tie,
+                vehicle=vehicle, sensing_radius=spec.swarm.sensing_radius, perp=snap.perp,
+                flow=spec.plan.flow, search=self.search,
+            )  # fmt: skip
+            cv = tg.center_velocity if spec.feedforward else None
+            if at is sub:
+                fs.step(spec.dt, center_velocity=cv)
+                new[idx] = fs.state
+            else:
+                u = fs.velocities()
+                if obs is not None:
+                    d = own[:, None, :] - obs[None, :, :]
+                    seen = np.hypot(d[..., 0], d[..., 1]) <= spec.swarm.sensing_radius
+                    fp = tg.fp
+                    u = u + pairwise_avoidance(
+                        own, obs, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=tie
+                    )
+                if cv is not None:
+                    u = u + np.asarray(cv, dtype=np.float64) / float(vehicle.gain)
+                new[idx] = integrate(sub, u, spec.dt, vehicle)
+        new[~snap.active, 3] = 0.0
         return new
 
     def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
-        """Every robot's field vector (28)/(30), as :func:`desired_velocities`, or the even
-        mode's (guarded where the ``state`` is given), with the pair sums compiled."""
+        """The command phase: every robot's field vector (28)/(30), as
+        :func:`desired_velocities`, or the even mode's (guarded where the ``state`` is
+        given), with the pair sums compiled."""
+        from swarmband.kernels import spacing_correction
+
         spec, tg = self.spec, snap.targets
         even = spec.plan.even
         if even is not None:
@@ -379,7 +449,7 @@ class CompiledStep:
                 nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
             return even_commands(
                 even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-                self.k.spacing_correction, self.reference.guard,
+                spacing_correction, self.reference.guard,
                 None if state is None else state[:, 2],
             )  # fmt: skip
         v = field_by_shape(
@@ -413,29 +483,33 @@ class CompiledStep:
                     own, q, seen, alpha, dR, kappa, p_ids=np.arange(n), q_ids=silent
                 )
         else:
-            mask = _table_mask(own, heard, active, sw.sensing_radius)
-            rx, ry = np.empty(n), np.empty(n)
-            q = heard.positions
-            k = self.k
-            run = k.table_repulsion if n >= k.PARALLEL_MIN else k.table_repulsion_serial
-            run(
-                np.ascontiguousarray(own[:, 0]),
-                np.ascontiguousarray(own[:, 1]),
-                np.ascontiguousarray(q[..., 0]),
-                np.ascontiguousarray(q[..., 1]),
-                mask,
-                np.ascontiguousarray(alpha),
-                np.ascontiguousarray(dR),
-                np.ascontiguousarray(kappa),
-                rx,
-                ry,
-            )
-            v += np.stack([rx, ry], axis=-1)
+            v += self._table(own, heard, active, alpha, dR, kappa)
         if snap.obstacles is not None and snap.obstacles.shape[0]:
             v += obstacle_avoidance(
                 own, snap.obstacles, sw.sensing_radius, fp, snap.obstacle_radii, snap.obstacle_kappa
             )  # fmt: skip
         return v
+
+    def _table(
+        self, own: Array, heard: Heard, active: BoolArray, alpha: Array, dR: Array, kappa: Array
+    ) -> Array:
+        """``[n, 2]`` the repulsion of what each robot heard (its own table, lossy or latent
+        links), compiled."""
+        from swarmband import kernels
+
+        n = own.shape[0]
+        mask = _table_mask(own, heard, active, self.spec.swarm.sensing_radius)
+        rx, ry = np.empty(n), np.empty(n)
+        q = heard.positions
+        run = (
+            kernels.table_repulsion if n >= kernels.PARALLEL_MIN else kernels.table_repulsion_serial
+        )
+        c = np.ascontiguousarray
+        run(
+            c(own[:, 0]), c(own[:, 1]), c(q[..., 0]), c(q[..., 1]), mask, c(alpha), c(dR),
+            c(kappa), rx, ry,
+        )  # fmt: skip
+        return np.stack([rx, ry], axis=-1)
 
     def _among(
         self, p: Array, ids: npt.NDArray[np.intp], alpha: Array, dR: Array, kappa: Array
@@ -443,13 +517,15 @@ class CompiledStep:
         """The active robots' repulsion among themselves: one compiled pass per set of
         S_avoid constants (robots that know different member counts may hold different
         dR_avoid; each set's robots take the rows of its pass)."""
+        from swarmband.kernels import EngineWorkspace, repulsion
+
         sw = self.spec.swarm
         sets, which = np.unique(np.stack([alpha, dR, kappa], axis=-1), axis=0, return_inverse=True)
         which = which.reshape(-1)
         out = np.empty_like(p)
         for g, (a, r, k) in enumerate(sets):
-            ws = self.repel_workspace if len(sets) == 1 else self.k.EngineWorkspace()
-            u = self.k.repulsion(
+            ws = self.repel_workspace if len(sets) == 1 else EngineWorkspace()
+            u = repulsion(
                 p,
                 alpha_avoid=float(a),
                 dR_avoid=float(r),
@@ -471,7 +547,8 @@ class ResidentStep:
     """The compiled swarm kept inside the kernels between steps (no copies in and out); the
     formation is repacked only when it changes (the plan's formation, or N_perp)."""
 
-    static = True
+    name: ClassVar[str] = "resident"
+    static: ClassVar[bool] = True
 
     def __init__(self, spec: Any) -> None:
         self.spec = spec
@@ -479,13 +556,44 @@ class ResidentStep:
         self._packed: tuple[Formation, float] | None = None
         self.search = COMPILED_SEARCH[spec.search]
 
+    @classmethod
+    def supports(cls, spec: Any) -> str | None:
+        """None where nothing per robot changes: all robots active throughout, exact
+        positions, perfect links, no convoy, no obstacles, one surface, no leader-follower
+        line, no even mode, and the fleet one holonomic or unicycle model."""
+        from swarmband.kernels import fast_path_supported
+
+        reason = _compiled_reason(spec)
+        if reason is not None:
+            return reason
+        ms = spec.swarm.membership
+        needs = (
+            (not np.any(ms.join_time > 0), "robots that join after the start"),
+            (not np.any(np.isfinite(ms.fail_time)), "robots that fail"),
+            (spec.comms.gps_sigma == 0.0, "GPS noise (comms.gps_sigma > 0)"),
+            (spec.comms.perfect_links, "lossy or latent links"),
+            (spec.convoy is None, "a [convoy]"),
+            (spec.obstacles is None, "[obstacles]"),
+            (spec.leader_follower is None, "a [leader_follower] line"),
+            (fast_path_supported(spec.swarm.fleet), "a fleet other than one holonomic or "
+             "unicycle model"),
+            (spec.plan.even is None, "formation.spacing = 'even'"),
+            (spec.surfaces is None, "[[surfaces]]"),
+        )  # fmt: skip
+        for ok, what in needs:
+            if not ok:
+                return f"the resident kernels keep every robot as it started: not with {what}"
+        return None
+
     def step(self, state: Array, snap: Snapshot) -> Array:
+        from swarmband.kernels import FastSwarm
+
         spec, sw, tg = self.spec, self.spec.swarm, snap.targets
         here = tg.record.replace(center=tg.record_center, heading=tg.record_heading)
         if self.swarm is None:
             vehicle = sw.fleet.params(sw.fleet.kinds[0])
             assert isinstance(vehicle, HolonomicParams | UnicycleParams)
-            self.swarm = _kernels().FastSwarm(
+            self.swarm = FastSwarm(
                 state, here, vehicle=vehicle, sensing_radius=sw.sensing_radius,
                 perp=snap.perp, flow=spec.plan.flow, search=self.search,
             )  # fmt: skip
@@ -502,29 +610,59 @@ class ResidentStep:
         return state if self.swarm is None else self.swarm.state
 
 
+class BackendKind(Protocol):
+    """A backend class: built from a run's spec, and saying beforehand whether it can run it."""
+
+    name: str
+
+    def __call__(self, spec: Any) -> StepBackend: ...
+
+    def supports(self, spec: Any) -> str | None: ...
+
+
+#: The backends by name, as ``simulate(..., backend=NAME)`` takes them.
+BACKENDS: dict[str, BackendKind] = {
+    cls.name: cls for cls in (NumpyStep, CompiledStep, ResidentStep)
+}
+
+
 def choose_backend(spec: Any, compiled: bool) -> StepBackend:
-    """The backend of a run, chosen once: the reference unless ``compiled``; resident where
-    nothing per robot changes (all robots active throughout, exact positions, perfect links,
-    no convoy, no obstacles, one surface) and the fleet is one holonomic or unicycle model."""
-    reference = NumpyStep(spec)
-    if not compiled:
-        return reference
-    if reference.sqrt:
-        raise InvalidInput(
-            "formation.reading.avoid = 'sqrt' is not allowed with the compiled kernels: "
-            "it runs on sim.kernel = 'numpy' only"
-        )
-    ms = spec.swarm.membership
-    static = (
-        not np.any(ms.join_time > 0)
-        and not np.any(np.isfinite(ms.fail_time))
-        and spec.comms.gps_sigma == 0.0
-        and spec.comms.perfect_links
-        and spec.convoy is None
-        and spec.obstacles is None
-        and spec.leader_follower is None
-        and _kernels().fast_path_supported(spec.swarm.fleet)
-        and spec.plan.even is None
-        and spec.surfaces is None
-    )
-    return ResidentStep(spec) if static else CompiledStep(spec, reference)
+    """The backend of a run, chosen once: the first that supports it of the compiled ones
+    (resident, then copying) where the run takes the compiled kernels, else the reference.
+
+    Raises:
+        InvalidInput: no preferred backend supports the run (the last one's reason).
+    """
+    reason = None
+    for kind in (ResidentStep, CompiledStep) if compiled else (NumpyStep,):
+        reason = kind.supports(spec)
+        if reason is None:
+            return kind(spec)
+    raise InvalidInput(reason)
+
+
+def backend_for(spec: Any, backend: str | StepBackend | None, compiled: bool) -> StepBackend:
+    """The backend a caller named (one of :data:`BACKENDS`, or a backend object), checked
+    against ``spec``; None: :func:`choose_backend`.
+
+    Raises:
+        InvalidInput: an unknown name, or a backend that does not support the run (why).
+    """
+    if backend is None:
+        return choose_backend(spec, compiled)
+    if isinstance(backend, str):
+        kind = BACKENDS.get(backend)
+        if kind is None:
+            raise InvalidInput(
+                f"backend = {backend!r} is not allowed: must be one of {', '.join(BACKENDS)}"
+            )
+        _check(kind, spec)
+        return kind(spec)
+    _check(backend, spec)
+    return backend
+
+
+def _check(backend: BackendKind | StepBackend, spec: Any) -> None:
+    reason = backend.supports(spec)
+    if reason is not None:
+        raise InvalidInput(f"backend {backend.name!r} does not support this run: {reason}")

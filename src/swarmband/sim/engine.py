@@ -1,10 +1,14 @@
 """The synchronous fixed-step engine.
 
 Every step, all robots compute their vectors from the same snapshot (what each of them
-measured and heard), then all move. The loop here does what every run shares (events,
-communication, the formation each robot steers to, recording); a step backend chosen once
-per run (:mod:`swarmband.sim.backends`: the NumPy reference or the compiled kernels) does
-the computing and the moving.
+measured and heard), then all move. A step is six named phases: membership (joins,
+failures, the plan's N_perp events), communication (GPS fixes, broadcasts, latency, loss),
+targets (what each robot steers to: the formation for the members it knows, refined by the
+stages the run needs, :mod:`swarmband.sim.stages`), command (field vectors) and vehicle
+(the vehicle models), both in the step backend chosen once per run
+(:mod:`swarmband.sim.backends`: the NumPy reference or the compiled kernels), and record.
+The phases hand each other keyword-only records (:class:`Exchange`,
+:class:`~swarmband.sim.backends.Snapshot`, :class:`~swarmband.sim.recorder.StepRecord`).
 """
 
 from __future__ import annotations
@@ -19,23 +23,33 @@ import numpy.typing as npt
 
 from swarmband.dynamics import Fleet
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams
-from swarmband.formations import Formation, Surfaces
-from swarmband.sim.backends import Heard, Snapshot, StepBackend, choose_backend
+from swarmband.formations import Surfaces
+from swarmband.sim.backends import Heard, Snapshot, StepBackend, backend_for
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
-from swarmband.sim.convoy import Convoy, enclosing_ellipse
-from swarmband.sim.events import FormationPlan, Membership, clear_spot, stack_params
+from swarmband.sim.convoy import Convoy
+from swarmband.sim.events import FormationPlan, Membership, clear_spot
 from swarmband.sim.obstacles import Obstacles
 from swarmband.sim.radio import CenterRadio
-from swarmband.sim.recorder import Recorder, surface_changes
+from swarmband.sim.recorder import Recorder, StepRecord, surface_changes
 from swarmband.sim.resources import check_memory
+from swarmband.sim.stages import (
+    Avoided,
+    ConvoyPose,
+    Formations,
+    PathPose,
+    Pose,
+    Sight,
+    target_stages,
+)
 from swarmband.sim.targets import Targets
 from swarmband.sim.trajectory import Trajectory
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-Search = Literal["auto", "dense", "kdtree"]
+#: ``sim.search``: the neighbour search a run asks for (the compiled kernels read "kdtree"
+#: as their cell list, :data:`swarmband.sim.backends.COMPILED_SEARCH`).
+SearchSetting = Literal["auto", "dense", "kdtree"]
 Kernel = Literal["auto", "numpy", "numba"]
 
 # From this many robots "auto" takes the compiled kernels (swarmband.kernels).
@@ -70,6 +84,16 @@ class LeaderFollower:
     dR: float = 1.0
 
 
+@dataclass(frozen=True, kw_only=True)
+class Exchange:
+    """The communication phase's result: each robot's own fix ``[n, 2]``, the member count
+    each knows ``[n]`` and what it heard of the others."""
+
+    fixes: Array
+    known: npt.NDArray[np.int64]
+    heard: Heard
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything a run needs; built from a scenario by ``swarmband.scenarios``."""
@@ -90,7 +114,7 @@ class RunSpec:
     surfaces: Surfaces | None = None
     center_broadcast: bool = False  # the centre over the radio (Section VI-A), not exact
     leader_follower: LeaderFollower | None = None
-    search: Search = "auto"
+    search: SearchSetting = "auto"
     kernel: Kernel = "auto"
     feedforward: bool = True
     meta: dict[str, Any] = field(default_factory=dict)
@@ -154,9 +178,21 @@ class RunSpec:
 
 
 class Engine:
-    """Runs a :class:`RunSpec` step by step and records a :class:`Trajectory`."""
+    """Runs a :class:`RunSpec` step by step and records a :class:`Trajectory`.
 
-    def __init__(self, spec: RunSpec) -> None:
+    A step is six phases, each one method: :meth:`membership` (joins, failures, the plan's
+    N_perp events), :meth:`communication` (what each robot hears), :meth:`targets` (what
+    each robot steers to: :mod:`swarmband.sim.stages`), then the backend's command phase
+    (field vectors) and vehicle phase (the vehicle models), then :meth:`record`.
+
+    Args:
+        spec: the run.
+        backend: the step backend: None (chosen from the spec, :func:`choose_backend`), a
+            name of :data:`~swarmband.sim.backends.BACKENDS` or a backend object; one that
+            does not support the spec is an :class:`~swarmband.errors.InvalidInput`.
+    """
+
+    def __init__(self, spec: RunSpec, backend: str | StepBackend | None = None) -> None:
         # Before the network's tables and the recorder ask for memory: a clear error, not
         # the OOM killer.
         check_memory(spec)
@@ -178,42 +214,54 @@ class Engine:
             self.net.heard_pos[:] = spec.swarm.init_pos[None, :, :]
         self.state[:, 2] = spec.swarm.init_heading
         self.log: list[str] = list(spec.center.log)
-        self._cache: dict[tuple[Any, ...], Formation] = {}
-        self._surface_cache: dict[Any, tuple[Surfaces, list[tuple[Formation, int]]]] = {}
         self._was_active = np.zeros(n, dtype=bool)
         self._heard: Array | None = None  # [n, n, 2] what each robot last heard, with comms
-        self._prev_center: Array | None = None
+        self._choice = backend
         self._backend: StepBackend | None = None
         lf = spec.leader_follower
-        if lf is not None:
-            if sorted(lf.order) != list(range(n)):
-                raise InvalidInput("leader_follower.order must list every robot once")
-            self._beta = spec.plan.base.replace(
-                shape="line",
-                R_star=lf.spacing,
-                gamma=1.0,
-                dR_in=lf.dR,
-                dR_out=lf.dR,
-                center=(0.0, 0.0),
-                heading=0.0,
-            )
+        if lf is not None and sorted(lf.order) != list(range(n)):
+            raise InvalidInput("leader_follower.order must list every robot once")
+        self.path_pose = PathPose(spec)
+        self.convoy = ConvoyPose(spec) if spec.convoy is not None else None
+        self.formations = Formations(spec)
+        self.stages = target_stages(spec, self.radio)
+        self.avoided = Avoided(spec)
+        self._perp: float | None = None
+        self._shape: tuple[float, float, float] | None = None
+        self._avoid: tuple[float, ...] | None = None  # each surface's dR_avoid
 
-    # -- the formation each robot steers to --------------------------------------------
+    # -- the phases of a step -----------------------------------------------------------
 
-    def _formation(self, t: float, n_known: int, shape: dict[str, Any] | None) -> Formation:
-        """The formation's shape and size (centre and heading are the step's, kept apart),
-        cached: it changes only with the scheduled changes applied, the members known and the
-        convoy's ellipse."""
-        plan = self.spec.plan
-        applied = sum(1 for c in plan.changes if c.time <= t + 1e-9)
-        key = (applied, n_known, tuple(sorted(shape.items())) if shape else None)
-        f = self._cache.get(key)
-        if f is None:
-            if len(self._cache) > 4096:
-                self._cache.clear()
-            f = plan.formation(t, n_known, (0.0, 0.0), 0.0, shape)
-            self._cache[key] = f
-        return f
+    def membership(self, t: float, static: bool = False) -> tuple[BoolArray, float]:
+        """The membership phase: who is active at t (a failed or unjoined robot stands
+        still; joiners are placed clear of the members; joins and failures are logged) and
+        N_perp on (1) or off (0) as the plan's events have it (its switches logged).
+        ``static``: the backend keeps every robot active."""
+        if static:  # all active, exact positions: nothing to keep track of
+            active = np.ones(self.spec.swarm.n, dtype=bool)
+        else:
+            active = self.spec.swarm.membership.active(t)
+            self.state[~active, 3] = 0.0
+            self._events(t, active)
+        perp = 1.0 if self.spec.plan.perp_on(t) else 0.0
+        if self._perp is not None and perp != self._perp:
+            self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
+        self._perp = perp
+        return active, perp
+
+    def communication(self, t: float, active: BoolArray, static: bool = False) -> Exchange:
+        """The communication phase: each robot's GPS fix, this step's broadcasts (latency,
+        loss), the member count each robot knows and what it heard of the others.
+        ``static``: exact positions heard at once by everyone (a resident backend)."""
+        n = self.spec.swarm.n
+        if static:
+            fixes = self.state[:, :2]
+            heard = Heard(positions=fixes, fresh=active)
+            return Exchange(fixes=fixes, known=np.full(n, n, dtype=np.int64), heard=heard)
+        fixes = self.net.gps(self.state[:, :2])
+        self.net.exchange(t, fixes, active)
+        known = self.net.members_known(t, active)
+        return Exchange(fixes=fixes, known=known, heard=self.hear(t, fixes, active))
 
     def targets(
         self,
@@ -226,176 +274,66 @@ class Engine:
         center_fix: tuple[tuple[float, float], float, Array] | None = None,
         members: BoolArray | None = None,
     ) -> Targets:
-        """The formation terms of every robot at time t (see :class:`Targets`).
+        """The targets phase: what every robot steers to at time t (see :class:`Targets`):
+        the formation for the members it knows at the step's pose (the path's, or the
+        convoy's ellipse around ``vehicles [k, 2]``), refined by the run's stages.
 
         ``center_fix``: ``((x, y), heading, velocity [2])``, the centre as one robot last
         heard it (the process runtime), in place of the path's. ``members``: ``[n]`` the
         robots counted on each surface by the even mode (default: the active ones; the
         process runtime: those the robot hears; ``[n, n]``, row i what robot i hears: the
         loop's lossy links)."""
-        spec = self.spec
-        n = spec.swarm.n
-        shape: dict[str, Any] | None = None
         if vehicles is not None:
-            # The convoy's axis runs from its last vehicle to its lead; bunched up, the lead's
-            # heading on the road stands in for it.
-            tail_to_lead = vehicles[0] - vehicles[-1]
-            hdg = (
-                math.atan2(tail_to_lead[1], tail_to_lead[0])
-                if math.hypot(*tail_to_lead) > 1.0
-                else lead_heading
-            )
-            c, hdg, A, B = enclosing_ellipse(vehicles, hdg, spec.convoy_margin)
-            center = (float(c[0]), float(c[1]))
-            shape = {"R_star": A, "gamma": B / A}
-            prev = self._prev_center
-            vel = np.zeros(2) if prev is None else (np.asarray(center) - prev) / spec.dt
-            self._prev_center = np.asarray(center)
+            pose = ConvoyPose(self.spec) if self.convoy is None else self.convoy
+            at = pose(vehicles, lead_heading)
         else:
-            p = spec.center.position(t)
-            center, hdg = (float(p[0]), float(p[1])), spec.center.heading(t)
-            vel = spec.center.velocity(t) if spec.center.t.shape[0] > 1 else np.zeros(2)
+            at = self.path_pose(t)
         if center_fix is not None:
-            center, hdg, vel = center_fix
-        heard_center = self._heard_center(t) if self.radio is not None else None
-        # Robots that know different swarm sizes may steer to different formations.
-        ka = known[active]
-        inv: npt.NDArray[np.intp] | None = None
-        uniq: npt.NDArray[np.int64] = ka[:1]
-        if ka.size == 0 or ka.min() == ka.max():  # the usual case: one formation for all
-            forms = [self._formation(t, int(ka[0]) if ka.size else 1, shape)]
-            major = 0
-        else:
-            uniq, inv_a = np.unique(ka, return_inverse=True)
-            forms = [self._formation(t, int(k), shape) for k in uniq]
-            inv = np.zeros(n, dtype=np.intp)
-            inv[active] = inv_a
-            major = int(np.argmax(np.bincount(inv_a, minlength=len(uniq))))
-        fp: FieldParams = forms[0].field_params() if inv is None else stack_params(forms, inv)
-        # Shared terms stay scalars (they broadcast); a leader-follower line needs them per robot.
-        centers: Array = np.asarray(center, dtype=np.float64)
-        headings: Array | float = hdg
-        cvel: Array = np.asarray(vel, dtype=np.float64)
-        line: BoolArray | bool = forms[0].is_line
-        lf = spec.leader_follower
-        if lf is not None:
-            alpha = lf.order[0]
-            idx = np.asarray(lf.order[1:], dtype=np.intp)
-            pred = np.asarray(lf.order[:-1], dtype=np.intp)
-            major = 0 if inv is None else int(inv[alpha])
-            allf = [forms[major], self._beta]
-            which = np.ones(n, dtype=np.intp)
-            which[alpha] = 0
-            fp = stack_params(allf, which)
-            centers = np.broadcast_to(centers, (n, 2)).copy()
-            centers[idx] = own[pred] if self._heard is None else self._heard[idx, pred]
-            headings = np.full(n, hdg)
-            headings[idx] = 0.0
-            cvel = np.broadcast_to(cvel, (n, 2)).copy()
-            cvel[idx] = 0.0
-            line = np.ones(n, dtype=bool)
-            line[alpha] = allf[0].is_line
-        if heard_center is not None:  # each robot steers to the centre it last received
-            centers, headings, cvel = heard_center
-        uniform = inv is None and lf is None and heard_center is None
-        even = spec.plan.even
-        group: npt.NDArray[np.intp] | None = None
-        pairs: list[tuple[Formation, int]] = []
-        sf = spec.surfaces
-        if sf is not None:  # (5): each robot its own surface, around the centre
-            group = sf.which
-            if even is not None:  # its surface's dR_avoid for the members the robot knows
-                sf, pairs = self._even_surfaces(sf, self._members_on_surface(sf, active, members))
-            fp, centers, headings, line = sf.steer(centers, headings)
-            cvel = np.broadcast_to(cvel, (n, 2))
-            uniform = False
-        wall: Array | float = math.inf
-        reach = spec.swarm.sensing_radius
-        own_reach: Array | float | None = None
-        if even is not None:
-            if sf is not None:  # one entry per (surface, count); sf.which: each robot's
-                entry: npt.NDArray[np.intp] | None = sf.which
-            else:
-                counts = [int(ka[0]) if ka.size else 1] if inv is None else [int(k) for k in uniq]
-                pairs = list(zip(forms, counts, strict=True))
-                entry = inv
-            # Each robot listens (m + 1) even gaps of the members it counts on its surface;
-            # the neighbour query reaches the widest of the active robots'.
-            r = np.array([even.spacing_range([even.gap(f, k)], reach) for f, k in pairs])
-            own_reach = float(r[0]) if entry is None else r[entry]
-            mine = np.broadcast_to(own_reach, (n,))[active]
-            reach = float(mine.max()) if mine.size else float(r.max())
-            if even.arc_fraction is not None:
-                walls = np.array([even.walls(f, k) for f, k in pairs])
-                wall = float(walls[0]) if entry is None else walls[entry]
-        return Targets(
-            centers, headings, fp, line, forms[major], cvel, center, hdg, uniform, wall, reach,
-            group, own_reach,
+            (x, y), hdg, vel = center_fix
+            at = Pose(center=(x, y), heading=hdg, velocity=vel, shape=at.shape)
+        steer = self.formations(t, known, at, active)
+        sight = Sight(t=t, own=own, active=active, members=members, table=self._heard)
+        for stage in self.stages:
+            steer = stage(steer, sight)
+        return steer.targets
+
+    def snapshot(self, k: int, static: bool = False) -> Snapshot:
+        """The membership, communication and targets phases of step k: what the command
+        phase starts from (with the convoy's vehicles and the obstacles where they are)."""
+        t = k * self.spec.dt
+        active, perp = self.membership(t, static)
+        ex = self.communication(t, active, static)
+        vehicles, lead = self.convoy.vehicles(k) if self.convoy is not None else (None, 0.0)
+        tg = self.targets(t, ex.fixes, active, ex.known, vehicles, lead, members=ex.heard.fresh)
+        av = self.avoided
+        return Snapshot(
+            t=t, fixes=ex.fixes, active=active, targets=tg, perp=perp,
+            obstacles=av.at(t, vehicles), heard=ex.heard, obstacle_radii=av.radii,
+            obstacle_kappa=av.kappa,
         )  # fmt: skip
 
-    @staticmethod
-    def _members_on_surface(
-        sf: Surfaces, active: BoolArray, members: BoolArray | None
-    ) -> npt.NDArray[np.int64]:
-        """``[n]`` how many members each robot counts on its own surface, itself included
-        (at least 1).
-
-        ``members``: None (the active robots, known to all), ``[n]`` (one picture for every
-        robot: perfect links, or the process runtime's one robot) or ``[n, n]`` (row i: the
-        members robot i heard from within the timeout, lossy or latent links). A robot
-        counts the others of its surface it believes alive, and itself if it is active or
-        among them (a silent member counts until the timeout)."""
-        w = sf.which
-        if members is None or members.ndim == 1:  # one picture, shared
-            m = active if members is None else members
-            others = np.bincount(w[m], minlength=sf.k)[w] - m
-            itself = m | active
-        else:
-            itself = np.diagonal(members) | active
-            m = members & (w[None, :] == w[:, None])
-            np.fill_diagonal(m, False)
-            others = m.sum(axis=1)
-        return np.maximum(others + itself, 1).astype(np.int64)
-
-    def _even_surfaces(
-        self, sf: Surfaces, counts: npt.NDArray[np.int64]
-    ) -> tuple[Surfaces, list[tuple[Formation, int]]]:
-        """The surfaces as the robots steer to them, each robot's with dR_avoid re-chosen by
-        the even mode for the members it counts there (``counts [n]``), and the
-        ``(surface, count)`` of each of them (cached where each surface has one count).
-
-        Robots of one surface that count its members alike share one entry; where they
-        differ (lossy links), each count is a surface of its own, placed alike."""
-        even = self.spec.plan.even
-        assert even is not None
-        uniq, inv = np.unique(np.stack([sf.which, counts]), axis=1, return_inverse=True)
-        alike = uniq.shape[1] == sf.k  # then entry s is surface s, and inv is sf.which
-        got = self._surface_cache.get(uniq.tobytes()) if alike else None
-        if got is None:
-            if len(self._surface_cache) > 4096:
-                self._surface_cache.clear()
-            pairs = [(sf.formations[int(s)], int(c)) for s, c in uniq.T]
-            forms = tuple(even.shaped(f, c) for f, c in pairs)
-            if alike:
-                got = (sf if forms == sf.formations else Surfaces(forms, sf.which), pairs)
-                self._surface_cache[uniq.tobytes()] = got
-            else:  # counts that change from step to step: nothing worth keeping
-                got = (Surfaces(forms, inv.reshape(-1).astype(np.intp)), pairs)
-        return got
-
-    def _heard_center(self, t: float) -> tuple[Array, Array, Array]:
-        """``(centre [n, 2], heading [n], velocity [n, 2])`` of the newest centre broadcast
-        each robot has at time t, as the centre was when it was sent."""
-        assert self.radio is not None
-        path = self.spec.center
-        sent = self.radio.heard(t)
-        times, which = np.unique(sent, return_inverse=True)
-        moving = path.t.shape[0] > 1
-        c = np.array([path.position(float(s)) for s in times])
-        h = np.array([path.heading(float(s)) for s in times])
-        v = np.array([path.velocity(float(s)) if moving else np.zeros(2) for s in times])
-        which = which.reshape(-1)
-        return c[which], h[which], v[which]
+    def record(self, snap: Snapshot) -> StepRecord:
+        """The record phase: what the trajectory keeps of the step besides the state (the
+        formation most robots steer to and its pose; with several surfaces, each one's
+        dR_avoid), the formation's changes logged."""
+        spec, t, tg = self.spec, snap.t, snap.targets
+        f = tg.record
+        shape = (f.R_star, f.gamma, f.dR_avoid)
+        avoid: tuple[float, ...] | None = None
+        if spec.surfaces is not None:  # the one formation is only their template
+            avoid = _surface_avoid(tg, snap.active, spec.surfaces.k)
+            self.log.extend(surface_changes(t, self._avoid, avoid))
+            self._avoid = avoid
+        elif self._shape is not None and shape != self._shape and spec.convoy is None:
+            self.log.append(
+                f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, "
+                f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
+            )
+        self._shape = shape
+        return StepRecord(
+            active=snap.active, formation=f, center=tg.record_center, heading=tg.record_heading,
+            obstacles=snap.obstacles, surface_avoid=avoid,
+        )  # fmt: skip
 
     # -- the run ------------------------------------------------------------------------
 
@@ -410,10 +348,10 @@ class Engine:
         if self.spec.comms.perfect_links:
             self._heard = None
             q = np.where(active[:, None], fixes, self.net.last_pos)
-            return Heard(q, self.net.alive(t))
+            return Heard(positions=q, fresh=self.net.alive(t))
         heard, fresh = self.net.view(t)
         self._heard = heard
-        return Heard(heard, fresh)
+        return Heard(positions=heard, fresh=fresh)
 
     def compiled(self) -> bool:
         """Whether the run takes the compiled kernels (:mod:`swarmband.kernels`): always for
@@ -423,9 +361,10 @@ class Engine:
         return spec.kernel == "numba" or (spec.kernel == "auto" and spec.swarm.n >= KERNEL_MIN)
 
     def backend(self) -> StepBackend:
-        """The step backend of this run, chosen once (see :mod:`swarmband.sim.backends`)."""
+        """The step backend of this run, chosen once: the one given, else the first of the
+        preferred ones that supports the spec (see :mod:`swarmband.sim.backends`)."""
         if self._backend is None:
-            self._backend = choose_backend(self.spec, self.compiled())
+            self._backend = backend_for(self.spec, self._choice, self.compiled())
         return self._backend
 
     def run(
@@ -435,9 +374,9 @@ class Engine:
     ) -> Trajectory:
         """Simulate the whole run and return what was recorded.
 
-        One loop over a backend chosen once: the loop does the events, the communication,
-        the formation each robot steers to and the recording; the backend computes the
-        commands and moves the robots.
+        Each step: :meth:`snapshot` (membership, communication, targets), :meth:`record`
+        (kept every ``record_every``-th step and at the last), then the backend's command
+        and vehicle phases (``backend.step``).
 
         Args:
             progress: called after each step with (steps done, steps in all).
@@ -445,107 +384,44 @@ class Engine:
                 Ctrl-C (``KeyboardInterrupt``): the trajectory holds the steps recorded so
                 far and the step reached, and ``meta["interrupted"]`` is True.
         """
-        spec = self.spec
-        sw = spec.swarm
-        backend = self.backend()
-        everyone = np.ones(sw.n, dtype=bool)
-        known_all = np.full(sw.n, sw.n, dtype=np.int64)
-        steps = spec.steps
-        # Every record_every-th step and always the final one (record_every = 0: only that);
-        # an interruption records the step it stopped at as well (one slot more).
-        n_veh = spec.convoy.n_vehicles if spec.convoy is not None else 0
-        obs = spec.obstacles if spec.obstacles is not None and spec.obstacles.k else None
-        k_surf = spec.surfaces.k if spec.surfaces is not None else 0
-        rec = Recorder(
-            spec.recorded_steps + 1, sw.n, n_veh + (obs.k if obs is not None else 0), k_surf
-        )
-        # The convoy's vehicles are points to avoid; the scenario's obstacles have radii.
-        radii = None if obs is None else np.concatenate([np.zeros(n_veh), obs.radius])
-        kappas = None if obs is None else np.concatenate([np.full(n_veh, np.nan), obs.kappa])
-        veh_all = veh_hdg = None
-        if spec.convoy is not None:
-            veh_all, veh_hdg = spec.convoy.positions(np.arange(steps + 1) * spec.dt)
-        perp_state: float | None = None
-        last_shape: tuple[float, float, float] | None = None
-        last_avoid: tuple[float, ...] | None = None  # each surface's dR_avoid
+        spec, backend = self.spec, self.backend()
+        steps, every = spec.steps, spec.record_every
+        # An interruption records the step it stopped at as well (one slot more).
+        rec = Recorder(spec.recorded_steps + 1, spec.swarm.n, self.avoided.k,
+                       spec.surfaces.k if spec.surfaces is not None else 0)  # fmt: skip
         interrupted = False
-        k = 0
         recorded_k = -1  # the last step recorded
         k_state = 0  # the step the state has reached
-        snap: tuple[Any, ...] | None = None  # what the last step steered to, for the record
+        row: StepRecord | None = None  # what the last step steered to, for the record
         try:
             for k in range(steps + 1):
-                t = k * spec.dt
-                if backend.static:  # all active, exact positions: nothing to keep track of
-                    active, known, fixes = everyone, known_all, self.state[:, :2]
-                    heard = Heard(fixes, everyone)
-                else:
-                    active = sw.membership.active(t)
-                    self.state[~active, 3] = 0.0  # a failed (or unjoined) robot stands still
-                    self._events(t, active)
-                    fixes = self.net.gps(self.state[:, :2])
-                    self.net.exchange(t, fixes, active)
-                    known = self.net.members_known(t, active)
-                    heard = self.hear(t, fixes, active)
-                vehicles = veh_all[k] if veh_all is not None else None
-                lead_heading = float(veh_hdg[k, 0]) if veh_hdg is not None else 0.0
-                tg = self.targets(
-                    t, fixes, active, known, vehicles, lead_heading, members=heard.fresh
-                )
-                if obs is not None:  # after the convoy shaped the formation from its vehicles
-                    here = obs.at(t)
-                    vehicles = here if vehicles is None else np.concatenate([vehicles, here])
-                perp = 1.0 if spec.plan.perp_on(t) else 0.0
-                if perp_state is not None and perp != perp_state:
-                    self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
-                perp_state = perp
-                f = tg.record
-                shape = (f.R_star, f.gamma, f.dR_avoid)
-                avoid: tuple[float, ...] | None = None
-                if spec.surfaces is not None:  # the one formation is only their template
-                    avoid = _surface_avoid(tg, active, spec.surfaces.k)
-                    self.log.extend(surface_changes(t, last_avoid, avoid))
-                    last_avoid = avoid
-                elif last_shape is not None and shape != last_shape and spec.convoy is None:
-                    self.log.append(
-                        f"t = {t:.2f} s: formation now R_star = {f.R_star:g}, "
-                        f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
-                    )
-                last_shape = shape
-                snap = (active, f, tg.record_center, tg.record_heading, vehicles, avoid)
-                if k == steps or (spec.record_every and k % spec.record_every == 0):
-                    rec.add(t, backend.read(self.state), *snap)
+                snap = self.snapshot(k, backend.static)
+                row = self.record(snap)
+                if k == steps or (every and k % every == 0):
+                    rec.add(snap.t, backend.read(self.state), row)
                     recorded_k = k
                 if k == steps:
                     break
                 if stop is not None and stop():
                     raise KeyboardInterrupt
-                self.state = backend.step(
-                    self.state, Snapshot(t, fixes, active, tg, perp, vehicles, heard, radii, kappas)
-                )
+                self.state = backend.step(self.state, snap)  # the command and vehicle phases
                 k_state = k + 1
                 if progress is not None:
                     progress(k + 1, steps)
         except KeyboardInterrupt:
             interrupted = True
-            if snap is not None and k_state > recorded_k:
+            if row is not None and k_state > recorded_k:
                 # Keep the state reached too (with the formation of the step that led to it).
-                rec.add(k_state * spec.dt, backend.read(self.state), *snap)
+                rec.add(k_state * spec.dt, backend.read(self.state), row)
             self.log.append(
                 f"interrupted at t = {k_state * spec.dt:.2f} s; kept {rec.count} recorded "
                 + ("step" if rec.count == 1 else "steps")
             )
         self.state = backend.read(self.state)
         meta = spec.run_meta()
-        meta.update(
-            seed=spec.seed,
-            dt=spec.dt,
-            record_every=spec.record_every,
-            log=self.log,
-            interrupted=interrupted,
-            steps_done=rec.count,
-        )
-        return rec.trajectory(sw.vehicle_radius, meta)
+        meta.update(seed=spec.seed, dt=spec.dt, record_every=every, log=self.log,
+                    interrupted=interrupted, steps_done=rec.count)  # fmt: skip
+        return rec.trajectory(spec.swarm.vehicle_radius, meta)
 
     def _events(self, t: float, active: BoolArray) -> None:
         joined = active & ~self._was_active
@@ -576,9 +452,16 @@ class Engine:
             placed[i] = True
 
 
-def simulate(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Trajectory:
-    """Run a simulation and return its trajectory (a truncated one, marked, on Ctrl-C)."""
-    return Engine(spec).run(progress)
+def simulate(
+    spec: RunSpec,
+    progress: Callable[[int, int], None] | None = None,
+    *,
+    backend: str | StepBackend | None = None,
+) -> Trajectory:
+    """Run a simulation and return its trajectory (a truncated one, marked, on Ctrl-C).
+
+    ``backend``: as in :class:`Engine` (None: chosen from the spec)."""
+    return Engine(spec, backend).run(progress)
 
 
 def _surface_avoid(tg: Targets, active: BoolArray, k: int) -> tuple[float, ...]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,20 @@ from swarmband.formations import Formation
 from swarmband.sim.trajectory import FORMATION_COLUMNS, Trajectory, surface_avoid_column
 
 Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepRecord:
+    """What the record phase keeps of one step besides the robots' state: who is active
+    ``[n]``, the formation most robots steer to (its ``center``, ``heading`` the step's),
+    the obstacles ``[k, 2]`` (None: none) and, with several surfaces, each one's dR_avoid."""
+
+    active: npt.NDArray[np.bool_]
+    formation: Formation
+    center: tuple[float, float]
+    heading: float
+    obstacles: Array | None
+    surface_avoid: tuple[float, ...] | None = None
 
 
 class Recorder:
@@ -33,42 +48,33 @@ class Recorder:
         # Several surfaces, (5): each one's dR_avoid per step (the even mode changes it).
         self.surface_avoid = np.full((n_rec, k_surfaces), np.nan)
 
-    def add(
-        self,
-        t: float,
-        state: Array,
-        active: npt.NDArray[np.bool_],
-        f: Formation,
-        center: tuple[float, float],
-        heading: float,
-        obstacles: Array | None,
-        surface_avoid: tuple[float, ...] | None = None,
-    ) -> None:
-        """Record one step: the robots' state ``[n, 4]`` and the formation in force (with
-        several surfaces: their template, and each surface's dR_avoid)."""
+    def add(self, t: float, state: Array, row: StepRecord) -> None:
+        """Record one step: the robots' state ``[n, 4]`` and ``row``, the formation in force
+        (with several surfaces: their template, and each surface's dR_avoid)."""
         k = self.count
         self.t[k] = t
         self.pos[k] = state[:, :2]
         self.heading[k] = state[:, 2]
         self.speed[k] = state[:, 3]
-        self.active[k] = active
+        self.active[k] = row.active
+        f = row.formation
         vals = (
-            center[0],
-            center[1],
-            heading,
+            row.center[0],
+            row.center[1],
+            row.heading,
             f.R_star,
             f.gamma,
             f.dR_in,
             f.dR_out,
             f.dR_avoid,
-            float(active.sum()),
+            float(row.active.sum()),
         )
         for name, v in zip(FORMATION_COLUMNS, vals, strict=True):
             self.form[name][k] = v
-        if obstacles is not None:
-            self.obstacles[k] = obstacles
-        if surface_avoid is not None:
-            self.surface_avoid[k] = surface_avoid
+        if row.obstacles is not None:
+            self.obstacles[k] = row.obstacles
+        if row.surface_avoid is not None:
+            self.surface_avoid[k] = row.surface_avoid
         self.count += 1
 
     def trajectory(self, vehicle_radius: Array, meta: dict[str, Any]) -> Trajectory:

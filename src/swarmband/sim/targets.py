@@ -14,9 +14,10 @@ Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Targets:
-    """What each robot steers to this step."""
+    """What each robot steers to this step: the targets phase's result (built by the stages
+    of :mod:`swarmband.sim.stages`), the command phase's input."""
 
     center: Array  # [2], or [n, 2] when robots have centres of their own (leader-follower)
     heading: Array | float  # scalar or [n]

@@ -27,7 +27,7 @@ from swarmband.errors import InvalidInput
 from swarmband.formations import DispersionWarning, check_dispersion
 from swarmband.scenarios import Loaded, ScenarioError, StartOverlapWarning, build, load
 from swarmband.scenarios.errors import overrides_name
-from swarmband.sim import Engine, RunSpec
+from swarmband.sim import Engine, RunSpec, StepBackend
 from swarmband.sim.resources import check_memory
 from swarmband.workflow.result import PLOT_KINDS, RunResult
 
@@ -125,9 +125,18 @@ class Prepared:
         self,
         progress: Callable[[int, int], None] | None = None,
         stop: Callable[[], bool] | None = None,
+        *,
+        backend: str | StepBackend | None = None,
     ) -> RunResult:
-        """Simulate (see :meth:`swarmband.sim.Engine.run` for ``progress`` and ``stop``)."""
-        traj = Engine(self.spec).run(progress, stop=stop)
+        """Simulate (see :meth:`swarmband.sim.Engine.run` for ``progress`` and ``stop``).
+
+        ``backend``: the step backend, a name (``"numpy"``, ``"compiled"``, ``"resident"``)
+        or a backend object; None: chosen from the scenario (``sim.kernel``).
+
+        Raises:
+            InvalidInput: a backend that does not support the run, with the reason.
+        """
+        traj = Engine(self.spec, backend).run(progress, stop=stop)
         return RunResult(self.loaded, self.spec, traj, list(traj.meta.get("log", [])))
 
 
@@ -183,6 +192,7 @@ def simulate(
     seed: int | None = None,
     *,
     progress: Callable[[int, int], None] | None = None,
+    backend: str | StepBackend | None = None,
 ) -> RunResult:
     """Simulate a scenario: the library's main workflow in one call.
 
@@ -192,6 +202,9 @@ def simulate(
             numbers and arrays are taken as the Python values they hold).
         seed: overrides ``sim.seed``: an integer >= 0.
         progress: called after each step with (steps done, steps in all).
+        backend: the step backend, a name (``"numpy"``, ``"compiled"``, ``"resident"``) or
+            a backend object (:mod:`swarmband.sim.backends`); None: chosen from the
+            scenario's ``sim.kernel``.
 
     Returns:
         The :class:`RunResult`: ``.metrics``, ``.to_pandas()``, ``.plot()``, ``.write(DIR)``.
@@ -199,9 +212,10 @@ def simulate(
     Raises:
         InvalidInput: bad input (a ``ValueError``; a ``ScenarioError`` for the scenario and
             the overrides), one line naming the argument or the file (``overrides`` for an
-            override at fault), the key and value.
+            override at fault), the key and value; a ``backend`` that does not support the
+            run, with the reason.
     """
-    return prepare(name_or_file, overrides, seed).run(progress)
+    return prepare(name_or_file, overrides, seed).run(progress, backend=backend)
 
 
 __all__ = ["PLOT_KINDS", "Notice", "Prepared", "RunResult", "prepare", "simulate"]
