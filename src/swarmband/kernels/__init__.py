@@ -20,8 +20,8 @@ pass per step:
   it last heard over lossy, latent links);
 - :func:`spacing_correction`: the even-spacing controller's window offsets over the
   sensing pairs (:mod:`swarmband.fields.even`);
-- :func:`engine_step`: one iteration of ``swarmband.sim.engine`` for perfect communication,
-  to be swapped in for large runs; :func:`field`: ``control.swarm_velocity``.
+- :class:`EngineWorkspace`: the swarm the engine's compiled backend keeps from step to step;
+  :func:`integrate`: the vehicle models alone; :func:`field`: ``control.swarm_velocity``.
 
 Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pack_formations`,
 :func:`pack_arrays`).
@@ -48,7 +48,6 @@ from swarmband.kernels.swarm import (
     FastSwarm,
     FleetLike,
     choose_search,
-    engine_step,
     fast_path_supported,
     field,
     integrate,
@@ -66,7 +65,6 @@ __all__ = [
     "FormationLike",
     "VehicleLike",
     "choose_search",
-    "engine_step",
     "fast_path_supported",
     "field",
     "integrate",

@@ -69,10 +69,14 @@ def _robot() -> None:
 
 
 def _engine() -> None:
-    from swarmband.kernels import engine_step, integrate, repulsion
+    from swarmband.kernels import EngineWorkspace, integrate, repulsion
 
     s = _state(20)
-    engine_step(s, _FORMATION, 0.05, fixes=s[:, :2] + 0.01, obstacles=np.zeros((1, 2)))
+    fs = EngineWorkspace().swarm_for(
+        s, _FORMATION, center=(0.0, 0.0), heading=0.0, ids=np.arange(20), vehicle=None,
+        sensing_radius=math.inf, perp=1.0, flow=1.0,
+    )  # fmt: skip
+    fs.velocities()
     integrate(s, np.ones((20, 2)), 0.05)
     repulsion(s[:, :2], alpha_avoid=1.0, dR_avoid=2.0, kappa=1.0, sensing_radius=4.0)
 
