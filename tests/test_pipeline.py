@@ -136,3 +136,26 @@ def test_the_fused_compiled_step_is_the_reference_step(name: str, over: dict[str
         got = fused.fused(state, snap)
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
         state = eng.state = want
+
+
+def test_the_fused_step_keeps_inactive_robots_and_parts_coincident_ones() -> None:
+    """Robots that have not joined yet stand (speed 0) where they are; two active robots at
+    the very same point are pushed apart by the tie-break (E23), as in the reference."""
+    spec = _spec("paper-influx", **{"sim.kernel": "numba", "comms.period": 0.0})
+    eng = Engine(spec, "compiled")  # type: ignore[arg-type]
+    fused = eng.backend()
+    assert isinstance(fused, CompiledStep)
+    active = spec.swarm.membership.active(0.0)
+    on = np.flatnonzero(active)
+    assert not active.all()
+    eng.state[on[1], :2] = eng.state[on[0], :2]  # two robots at one point
+    eng.state[~active, 3] = 0.5  # the membership phase stops them
+    snap = eng.snapshot(0)
+    state = eng.state.copy()
+    assert snap.targets.uniform and np.array_equal(snap.active, active)
+    want = NumpyStep(spec).step(state, snap)
+    got = fused.fused(state, snap)
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(got[~active, :3], state[~active, :3])
+    assert np.all(got[~active, 3] == 0.0)
+    assert np.hypot(*(got[on[1], :2] - got[on[0], :2])) > 0.0

@@ -20,6 +20,7 @@ from swarmband.errors import InvalidInput
 from swarmband.fields.even import arc_coordinate, arc_offsets, even_field
 from swarmband.fields.guard import contact_guard
 from swarmband.formations import Formation
+from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -214,7 +215,7 @@ def _one_formation(fp: Any, center: Any, heading: Any) -> bool:
 def even_commands(
     even: EvenSpacing,
     own: Array,
-    targets: Any,
+    targets: Targets,
     perp: float,
     flow: float,
     active: BoolArray,
@@ -242,30 +243,14 @@ def even_commands(
         heading_now: ``[n]`` the robots' headings (rad), for the guard's steered robots.
     """
     n = own.shape[0]
-    fp = targets.fp
-    center, heading = targets.center, targets.heading
-    R, g = _per_robot(fp.R_star, n), _per_robot(fp.gamma, n)
-    c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
+    fp, center, heading = targets.fp, targets.center, targets.heading
     i, j, q = sensed_pairs(neighbours)
     i_all, q_all = i, q  # the guard keeps clear of every robot sensed, of any surface
     group = targets.group
     if group is not None:  # several surfaces: spaced among the robots of one's own surface
         same = group[i] == group[j]
         i, j, q = i[same], j[same], q[same]
-    shared = _shared_picture(neighbours)
-    if shared is not None and _one_formation(fp, center, heading):
-        # Everyone believes the same positions of everyone and steers to one formation:
-        # each member's arc coordinate once (n points), not once per pair (K, about 8 n);
-        # where that picture is the robots' own positions, it is their own coordinate too.
-        s_all, P_one = arc_coordinate(shared, center, heading, fp.R_star, fp.gamma)
-        s_q = s_all[j]
-        if shared is own or np.array_equal(shared, own):
-            s_own, P = s_all, _per_robot(P_one, n)
-        else:
-            s_own, P = arc_coordinate(own, c, h, R, g)
-    else:
-        s_own, P = arc_coordinate(own, c, h, R, g)
-        s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
+    s_own, s_q, P = _arc_coordinates(own, targets, i, j, q, _shared_picture(neighbours))
     closed = even.arc_fraction is None
     d = arc_offsets(s_own[i], s_q, P[i], closed)
     reach = targets.spacing_range if targets.spacing_reach is None else targets.spacing_reach
@@ -291,6 +276,38 @@ def even_commands(
         )  # fmt: skip
     out: Array = np.where(active[:, None], v, 0.0)
     return out
+
+
+def _arc_coordinates(
+    own: Array,
+    targets: Targets,
+    i: npt.NDArray[np.intp],
+    j: npt.NDArray[np.intp],
+    q: Array,
+    shared: Array | None,
+) -> tuple[Array, Array, Array]:
+    """``(s_own [n], s_q [K], P [n])``: each robot's arc coordinate in its own formation,
+    that of each sensed pair's neighbour ``j`` where robot ``i`` believes it is (``q``
+    ``[K, 2]``) in robot i's formation, and each robot's formation perimeter.
+
+    ``shared``: the positions ``[n, 2]`` every robot believes of every other, where they
+    share one picture (None: per-receiver tables)."""
+    n = own.shape[0]
+    fp, center, heading = targets.fp, targets.center, targets.heading
+    R, g = _per_robot(fp.R_star, n), _per_robot(fp.gamma, n)
+    c, h = _per_robot(center, n, (2,)), _per_robot(heading, n)
+    if shared is not None and _one_formation(fp, center, heading):
+        # Everyone believes the same positions of everyone and steers to one formation:
+        # each member's arc coordinate once (n points), not once per pair (K, about 8 n);
+        # where that picture is the robots' own positions, it is their own coordinate too.
+        s_all, P_one = arc_coordinate(shared, center, heading, fp.R_star, fp.gamma)
+        if shared is own or np.array_equal(shared, own):
+            return s_all, s_all[j], _per_robot(P_one, n)
+        s_own, P = arc_coordinate(own, c, h, R, g)
+        return s_own, s_all[j], P
+    s_own, P = arc_coordinate(own, c, h, R, g)
+    s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
+    return s_own, s_q, P
 
 
 def check_shape(shape: str) -> None:
