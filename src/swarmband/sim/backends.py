@@ -281,6 +281,8 @@ class NumpyStep:
             None if even is None else Guard.of(even, spec.swarm.fleet, spec.swarm.vehicle_radius)
         )
         self.sqrt = spec.plan.base.avoid == "sqrt"  # (25)'s printed reading (E6)
+        # The command phase, chosen once: the paper's field or the even mode's.
+        self._command = self._paper if even is None else self._even
 
     @classmethod
     def supports(cls, spec: Any) -> str | None:
@@ -293,21 +295,31 @@ class NumpyStep:
         """The command phase: every robot's field vector (28)/(30), or the even mode's (zero
         for inactive robots; with its contact guard where the ``state`` ``[n, 4]`` is
         given)."""
+        return self._command(snap, state)
+
+    def _paper(self, snap: Snapshot, state: Array | None) -> Array:
+        """(28)/(30) over the neighbours each robot senses or hears, and the obstacles."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
+        return desired_velocities(
+            snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
+            obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
+            self.sqrt,
+        )  # fmt: skip
+
+    def _even(self, snap: Snapshot, state: Array | None) -> Array:
+        """The even mode's field: the repulsion (26) as in (28), the spacing correction over
+        the neighbours each robot hears within its listening range, the contact guard."""
+        spec, sw, tg = self.spec, self.spec.swarm, snap.targets
         even = spec.plan.even
-        if even is None:
-            return desired_velocities(
-                snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
-                obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
-                self.sqrt,
-            )  # fmt: skip
+        assert even is not None
+        nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
+        obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
         rep = reference_repulsion(
-            snap.fixes, snap.targets.fp, nb, obstacles, sw.sensing_radius,
+            snap.fixes, tg.fp, nb, obstacles, sw.sensing_radius,
             radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt,
         )  # fmt: skip
-        tg = snap.targets
         if tg.spacing_range != sw.sensing_radius:
             nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
         return even_commands(
@@ -370,21 +382,27 @@ class CompiledStep:
         self.vehicle: HolonomicParams | UnicycleParams | None = (
             fleet.params(fleet.kinds[0]) if fast_path_supported(fleet) else None
         )
+        # Chosen once: the command phase (the paper's field or the even mode's), and
+        # whether the fused kernels may take a step (not the even mode's).
+        even = spec.plan.even is not None
+        self._command = self._even if even else self._paper
+        self._fuses = self.vehicle is not None and not even
 
     @classmethod
     def supports(cls, spec: Any) -> str | None:
         return _compiled_reason(spec)
 
     def step(self, state: Array, snap: Snapshot) -> Array:
+        """Both phases fused (:meth:`fused`) where every active robot steers to one
+        formation, all heard alike, nobody silent avoided and no discs; else the command
+        phase with the pair sums compiled and the reference's vehicle phase."""
         tg, heard = snap.targets, snap.heard
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
-        even = self.spec.plan.even is not None
         # The fused kernels avoid the convoy's vehicles only (points of the robots' kappa).
         discs = snap.obstacle_radii is not None
-        fused = self.vehicle is not None and tg.uniform and heard.shared and not silent
-        if even or discs or not fused:
-            return self.reference.move(state, self.commands(snap, state), snap)
-        return self.fused(state, snap)
+        if self._fuses and tg.uniform and heard.shared and not (silent or discs):
+            return self.fused(state, snap)
+        return self.reference.move(state, self.commands(snap, state), snap)
 
     def fused(self, state: Array, snap: Snapshot) -> Array:
         """Both phases in the fused kernels: every active robot steers to the one formation
@@ -434,30 +452,37 @@ class CompiledStep:
         """The command phase: every robot's field vector (28)/(30), as
         :func:`desired_velocities`, or the even mode's (guarded where the ``state`` is
         given), with the pair sums compiled."""
-        from swarmband.kernels import spacing_correction
+        return self._command(snap, state)
 
-        spec, tg = self.spec, snap.targets
-        even = spec.plan.even
-        if even is not None:
-            rep = self._repulsion(snap, np.zeros_like(snap.fixes))
-            heard = snap.heard
-            if heard.shared:  # the pairs from a k-d tree at every size (not an [n, n] mask)
-                pos, i, j = kdtree_pairs(heard.positions, heard.fresh, tg.spacing_range)
-                keep = snap.active[i]
-                nb: tuple[Any, ...] = (pos, i[keep], j[keep])
-            else:
-                nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
-            return even_commands(
-                even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-                spacing_correction, self.reference.guard,
-                None if state is None else state[:, 2],
-            )  # fmt: skip
+    def _paper(self, snap: Snapshot, state: Array | None) -> Array:
+        """(28)/(30): the formation terms of the reference, the repulsion compiled."""
+        tg = snap.targets
         v = field_by_shape(
-            snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=spec.plan.flow,
+            snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=self.spec.plan.flow,
             line=tg.line,
         )  # fmt: skip
         out: Array = np.where(snap.active[:, None], self._repulsion(snap, v), 0.0)
         return out
+
+    def _even(self, snap: Snapshot, state: Array | None) -> Array:
+        """The even mode's field, the repulsion and the spacing correction compiled."""
+        from swarmband.kernels import spacing_correction
+
+        spec, tg = self.spec, snap.targets
+        even = spec.plan.even
+        assert even is not None
+        rep = self._repulsion(snap, np.zeros_like(snap.fixes))
+        heard = snap.heard
+        if heard.shared:  # the pairs from a k-d tree at every size (not an [n, n] mask)
+            pos, i, j = kdtree_pairs(heard.positions, heard.fresh, tg.spacing_range)
+            keep = snap.active[i]
+            nb: tuple[Any, ...] = (pos, i[keep], j[keep])
+        else:
+            nb = reference_neighbours(spec, snap.fixes, snap.active, heard, tg.spacing_range)
+        return even_commands(
+            even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
+            spacing_correction, self.reference.guard, None if state is None else state[:, 2],
+        )  # fmt: skip
 
     def _repulsion(self, snap: Snapshot, v: Array) -> Array:
         """``v`` plus the repulsion (26) of every robot, summed as in (28) (added in place),
