@@ -289,7 +289,7 @@ class NumpyStep:
         return None
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        return self.move(state, self.commands(snap, state), snap)
+        return self.move(state, self._command(snap, state), snap)
 
     def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
         """The command phase: every robot's field vector (28)/(30), or the even mode's (zero
@@ -402,7 +402,7 @@ class CompiledStep:
         discs = snap.obstacle_radii is not None
         if self._fuses and tg.uniform and heard.shared and not (silent or discs):
             return self.fused(state, snap)
-        return self.reference.move(state, self.commands(snap, state), snap)
+        return self.reference.move(state, self._command(snap, state), snap)
 
     def fused(self, state: Array, snap: Snapshot) -> Array:
         """Both phases in the fused kernels: every active robot steers to the one formation
