@@ -120,6 +120,10 @@ def test_a_run_composes_the_target_stages_its_spec_needs(
         ("paper-circle", {"comms.gps_sigma": 0.2}),  # the field at the fixes
         ("paper-convoy", {}),  # the convoy's vehicles avoided
         ("paper-circle", {"swarm.vehicle": "unicycle"}),  # the whole step in the kernels
+        # 140 robots: the cell list (kept in the workspace from step to step) and all pairs
+        ("paper-circle", {"swarm.n_robots": 140, "init.spread": 60, "sim.search": "kdtree"}),
+        ("paper-circle", {"swarm.n_robots": 140, "init.spread": 60, "sim.search": "dense"}),
+        ("paper-circle", {"swarm.n_robots": 140, "init.spread": 60, "comms.gps_sigma": 0.2}),
     ],
 )
 def test_the_fused_compiled_step_is_the_reference_step(name: str, over: dict[str, object]) -> None:
