@@ -222,7 +222,7 @@ class Engine:
         if lf is not None and sorted(lf.order) != list(range(n)):
             raise InvalidInput("leader_follower.order must list every robot once")
         self.path_pose = PathPose(spec)
-        self.convoy = ConvoyPose(spec) if spec.convoy is not None else None
+        self.convoy = ConvoyPose(spec)
         self.formations = Formations(spec)
         self.stages = target_stages(spec, self.radio)
         self.avoided = Avoided(spec)
@@ -283,11 +283,7 @@ class Engine:
         robots counted on each surface by the even mode (default: the active ones; the
         process runtime: those the robot hears; ``[n, n]``, row i what robot i hears: the
         loop's lossy links)."""
-        if vehicles is not None:
-            pose = ConvoyPose(self.spec) if self.convoy is None else self.convoy
-            at = pose(vehicles, lead_heading)
-        else:
-            at = self.path_pose(t)
+        at = self.path_pose(t) if vehicles is None else self.convoy(vehicles, lead_heading)
         if center_fix is not None:
             (x, y), hdg, vel = center_fix
             at = Pose(center=(x, y), heading=hdg, velocity=vel, shape=at.shape)
@@ -303,7 +299,8 @@ class Engine:
         t = k * self.spec.dt
         active, perp = self.membership(t, static)
         ex = self.communication(t, active, static)
-        vehicles, lead = self.convoy.vehicles(k) if self.convoy is not None else (None, 0.0)
+        convoy = self.spec.convoy is not None
+        vehicles, lead = self.convoy.vehicles(k) if convoy else (None, 0.0)
         tg = self.targets(t, ex.fixes, active, ex.known, vehicles, lead, members=ex.heard.fresh)
         av = self.avoided
         return Snapshot(
