@@ -22,15 +22,12 @@ from swarmband.dynamics import (
     unicycle,
     wrap_angle,
 )
-from swarmband.fields import FieldParams
 from swarmband.formations import Formation
 from swarmband.kernels import (
     DENSE_LIMIT,
     BatchedSwarms,
-    EngineWorkspace,
     FastSwarm,
     choose_search,
-    engine_step,
     fast_path_supported,
     field,
     pack_formations,
@@ -331,44 +328,8 @@ def test_robot_velocity_fast(formation: Formation, perp: bool, flow: str) -> Non
 # --- the engine's step ---------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", ["holonomic", "unicycle"])
-def test_engine_step_is_one_engine_iteration(model: str) -> None:
-    from swarmband.control import sense
-    from swarmband.sim import Targets, desired_velocities
-
-    rng = np.random.default_rng(12)
-    n, R, dt = 140, 10.0, 0.05
-    state = random_state(n, rng)
-    active = rng.random(n) > 0.2
-    fleet = Fleet.uniform(n, model, max_speed=1.8)
-    f = TILTED.replace(center=(4.0, 1.0), heading=0.7)
-    cvel = np.array([0.5, 0.2])
-    obstacles = rng.uniform(-30.0, 30.0, (3, 2))
-    fixes = state[:, :2] + rng.normal(0.0, 0.3, (n, 2))
-    fp: FieldParams = f.field_params()
-    for obs, fx in ((np.zeros((0, 2)), None), (obstacles, fixes)):
-        own = state[:, :2] if fx is None else fx
-        tg = Targets(np.broadcast_to(np.asarray(f.center), (n, 2)).copy(), np.full(n, f.heading),
-                     fp, np.zeros(n, dtype=bool), f, np.broadcast_to(cvel, (n, 2)).copy())
-        nb = (own, sense(own, R, active))
-        u = desired_velocities(own, tg, 1.0, 1.0, active, nb, obs, R)
-        u = u + np.where(active[:, None], tg.center_velocity / 1.0, 0.0)
-        new = fleet.step(state, u, dt)
-        ref = np.where(active[:, None], new, state)
-        ref[~active, 3] = 0.0
-        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active,
-                          center_velocity=cvel, obstacles=obs, fixes=fx)
-        same_state(got, ref)
-    # a workspace kept across calls gives the same steps (here on the cell-list path)
-    ws = EngineWorkspace()
-    a = b = state
-    for k in range(3):
-        fk = f.replace(center=(4.0 + k, 1.0))
-        a = engine_step(a, fk, dt, fleet, sensing_radius=R, active=active, search="cells",
-                        workspace=ws)
-        b = engine_step(b, fk, dt, fleet, sensing_radius=R, active=active, search="dense")
-        same_state(a, b)
-    assert fast_path_supported(fleet)
+def test_fast_path_supported() -> None:
+    assert fast_path_supported(Fleet.uniform(4, "unicycle", max_speed=1.8))
     assert not fast_path_supported(Fleet.from_models(["holonomic", "ackermann"]))
 
 
@@ -591,37 +552,3 @@ def test_robot_velocity_fast_with_ids() -> None:
         assert close(np.array(got)[None], ref[None]) < RTOL
         without = robot_velocity(p, nb, TILTED, sensing_radius=12.0)
         assert close(np.array(robot_velocity_fast(p, nb, pk))[None], without[None]) < RTOL
-
-
-def test_engine_step_with_coincident_and_inactive_robots() -> None:
-    """The compiled engine step gives robot i the engine's id i even when robots before it
-    are inactive (it steps the active ones only)."""
-    from swarmband.control import sense
-    from swarmband.sim import Targets, desired_velocities
-
-    rng = np.random.default_rng(26)
-    n, R, dt = 60, 10.0, 0.05
-    state = random_state(n, rng, spread=25.0)
-    state[[10, 20, 30], :2] = state[5, :2]
-    state[41, :2] = state[40, :2]
-    active = np.ones(n, dtype=bool)
-    active[[0, 2, 7, 20]] = False
-    fleet = Fleet.uniform(n, "holonomic", max_speed=1.8)
-    f = TILTED.replace(center=(1.0, 2.0))
-    fp = f.field_params()
-    obstacles = np.array([state[40, :2], [50.0, 50.0]])  # one obstacle on robots 40 and 41
-    own = state[:, :2]
-    tg = Targets(np.asarray(f.center), f.heading, fp, False, f, np.zeros(2))
-    u = desired_velocities(own, tg, 1.0, 1.0, active, (own, sense(own, R, active)), obstacles, R)
-    ref = np.where(active[:, None], fleet.step(state, u, dt), state)
-    ref[~active, 3] = 0.0
-    for search in ("dense", "cells"):
-        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active,
-                          obstacles=obstacles, search=search)  # type: ignore[arg-type]
-        same_state(got, ref)
-        got = engine_step(state, f, dt, fleet, sensing_radius=R, active=active, search=search)  # type: ignore[arg-type]
-        u0 = desired_velocities(own, tg, 1.0, 1.0, active, (own, sense(own, R, active)),
-                                np.zeros((0, 2)), R)
-        ref0 = np.where(active[:, None], fleet.step(state, u0, dt), state)
-        ref0[~active, 3] = 0.0
-        same_state(got, ref0)

@@ -72,7 +72,10 @@ def _simulator_commands(spec: Any, state: np.ndarray, t: float) -> tuple[np.ndar
     fixes = state[:, :2].copy()
     tg = eng.targets(t, fixes, active, np.full(n, n, dtype=np.int64), None)
     perp = 1.0 if spec.plan.perp_on(t) else 0.0
-    snap = Snapshot(t, fixes, active, tg, perp, None, Heard(fixes, active))
+    snap = Snapshot(
+        t=t, fixes=fixes, active=active, targets=tg, perp=perp, obstacles=None,
+        heard=Heard(positions=fixes, fresh=active),
+    )  # fmt: skip
     u = NumpyStep(spec).commands(snap, state)
     cv = np.broadcast_to(np.asarray(tg.center_velocity, dtype=np.float64).reshape(-1, 2), (n, 2))
     return u, cv

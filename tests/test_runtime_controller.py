@@ -65,10 +65,12 @@ class WholeSwarm:
         obs = self._obstacles
         perp = 1.0 if spec.plan.perp_on(t) else 0.0
         snap = Snapshot(
-            t, fixes, self._active, tg, perp,
-            None if obs is None else obs.at(t), Heard(fixes, fresh),
-            None if obs is None else obs.radius, None if obs is None else obs.kappa,
-        )  # fmt: skip
+            t=t, fixes=fixes, active=self._active, targets=tg, perp=perp,
+            obstacles=None if obs is None else obs.at(t),
+            heard=Heard(positions=fixes, fresh=fresh),
+            obstacle_radii=None if obs is None else obs.radius,
+            obstacle_kappa=None if obs is None else obs.kappa,
+        )
         state = np.zeros((n, 4))
         state[:, :2] = fixes
         state[:, 2] = heading

@@ -321,9 +321,11 @@ class LocalStep:
             centers, headings = np.broadcast_to(center, (m, 2)), np.full(m, hdg)
             vel = np.broadcast_to(vel, (m, 2))
         return Targets(
-            centers, headings, fp, lines, f, vel, (float(base[0][0]), float(base[0][1])),
-            base[1], not own_centre, wall, reach, group, own_reach,
-        )  # fmt: skip
+            center=centers, heading=headings, fp=fp, line=lines, record=f, center_velocity=vel,
+            record_center=(float(base[0][0]), float(base[0][1])), record_heading=base[1],
+            uniform=not own_centre, wall=wall, spacing_range=reach, group=group,
+            spacing_reach=own_reach,
+        )
 
     def command(self, t: float, rows: IntArray, mine: int, poses: Array, tg: Targets) -> Array:
         """This robot's field vector (28)/(30), or the even mode's with its contact guard,

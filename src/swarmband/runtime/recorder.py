@@ -36,7 +36,7 @@ from swarmband.runtime.messages import (
     swarm_pattern,
 )
 from swarmband.sim import RunSpec
-from swarmband.sim.recorder import Recorder, surface_changes
+from swarmband.sim.recorder import Recorder, StepRecord, surface_changes
 from swarmband.sim.trajectory import Trajectory
 
 
@@ -191,7 +191,11 @@ class SwarmRecorder:
             )
         self._shape = shape
         obs = None if self._obs is None else self._obs.at(t)
-        self.rec.add(t, state, active, f, center, heading, obs, avoid)
+        row = StepRecord(
+            active=active, formation=f, center=center, heading=heading, obstacles=obs,
+            surface_avoid=avoid,
+        )
+        self.rec.add(t, state, row)
 
     def _surface_avoid(self, active: np.ndarray) -> tuple[float, ...]:
         """Each surface's dR_avoid for the members on it that the recorder hears (the even
