@@ -19,7 +19,8 @@ from swarmband.fields.frame import (
     to_formation_frame,
     to_world_frame,
 )
-from swarmband.fields.limiting import n_perp, s_in, s_out, sgn, sigmoid, weight
+from swarmband.fields.limiting import n_perp, s_in, s_out, sgn, weight
+from swarmband.fields.ops import sigmoid
 from swarmband.fields.params import FieldParams
 from swarmband.fields.perimeter import (
     avoid_bound,

@@ -13,18 +13,73 @@ in opposite directions (E23), so that robots started at one point separate.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.frame import unit
-from swarmband.fields.limiting import sigmoid
+from swarmband.fields.ops import (
+    cos,
+    maximum,
+    minimum,
+    select,
+    sigmoid,
+    sin,
+    sqrt,
+    to_float64,
+    to_uint64,
+)
 
 IntArray = npt.NDArray[np.int64]
 
 # floor(2^64 / phi), phi the golden ratio: Fibonacci hashing (Knuth, TAOCP 6.4).
 GOLDEN = 0x9E3779B97F4A7C15
+_GOLDEN = np.uint64(GOLDEN)
+_SHIFT = np.uint64(11)  # the hash's top 53 bits: a float64's mantissa
+_ANGLE = 2.0 * math.pi * 2.0**-53
+
+# --- the terms (written once: NumPy evaluates them, the kernels lift them; see fields.ops) ---
+
+
+def avoid_strength(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any) -> Any:
+    """S_avoid of (25), corrected: ``kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``.
+
+    ``r`` ``[...]`` distances (r_avoid of (24)); the rest scalars or ``[...]``. Returns
+    ``[...]`` in (0, kappa). The "uncentred" reading is this with dR_avoid = 0.
+    """
+    return kappa * sigmoid(-(alpha_avoid * (r - dR_avoid)))
+
+
+def avoid_strength_sqrt(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any) -> Any:
+    """S_avoid of (25) with its printed square root (E6), sign corrected:
+    ``kappa / (1 + exp(alpha_avoid (sqrt(r) - dR_avoid)))``, half strength at dR_avoid^2.
+
+    Shapes as :func:`avoid_strength`.
+    """
+    return avoid_strength(sqrt(r), alpha_avoid, dR_avoid, kappa)
+
+
+def tie_unit(i: Any, j: Any) -> tuple[Any, Any]:
+    """The unit push on robot i from robot j at its very position (E23), as components.
+
+    ``h = ((a G + b) G) mod 2^64`` of ``a = min(i, j)``, ``b = max(i, j)`` (wrapping uint64
+    arithmetic), the angle ``2 pi h / 2^64`` from h's top 53 bits, the sign +1 for
+    ``i <= j``, -1 otherwise (see :func:`tie_direction`). ``i``, ``j`` int64 ``[P]`` (or
+    scalars); returns ``([P], [P])``.
+    """
+    a = to_uint64(minimum(i, j))
+    b = to_uint64(maximum(i, j))
+    h = (a * _GOLDEN + b) * _GOLDEN
+    angle = to_float64(h >> _SHIFT) * _ANGLE
+    s = select(i <= j, 1.0, -1.0)
+    return s * cos(angle), s * sin(angle)
+
+
+# --- the public functions (inputs converted, then the terms) ---
 
 
 def s_avoid(
@@ -48,11 +103,14 @@ def s_avoid(
     Returns:
         ``[...]`` weights in (0, kappa), strictly decreasing in r.
     """
-    d = np.asarray(r, dtype=np.float64)
-    z = np.asarray(alpha_avoid, dtype=np.float64) * (
-        (np.sqrt(d) if sqrt else d) - np.asarray(dR_avoid, dtype=np.float64)
+    term = avoid_strength_sqrt if sqrt else avoid_strength
+    out: FloatArray = term(
+        np.asarray(r, dtype=np.float64),
+        np.asarray(alpha_avoid, dtype=np.float64),
+        np.asarray(dR_avoid, dtype=np.float64),
+        np.asarray(kappa, dtype=np.float64),
     )
-    return np.asarray(kappa, dtype=np.float64) * sigmoid(-z)
+    return out
 
 
 def tie_direction(i: ArrayLike, j: ArrayLike) -> FloatArray:
@@ -64,8 +122,8 @@ def tie_direction(i: ArrayLike, j: ArrayLike) -> FloatArray:
     ``i > j``: it depends only on the pair, ``tie_direction(j, i) = -tie_direction(i, j)``,
     and the pairs of many coincident robots point all around the circle (for a = 0 the angles
     are the golden-angle sequence), so a group started at one point spreads in 2-D. The hash
-    is integer arithmetic, computed bit for bit alike by the compiled kernels
-    (``kernels._core.tie_unit``).
+    is integer arithmetic (:func:`tie_unit`), computed bit for bit alike by the compiled
+    kernels.
 
     Args:
         i, j: ``[P]`` (or scalars) integer ids, any int64 values (swarmband gives robots
@@ -78,13 +136,7 @@ def tie_direction(i: ArrayLike, j: ArrayLike) -> FloatArray:
     jj = np.asarray(j, dtype=np.int64)
     scalar = ii.ndim == 0 and jj.ndim == 0
     ii, jj = np.broadcast_arrays(np.atleast_1d(ii), np.atleast_1d(jj))
-    a = np.minimum(ii, jj).astype(np.uint64)
-    b = np.maximum(ii, jj).astype(np.uint64)
-    g = np.uint64(GOLDEN)
-    h = (a * g + b) * g  # wraps modulo 2^64 (uint64 array arithmetic, no warning)
-    angle = (h >> np.uint64(11)).astype(np.float64) * (2.0 * np.pi * 2.0**-53)
-    sign = np.where(ii <= jj, 1.0, -1.0)
-    out = np.stack([sign * np.cos(angle), sign * np.sin(angle)], axis=-1)
+    out = np.stack(tie_unit(ii, jj), axis=-1)
     return out[0] if scalar else out
 
 

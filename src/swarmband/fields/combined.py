@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from swarmband.fields._types import ArrayLike, FloatArray
@@ -9,12 +11,74 @@ from swarmband.fields.avoid import pairwise_avoidance
 from swarmband.fields.frame import (
     elliptic_distance,
     outward_normal,
-    tangent,
     to_formation_frame,
     to_world_frame,
 )
-from swarmband.fields.limiting import n_perp, s_out, sgn, weight
-from swarmband.fields.params import FieldParams
+from swarmband.fields.limiting import band_weight, outer_limit, perp_weight, side_sign
+from swarmband.fields.params import BandTerms, FieldParams
+
+# --- the terms (written once: NumPy evaluates them, the kernels lift them; see fields.ops) ---
+
+
+def band_field(r: Any, y_rot: Any, nx: Any, ny: Any, t: Any) -> tuple[Any, Any]:
+    """The formation field (23) in the formation frame: ``W(r) n + flow SGN(y) N_perp(r) t``.
+
+    ``r`` ``[...]`` elliptic distances, ``y_rot`` formation-frame y, ``(nx, ny)`` the unit
+    outward normal (the tangent is ``(-ny, nx)``); ``t`` a :class:`BandTerms` (scalars or
+    ``[...]``). Returns the components ``([...], [...])``.
+    """
+    w = band_weight(r, t.alpha_in, t.r_in, t.alpha_out, t.r_out)
+    along = (
+        t.flow_perp
+        * side_sign(y_rot, t.alpha_perp_out)
+        * perp_weight(r, t.R_star, t.alpha_perp_in, t.alpha_perp_out)
+    )
+    return w * nx - along * ny, w * ny + along * nx
+
+
+def line_pull(r: Any, nx: Any, ny: Any, t: Any) -> tuple[Any, Any]:
+    """The line field (30) without its repulsion, formation frame: ``-S_out(r) n``.
+
+    Shapes as :func:`band_field`.
+    """
+    s = -outer_limit(r, t.alpha_out, t.r_out)
+    return s * nx, s * ny
+
+
+def steering(field: Any, repulsion: Any, feedforward: Any) -> Any:
+    """The sum (28) with the feedforward term (Section VI-C): ``field + repulsion + ff``.
+
+    ``field`` (23) or (30), ``repulsion`` the summed S_avoid terms, ``feedforward``
+    :func:`feedforward` (0 where none); one component or ``[n, 2]`` each.
+    """
+    return field + repulsion + feedforward
+
+
+def feedforward(center_velocity: Any, gain: Any) -> Any:
+    """The feedforward term: the formation centre's velocity over the vehicle gain, the
+    field vector that moves a robot with the centre (Section VI-C's remedy for lag).
+
+    ``center_velocity`` ``[2]`` or ``[n, 2]`` m/s (or one component); ``gain`` scalar.
+    """
+    return center_velocity / gain
+
+
+def _band_terms(fp: FieldParams, perp: ArrayLike, flow: ArrayLike) -> BandTerms:
+    """The :class:`BandTerms` of ``fp`` with the N_perp multiplier ``flow * perp``."""
+    R = np.asarray(fp.R_star, dtype=np.float64)
+    return BandTerms(
+        alpha_in=np.asarray(fp.alpha_in, dtype=np.float64),
+        r_in=R - np.asarray(fp.dR_in, dtype=np.float64),
+        alpha_out=np.asarray(fp.alpha_out, dtype=np.float64),
+        r_out=R + np.asarray(fp.dR_out, dtype=np.float64),
+        R_star=R,
+        alpha_perp_in=np.asarray(fp.alpha_perp_in, dtype=np.float64),
+        alpha_perp_out=np.asarray(fp.alpha_perp_out, dtype=np.float64),
+        flow_perp=np.asarray(flow, dtype=np.float64) * np.asarray(perp, dtype=np.float64),
+    )
+
+
+# --- the public functions (inputs converted, then the terms) ---
 
 
 def formation_field(
@@ -45,15 +109,9 @@ def formation_field(
     pf = to_formation_frame(p, center, heading)
     r = elliptic_distance(pf, fp.gamma)
     n = outward_normal(pf, fp.gamma)
-    w = weight(r, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
-    along = (
-        np.asarray(flow, dtype=np.float64)
-        * np.asarray(perp, dtype=np.float64)
-        * sgn(pf[..., 1], fp.alpha_perp_out)
-        * n_perp(r, fp.R_star, fp.alpha_perp_in, fp.alpha_perp_out)
-    )
-    v = w[..., None] * n + along[..., None] * tangent(n)
-    return to_world_frame(v, heading)
+    with np.errstate(over="ignore"):  # N_perp far from the band: exp(-inf) = 0
+        v = band_field(r, pf[..., 1], n[..., 0], n[..., 1], _band_terms(fp, perp, flow))
+    return to_world_frame(np.stack(v, axis=-1), heading)
 
 
 def line_field(p: ArrayLike, center: ArrayLike, heading: ArrayLike, fp: FieldParams) -> FloatArray:
@@ -73,8 +131,9 @@ def line_field(p: ArrayLike, center: ArrayLike, heading: ArrayLike, fp: FieldPar
     """
     pf = to_formation_frame(p, center, heading)
     r = elliptic_distance(pf, fp.gamma)
-    v = -s_out(r, fp.alpha_out, fp.R_star, fp.dR_out)[..., None] * outward_normal(pf, fp.gamma)
-    return to_world_frame(v, heading)
+    n = outward_normal(pf, fp.gamma)
+    v = line_pull(r, n[..., 0], n[..., 1], _band_terms(fp, 1.0, 1.0))
+    return to_world_frame(np.stack(v, axis=-1), heading)
 
 
 def combined_field(
@@ -116,7 +175,7 @@ def combined_field(
     if q.ndim < 2:
         q = q.reshape(-1, 2)
     if q.shape[-2]:
-        v = v + pairwise_avoidance(
+        rep = pairwise_avoidance(
             p,
             q,
             mask,
@@ -127,6 +186,7 @@ def combined_field(
             q_ids=q_ids,
             sqrt=sqrt_avoid,
         )
+        v = steering(v, rep, 0.0)
     return v
 
 

@@ -9,18 +9,63 @@ they give exactly the printed field multiplied by the inward gradient of (2).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.ops import const, exp, select, sigmoid, tanh
+
+# --- the terms (written once: NumPy evaluates them, the kernels lift them; see fields.ops) ---
 
 
-def sigmoid(z: ArrayLike) -> FloatArray:
-    """The logistic function ``1 / (1 + exp(-z))``, without overflow for any finite z."""
-    # Imported here: scipy.special costs 0.4 s, which the light commands (swarmband list,
-    # params) need not pay; after the first call this is a dictionary look-up.
-    from scipy.special import expit
+def inner_limit(r: Any, alpha_in: Any, r_in: Any) -> Any:
+    """S_in of (12), corrected: ``1 / (1 + exp(alpha_in (r - R_in)))``, ``R_in = R* - dR_in``.
 
-    return np.asarray(expit(np.asarray(z, dtype=np.float64)), dtype=np.float64)
+    ``r`` ``[...]``; ``alpha_in``, ``r_in`` scalars or ``[...]``. Returns ``[...]`` in (0, 1).
+    """
+    return sigmoid(-alpha_in * (r - r_in))
+
+
+def outer_limit(r: Any, alpha_out: Any, r_out: Any) -> Any:
+    """S_out of (13), corrected: ``1 / (1 + exp(-alpha_out (r - R_out)))``,
+    ``R_out = R* + dR_out``.
+
+    ``r`` ``[...]``; ``alpha_out``, ``r_out`` scalars or ``[...]``. Returns ``[...]`` in (0, 1).
+    """
+    return sigmoid(alpha_out * (r - r_out))
+
+
+def band_weight(r: Any, alpha_in: Any, r_in: Any, alpha_out: Any, r_out: Any) -> Any:
+    """W of (14), (17): ``S_in(r) - S_out(r)``, the weight of the outward normal.
+
+    ``r`` ``[...]``, the rest scalars or ``[...]``. Returns ``[...]`` in (-1, 1).
+    """
+    return inner_limit(r, alpha_in, r_in) - outer_limit(r, alpha_out, r_out)
+
+
+def perp_weight(r: Any, R_star: Any, alpha_perp_in: Any, alpha_perp_out: Any) -> Any:
+    """N_perp of (20), per side: ``exp(-alpha_perp (r - R*)^2)``, alpha_perp_in for r < R*.
+
+    ``r`` ``[...]``, the rest scalars or ``[...]``. Returns ``[...]`` in [0, 1]; far from the
+    band ``alpha_perp (r - R*)^2`` overflows to inf (NumPy: call under
+    ``np.errstate(over="ignore")``) and the weight is 0.
+    """
+    dr = r - R_star
+    return exp(-select(dr < const(0.0, dr), alpha_perp_in, alpha_perp_out) * dr * dr)
+
+
+def side_sign(y_rot: Any, alpha_perp: Any) -> Any:
+    """SGN of (21): ``-tanh(alpha_perp y_rot / 2) = 1 - 2 / (1 + exp(-alpha_perp y_rot))``.
+
+    ``y_rot`` ``[...]`` formation-frame y; ``alpha_perp`` scalar or ``[...]``. Returns ``[...]``
+    in (-1, 1).
+    """
+    z = alpha_perp * y_rot
+    return -tanh(const(0.5, z) * z)
+
+
+# --- the public functions (inputs converted, then the terms) ---
 
 
 def s_in(r: ArrayLike, alpha_in: ArrayLike, R_star: ArrayLike, dR_in: ArrayLike) -> FloatArray:
@@ -36,9 +81,8 @@ def s_in(r: ArrayLike, alpha_in: ArrayLike, R_star: ArrayLike, dR_in: ArrayLike)
         ``[...]`` weights in (0, 1).
     """
     r_in = np.asarray(R_star, dtype=np.float64) - np.asarray(dR_in, dtype=np.float64)
-    return sigmoid(
-        -np.asarray(alpha_in, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_in)
-    )
+    out = inner_limit(np.asarray(r, dtype=np.float64), np.asarray(alpha_in, dtype=np.float64), r_in)
+    return np.asarray(out, dtype=np.float64)
 
 
 def s_out(r: ArrayLike, alpha_out: ArrayLike, R_star: ArrayLike, dR_out: ArrayLike) -> FloatArray:
@@ -54,9 +98,10 @@ def s_out(r: ArrayLike, alpha_out: ArrayLike, R_star: ArrayLike, dR_out: ArrayLi
         ``[...]`` weights in (0, 1).
     """
     r_out = np.asarray(R_star, dtype=np.float64) + np.asarray(dR_out, dtype=np.float64)
-    return sigmoid(
-        np.asarray(alpha_out, dtype=np.float64) * (np.asarray(r, dtype=np.float64) - r_out)
+    out = outer_limit(
+        np.asarray(r, dtype=np.float64), np.asarray(alpha_out, dtype=np.float64), r_out
     )
+    return np.asarray(out, dtype=np.float64)
 
 
 def weight(
@@ -76,7 +121,15 @@ def weight(
     Returns:
         ``[...]`` weights in (-1, 1).
     """
-    return s_in(r, alpha_in, R_star, dR_in) - s_out(r, alpha_out, R_star, dR_out)
+    R = np.asarray(R_star, dtype=np.float64)
+    out = band_weight(
+        np.asarray(r, dtype=np.float64),
+        np.asarray(alpha_in, dtype=np.float64),
+        R - np.asarray(dR_in, dtype=np.float64),
+        np.asarray(alpha_out, dtype=np.float64),
+        R + np.asarray(dR_out, dtype=np.float64),
+    )
+    return np.asarray(out, dtype=np.float64)
 
 
 def n_perp(
@@ -91,11 +144,14 @@ def n_perp(
     Returns:
         ``[...]`` weights in [0, 1].
     """
-    r = np.asarray(r, dtype=np.float64)
-    dr = r - np.asarray(R_star, dtype=np.float64)
-    a = np.where(dr < 0.0, np.asarray(alpha_perp_in, dtype=np.float64), alpha_perp_out)
     with np.errstate(over="ignore"):  # far from the band a * dr^2 -> inf, and exp(-inf) = 0
-        return np.asarray(np.exp(-a * dr * dr), dtype=np.float64)
+        out = perp_weight(
+            np.asarray(r, dtype=np.float64),
+            np.asarray(R_star, dtype=np.float64),
+            np.asarray(alpha_perp_in, dtype=np.float64),
+            np.asarray(alpha_perp_out, dtype=np.float64),
+        )
+    return np.asarray(out, dtype=np.float64)
 
 
 def sgn(y_rot: ArrayLike, alpha_perp: ArrayLike) -> FloatArray:
@@ -111,5 +167,5 @@ def sgn(y_rot: ArrayLike, alpha_perp: ArrayLike) -> FloatArray:
     Returns:
         ``[...]`` values in (-1, 1).
     """
-    z = np.asarray(alpha_perp, dtype=np.float64) * np.asarray(y_rot, dtype=np.float64)
-    return np.asarray(-np.tanh(0.5 * z), dtype=np.float64)
+    out = side_sign(np.asarray(y_rot, dtype=np.float64), np.asarray(alpha_perp, dtype=np.float64))
+    return np.asarray(out, dtype=np.float64)

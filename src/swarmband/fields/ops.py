@@ -26,6 +26,8 @@ exp = np.exp
 sqrt = np.sqrt
 hypot = np.hypot
 tanh = np.tanh
+cos = np.cos
+sin = np.sin
 maximum = np.maximum
 minimum = np.minimum
 absolute = np.abs
@@ -48,3 +50,13 @@ def select(cond: Any, a: Any, b: Any) -> Any:
 def const(value: float, like: Any) -> Any:
     """``value`` in ``like``'s float type (NumPy keeps a Python float's array's dtype)."""
     return value
+
+
+def to_uint64(x: Any) -> Any:
+    """Integers as uint64, modulo 2^64 (two's complement: -1 is 2^64 - 1), for hashing."""
+    return np.asarray(x).astype(np.uint64)
+
+
+def to_float64(x: Any) -> Any:
+    """Integers (uint64) as the nearest float64."""
+    return np.asarray(x).astype(np.float64)

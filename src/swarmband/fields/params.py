@@ -30,3 +30,19 @@ class FieldParams(NamedTuple):
     dR_avoid: Value
     alpha_avoid: Value
     kappa: Value
+
+
+class BandTerms(NamedTuple):
+    """The constants the field terms (23), (30) read by name (``fields.combined``), derived
+    from :class:`FieldParams` and the N_perp multiplier: ``r_in = R* - dR_in``,
+    ``r_out = R* + dR_out``, ``flow_perp = flow * perp``. The kernels pass their own record
+    with the same names (``kernels._core.FormationTerms``)."""
+
+    alpha_in: Value
+    r_in: Value
+    alpha_out: Value
+    r_out: Value
+    R_star: Value
+    alpha_perp_in: Value
+    alpha_perp_out: Value
+    flow_perp: Value

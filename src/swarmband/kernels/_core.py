@@ -1,16 +1,19 @@
 """The per-robot mathematics of the kernels, inlined into every loop that uses it.
 
-Each function here is the scalar form of the NumPy reference it names, written branch-free
-(selects instead of ``if``) so that LLVM vectorises the loops over robots or pairs:
+The physics terms are those of ``swarmband.fields``, lifted (``kernels._lift.lift``): the
+very source the NumPy reference evaluates, compiled with the kernels' primitives. Here are
+the kernel sides of them, written branch-free (selects instead of ``if``) so that LLVM
+vectorises the loops over robots or pairs:
 
-- :func:`formation_velocity`: ``swarmband.fields.formation_field`` (23) and ``line_field``
-  (30), world frame;
-- :func:`pair_factor`: ``swarmband.fields.s_avoid`` divided by the distance, so that
+- :func:`formation_velocity`: ``fields.combined.band_field`` (23) or ``line_pull`` (30) at a
+  world position, with the formation frame, elliptic distance and normal computed for the
+  kernels (reciprocals, no ``hypot``);
+- :func:`pair_factor`: ``fields.avoid.avoid_strength`` (25) divided by the distance, so that
   ``pair_factor * (dx, dy)`` is one term of ``pairwise_avoidance``;
 - :func:`exact_pair`: the same term through ``hypot`` and the scaled unit vector, for the rare
   pairs the fast form cannot decide or represent (at the sensing radius, subnormal offsets);
-- :func:`tie_unit` and :func:`s_avoid_zero`: ``swarmband.fields.tie_direction`` and
-  ``s_avoid(0)``, the push between two robots at the very same point (E23);
+- :func:`tie_unit` and :func:`s_avoid_zero`: ``fields.avoid.tie_unit`` and S_avoid(0), the
+  push between two robots at the very same point (E23);
 - :func:`holonomic` and :func:`unicycle`: ``swarmband.dynamics.holonomic.step`` and
   ``unicycle.step`` for one robot.
 
@@ -25,7 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from swarmband.kernels._jit import c, fexp, fsincos, inline
+from swarmband.fields.avoid import avoid_strength
+from swarmband.fields.avoid import tie_unit as tie_term
+from swarmband.fields.combined import band_field, line_pull
+from swarmband.kernels._jit import c, fsincos, inline
+from swarmband.kernels._lift import blend, lift
 from swarmband.kernels._pack import (
     A_AVOID,
     A_IN,
@@ -62,19 +69,6 @@ _TINY64 = float(np.finfo(np.float64).tiny)
 
 
 @inline
-def blend(cond: Any, a: Any, b: Any) -> Any:
-    """``a if cond else b`` as arithmetic (exact for finite a, b).
-
-    A Python conditional expression becomes a branch in Numba's IR; where its arms hold real
-    work LLVM keeps the branch and the loop around it is not vectorised. Blending with a 0/1
-    weight is branch-free.
-    """
-    one = c(1.0, a)
-    m = one if cond else c(0.0, a)
-    return m * a + (one - m) * b
-
-
-@inline
 def norm_floor(like: Any) -> Any:
     """A tiny normal number of ``like``'s type (1e-300, float32: 1e-37): dividing by it
     stays finite, and no unit vector's scaled length is below it."""
@@ -86,7 +80,8 @@ def norm_floor(like: Any) -> Any:
 # positional unpacking of a dozen values whose order must be remembered).
 FormationTerms = namedtuple(
     "FormationTerms",
-    "cx cy cos sin inv_g inv_g2 a_out r_out a_in r_in r_star ap_in ap_out flow_perp line weight",
+    "cx cy cos sin inv_g inv_g2 alpha_out r_out alpha_in r_in R_star alpha_perp_in alpha_perp_out "
+    "flow_perp line weight",
 )
 AvoidTerms = namedtuple("AvoidTerms", "kappa alpha dR_avoid")
 VehicleTerms = namedtuple("VehicleTerms", "gain max_speed max_turn k_heading max_accel stop_speed")
@@ -114,25 +109,27 @@ def avoid_params(pk: Arr, b: int) -> Any:
     return AvoidTerms(pk[KAPPA, b], pk[A_AVOID, b], pk[DR_AVOID, b])
 
 
+_band_field = lift(band_field)
+_line_pull = lift(line_pull)
+_avoid_strength = lift(avoid_strength)
+_avoid_strength_exact = lift(avoid_strength, exact=True)
+_tie_term = lift(tie_term)
+
+
 @inline
 def formation_velocity(px: Any, py: Any, fp: Any) -> tuple[Any, Any]:
     """The formation field at world position (px, py): (23), or (30) where ``LINE`` is 1.
 
-    Exactly the operations of ``swarmband.fields.formation_field``: formation frame
-    ``R(-phi)(p - c)``, ``r = hypot(x, y / gamma)``, outward normal ``unit(x, y / gamma^2)``
-    (scaled by its larger component, as ``fields.frame.unit``), ``W = S_in - S_out``,
-    N_perp per side, ``SGN = -tanh(alpha_perp_out y / 2)`` (through exp), tangent = normal
-    turned by +90 degrees; the line field is ``-S_out(r) n``; all of it times ``FORM_W``
-    (1; 0 where the caller adds formation terms of its own). Branch-free.
+    The operations of ``swarmband.fields.formation_field``: formation frame ``R(-phi)(p - c)``,
+    ``r = |(x, y / gamma)|``, outward normal ``unit(x, y / gamma^2)`` (scaled by its larger
+    component, as ``fields.frame.unit``), then the lifted terms ``band_field`` (23) and
+    ``line_pull`` (30), blended by ``LINE`` (exact for 0/1), all of it times ``FORM_W`` (1; 0
+    where the caller adds formation terms of its own). Branch-free. ``fp`` from
+    :func:`formation_params` (it carries the names the terms read).
     """
     cx, cy, cs, sn = fp.cx, fp.cy, fp.cos, fp.sin
-    inv_g, inv_g2, r_star, fpp, lf, fw = fp.inv_g, fp.inv_g2, fp.r_star, fp.flow_perp, fp.line, \
-        fp.weight
-    a_out, r_out, a_in, r_in, ap_in, ap_out = fp.a_out, fp.r_out, fp.a_in, fp.r_in, fp.ap_in, \
-        fp.ap_out
+    inv_g, inv_g2, lf, fw = fp.inv_g, fp.inv_g2, fp.line, fp.weight
     one = c(1.0, px)
-    zero = c(0.0, px)
-    half = c(0.5, px)
     dx = px - cx
     dy = py - cy
     x = cs * dx + sn * dy
@@ -149,20 +146,12 @@ def formation_velocity(px: Any, py: Any, fp: Any) -> tuple[Any, Any]:
     inv_n = one / math.sqrt(max(a1 * a1 + b1 * b1, floor))
     nx = a1 * inv_n
     ny = b1 * inv_n
-    s_out = one / (one + fexp(-a_out * (r - r_out)))
-    s_in = one / (one + fexp(a_in * (r - r_in)))
-    w = s_in - s_out
-    dr = r - r_star
-    n_perp = fexp(-blend(dr < zero, ap_in, ap_out) * dr * dr)
-    h = half * ap_out * y
-    e = fexp(-abs(h + h))
-    th = (one - e) / (one + e)  # tanh(|h|)
-    sgn = -th if h >= zero else th
-    along = fpp * sgn * n_perp
+    bx, by = _band_field(r, y, nx, ny, fp)
+    lx, ly = _line_pull(r, nx, ny, fp)
     # (30) where LINE = 1, (23) where 0: a blend, exact for 0/1.
     keep = one - lf
-    vfx = fw * (keep * (w * nx - along * ny) - lf * (s_out * nx))
-    vfy = fw * (keep * (w * ny + along * nx) - lf * (s_out * ny))
+    vfx = fw * (keep * bx + lf * lx)
+    vfy = fw * (keep * by + lf * ly)
     return cs * vfx - sn * vfy, sn * vfx + cs * vfy
 
 
@@ -173,9 +162,8 @@ def pair_factor(d2: Any, ap: Any) -> Any:
     ``ap``: ``(kappa, alpha, dR_avoid)``, the :data:`AvoidTerms` of :func:`avoid_params`.
     """
     kappa, alpha, dR_avoid = ap
-    one = c(1.0, d2)
     dist = math.sqrt(d2)
-    return kappa / ((one + fexp(alpha * (dist - dR_avoid))) * dist)
+    return _avoid_strength(dist, alpha, dR_avoid, kappa) / dist
 
 
 @inline
@@ -192,7 +180,7 @@ def exact_pair(xi: float, yi: float, xj: float, yj: float, radius: float,
     dist = math.hypot(dx, dy)
     if not (dist <= radius) or dist == 0.0:
         return 0.0, 0.0
-    w = kappa / (1.0 + math.exp(alpha * (dist - dR_avoid)))
+    w = _avoid_strength_exact(dist, alpha, dR_avoid, kappa)
     m = max(abs(dx), abs(dy))
     sx = dx / m
     sy = dy / m
@@ -200,29 +188,18 @@ def exact_pair(xi: float, yi: float, xj: float, yj: float, radius: float,
     return w * (sx / nrm), w * (sy / nrm)
 
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # floor(2^64 / phi), as fields.avoid.GOLDEN
-_ANGLE = 2.0 * math.pi * 2.0**-53
-
-
 @inline
 def tie_unit(i: Any, j: Any) -> tuple[float, float]:
-    """``swarmband.fields.tie_direction(i, j)`` for two integer ids, float64.
-
-    The same integer hash ``((min G + max) G) mod 2^64`` (wrapping uint64 arithmetic, bit for
-    bit the NumPy one), its top 53 bits as the angle, the sign +1 for ``i <= j``.
-    """
-    a = np.uint64(min(np.int64(i), np.int64(j)))
-    b = np.uint64(max(np.int64(i), np.int64(j)))
-    h = (a * _GOLDEN + b) * _GOLDEN
-    angle = np.float64(h >> np.uint64(11)) * _ANGLE
-    s = 1.0 if np.int64(i) <= np.int64(j) else -1.0
-    return s * math.cos(angle), s * math.sin(angle)
+    """``swarmband.fields.tie_direction(i, j)`` for two integer ids, float64: the lifted
+    ``fields.avoid.tie_unit`` on the ids as int64 (the same wrapping uint64 hash, bit for bit
+    the NumPy one)."""
+    return _tie_term(np.int64(i), np.int64(j))
 
 
 @inline
 def s_avoid_zero(alpha: float, dR_avoid: float, kappa: float) -> float:
     """``swarmband.fields.s_avoid(0)``: ``kappa / (1 + exp(-alpha_avoid dR_avoid))``, float64."""
-    return kappa / (1.0 + math.exp(-alpha * dR_avoid))
+    return _avoid_strength_exact(0.0, alpha, dR_avoid, kappa)  # type: ignore[no-any-return]
 
 
 _ATAN_C1 = 0.41421356237309503  # tan(pi / 8)

@@ -4,8 +4,10 @@
 returns it compiled by Numba, inlined into every kernel that calls it, with the primitives it
 names rebound to the kernels' own: ``exp`` to the vectorisable :func:`fexp`, ``select`` to the
 branch-free :func:`blend`, ``const`` to :func:`c` (float32 stays float32), ``sigmoid`` to
-``1 / (1 + fexp(-z))``. The term functions it calls are lifted the same way, so a kernel
-inlines exactly the source the NumPy reference evaluates.
+``1 / (1 + fexp(-z))``, ``tanh`` to :func:`tanh` (through fexp). The term functions it calls
+are lifted the same way, so a kernel inlines exactly the source the NumPy reference
+evaluates. ``lift(term, exact=True)`` is the float64 form of the rare exact paths: ``exp``
+and ``sigmoid`` through ``math.exp``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import math
 import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
+
+import numpy as np
 
 from swarmband.kernels._jit import c, fexp, inline
 
@@ -41,6 +45,22 @@ def sigmoid(z: Any) -> Any:
 
 
 @inline
+def sigmoid_exact(z: float) -> float:
+    """``1 / (1 + exp(-z))`` through ``math.exp``, float64 (the exact paths)."""
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+@inline
+def tanh(x: Any) -> Any:
+    """``tanh(x)`` in ``x``'s float type as ``sign(x) (1 - e) / (1 + e)``, ``e = exp(-2|x|)``:
+    vectorisable (``math.tanh`` is a libm call)."""
+    one = c(1.0, x)
+    e = fexp(-abs(x + x))
+    th = (one - e) / (one + e)
+    return th if x >= c(0.0, x) else -th
+
+
+@inline
 def _const(value: float, like: Any) -> Any:
     return c(value, like)
 
@@ -53,13 +73,20 @@ PRIMITIVES: dict[str, Any] = {
     "const": _const,
     "sqrt": math.sqrt,
     "hypot": math.hypot,
-    "tanh": math.tanh,
+    "tanh": tanh,
+    "cos": math.cos,
+    "sin": math.sin,
     "maximum": max,
     "minimum": min,
     "absolute": abs,
+    "to_uint64": np.uint64,
+    "to_float64": np.float64,
 }
 
-_LIFTED: dict[Any, Any] = {}
+# The exact paths' forms, float64 (libm's exp where the fast paths take fexp).
+EXACT: dict[str, Any] = {**PRIMITIVES, "exp": math.exp, "sigmoid": sigmoid_exact}
+
+_LIFTED: dict[tuple[Any, bool], Any] = {}
 
 
 def _is_term(obj: Any) -> bool:
@@ -68,25 +95,27 @@ def _is_term(obj: Any) -> bool:
     return isinstance(obj, types.FunctionType)
 
 
-def lift(fn: F) -> F:
+def lift(fn: F, exact: bool = False) -> F:
     """``fn`` (a term function) compiled for the kernels with their primitives, inlined.
 
     The function keeps its code, name and defaults; only the global names its code reads
-    are rebound: a primitive of ``fields.ops`` to :data:`PRIMITIVES`, any plain Python
-    function (another term) to its own lifted form. Lifting the same function twice returns
-    the same dispatcher.
+    are rebound: a primitive of ``fields.ops`` to :data:`PRIMITIVES` (:data:`EXACT` with
+    ``exact``), any plain Python function (another term) to its own lifted form. Lifting the
+    same function twice returns the same dispatcher.
     """
-    if fn in _LIFTED:
-        return cast(F, _LIFTED[fn])
+    key = (fn, exact)
+    if key in _LIFTED:
+        return cast(F, _LIFTED[key])
+    primitives = EXACT if exact else PRIMITIVES
     env = dict(fn.__globals__)
     for name in fn.__code__.co_names:
-        if name in PRIMITIVES:
-            env[name] = PRIMITIVES[name]
+        if name in primitives:
+            env[name] = primitives[name]
         elif _is_term(env.get(name)):
-            env[name] = lift(env[name])
+            env[name] = lift(env[name], exact)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__ = fn.__qualname__
     clone.__doc__ = fn.__doc__
     lifted = inline(clone)
-    _LIFTED[fn] = lifted
+    _LIFTED[key] = lifted
     return cast(F, lifted)
