@@ -66,7 +66,7 @@ def _line(f, r, nx, ny, t, ox, oy):
         ox[i], oy[i] = f(r[i], nx[i], ny[i], t)
 
 
-_MAPS = {2: _map2, 3: _map3, 4: _map4, 5: _map5}
+_MAPS = {2: _map2, 3: _map3, 4: _map4, 5: _map5}  # by the term's number of arguments
 
 
 def _kernel(term, *args, dtype=np.float64):
@@ -142,7 +142,8 @@ def test_avoid_strength_S_avoid_25_every_reading(term, dtype):
     alpha = np.log((kappa - 0.01) / 0.01) / dR
     # the "uncentred" reading is the distance one with dR_avoid = 0
     dR[: N // 4] = 0.0
-    _check(term, r, alpha, dR, kappa, dtype=dtype)
+    per = np.where(rng.random(N) < 0.5, 1.0, rng.uniform(0.5, 2.0, N))  # 1: S_avoid itself
+    _check(term, r, alpha, dR, kappa, per, dtype=dtype)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)

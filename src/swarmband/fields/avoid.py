@@ -27,7 +27,7 @@ from swarmband.fields.ops import (
     maximum,
     minimum,
     select,
-    sigmoid,
+    sigmoid_ratio,
     sin,
     sqrt,
     to_float64,
@@ -45,22 +45,24 @@ _ANGLE = 2.0 * math.pi * 2.0**-53
 # --- the terms (written once: NumPy evaluates them, the kernels lift them; see fields.ops) ---
 
 
-def avoid_strength(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any) -> Any:
-    """S_avoid of (25), corrected: ``kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``.
+def avoid_strength(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any, per: Any) -> Any:
+    """S_avoid of (25), corrected: ``kappa / (1 + exp(alpha_avoid (r - dR_avoid)))``, divided
+    by ``per`` (1; the kernels divide by the distance, to scale the offset to each member).
 
     ``r`` ``[...]`` distances (r_avoid of (24)); the rest scalars or ``[...]``. Returns
-    ``[...]`` in (0, kappa). The "uncentred" reading is this with dR_avoid = 0.
+    ``[...]`` in (0, kappa / per). The "uncentred" reading is this with dR_avoid = 0.
     """
-    return kappa * sigmoid(-(alpha_avoid * (r - dR_avoid)))
+    return sigmoid_ratio(-(alpha_avoid * (r - dR_avoid)), kappa, per)
 
 
-def avoid_strength_sqrt(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any) -> Any:
+def avoid_strength_sqrt(r: Any, alpha_avoid: Any, dR_avoid: Any, kappa: Any, per: Any) -> Any:
     """S_avoid of (25) with its printed square root (E6), sign corrected:
-    ``kappa / (1 + exp(alpha_avoid (sqrt(r) - dR_avoid)))``, half strength at dR_avoid^2.
+    ``kappa / (1 + exp(alpha_avoid (sqrt(r) - dR_avoid)))``, half strength at dR_avoid^2,
+    divided by ``per``.
 
     Shapes as :func:`avoid_strength`.
     """
-    return avoid_strength(sqrt(r), alpha_avoid, dR_avoid, kappa)
+    return avoid_strength(sqrt(r), alpha_avoid, dR_avoid, kappa, per)
 
 
 def tie_unit(i: Any, j: Any) -> tuple[Any, Any]:
@@ -109,6 +111,7 @@ def s_avoid(
         np.asarray(alpha_avoid, dtype=np.float64),
         np.asarray(dR_avoid, dtype=np.float64),
         np.asarray(kappa, dtype=np.float64),
+        1.0,
     )
     return out
 

@@ -42,6 +42,12 @@ def sigmoid(z: Any) -> Any:
     return expit(z)
 
 
+def sigmoid_ratio(z: Any, num: Any, den: Any) -> Any:
+    """``num sigmoid(z) / den``; the kernels compute it with one division,
+    ``num / ((1 + exp(-z)) den)`` (a weight and a distance it is divided by, per pair)."""
+    return num * sigmoid(z) / den
+
+
 def select(cond: Any, a: Any, b: Any) -> Any:
     """``a`` where ``cond`` holds, else ``b`` (elementwise; the kernels blend, branch-free)."""
     return np.where(cond, a, b)

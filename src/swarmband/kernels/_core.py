@@ -14,6 +14,7 @@ vectorises the loops over robots or pairs:
   pairs the fast form cannot decide or represent (at the sensing radius, subnormal offsets);
 - :func:`tie_unit` and :func:`s_avoid_zero`: ``fields.avoid.tie_unit`` and S_avoid(0), the
   push between two robots at the very same point (E23);
+- ``steering``: ``fields.combined.steering``, the sum (28) with the feedforward term;
 - :func:`holonomic` and :func:`unicycle`: ``swarmband.dynamics.holonomic.step`` and
   ``unicycle.step`` for one robot.
 
@@ -31,6 +32,7 @@ import numpy as np
 from swarmband.fields.avoid import avoid_strength
 from swarmband.fields.avoid import tie_unit as tie_term
 from swarmband.fields.combined import band_field, line_pull
+from swarmband.fields.combined import steering as steering_term
 from swarmband.kernels._jit import c, fsincos, inline
 from swarmband.kernels._lift import blend, lift
 from swarmband.kernels._pack import (
@@ -114,6 +116,8 @@ _line_pull = lift(line_pull)
 _avoid_strength = lift(avoid_strength)
 _avoid_strength_exact = lift(avoid_strength, exact=True)
 _tie_term = lift(tie_term)
+# The sum (28) with the feedforward, one component: ``steering(fx, ax, ffx)``.
+steering = lift(steering_term)
 
 
 @inline
@@ -157,13 +161,14 @@ def formation_velocity(px: Any, py: Any, fp: Any) -> tuple[Any, Any]:
 
 @inline
 def pair_factor(d2: Any, ap: Any) -> Any:
-    """``S_avoid(d) / d`` for squared distance ``d2``: ``(dx, dy) * factor`` is the repulsion.
+    """``S_avoid(d) / d`` for squared distance ``d2``: ``(dx, dy) * factor`` is the repulsion
+    (the lifted ``avoid_strength`` with ``per = d``: one division).
 
     ``ap``: ``(kappa, alpha, dR_avoid)``, the :data:`AvoidTerms` of :func:`avoid_params`.
     """
     kappa, alpha, dR_avoid = ap
     dist = math.sqrt(d2)
-    return _avoid_strength(dist, alpha, dR_avoid, kappa) / dist
+    return _avoid_strength(dist, alpha, dR_avoid, kappa, dist)
 
 
 @inline
@@ -180,7 +185,7 @@ def exact_pair(xi: float, yi: float, xj: float, yj: float, radius: float,
     dist = math.hypot(dx, dy)
     if not (dist <= radius) or dist == 0.0:
         return 0.0, 0.0
-    w = _avoid_strength_exact(dist, alpha, dR_avoid, kappa)
+    w = _avoid_strength_exact(dist, alpha, dR_avoid, kappa, 1.0)
     m = max(abs(dx), abs(dy))
     sx = dx / m
     sy = dy / m
@@ -199,7 +204,7 @@ def tie_unit(i: Any, j: Any) -> tuple[float, float]:
 @inline
 def s_avoid_zero(alpha: float, dR_avoid: float, kappa: float) -> float:
     """``swarmband.fields.s_avoid(0)``: ``kappa / (1 + exp(-alpha_avoid dR_avoid))``, float64."""
-    return _avoid_strength_exact(0.0, alpha, dR_avoid, kappa)  # type: ignore[no-any-return]
+    return _avoid_strength_exact(0.0, alpha, dR_avoid, kappa, 1.0)  # type: ignore[no-any-return]
 
 
 _ATAN_C1 = 0.41421356237309503  # tan(pi / 8)

@@ -4,10 +4,11 @@
 returns it compiled by Numba, inlined into every kernel that calls it, with the primitives it
 names rebound to the kernels' own: ``exp`` to the vectorisable :func:`fexp`, ``select`` to the
 branch-free :func:`blend`, ``const`` to :func:`c` (float32 stays float32), ``sigmoid`` to
-``1 / (1 + fexp(-z))``, ``tanh`` to :func:`tanh` (through fexp). The term functions it calls
+``1 / (1 + fexp(-z))``, ``sigmoid_ratio`` to one division, ``tanh`` to :func:`tanh`
+(through fexp). The term functions it calls
 are lifted the same way, so a kernel inlines exactly the source the NumPy reference
 evaluates. ``lift(term, exact=True)`` is the float64 form of the rare exact paths: ``exp``
-and ``sigmoid`` through ``math.exp``.
+and the sigmoids through ``math.exp``.
 """
 
 from __future__ import annotations
@@ -51,6 +52,18 @@ def sigmoid_exact(z: float) -> float:
 
 
 @inline
+def sigmoid_ratio(z: Any, num: Any, den: Any) -> Any:
+    """``num / ((1 + exp(-z)) den)`` in ``z``'s float type: one division."""
+    return num / ((c(1.0, z) + fexp(-z)) * den)
+
+
+@inline
+def sigmoid_ratio_exact(z: float, num: float, den: float) -> float:
+    """``num / ((1 + exp(-z)) den)`` through ``math.exp``, float64 (the exact paths)."""
+    return num / ((1.0 + math.exp(-z)) * den)
+
+
+@inline
 def tanh(x: Any) -> Any:
     """``tanh(x)`` in ``x``'s float type as ``sign(x) (1 - e) / (1 + e)``, ``e = exp(-2|x|)``:
     vectorisable (``math.tanh`` is a libm call)."""
@@ -69,6 +82,7 @@ def _const(value: float, like: Any) -> Any:
 PRIMITIVES: dict[str, Any] = {
     "exp": fexp,
     "sigmoid": sigmoid,
+    "sigmoid_ratio": sigmoid_ratio,
     "select": blend,
     "const": _const,
     "sqrt": math.sqrt,
@@ -84,7 +98,12 @@ PRIMITIVES: dict[str, Any] = {
 }
 
 # The exact paths' forms, float64 (libm's exp where the fast paths take fexp).
-EXACT: dict[str, Any] = {**PRIMITIVES, "exp": math.exp, "sigmoid": sigmoid_exact}
+EXACT: dict[str, Any] = {
+    **PRIMITIVES,
+    "exp": math.exp,
+    "sigmoid": sigmoid_exact,
+    "sigmoid_ratio": sigmoid_ratio_exact,
+}
 
 _LIFTED: dict[tuple[Any, bool], Any] = {}
 
