@@ -26,6 +26,8 @@ exp = np.exp
 sqrt = np.sqrt
 hypot = np.hypot
 tanh = np.tanh
+cos = np.cos
+sin = np.sin
 maximum = np.maximum
 minimum = np.minimum
 absolute = np.abs
@@ -40,6 +42,12 @@ def sigmoid(z: Any) -> Any:
     return expit(z)
 
 
+def sigmoid_ratio(z: Any, num: Any, den: Any) -> Any:
+    """``num sigmoid(z) / den``; the kernels compute it with one division,
+    ``num / ((1 + exp(-z)) den)`` (a weight and a distance it is divided by, per pair)."""
+    return num * sigmoid(z) / den
+
+
 def select(cond: Any, a: Any, b: Any) -> Any:
     """``a`` where ``cond`` holds, else ``b`` (elementwise; the kernels blend, branch-free)."""
     return np.where(cond, a, b)
@@ -50,9 +58,18 @@ def const(value: float, like: Any) -> Any:
     return value
 
 
+def to_uint64(x: Any) -> Any:
+    """Integers as uint64, modulo 2^64 (two's complement: -1 is 2^64 - 1), for hashing."""
+    return np.asarray(x).astype(np.uint64)
+
+
+def to_float64(x: Any) -> Any:
+    """Integers (uint64) as the nearest float64."""
+    return np.asarray(x).astype(np.float64)
+
+
 # The vehicle terms' primitives (swarmband.fields.vehicle).
 arctan2 = np.arctan2
-cos = np.cos
 clip = np.clip
 magnitude = np.hypot
 """The length of ``(x, y)``: NumPy's ``hypot``; the kernels' ``sqrt(x^2 + y^2)`` (vectorisable:

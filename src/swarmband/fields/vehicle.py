@@ -22,7 +22,6 @@ from swarmband.fields.ops import (
     arctan2,
     clip,
     const,
-    cos,
     magnitude,
     maximum,
     minimum,
@@ -124,7 +123,7 @@ def heading_control(v_des: Any, err: Any, vp: Any) -> tuple[Any, Any]:
     a :class:`VehicleLimits`. Shapes of ``v_des``.
     """
     zero = const(0.0, err)
-    v_c = clip(v_des * maximum(cos(err), zero), zero, vp.max_speed)
+    v_c = clip(v_des * maximum(sincos(err)[1], zero), zero, vp.max_speed)
     omega = clip(vp.k_heading * err, -vp.max_turn, vp.max_turn)
     return v_c, omega
 
