@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator, model_validator
@@ -25,7 +25,7 @@ from swarmband.fields._types import ArrayLike, FloatArray
 Shape = Literal["ellipse", "circle", "arc", "line", "leader_follower_line"]
 #: The readings of S_avoid (25) (docs/errata.md E6, E18; docs/reproduction.md compares them).
 AvoidReading = Literal["distance", "sqrt", "uncentred"]
-SHAPES: tuple[str, ...] = ("ellipse", "circle", "arc", "line", "leader_follower_line")
+SHAPES: tuple[str, ...] = get_args(Shape)
 
 # Allowed range of each scalar parameter, as (test, text for the error message).
 # Lengths below 1e-9 m would overflow (22)'s 1 / dR^2; epsilon below 1e-15 overflows (18).
@@ -46,7 +46,10 @@ _RANGES: dict[str, tuple[Any, str]] = {
     "epsilon": (lambda v: 1e-15 <= v < 0.5, "in (0, 0.5), at least 1e-15"),
     "heading": (lambda v: True, "any finite angle (radians)"),
 }
-_NUMBERS = ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon", "heading")
+#: The scalar parameters that shape a formation (Table I): what a scenario's stages, events
+#: and surfaces may set.
+PARAMETERS: tuple[str, ...] = ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
+_NUMBERS = (*PARAMETERS, "heading")
 
 
 def robot_count(n_robots: Any, name: str = "n_robots") -> int:

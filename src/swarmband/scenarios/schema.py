@@ -28,8 +28,8 @@ from pydantic import (
 )
 
 from swarmband.fields import ellipse_perimeter
-from swarmband.formations import Formation
-from swarmband.formations.formation import MAX_LENGTH
+from swarmband.formations import Formation, Shape
+from swarmband.formations.formation import MAX_LENGTH, PARAMETERS, AvoidReading
 from swarmband.scenarios.errors import num, shown
 from swarmband.scenarios.faults import Attack, Kill, Partition
 
@@ -49,6 +49,8 @@ Vehicle = Literal["holonomic", "unicycle", "ackermann"]
 Coord = Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH, allow_inf_nan=False)]
 Time = Annotated[float, Field(ge=0, le=MAX_TIME, allow_inf_nan=False)]
 Point = Annotated[tuple[Coord, Coord], BeforeValidator(_listed)]
+#: A recording's playback: multiplies its durations (a GPX centre's or a convoy's drive).
+TimeScale = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
 TimedPoint = Annotated[tuple[Time, Coord, Coord], BeforeValidator(_listed)]
 
 
@@ -168,6 +170,11 @@ class Stage(_FormationOverrides):
         return {k: v for k, v in self.model_dump(exclude={"n_robots"}).items() if v is not None}
 
 
+def _formation_default(name: str) -> Any:
+    """The default of a :class:`Formation` parameter: the formation is its home."""
+    return Formation.model_fields[name].default
+
+
 class ReadingSection(_Section):
     """``[formation] reading``: how the ambiguous printed equations are read (docs/errata.md;
     docs/reproduction.md measures every experiment under each).
@@ -181,7 +188,7 @@ class ReadingSection(_Section):
       ``"surface"`` ((1): x^2 + gamma y^2, semi-axes R* and R* / sqrt(gamma)).
     """
 
-    avoid: Literal["distance", "sqrt", "uncentred"] = "distance"
+    avoid: AvoidReading = _formation_default("avoid")
     gamma: Literal["ratio", "printed", "surface"] = "ratio"
 
     def gamma_of(self, gamma: float) -> float:
@@ -194,14 +201,14 @@ class ReadingSection(_Section):
 
 
 class FormationSection(_Section):
-    shape: Literal["ellipse", "circle", "arc", "line", "leader_follower_line"] = "ellipse"
+    shape: Shape = _formation_default("shape")
     R_star: float
-    gamma: float = 1.0
+    gamma: float = _formation_default("gamma")
     dR_in: float = 2.0
     dR_out: float = 2.0
     dR_avoid: float
-    kappa: float = 1.0
-    epsilon: float = 1e-3
+    kappa: float = _formation_default("kappa")
+    epsilon: float = _formation_default("epsilon")
     perp: bool = True  # the N_perp band flow (Section V-A switches it off once spread)
     perp_until: Time | None = None  # seconds; None: never switched off
     flow: Literal["front", "back"] = "front"
@@ -209,15 +216,17 @@ class FormationSection(_Section):
     stages: list[Stage] = Field(default_factory=list)
     # "paper": the field (28) as published (errata resolved); "even": docs/spacing.md
     spacing: Literal["paper", "even"] = "paper"
-    arc_fraction: float | None = Field(default=None, gt=0, lt=1)  # even arcs; 0.5 by default
+    # even arcs; None: sections.formation.ARC_FRACTION
+    arc_fraction: float | None = Field(default=None, gt=0, lt=1)
     spacing_neighbours: int = Field(default=4, ge=1, le=8)  # m, per side
     spacing_gain: float = Field(default=2.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
-    # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius + 0.4
+    # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius +
+    # swarmband.sim.spacing.MARGIN
     clearance: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
     reading: ReadingSection = Field(default_factory=ReadingSection)
 
-    @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
+    @field_validator(*PARAMETERS)
     @classmethod
     def _param(cls, v: float, info: Any) -> float:
         Formation.check_parameter(info.field_name, v)
@@ -286,7 +295,7 @@ class CenterSection(_Section):
     track: list[TimedPoint] | None = None  # [[t, x, y], ...] for "track"
     start_time: Time = 0.0  # s the centre waits before moving
     file: str | None = None  # GPX file, relative to the scenario file
-    time_scale: float = Field(default=1.0, ge=1e-6, le=1e6, allow_inf_nan=False)
+    time_scale: TimeScale = 1.0
     start: Time = 0.0  # s of the recording to skip
     max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit; inf: none
     feedforward: bool = True  # add the centre's velocity to the field (Section VI-C's remedy)
@@ -376,16 +385,7 @@ class Event(_Section):
         if self.kind == "set":
             if not self.values:
                 raise ValueError("values: kind = 'set' needs values = {R_star = ..., ...}")
-            allowed = {
-                "shape",
-                "R_star",
-                "gamma",
-                "dR_in",
-                "dR_out",
-                "dR_avoid",
-                "kappa",
-                "epsilon",
-            }
+            allowed = {"shape", *PARAMETERS}
             bad = sorted(set(self.values) - allowed)
             if bad:
                 raise ValueError(
@@ -440,7 +440,7 @@ class SurfaceSection(_FormationOverrides):
     turn: float = Field(default=0.0, ge=-2 * math.pi, le=2 * math.pi, allow_inf_nan=False)
     shape: Literal["ellipse", "circle", "arc", "line"] | None = None
 
-    @field_validator("R_star", "gamma", "dR_in", "dR_out", "dR_avoid", "kappa", "epsilon")
+    @field_validator(*PARAMETERS)
     @classmethod
     def _param(cls, v: float | None, info: Any) -> float | None:
         if v is not None:
@@ -466,7 +466,7 @@ class SurfaceSection(_FormationOverrides):
 class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
-    time_scale: float = Field(default=1.0, ge=1e-6, le=1e6, allow_inf_nan=False)
+    time_scale: TimeScale = 1.0
     n_vehicles: int = Field(default=3, ge=1, le=MAX_VEHICLES)
     speed: float = Field(default=1.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
     turn_speed: float = Field(default=0.4, gt=0, le=MAX_SPEED, allow_inf_nan=False)
