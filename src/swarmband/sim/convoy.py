@@ -36,10 +36,10 @@ class Convoy:
 
     road: Array
     n_vehicles: int = 3
-    speed: float = 3.0
-    turn_speed: float = 1.0
-    time_gap: float = 6.0
-    turn_zone: float = 25.0
+    speed: float = 1.0
+    turn_speed: float = 0.4
+    time_gap: float = 12.0
+    turn_zone: float = 20.0
     vehicle_radius: float = 1.5
     timing: tuple[Array, Array] | None = None
 

@@ -20,6 +20,9 @@ from swarmband.sim.spacing import EvenSpacing
 
 BoolArray = npt.NDArray[np.bool_]
 
+#: The largest dR_avoid_fill, the share of the bound (29) that dR_avoid is re-chosen as.
+DR_AVOID_FILL_MAX = 1.5
+
 
 @dataclass(frozen=True)
 class Membership:
@@ -79,9 +82,10 @@ class FormationPlan:
     even: EvenSpacing | None = None
 
     def __post_init__(self) -> None:
-        if self.dR_avoid_fill is not None and not (0 < self.dR_avoid_fill <= 1.5):
+        fill = self.dR_avoid_fill
+        if fill is not None and not (0 < fill <= DR_AVOID_FILL_MAX):
             raise InvalidInput(
-                f"dR_avoid_fill = {self.dR_avoid_fill!r} is not allowed: must be in (0, 1.5]"
+                f"dR_avoid_fill = {fill!r} is not allowed: must be in (0, {DR_AVOID_FILL_MAX}]"
             )
         object.__setattr__(self, "changes", tuple(sorted(self.changes, key=lambda c: c.time)))
 
