@@ -9,6 +9,14 @@ booleans or strings; an integer field takes integers only, a boolean field ``tru
 a run can do: lengths and coordinates up to 1e9 m (float64 squares and sums stay finite; a UTM
 northing is 1e7 m), speeds and gains up to 1e6, times up to 1e10 s, at most 1e9 steps and
 1,000,000 robots.
+
+A parameter's default and range belong to the library object that uses it, so that the
+library behaves the same without a scenario file: the formation's are read from
+:class:`~swarmband.formations.Formation`. The simulator's objects (``Swarm``, ``CommsModel``,
+``Convoy``, ``FormationPlan``, ``EvenSpacing``, ``LeaderFollower``, ``RunSpec``, ``gpx_path``)
+cannot be imported here (``swarmband.sim`` loads SciPy and pyproj, and every command that
+reads a scenario stays without them), so their values are written here too and
+tests/test_parameter_homes.py holds each equal to its object's.
 """
 
 from __future__ import annotations
@@ -49,9 +57,9 @@ Vehicle = Literal["holonomic", "unicycle", "ackermann"]
 Coord = Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH, allow_inf_nan=False)]
 Time = Annotated[float, Field(ge=0, le=MAX_TIME, allow_inf_nan=False)]
 Point = Annotated[tuple[Coord, Coord], BeforeValidator(_listed)]
+TimedPoint = Annotated[tuple[Time, Coord, Coord], BeforeValidator(_listed)]
 #: A recording's playback: multiplies its durations (a GPX centre's or a convoy's drive).
 TimeScale = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
-TimedPoint = Annotated[tuple[Time, Coord, Coord], BeforeValidator(_listed)]
 
 
 def _at_most(name: str, v: float | None, top: float, what: str) -> None:
