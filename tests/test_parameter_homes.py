@@ -48,10 +48,6 @@ DEFAULTS: list[tuple[type[S._Section], str, Any]] = [
     (S.CenterSection, "time_scale", GPX_KEYWORDS["time_scale"].default),
     (S.CenterSection, "start", GPX_KEYWORDS["start"].default),
     (S.ConvoySection, "time_scale", GPX_KEYWORDS["time_scale"].default),
-]
-
-#: Defaults that still differ, until sim/engine.py takes the scenario file's value.
-PENDING: list[tuple[type[S._Section], str, Any]] = [
     (S.ConvoySection, "margin", RunSpec.convoy_margin),
     (S.SwarmSection, "gain", Swarm.gain),
 ]
@@ -65,14 +61,6 @@ def test_the_schema_default_is_the_library_objects(
 ) -> None:
     default = section.model_fields[key].default
     assert default == home and type(default) is type(home), f"{section.__name__}.{key}"
-
-
-@pytest.mark.xfail(strict=True, reason="sim/engine.py's default is not the scenario file's yet")
-@pytest.mark.parametrize(
-    ("section", "key", "home"), PENDING, ids=[f"{s.__name__}.{k}" for s, k, _ in PENDING]
-)
-def test_pending_defaults_agree(section: type[S._Section], key: str, home: Any) -> None:
-    assert section.model_fields[key].default == home
 
 
 def accepts(check: Callable[[float], object], value: float) -> bool:

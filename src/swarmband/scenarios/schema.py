@@ -11,11 +11,11 @@ northing is 1e7 m), speeds and gains up to 1e6, times up to 1e10 s, at most 1e9 
 1,000,000 robots.
 
 A parameter's default and range belong to the library object that uses it, so that the
-library behaves the same without a scenario file: the formation's are read from
-:class:`~swarmband.formations.Formation`. The simulator's objects (``Swarm``, ``CommsModel``,
-``Convoy``, ``FormationPlan``, ``EvenSpacing``, ``LeaderFollower``, ``RunSpec``, ``gpx_path``)
-cannot be imported here (``swarmband.sim`` loads SciPy and pyproj, and every command that
-reads a scenario stays without them), so their values are written here too and
+library behaves the same without a scenario file: the fields read them from
+:class:`~swarmband.formations.Formation`, ``CommsModel``, ``Convoy``, ``EvenSpacing`` and
+``FormationPlan``'s module. ``Swarm``, ``LeaderFollower`` and ``RunSpec`` (sim/engine.py, which
+loads SciPy) and ``gpx_path`` (pyproj) are not imported here, so that every command that reads a
+scenario stays without them: their values are written here too and
 tests/test_parameter_homes.py holds each equal to its object's.
 """
 
@@ -40,6 +40,10 @@ from swarmband.formations import Formation, Shape
 from swarmband.formations.formation import MAX_LENGTH, PARAMETERS, AvoidReading
 from swarmband.scenarios.errors import num, shown
 from swarmband.scenarios.faults import Attack, Kill, Partition
+from swarmband.sim.comms import CommsModel
+from swarmband.sim.convoy import Convoy
+from swarmband.sim.events import DR_AVOID_FILL_MAX
+from swarmband.sim.spacing import EvenSpacing
 
 MAX_ROBOTS = 1_000_000  # the largest swarm run so far (examples/million.toml)
 MAX_STEPS = 1e9  # duration / dt
@@ -220,14 +224,16 @@ class FormationSection(_Section):
     perp: bool = True  # the N_perp band flow (Section V-A switches it off once spread)
     perp_until: Time | None = None  # seconds; None: never switched off
     flow: Literal["front", "back"] = "front"
-    dR_avoid_fill: float | None = Field(default=None, gt=0, le=1.5)  # re-choose dR_avoid per step
+    dR_avoid_fill: float | None = Field(
+        default=None, gt=0, le=DR_AVOID_FILL_MAX
+    )  # re-choose dR_avoid per step
     stages: list[Stage] = Field(default_factory=list)
     # "paper": the field (28) as published (errata resolved); "even": docs/spacing.md
     spacing: Literal["paper", "even"] = "paper"
     # even arcs; None: sections.formation.ARC_FRACTION
     arc_fraction: float | None = Field(default=None, gt=0, lt=1)
-    spacing_neighbours: int = Field(default=4, ge=1, le=8)  # m, per side
-    spacing_gain: float = Field(default=2.0, gt=0, le=100, allow_inf_nan=False)  # 1/m
+    spacing_neighbours: int = Field(default=EvenSpacing.neighbours, ge=1, le=8)  # m, per side
+    spacing_gain: float = Field(default=EvenSpacing.gain, gt=0, le=100, allow_inf_nan=False)  # 1/m
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
     # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius +
     # swarmband.sim.spacing.MARGIN
@@ -360,11 +366,11 @@ class SimSection(_Section):
 
 
 class CommsSection(_Section):
-    period: Time = 0.0
-    latency: Time = 0.0
-    loss: float = Field(default=0.0, ge=0, lt=1)
-    gps_sigma: float = Field(default=0.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
-    timeout: float = Field(default=3.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    period: Time = CommsModel.period
+    latency: Time = CommsModel.latency
+    loss: float = Field(default=CommsModel.loss, ge=0, lt=1)
+    gps_sigma: float = Field(default=CommsModel.gps_sigma, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    timeout: float = Field(default=CommsModel.timeout, gt=0, le=MAX_TIME, allow_inf_nan=False)
 
 
 class Event(_Section):
@@ -475,12 +481,14 @@ class ConvoySection(_Section):
     road: list[Point] | None = None
     gpx: str | None = None  # a recorded drive as the road (and its timing)
     time_scale: TimeScale = 1.0
-    n_vehicles: int = Field(default=3, ge=1, le=MAX_VEHICLES)
-    speed: float = Field(default=1.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
-    turn_speed: float = Field(default=0.4, gt=0, le=MAX_SPEED, allow_inf_nan=False)
-    time_gap: float = Field(default=12.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
-    turn_zone: float = Field(default=20.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
-    vehicle_radius: float = Field(default=1.5, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    n_vehicles: int = Field(default=Convoy.n_vehicles, ge=1, le=MAX_VEHICLES)
+    speed: float = Field(default=Convoy.speed, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    turn_speed: float = Field(default=Convoy.turn_speed, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    time_gap: float = Field(default=Convoy.time_gap, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    turn_zone: float = Field(default=Convoy.turn_zone, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    vehicle_radius: float = Field(
+        default=Convoy.vehicle_radius, gt=0, le=MAX_LENGTH, allow_inf_nan=False
+    )
     margin: float = Field(default=12.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
 
     @model_validator(mode="after")

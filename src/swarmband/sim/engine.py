@@ -66,7 +66,7 @@ class Swarm:
     init_pos: Array
     init_heading: Array
     membership: Membership
-    gain: Array | float = 1.0  # [n]: vehicle gain, to turn the centre's velocity into field units
+    gain: Array | float = 2.0  # [n]: vehicle gain, to turn the centre's velocity into field units
 
     @property
     def n(self) -> int:
@@ -107,7 +107,7 @@ class RunSpec:
     record_every: int = 1
     comms: CommsModel = field(default_factory=CommsModel)
     convoy: Convoy | None = None
-    convoy_margin: float = 10.0
+    convoy_margin: float = 12.0
     obstacles: Obstacles | None = None
     # Several surfaces summed, (5): robot i steers to surfaces.formations[surfaces.which[i]]
     # (placed around the centre) instead of the plan's formation; None: one surface.
