@@ -1,4 +1,4 @@
-"""Layer 5: run folders (scenario.toml, trajectory.parquet, formation.parquet, metrics.json),
+"""Layer 6: run folders (scenario.toml, trajectory.parquet, formation.parquet, metrics.json),
 written whole or not at all (:class:`StagedFolder`), one run at a time, with the manifest
 of what swarmband wrote there (what ``--force`` may replace)."""
 

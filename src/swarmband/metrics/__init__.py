@@ -1,4 +1,4 @@
-"""Layer 3: metrics, plain functions of a :class:`~swarmband.sim.trajectory.Trajectory`.
+"""Layer 4: metrics, plain functions of a :class:`~swarmband.sim.trajectory.Trajectory`.
 
 The stable metric names (``band_fraction_final``, ``time_to_band``,
 ``min_separation``, ``min_separation_all``, ``collisions``, ``spacing_cv``,

@@ -1,4 +1,4 @@
-"""Layer 5: figures and animations of runs and formations (Matplotlib on Agg, no screen).
+"""Layer 6: figures and animations of runs and formations (Matplotlib on Agg, no screen).
 
 Each figure kind is a function returning a :class:`matplotlib.figure.Figure` (made without
 ``pyplot``, so nothing global needs closing):

@@ -1,4 +1,4 @@
-"""Layer 4: the scenario file schema and loader, the built-in scenarios and their names.
+"""Layer 5: the scenario file schema and loader, the built-in scenarios and their names.
 
 :func:`build` (which needs the simulator, and so NumPy's and Numba's compiled code) is
 imported on first use, so that reading and listing scenarios starts quickly.

@@ -1,4 +1,4 @@
-"""Layer 6: many runs of a scenario on Dask, ``swarmband sweep``.
+"""Layer 8: many runs of a scenario on Dask, ``swarmband sweep``.
 
 >>> from swarmband.sweep import run_sweep
 >>> df = run_sweep("paper-circle", "sweeps/gamma", grid={"formation.gamma": [0.5, 0.8]},

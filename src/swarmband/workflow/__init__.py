@@ -1,4 +1,4 @@
-"""Layer 6: the main workflow in one call, ``swarmband.simulate(name_or_file, ...)``.
+"""Layer 7: the main workflow in one call, ``swarmband.simulate(name_or_file, ...)``.
 
 >>> import swarmband as sb
 >>> r = sb.simulate("paper-circle", overrides={"sim.duration": 2.0}, seed=1)
