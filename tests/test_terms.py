@@ -222,12 +222,14 @@ def test_line_pull_line_field_30(dtype):
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_steering_sum_28_with_feedforward(dtype):
     rng = _rng(11)
-    f, a, v = rng.normal(size=N), rng.normal(size=N), rng.normal(size=N)
+    f, a, o, v = (rng.normal(size=N) for _ in range(4))
     gain = rng.uniform(0.5, 2.0, N)
     _check(feedforward, v, gain, dtype=dtype)
     # exact: additions in one order on both sides (float32: of float32 inputs)
-    args = [x.astype(dtype) for x in (f, a, feedforward(v, gain))]
+    args = [x.astype(dtype) for x in (f, a, o, feedforward(v, gain))]
     np.testing.assert_array_equal(_kernel(steering, *args, dtype=dtype), steering(*args))
+    # in the order (28) names them: the field, the members, the obstacles, the feedforward
+    np.testing.assert_array_equal(steering(*args), ((args[0] + args[1]) + args[2]) + args[3])
 
 
 def test_tie_unit_tie_break_E23():

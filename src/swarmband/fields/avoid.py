@@ -217,7 +217,9 @@ def pairwise_avoidance(
     q = np.asarray(q, dtype=np.float64)
     d = p[:, None, :] - (q[None, :, :] if q.ndim == 2 else q)
     dist = np.hypot(d[..., 0], d[..., 1])
-    w = s_avoid(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa), sqrt)
+    # S_avoid's term itself (not s_avoid): the hop from dR_avoid to (25) kept short
+    term = avoid_strength_sqrt if sqrt else avoid_strength
+    w = term(dist, _per_robot(alpha_avoid), _per_robot(dR_avoid), _per_robot(kappa), 1.0)
     live = dist > 0.0
     sensed = None if mask is None else np.asarray(mask, dtype=bool)
     if sensed is not None:
@@ -298,7 +300,8 @@ def sparse_avoidance(
         a = np.asarray(x, dtype=np.float64)
         return a[ii] if a.ndim == 1 else a
 
-    w = s_avoid(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa), sqrt)
+    term = avoid_strength_sqrt if sqrt else avoid_strength
+    w = term(dist, pick(alpha_avoid), pick(dR_avoid), pick(kappa), 1.0)
     u = unit(d)
     zero = dist == 0.0
     if zero.any():  # the rare case: two robots coincide
@@ -363,7 +366,8 @@ def edge_avoidance(
     edge = np.maximum(dist - np.asarray(radii, dtype=np.float64)[None, :], 0.0)
     k = np.asarray(kappa, dtype=np.float64)
     k = k if k.ndim == 2 else _per_robot(k)
-    w = s_avoid(edge, _per_robot(alpha_avoid), _per_robot(dR_avoid), k, sqrt)
+    term = avoid_strength_sqrt if sqrt else avoid_strength
+    w = term(edge, _per_robot(alpha_avoid), _per_robot(dR_avoid), k, 1.0)
     live = np.asarray(mask, dtype=bool) & (dist > 0.0)
     out: FloatArray = np.einsum("nm,nmk->nk", np.where(live, w, 0.0), unit(d))
     return out

@@ -45,13 +45,15 @@ def line_pull(r: Any, nx: Any, ny: Any, t: Any) -> tuple[Any, Any]:
     return s * nx, s * ny
 
 
-def steering(field: Any, repulsion: Any, feedforward: Any) -> Any:
-    """The sum (28) with the feedforward term (Section VI-C): ``field + repulsion + ff``.
+def steering(field: Any, repulsion: Any, obstacles: Any, feedforward: Any) -> Any:
+    """The sum (28) with the feedforward term (Section VI-C), summed in this order:
+    ``field + repulsion + obstacles + feedforward``.
 
-    ``field`` (23) or (30), ``repulsion`` the summed S_avoid terms, ``feedforward``
-    :func:`feedforward` (0 where none); one component or ``[n, 2]`` each.
+    ``field`` (23) or (30), ``repulsion`` the members' summed S_avoid terms (26),
+    ``obstacles`` the obstacles' (26), ``feedforward`` :func:`feedforward`; 0 for a term
+    that is absent (adding 0 changes no sum). One component or ``[n, 2]`` each.
     """
-    return field + repulsion + feedforward
+    return field + repulsion + obstacles + feedforward
 
 
 def feedforward(center_velocity: Any, gain: Any) -> Any:
@@ -186,7 +188,7 @@ def combined_field(
             q_ids=q_ids,
             sqrt=sqrt_avoid,
         )
-        v = steering(v, rep, 0.0)
+        v = steering(v, rep, 0.0, 0.0)
     return v
 
 

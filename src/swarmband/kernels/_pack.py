@@ -217,11 +217,11 @@ def pack_formation(
         perp: whether the N_perp band flow is on; flow: "front" or "back".
         dtype: float64 or float32.
     """
-    return pack_field_params(
-        formation.field_params(), formation.center, formation.heading,
-        sensing_radius=sensing_radius, perp=float(perp), flow=flow_sign(flow),
-        line=formation.is_line, dtype=dtype,
-    )
+    return pack_arrays(
+        **formation.field_params()._asdict(), center=formation.center,
+        heading=formation.heading, sensing_radius=sensing_radius, perp=float(perp),
+        flow=flow_sign(flow), line=formation.is_line, dtype=dtype,
+    )  # fmt: skip
 
 
 def pack_formations(

@@ -17,19 +17,18 @@ not the exact path.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams, field_by_shape, pairwise_avoidance
-from swarmband.fields.even import spacing_correction
+from swarmband.fields import FieldParams
+from swarmband.fields.combined import feedforward
 from swarmband.formations import Formation, Surfaces
 from swarmband.sim import RunSpec
-from swarmband.sim.backends import obstacle_avoidance
+from swarmband.sim.backends import Heard, NumpyStep, Snapshot
 from swarmband.sim.radio import CenterRadio
-from swarmband.sim.spacing import Guard, even_commands
 from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
@@ -132,7 +131,7 @@ class RobotController:
         u = self._step.command(t, rows, mine, poses, tg)
         if self.spec.feedforward:  # the paper's remedy for lag (Section VI-C), as the simulator
             cv = np.asarray(tg.center_velocity, dtype=np.float64).reshape(-1, 2)
-            u = u + cv[0 if cv.shape[0] == 1 else mine] / self._gain
+            u = u + feedforward(cv[0 if cv.shape[0] == 1 else mine], self._gain)
         if not np.all(np.isfinite(u)):  # never hand a vehicle NaN: stand still instead
             u = np.zeros(2)
         f = tg.record
@@ -171,7 +170,9 @@ class LocalStep:
     """The simulator's step for robot ``robot`` over the m robots it hears (rows ``rows``, in
     id order, its own at ``mine``), with only itself active: what
     :meth:`swarmband.sim.Engine.targets` and :meth:`swarmband.sim.backends.NumpyStep.commands`
-    compute for its row of the whole swarm.
+    compute for its row of the whole swarm. The command is the reference step's own command
+    phase over the m rows (:meth:`command`); the targets are laid out here
+    (:meth:`targets`), as the engine's targets phase lays them out over all N robots.
 
     The simulator's terms that are per robot there (a leader-follower line, the centre over
     the radio, several surfaces) are ``[m]`` arrays here, every row this robot's own (only its
@@ -203,9 +204,7 @@ class LocalStep:
                 shape="line", R_star=lf.spacing, gamma=1.0, dR_in=lf.dR, dR_out=lf.dR,
                 center=(0.0, 0.0), heading=0.0,
             ).field_params()  # fmt: skip
-        even = plan.even
-        self.guard = None if even is None else Guard.of(even, sw.fleet, sw.vehicle_radius)
-        self.sqrt = plan.base.avoid == "sqrt"  # (25)'s printed reading (E6)
+        self.reference = NumpyStep(spec)  # its command phase, over the m robots heard
         obs = spec.obstacles
         self.obstacles = obs if obs is not None and obs.k else None
 
@@ -329,53 +328,22 @@ class LocalStep:
 
     def command(self, t: float, rows: IntArray, mine: int, poses: Array, tg: Targets) -> Array:
         """This robot's field vector (28)/(30), or the even mode's with its contact guard,
-        ``[2]``, from the poses ``[m, 3]`` ``(x, y, heading)`` of the robots heard."""
-        spec, sw = self.spec, self.spec.swarm
+        ``[2]``, from the poses ``[m, 3]`` ``(x, y, heading)`` of the robots heard: the
+        reference step's command phase over those m rows, only this robot's active."""
+        m = rows.shape[0]
         fixes = np.ascontiguousarray(poses[:, :2])
-        own = fixes[mine : mine + 1]
-        perp = 1.0 if spec.plan.perp_on(t) else 0.0
-        gap = np.hypot(*(own[0] - fixes).T)
-        others = np.arange(rows.shape[0]) != mine
-        sensed = (gap <= sw.sensing_radius) & others
-        fp = _pick(tg.fp, mine)
-        pairs = pairwise_avoidance(
-            own, fixes, sensed[None, :], fp.alpha_avoid, fp.dR_avoid, fp.kappa,
-            p_ids=rows[mine : mine + 1], q_ids=rows, sqrt=self.sqrt,
-        )  # fmt: skip
-        even = spec.plan.even
-        # (28)'s sum in the simulator's order: the field, the robots, then the obstacles.
-        if even is None:
-            v = field_by_shape(
-                fixes, tg.center, tg.heading, tg.fp, perp=perp, flow=spec.plan.flow,
-                line=tg.line,
-            )  # fmt: skip
-            rep = v[mine : mine + 1] + pairs
-        else:
-            rep = 0.0 + pairs
+        active = np.zeros(m, dtype=bool)
+        active[mine] = True
         obs = self.obstacles
-        if obs is not None:
-            rep = rep + obstacle_avoidance(
-                own, obs.at(t), sw.sensing_radius, fp, obs.radius, obs.kappa, self.sqrt
-            )  # fmt: skip
-        if even is None:
-            out: Array = rep[0]
-            return out
-        if tg.spacing_range != sw.sensing_radius:
-            sensed = (gap <= tg.spacing_range) & others
-        j = np.flatnonzero(sensed)
-        active = ~others
-        repulsion = np.zeros_like(fixes)
-        repulsion[mine] = rep[0]
-        assert self.guard is not None
-        gd = self.guard
-        guard = replace(
-            gd, gain=gd.gain[rows], brake=gd.brake[rows], steered=gd.steered[rows],
-            turn_radius=gd.turn_radius[rows], reverse=gd.reverse[rows],
-            top_speed=gd.top_speed[rows],
+        snap = Snapshot(
+            t=t, fixes=fixes, active=active, targets=tg,
+            perp=1.0 if self.spec.plan.perp_on(t) else 0.0,
+            obstacles=None if obs is None else obs.at(t),
+            heard=Heard(positions=fixes, fresh=np.ones(m, dtype=bool)),
+            obstacle_radii=None if obs is None else obs.radius,
+            obstacle_kappa=None if obs is None else obs.kappa,
         )  # fmt: skip
-        u = even_commands(
-            even, fixes, tg, perp, spec.plan.flow, active, (fixes, np.full(j.size, mine), j),
-            repulsion, spacing_correction, guard, poses[:, 2],
-        )  # fmt: skip
-        mine_u: Array = u[mine]
-        return mine_u
+        state = np.zeros((m, 4))
+        state[:, :3] = poses  # the contact guard reads the headings
+        u: Array = self.reference.commands(snap, state, rows)[mine]
+        return u

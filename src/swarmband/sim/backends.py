@@ -25,7 +25,7 @@ told what the robots heard (:class:`Heard`) and do their own neighbour search.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
@@ -37,7 +37,9 @@ from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.errors import InvalidInput
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.avoid import edge_avoidance
+from swarmband.fields.combined import feedforward, steering
 from swarmband.fields.even import spacing_correction as reference_correction
+from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.formations import Formation
 from swarmband.sim.spacing import Guard, even_commands
 from swarmband.sim.targets import Targets
@@ -59,10 +61,6 @@ COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
     "dense": "dense",
     "kdtree": "cells",
 }
-
-#: Above this many robots the reference's neighbour search is a k-d tree, not an [n, n] mask.
-DENSE_LIMIT = 400
-
 
 @dataclass(frozen=True, kw_only=True)
 class Heard:
@@ -176,6 +174,7 @@ def desired_velocities(
     radii: Array | None = None,
     kappa: Array | None = None,
     sqrt: bool = False,
+    ids: npt.NDArray[np.intp] | None = None,
 ) -> Array:
     """Every robot's field vector of (28)/(30) from one snapshot.
 
@@ -190,6 +189,8 @@ def desired_velocities(
         sensing_radius: metres.
         radii: ``[k]`` the obstacles' radii (None: points); kappa: ``[k]`` their own kappa
             (NaN: the robots'); sqrt: (25) read with its printed square root.
+        ids: ``[n]`` the robots' ids for the tie-break of coincident robots (E23); None:
+            their rows.
 
     Returns:
         ``[n, 2]``.
@@ -199,9 +200,10 @@ def desired_velocities(
         line=targets.line,
     )  # fmt: skip
     v = reference_repulsion(
-        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa, sqrt
+        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa, sqrt, ids
     )  # fmt: skip
-    return np.where(active[:, None], v, 0.0)
+    out: Array = np.where(active[:, None], v, 0.0)
+    return out
 
 
 def reference_repulsion(
@@ -214,21 +216,28 @@ def reference_repulsion(
     radii: Array | None = None,
     kappa: Array | None = None,
     sqrt: bool = False,
+    ids: npt.NDArray[np.intp] | None = None,
 ) -> Array:
-    """``base`` plus the repulsion (26) summed as in (28): from the sensed neighbours (as
+    """``base`` (the field, or 0) plus the repulsion (26), summed as (28) sums them
+    (:func:`~swarmband.fields.combined.steering`): from the sensed neighbours (as
     :func:`desired_velocities` takes them), then from the obstacles (of ``radii``),
-    ``[n, 2]``; ``sqrt``: (25) read with its printed square root."""
+    ``[n, 2]``; ``sqrt``: (25) read with its printed square root; ``ids`` ``[n]``: the
+    robots' ids for the tie-break (E23), None: their rows."""
     if len(neighbours) == 2:
         q, mask = neighbours
-        v = base + pairwise_avoidance(
-            own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt
-        )
+        members = pairwise_avoidance(
+            own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=ids, q_ids=ids,
+            sqrt=sqrt,
+        )  # fmt: skip
     else:
         q, i, j = neighbours
-        v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt)
+        members = sparse_avoidance(
+            q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa, ids=ids, sqrt=sqrt
+        )  # fmt: skip
+    rest: Array | float = 0.0
     if obstacles.shape[0]:
-        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa, sqrt)
-    out: Array = v
+        rest = obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa, sqrt)
+    out: Array = steering(base, members, rest, 0.0)
     return out
 
 
@@ -289,26 +298,39 @@ class NumpyStep:
         return None
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        return self.move(state, self._command(snap, state), snap)
+        return self.move(state, self._command(snap, state, None), snap)
 
-    def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
+    def commands(
+        self, snap: Snapshot, state: Array | None = None, ids: npt.NDArray[np.intp] | None = None
+    ) -> Array:
         """The command phase: every robot's field vector (28)/(30), or the even mode's (zero
         for inactive robots; with its contact guard where the ``state`` ``[n, 4]`` is
-        given)."""
-        return self._command(snap, state)
+        given).
 
-    def _paper(self, snap: Snapshot, state: Array | None) -> Array:
-        """(28)/(30) over the neighbours each robot senses or hears, and the obstacles."""
+        ``ids`` ``[m]``: which robots the snapshot's m rows are, in the order of their ids,
+        where it lays out only some of the swarm (a robot's own process: itself and the
+        members it hears); the spec's per-robot terms are cut to those rows and the
+        tie-break of coincident robots (E23) takes their ids. None: every robot, in order.
+        """
+        return self._command(snap, state, ids)
+
+    def _paper(
+        self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None
+    ) -> Array:
+        """(28)/(30) over the neighbours each robot senses or hears, and the obstacles (as
+        :func:`desired_velocities`)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
         return desired_velocities(
             snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
             obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
-            self.sqrt,
+            self.sqrt, ids,
         )  # fmt: skip
 
-    def _even(self, snap: Snapshot, state: Array | None) -> Array:
+    def _even(
+        self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None
+    ) -> Array:
         """The even mode's field: the repulsion (26) as in (28), the spacing correction over
         the neighbours each robot hears within its listening range, the contact guard."""
         spec, sw, tg = self.spec, self.spec.swarm, snap.targets
@@ -318,13 +340,14 @@ class NumpyStep:
         obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
         rep = reference_repulsion(
             snap.fixes, tg.fp, nb, obstacles, sw.sensing_radius,
-            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt,
+            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt, ids=ids,
         )  # fmt: skip
         if tg.spacing_range != sw.sensing_radius:
             nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
+        guard = self.guard if ids is None or self.guard is None else _guard_rows(self.guard, ids)
         return even_commands(
             even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-            reference_correction, self.guard, None if state is None else state[:, 2],
+            reference_correction, guard, None if state is None else state[:, 2],
         )  # fmt: skip
 
     def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
@@ -334,13 +357,23 @@ class NumpyStep:
         spec = self.spec
         if spec.feedforward:
             # The paper's remedy for lag (Section VI-C): supply the formation's motion.
-            u = u + np.where(snap.active[:, None], snap.targets.center_velocity / self.gain, 0.0)
+            ff = feedforward(snap.targets.center_velocity, self.gain)
+            u = u + np.where(snap.active[:, None], ff, 0.0)
         new = spec.swarm.fleet.step(state, u, spec.dt)
         moved: Array = np.where(snap.active[:, None], new, state)
         return moved
 
     def read(self, state: Array) -> Array:
         return state
+
+
+def _guard_rows(guard: Guard, rows: npt.NDArray[np.intp]) -> Guard:
+    """The contact guard's per-robot terms of the robots ``rows`` ``[m]``."""
+    return replace(
+        guard, gain=guard.gain[rows], brake=guard.brake[rows], steered=guard.steered[rows],
+        turn_radius=guard.turn_radius[rows], reverse=guard.reverse[rows],
+        top_speed=guard.top_speed[rows],
+    )  # fmt: skip
 
 
 def _compiled_reason(spec: Any) -> str | None:
@@ -434,16 +467,19 @@ class CompiledStep:
                 fs.step(spec.dt, center_velocity=cv)
                 new[idx] = fs.state
             else:
-                u = fs.velocities()
+                rest: Array | float = 0.0
                 if obs is not None:
                     d = own[:, None, :] - obs[None, :, :]
                     seen = np.hypot(d[..., 0], d[..., 1]) <= spec.swarm.sensing_radius
                     fp = tg.fp
-                    u = u + pairwise_avoidance(
+                    rest = pairwise_avoidance(
                         own, obs, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=tie
                     )
+                ff: Array | float = 0.0
                 if cv is not None:
-                    u = u + np.asarray(cv, dtype=np.float64) / float(vehicle.gain)
+                    ff = feedforward(np.asarray(cv, dtype=np.float64), float(vehicle.gain))
+                # the kernels' field vectors hold (23) and the members' repulsion already
+                u = steering(fs.velocities(), 0.0, rest, ff)
                 new[idx] = integrate(sub, u, spec.dt, vehicle)
         new[~snap.active, 3] = 0.0
         return new
