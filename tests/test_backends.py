@@ -161,3 +161,47 @@ def test_a_run_on_the_reference_backend_never_imports_numba() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, check=True)
     assert done.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(("name", "search"), [("paper-circle", "dense"), ("even-circle", "kdtree")])
+def test_the_command_phase_over_some_rows_is_the_whole_swarms(name: str, search: str) -> None:
+    """The reference's command phase over the m rows of some robots (their ids given, as a
+    robot's own process lays out the members it hears) gives what it gives those robots'
+    rows of the whole swarm; the tie-break of two coincident robots (E23) takes their ids."""
+    spec = prepare(name, {"sim.search": search}).spec
+    n = spec.swarm.n
+    rng = np.random.default_rng(4)
+    state = np.zeros((n, 4))
+    state[:, :2] = spec.swarm.init_pos + rng.normal(0.0, 2.0, (n, 2))
+    state[:, 2] = rng.uniform(-3.0, 3.0, n)
+    rows = np.array([1, 3, 4, 6, 8], dtype=np.intp)
+    state[4, :2] = state[3, :2]  # two robots at the very same point
+    engine, step = sim.Engine(spec), sim.NumpyStep(spec)
+    every = np.ones(n, dtype=bool)
+    tg = engine.targets(4.0, state[:, :2], every, np.full(n, n, dtype=np.int64), None)
+    assert tg.uniform  # the same terms for every row: they serve the m rows as they are
+    some = np.zeros(n, dtype=bool)
+    some[rows] = True
+
+    def snap(pos: np.ndarray, fresh: np.ndarray) -> sim.Snapshot:
+        return sim.Snapshot(
+            t=4.0, fixes=pos, active=fresh, targets=tg, perp=1.0, obstacles=None,
+            heard=sim.Heard(positions=pos, fresh=fresh),
+        )  # fmt: skip
+
+    whole = step.commands(snap(state[:, :2], some), state)[rows]
+    part = step.commands(snap(state[rows, :2], np.ones(5, dtype=bool)), state[rows], rows)
+    np.testing.assert_allclose(part, whole, rtol=1e-12, atol=1e-12)
+    by_row = step.commands(  # the rows' own indices as ids (one kind of vehicle: one guard)
+        snap(state[rows, :2], np.ones(5, dtype=bool)), state[rows], np.arange(5)
+    )
+    assert np.abs(by_row - whole).max() > 1e-3, "the ids made no difference"
+
+
+def test_one_neighbour_limit_for_the_reference_and_the_kernels() -> None:
+    from swarmband import kernels
+    from swarmband.fields.neighbours import DENSE_LIMIT
+    from swarmband.sim import backends
+
+    assert backends.DENSE_LIMIT is DENSE_LIMIT
+    assert kernels.DENSE_LIMIT == DENSE_LIMIT

@@ -62,6 +62,10 @@ COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
     "kdtree": "cells",
 }
 
+#: A snapshot's obstacles where it has none: ``[0, 2]``.
+NO_OBSTACLES: Array = np.zeros((0, 2))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Heard:
     """What the robots believe of each other in one step (from :class:`~.comms.Network`).
@@ -163,46 +167,41 @@ def reference_neighbours(
 
 
 def desired_velocities(
-    own: Array,
-    targets: Targets,
-    perp: float,
-    flow: float,
-    active: BoolArray,
+    snap: Snapshot,
     neighbours: tuple[Any, ...],
-    obstacles: Array,
+    flow: float,
     sensing_radius: float,
-    radii: Array | None = None,
-    kappa: Array | None = None,
     sqrt: bool = False,
     ids: npt.NDArray[np.intp] | None = None,
 ) -> Array:
-    """Every robot's field vector of (28)/(30) from one snapshot.
+    """Every robot's field vector of (28)/(30) from one snapshot: the field of its targets,
+    the repulsion of the neighbours it senses and of the snapshot's obstacles (within the
+    sensing radius); zero for inactive robots.
 
     Args:
-        own: ``[n, 2]`` each robot's own position as it measures it.
-        targets: the formation terms per robot.
-        perp, flow: N_perp on (1) or off (0); flow direction.
-        active: ``[n]``; inactive robots get zero vectors.
+        snap: the snapshot (``fixes`` ``[n, 2]``, the robots' own positions as they
+            measure them).
         neighbours: either ``(q [n, m, 2] or [m, 2], mask [n, m])`` or sparse pairs
-            ``(positions [n, 2], i [P], j [P])``.
-        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
+            ``(positions [n, 2], i [P], j [P])`` (:func:`reference_neighbours`).
+        flow: the N_perp flow direction (+1 front, -1 back).
         sensing_radius: metres.
-        radii: ``[k]`` the obstacles' radii (None: points); kappa: ``[k]`` their own kappa
-            (NaN: the robots'); sqrt: (25) read with its printed square root.
+        sqrt: (25) read with its printed square root.
         ids: ``[n]`` the robots' ids for the tie-break of coincident robots (E23); None:
             their rows.
 
     Returns:
         ``[n, 2]``.
     """
+    own, tg = snap.fixes, snap.targets
+    obstacles = snap.obstacles if snap.obstacles is not None else NO_OBSTACLES
     v = field_by_shape(
-        own, targets.center, targets.heading, targets.fp, perp=perp, flow=flow,
-        line=targets.line,
+        own, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=flow, line=tg.line
     )  # fmt: skip
     v = reference_repulsion(
-        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa, sqrt, ids
+        own, tg.fp, neighbours, obstacles, sensing_radius, v, snap.obstacle_radii,
+        snap.obstacle_kappa, sqrt, ids,
     )  # fmt: skip
-    out: Array = np.where(active[:, None], v, 0.0)
+    out: Array = np.where(snap.active[:, None], v, 0.0)
     return out
 
 
@@ -284,7 +283,6 @@ class NumpyStep:
     def __init__(self, spec: Any) -> None:
         self.spec = spec
         self.gain = np.reshape(spec.swarm.gain, (-1, 1))
-        self._no_obstacles = np.zeros((0, 2))
         even = spec.plan.even
         self.guard = (
             None if even is None else Guard.of(even, spec.swarm.fleet, spec.swarm.vehicle_radius)
@@ -321,23 +319,16 @@ class NumpyStep:
         :func:`desired_velocities`)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
-        obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
-        return desired_velocities(
-            snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
-            obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
-            self.sqrt, ids,
-        )  # fmt: skip
+        return desired_velocities(snap, nb, spec.plan.flow, sw.sensing_radius, self.sqrt, ids)
 
-    def _even(
-        self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None
-    ) -> Array:
+    def _even(self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None) -> Array:
         """The even mode's field: the repulsion (26) as in (28), the spacing correction over
         the neighbours each robot hears within its listening range, the contact guard."""
         spec, sw, tg = self.spec, self.spec.swarm, snap.targets
         even = spec.plan.even
         assert even is not None
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
-        obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
+        obstacles = snap.obstacles if snap.obstacles is not None else NO_OBSTACLES
         rep = reference_repulsion(
             snap.fixes, tg.fp, nb, obstacles, sw.sensing_radius,
             radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt, ids=ids,
