@@ -25,7 +25,7 @@ told what the robots heard (:class:`Heard`) and do their own neighbour search.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
@@ -37,7 +37,9 @@ from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.errors import InvalidInput
 from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.avoid import edge_avoidance
+from swarmband.fields.combined import feedforward, steering
 from swarmband.fields.even import spacing_correction as reference_correction
+from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.formations import Formation
 from swarmband.sim.spacing import Guard, even_commands
 from swarmband.sim.targets import Targets
@@ -60,8 +62,8 @@ COMPILED_SEARCH: dict[str, Literal["auto", "dense", "cells"]] = {
     "kdtree": "cells",
 }
 
-#: Above this many robots the reference's neighbour search is a k-d tree, not an [n, n] mask.
-DENSE_LIMIT = 400
+#: A snapshot's obstacles where it has none: ``[0, 2]``.
+NO_OBSTACLES: Array = np.zeros((0, 2))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -165,43 +167,42 @@ def reference_neighbours(
 
 
 def desired_velocities(
-    own: Array,
-    targets: Targets,
-    perp: float,
-    flow: float,
-    active: BoolArray,
+    snap: Snapshot,
     neighbours: tuple[Any, ...],
-    obstacles: Array,
+    flow: float,
     sensing_radius: float,
-    radii: Array | None = None,
-    kappa: Array | None = None,
     sqrt: bool = False,
+    ids: npt.NDArray[np.intp] | None = None,
 ) -> Array:
-    """Every robot's field vector of (28)/(30) from one snapshot.
+    """Every robot's field vector of (28)/(30) from one snapshot: the field of its targets,
+    the repulsion of the neighbours it senses and of the snapshot's obstacles (within the
+    sensing radius); zero for inactive robots.
 
     Args:
-        own: ``[n, 2]`` each robot's own position as it measures it.
-        targets: the formation terms per robot.
-        perp, flow: N_perp on (1) or off (0); flow direction.
-        active: ``[n]``; inactive robots get zero vectors.
+        snap: the snapshot (``fixes`` ``[n, 2]``, the robots' own positions as they
+            measure them).
         neighbours: either ``(q [n, m, 2] or [m, 2], mask [n, m])`` or sparse pairs
-            ``(positions [n, 2], i [P], j [P])``.
-        obstacles: ``[k, 2]`` positions every robot avoids within its sensing radius.
+            ``(positions [n, 2], i [P], j [P])`` (:func:`reference_neighbours`).
+        flow: the N_perp flow direction (+1 front, -1 back).
         sensing_radius: metres.
-        radii: ``[k]`` the obstacles' radii (None: points); kappa: ``[k]`` their own kappa
-            (NaN: the robots'); sqrt: (25) read with its printed square root.
+        sqrt: (25) read with its printed square root.
+        ids: ``[n]`` the robots' ids for the tie-break of coincident robots (E23); None:
+            their rows.
 
     Returns:
         ``[n, 2]``.
     """
+    own, tg = snap.fixes, snap.targets
+    obstacles = snap.obstacles if snap.obstacles is not None else NO_OBSTACLES
     v = field_by_shape(
-        own, targets.center, targets.heading, targets.fp, perp=perp, flow=flow,
-        line=targets.line,
+        own, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=flow, line=tg.line
     )  # fmt: skip
     v = reference_repulsion(
-        own, targets.fp, neighbours, obstacles, sensing_radius, v, radii, kappa, sqrt
+        own, tg.fp, neighbours, obstacles, sensing_radius, v, snap.obstacle_radii,
+        snap.obstacle_kappa, sqrt, ids,
     )  # fmt: skip
-    return np.where(active[:, None], v, 0.0)
+    out: Array = np.where(snap.active[:, None], v, 0.0)
+    return out
 
 
 def reference_repulsion(
@@ -214,21 +215,28 @@ def reference_repulsion(
     radii: Array | None = None,
     kappa: Array | None = None,
     sqrt: bool = False,
+    ids: npt.NDArray[np.intp] | None = None,
 ) -> Array:
-    """``base`` plus the repulsion (26) summed as in (28): from the sensed neighbours (as
+    """``base`` (the field, or 0) plus the repulsion (26), summed as (28) sums them
+    (:func:`~swarmband.fields.combined.steering`): from the sensed neighbours (as
     :func:`desired_velocities` takes them), then from the obstacles (of ``radii``),
-    ``[n, 2]``; ``sqrt``: (25) read with its printed square root."""
+    ``[n, 2]``; ``sqrt``: (25) read with its printed square root; ``ids`` ``[n]``: the
+    robots' ids for the tie-break (E23), None: their rows."""
     if len(neighbours) == 2:
         q, mask = neighbours
-        v = base + pairwise_avoidance(
-            own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt
-        )
+        members = pairwise_avoidance(
+            own, q, mask, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=ids, q_ids=ids,
+            sqrt=sqrt,
+        )  # fmt: skip
     else:
         q, i, j = neighbours
-        v = base + sparse_avoidance(q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa, sqrt=sqrt)
+        members = sparse_avoidance(
+            q, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa, ids=ids, sqrt=sqrt
+        )  # fmt: skip
+    rest: Array | float = 0.0
     if obstacles.shape[0]:
-        v = v + obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa, sqrt)
-    out: Array = v
+        rest = obstacle_avoidance(own, obstacles, sensing_radius, fp, radii, kappa, sqrt)
+    out: Array = steering(base, members, rest, 0.0)
     return out
 
 
@@ -275,7 +283,6 @@ class NumpyStep:
     def __init__(self, spec: Any) -> None:
         self.spec = spec
         self.gain = np.reshape(spec.swarm.gain, (-1, 1))
-        self._no_obstacles = np.zeros((0, 2))
         even = spec.plan.even
         self.guard = (
             None if even is None else Guard.of(even, spec.swarm.fleet, spec.swarm.vehicle_radius)
@@ -289,42 +296,49 @@ class NumpyStep:
         return None
 
     def step(self, state: Array, snap: Snapshot) -> Array:
-        return self.move(state, self._command(snap, state), snap)
+        return self.move(state, self._command(snap, state, None), snap)
 
-    def commands(self, snap: Snapshot, state: Array | None = None) -> Array:
+    def commands(
+        self, snap: Snapshot, state: Array | None = None, ids: npt.NDArray[np.intp] | None = None
+    ) -> Array:
         """The command phase: every robot's field vector (28)/(30), or the even mode's (zero
         for inactive robots; with its contact guard where the ``state`` ``[n, 4]`` is
-        given)."""
-        return self._command(snap, state)
+        given).
 
-    def _paper(self, snap: Snapshot, state: Array | None) -> Array:
-        """(28)/(30) over the neighbours each robot senses or hears, and the obstacles."""
+        ``ids`` ``[m]``: which robots the snapshot's m rows are, in the order of their ids,
+        where it lays out only some of the swarm (a robot's own process: itself and the
+        members it hears); the spec's per-robot terms are cut to those rows and the
+        tie-break of coincident robots (E23) takes their ids. None: every robot, in order.
+        """
+        return self._command(snap, state, ids)
+
+    def _paper(
+        self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None
+    ) -> Array:
+        """(28)/(30) over the neighbours each robot senses or hears, and the obstacles (as
+        :func:`desired_velocities`)."""
         spec, sw = self.spec, self.spec.swarm
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
-        obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
-        return desired_velocities(
-            snap.fixes, snap.targets, snap.perp, spec.plan.flow, snap.active, nb,
-            obstacles, sw.sensing_radius, snap.obstacle_radii, snap.obstacle_kappa,
-            self.sqrt,
-        )  # fmt: skip
+        return desired_velocities(snap, nb, spec.plan.flow, sw.sensing_radius, self.sqrt, ids)
 
-    def _even(self, snap: Snapshot, state: Array | None) -> Array:
+    def _even(self, snap: Snapshot, state: Array | None, ids: npt.NDArray[np.intp] | None) -> Array:
         """The even mode's field: the repulsion (26) as in (28), the spacing correction over
         the neighbours each robot hears within its listening range, the contact guard."""
         spec, sw, tg = self.spec, self.spec.swarm, snap.targets
         even = spec.plan.even
         assert even is not None
         nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard)
-        obstacles = snap.obstacles if snap.obstacles is not None else self._no_obstacles
+        obstacles = snap.obstacles if snap.obstacles is not None else NO_OBSTACLES
         rep = reference_repulsion(
             snap.fixes, tg.fp, nb, obstacles, sw.sensing_radius,
-            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt,
+            radii=snap.obstacle_radii, kappa=snap.obstacle_kappa, sqrt=self.sqrt, ids=ids,
         )  # fmt: skip
         if tg.spacing_range != sw.sensing_radius:
             nb = reference_neighbours(spec, snap.fixes, snap.active, snap.heard, tg.spacing_range)
+        guard = self.guard if ids is None or self.guard is None else _guard_rows(self.guard, ids)
         return even_commands(
             even, snap.fixes, tg, snap.perp, spec.plan.flow, snap.active, nb, rep,
-            reference_correction, self.guard, None if state is None else state[:, 2],
+            reference_correction, guard, None if state is None else state[:, 2],
         )  # fmt: skip
 
     def move(self, state: Array, u: Array, snap: Snapshot) -> Array:
@@ -334,13 +348,23 @@ class NumpyStep:
         spec = self.spec
         if spec.feedforward:
             # The paper's remedy for lag (Section VI-C): supply the formation's motion.
-            u = u + np.where(snap.active[:, None], snap.targets.center_velocity / self.gain, 0.0)
+            ff = feedforward(snap.targets.center_velocity, self.gain)
+            u = u + np.where(snap.active[:, None], ff, 0.0)
         new = spec.swarm.fleet.step(state, u, spec.dt)
         moved: Array = np.where(snap.active[:, None], new, state)
         return moved
 
     def read(self, state: Array) -> Array:
         return state
+
+
+def _guard_rows(guard: Guard, rows: npt.NDArray[np.intp]) -> Guard:
+    """The contact guard's per-robot terms of the robots ``rows`` ``[m]``."""
+    return replace(
+        guard, gain=guard.gain[rows], brake=guard.brake[rows], steered=guard.steered[rows],
+        turn_radius=guard.turn_radius[rows], reverse=guard.reverse[rows],
+        top_speed=guard.top_speed[rows],
+    )  # fmt: skip
 
 
 def _compiled_reason(spec: Any) -> str | None:
@@ -434,16 +458,19 @@ class CompiledStep:
                 fs.step(spec.dt, center_velocity=cv)
                 new[idx] = fs.state
             else:
-                u = fs.velocities()
+                rest: Array | float = 0.0
                 if obs is not None:
                     d = own[:, None, :] - obs[None, :, :]
                     seen = np.hypot(d[..., 0], d[..., 1]) <= spec.swarm.sensing_radius
                     fp = tg.fp
-                    u = u + pairwise_avoidance(
+                    rest = pairwise_avoidance(
                         own, obs, seen, fp.alpha_avoid, fp.dR_avoid, fp.kappa, p_ids=tie
                     )
+                ff: Array | float = 0.0
                 if cv is not None:
-                    u = u + np.asarray(cv, dtype=np.float64) / float(vehicle.gain)
+                    ff = feedforward(np.asarray(cv, dtype=np.float64), float(vehicle.gain))
+                # the kernels' field vectors hold (23) and the members' repulsion already
+                u = steering(fs.velocities(), 0.0, rest, ff)
                 new[idx] = integrate(sub, u, spec.dt, vehicle)
         new[~snap.active, 3] = 0.0
         return new
