@@ -2,7 +2,7 @@
 
 The step weighs two robots (float64) or four (float32) in one loop, each over its band range
 rounded up to the longest one's multiple of the vector width (4 in float64, 8 in float32).
-Near the end of the band array that would run past the :data:`_cells.SLACK` spare entries (a
+Near the end of the band array that would run past the :data:`_bands.SLACK` spare entries (a
 robot whose range ends at the array's end, the topmost robot alone in its row, paired with one
 in a dense cluster), so the step then sums those robots one at a time. Here the band arrays
 are views of larger arrays filled with NaN beyond their end, and the result must still equal
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from swarmband.formations import Formation
-from swarmband.kernels import FastSwarm, _cells
+from swarmband.kernels import FastSwarm, _bands
 
 FORM = Formation(R_star=30.0, gamma=0.6, dR_in=3.0, dR_out=4.0, dR_avoid=6.0, kappa=1.3)
 
@@ -69,4 +69,4 @@ def test_the_outlier_range_ends_at_the_band_total() -> None:
     q = int(cl.key[-1])  # stored in key order: the outlier is last
     end = int(cl.boff[q + g.k + 1])
     longest = int(np.max(cl.boff[cl.key + g.k + 1] - cl.boff[cl.key - g.k]))
-    assert end + (longest + 3) // 4 * 4 > 3 * n + _cells.SLACK  # (float64: read to 4s)
+    assert end + (longest + 3) // 4 * 4 > 3 * n + _bands.SLACK  # (float64: read to 4s)

@@ -1,9 +1,11 @@
-"""The kernels' disk cache follows every source file of ``swarmband.kernels``.
+"""The kernels' disk cache follows every source file they are built from, and keeps twins apart.
 
 Numba keys a cached kernel on the file that defines it only, and the kernels inline helpers
-from the package's other files: without the package-wide stamp of ``kernels._jit``, an edit
-to ``_core.py`` (or a ``git pull`` that changes only it) would leave every cached kernel
-running the old code.
+from the package's other files (and the physics terms of ``swarmband.fields`` and
+``swarmband.dynamics``): without the stamp of ``kernels._jit``, an edit to ``_core.py`` (or
+a ``git pull`` that changes only it) would leave every cached kernel running the old code.
+The serial and thread-pool kernels compiled from one function (``_jit.twins``) must each
+load their own machine code from the cache.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import sys
 from pathlib import Path
 
 import numba
+import pytest
 
 import swarmband
 from swarmband.kernels import _jit
@@ -31,38 +34,59 @@ model, veh = pack_vehicle(None)
 z = np.zeros(1)
 o = [np.zeros(1) for _ in range(4)]
 integrate_serial(z, z, z, z, np.ones(1), z, veh, model, 0.5, *o)
-print(repr(float(o[0][0])))
+print(repr(float(o[0][0])), sum(integrate_serial.stats.cache_hits.values()))
 """
 
 
-def _probe(root: Path, cache: Path) -> float:
+def _probe(root: Path, cache: Path) -> tuple[float, int]:
+    """The probe's x, and whether its kernel came from the cache (1) or was compiled (0)."""
     env = dict(os.environ, PYTHONPATH=str(root), NUMBA_CACHE_DIR=str(cache))
     out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
                          text=True, timeout=600, check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    x, hits = out.stdout.strip().splitlines()[-1].split()
+    return float(x), int(hits)
+
+
+def _copy_of_the_package(tmp_path: Path) -> Path:
+    root = tmp_path / "src"
+    shutil.copytree(Path(swarmband.__file__).parent, root / "swarmband",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    return root
 
 
 def test_an_edited_helper_recompiles_the_cached_kernels_that_inline_it(tmp_path: Path) -> None:
     """A kernel of ``_dense.py``, cached, is compiled again after an edit to the integration
     helper in ``_core.py`` (the file of the kernel itself unchanged), and runs the new code."""
-    root = tmp_path / "src"
-    shutil.copytree(Path(swarmband.__file__).parent, root / "swarmband",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    root = _copy_of_the_package(tmp_path)
     cache = tmp_path / "cache"
-    assert _probe(root, cache) == 0.5
+    assert _probe(root, cache) == (0.5, 0)
+    assert _probe(root, cache) == (0.5, 1)
     core = root / "swarmband" / "kernels" / "_core.py"
     text = core.read_text()
     old = "return px + dt * vx, py + dt * vy, wrap(heading), speed"
     assert text.count(old) == 1
     core.write_text(text.replace(old, old.replace("px + dt * vx", "px + 2.0 * dt * vx")))
-    assert _probe(root, cache) == 1.0
+    assert _probe(root, cache) == (1.0, 0)
+
+
+def test_an_edit_to_the_physics_packages_recompiles_the_cached_kernels(tmp_path: Path) -> None:
+    """The kernels inline terms of ``swarmband.fields`` and ``swarmband.dynamics``: an edit
+    to either (here a comment: the stamp does not read the code) recompiles them."""
+    root = _copy_of_the_package(tmp_path)
+    cache = tmp_path / "cache"
+    assert _probe(root, cache) == (0.5, 0)
+    for path in ("fields/avoid.py", "dynamics/holonomic.py"):
+        assert _probe(root, cache) == (0.5, 1)
+        with open(root / "swarmband" / path, "a") as f:
+            f.write("\n# an edit\n")
+        assert _probe(root, cache) == (0.5, 0), path
 
 
 def test_every_cached_kernel_carries_the_package_stamp() -> None:
     """No kernel of the package is cached under Numba's per-file stamp alone (one made with a
     bare ``numba.njit(cache=True)`` would be)."""
     cached = []
-    for name in ("_batched", "_cells", "_dense", "robot", "spacing"):
+    for name in ("_batched", "_bands", "_cells", "_cellsort", "_dense", "robot", "spacing"):
         module = importlib.import_module(f"swarmband.kernels.{name}")
         for value in vars(module).values():
             cache = getattr(value, "_cache", None)
@@ -75,17 +99,61 @@ def test_every_cached_kernel_carries_the_package_stamp() -> None:
         assert isinstance(stamp, tuple) and stamp[-1] == _jit.SOURCES_STAMP, d
 
 
-def test_the_stamp_changes_with_any_source_file(tmp_path: Path) -> None:
-    here = Path(_jit.__file__).parent
-    copy = tmp_path / "k"
-    shutil.copytree(here, copy, ignore=shutil.ignore_patterns("__pycache__"))
+@pytest.mark.parametrize("path", ["kernels/_pack.py", "fields/avoid.py",
+                                  "dynamics/unicycle.py", "fields/new/deeper.py"])
+def test_the_stamp_changes_with_any_source_file(tmp_path: Path, path: str) -> None:
+    copy = _copy_of_the_package(tmp_path) / "swarmband"
     before = _jit.sources_stamp(str(copy))
     assert before == _jit.SOURCES_STAMP
-    os.utime(copy / "_core.py")  # touched, unchanged: the same stamp
+    os.utime(copy / "kernels" / "_core.py")  # touched, unchanged: the same stamp
+    (copy / "cli" / "extra.py").write_text("# not a source of the kernels\n")
     assert _jit.sources_stamp(str(copy)) == before
-    with open(copy / "_pack.py", "a") as f:
+    (copy / path).parent.mkdir(exist_ok=True)
+    with open(copy / path, "a") as f:
         f.write("\n# an edit\n")
     assert _jit.sources_stamp(str(copy)) != before
+
+
+# A module of twins that record which thread ran each iteration of their prange loop.
+TWINS = """
+import numba
+from numba import prange
+from swarmband.kernels._jit import twins
+
+
+def threads(out):
+    for i in prange(out.shape[0]):
+        out[i] = numba.get_thread_id()
+
+
+threads, threads_serial = twins(threads)
+"""
+
+RUN_TWINS = """
+import numpy as np
+import twinmod
+for kernel in (twinmod.threads, twinmod.threads_serial):
+    out = np.zeros(64, dtype=np.int64)
+    kernel(out)
+    print(len(set(out.tolist())), sum(kernel.stats.cache_hits.values()))
+"""
+
+
+def test_twins_each_load_their_own_code_from_the_cache(tmp_path: Path) -> None:
+    """The thread-pool kernel of a twin runs its loop on both threads, the serial one on the
+    calling thread only, compiled (first process) and loaded from the cache (second): under
+    one name they would share a cache entry, and one of them would run the other's code."""
+    (tmp_path / "twinmod.py").write_text(TWINS)
+    src = Path(swarmband.__file__).parent.parent
+    env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{src}",
+               NUMBA_CACHE_DIR=str(tmp_path / "cache"), NUMBA_NUM_THREADS="2",
+               NUMBA_THREADING_LAYER="workqueue")
+    for hits in (0, 1):
+        out = subprocess.run([sys.executable, "-c", RUN_TWINS], env=env, capture_output=True,
+                             text=True, timeout=600, check=True)
+        assert out.stdout.split() == ["2", str(hits), "1", str(hits)], out.stdout
+    names = sorted(p.name.split("-")[0] for p in (tmp_path / "cache").rglob("*.nbi"))
+    assert names == ["twinmod.threads", "twinmod.threads_serial"]
 
 
 # Numba finds no writable cache place (as for a read-only install without a writable home,

@@ -35,12 +35,12 @@ F = Formation(R_star=6.0, gamma=0.6, dR_in=1.5, dR_out=1.5, dR_avoid=2.0)
 
 def _gathers(kernel: Any, body: Any, dtype: type) -> list[str]:
     """The gather and scatter instructions of ``body`` (called by ``kernel`` with the block
-    index first, then the kernel's own arguments) compiled again, without the disk cache,
-    for each signature ``kernel`` ran with on ``dtype`` states."""
+    index first, then the kernel's own arguments, the state first) compiled again, without
+    the disk cache, for each signature ``kernel`` ran with on ``dtype`` states."""
     sigs = [
         (numba.types.int64, *sig)
         for sig in kernel.signatures
-        if str(sig[0].dtype) == np.dtype(dtype).name
+        if str(sig[0].types[0].dtype) == np.dtype(dtype).name  # (the state's x)
     ]
     assert sigs, f"no step ran {kernel.py_func.__name__} on {np.dtype(dtype).name}"
     fresh = numba.njit(error_model="numpy", fastmath=FASTMATH)(body.py_func)

@@ -376,7 +376,8 @@ def test_engine_step_is_one_engine_iteration(model: str) -> None:
 
 
 def test_parallel_and_serial_kernels_agree() -> None:
-    """The thread-pool kernels (used from PARALLEL_MIN robots) give the serial results."""
+    """The thread-pool kernels (used from PARALLEL_MIN robots) give the serial results, to the
+    last bit (``_jit.twins`` compiles both from one function)."""
     rng = np.random.default_rng(13)
     state = random_state(1500, rng, spread=120.0)
     a = FastSwarm(state, TILTED, sensing_radius=9.0, search="cells", parallel=False)
@@ -384,14 +385,14 @@ def test_parallel_and_serial_kernels_agree() -> None:
     for _ in range(20):
         a.step(0.1)
         b.step(0.1)
-    same_state(b.state, a.state, tol=1e-13)
+    assert np.array_equal(b.state, a.state)  # (one compiled block, a stable sort)
     forms, radius = batch(rng, 40)
     pk = pack_formations(forms, sensing_radius=radius)
     s = np.stack([random_state(10, rng, spread=25.0) for _ in range(40)])
     bs = [BatchedSwarms(s, pk, parallel=par) for par in (False, True)]
     for x in bs:
         x.run(3, 0.05)
-    assert np.max(np.abs(bs[0].state - bs[1].state)) < 1e-13
+    assert np.array_equal(bs[0].state, bs[1].state)
 
 
 # --- coincident robots: the tie-break of E23 -------------------------------------------------
@@ -413,7 +414,8 @@ def test_fexp_against_numpy(dtype: type, bound: float) -> None:
     (float64 [-460, 460], float32 [-50, 50]), and exactly 1 at 0."""
     import numba
 
-    from swarmband.kernels._jit import FASTMATH, fexp
+    from swarmband.kernels._fastmath import fexp
+    from swarmband.kernels._jit import FASTMATH
 
     @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
     def many(x: np.ndarray) -> np.ndarray:
@@ -466,7 +468,8 @@ def test_fsincos_against_numpy(top: float) -> None:
     kernels' fast-math flags (which would re-associate its rounding away if they reached it)."""
     import numba
 
-    from swarmband.kernels._jit import FASTMATH, fsincos
+    from swarmband.kernels._fastmath import fsincos
+    from swarmband.kernels._jit import FASTMATH
 
     @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
     def many(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ import numba
 before = int(sys.argv[2])
 if before:
     numba.set_num_threads(before)
-from swarmband.kernels._jit import prepare_threads
+from swarmband.kernels._threads import prepare_threads
 prepare_threads()
 print(numba.get_num_threads(), numba.config.THREADING_LAYER)
 """

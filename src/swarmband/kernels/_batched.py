@@ -32,54 +32,41 @@ from swarmband.kernels._dense import (
     sense_params,
     small_d2,
 )
-from swarmband.kernels._jit import block, c, kernel, parallel_kernel
+from swarmband.kernels._fastmath import c
+from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_HOLONOMIC
+from swarmband.kernels._records import State
 
 Arr = Any
 
 SWARMS_PER_TASK = 128
 
 
-@block
-def _batched_task(task: Any, x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr,
-                  model: int, dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """Task ``task`` (the swarms from ``task * SWARMS_PER_TASK`` on) of one synchronous step
-    of B swarms of n robots; both step kernels call it (one compiled body serves both, and
-    Numba's parallel passes are not run over it).
+@inline
+def _formation_terms(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> None:
+    """``ux, uy`` ``[n, m]`` = the formation terms of (28)/(30) of swarms ``ub0 + q``."""
+    for i in range(ux.shape[0]):
+        for q in range(ux.shape[1]):
+            b = ub0 + np.uint64(q)
+            ux[i, q], uy[i, q] = formation_velocity(s.x[i, b], s.y[i, b], formation_params(pk, b))
 
-    Args:
-        task: int64, ``0 <= task < ceil(B / SWARMS_PER_TASK)``.
-        x, y, th, v: ``[n, B]`` state columns (float64 or float32).
-        pk: ``[N_PARAMS, B]`` packed formations; veh: ``[N_VEHICLE, B]``.
-        ff: ``[2, B]`` a velocity added to the field vectors of each swarm (feedforward).
-        model: -1 field only (``ox, oy`` = field vectors), 0 holonomic, 1 unicycle.
-        dt: seconds.
-        ox, oy, oth, ov: ``[n, B]`` outputs.
-    """
-    n = x.shape[0]
-    nb = x.shape[1]
-    b0 = task * SWARMS_PER_TASK
-    m = min(nb, b0 + SWARMS_PER_TASK) - b0
-    # Swarm b = ub0 + q as an unsigned index: b0 + q in int64, with task an argument that
-    # LLVM cannot prove >= 0, kept Numba's negative-index select on every access, and the
-    # loops over q gathered instead of loading consecutive swarms.
-    ub0: Any = np.uint64(b0)
-    zero = c(0.0, x[0, b0])
+
+@inline
+def _pair_sums(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> Arr:
+    """Adds the repulsion of every pair (i < j) in the fast form, masked, to ``ux, uy``
+    ``[n, m]``; returns ``[m]`` how many pairs of each swarm need :func:`_rare_pairs`."""
+    n = ux.shape[0]
+    m = ux.shape[1]
+    zero = c(0.0, s.x[0, ub0])
     one = c(1.0, zero)
     small = small_d2(zero)
-    ux = np.empty((n, m), dtype=x.dtype)
-    uy = np.empty((n, m), dtype=x.dtype)
     rare = np.zeros(m, dtype=np.int64)
-    for i in range(n):
-        for q in range(m):
-            b = ub0 + np.uint64(q)
-            ux[i, q], uy[i, q] = formation_velocity(x[i, b], y[i, b], formation_params(pk, b))
     for i in range(n):
         for j in range(i + 1, n):
             for q in range(m):
                 b = ub0 + np.uint64(q)
-                dx = x[i, b] - x[j, b]
-                dy = y[i, b] - y[j, b]
+                dx = s.x[i, b] - s.x[j, b]
+                dy = s.y[i, b] - s.y[j, b]
                 d2 = dx * dx + dy * dy
                 lo = pk[CUT2_LO, b]
                 ok = (d2 <= lo) & (d2 > small)
@@ -89,56 +76,94 @@ def _batched_task(task: Any, x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr,
                 uy[i, q] += f * dy
                 ux[j, q] -= f * dx
                 uy[j, q] -= f * dy
-    for q in range(m):
-        b = ub0 + np.uint64(q)
-        if rare[q] == 0:
-            continue
-        sp = sense_params(pk, b)
-        for i in range(n):
-            for j in range(i + 1, n):
-                dx = x[i, b] - x[j, b]
-                dy = y[i, b] - y[j, b]
-                d2 = dx * dx + dy * dy
-                if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
-                    if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
-                        ex, ey = coincident_term(i, j, sp)
-                    else:
-                        ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
-                    ux[i, q] += c(ex, zero)
-                    uy[i, q] += c(ey, zero)
-                    ux[j, q] -= c(ex, zero)
-                    uy[j, q] -= c(ey, zero)
-    for i in range(n):
-        for q in range(m):
+    return rare
+
+
+@inline
+def _rare_pairs(b: Any, q: int, s: State, pk: Arr, ux: Arr, uy: Arr) -> None:
+    """Adds the exact terms of swarm b's pairs that :func:`is_rare` flags (at the sensing
+    radius, tiny offsets, and coincident robots: the tie-break of E23) to column q."""
+    zero = c(0.0, s.x[0, b])
+    small = small_d2(zero)
+    sp = sense_params(pk, b)
+    for i in range(ux.shape[0]):
+        for j in range(i + 1, ux.shape[0]):
+            dx = s.x[i, b] - s.x[j, b]
+            dy = s.y[i, b] - s.y[j, b]
+            d2 = dx * dx + dy * dy
+            if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
+                if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
+                    ex, ey = coincident_term(i, j, sp)
+                else:
+                    ex, ey = exact_term(s.x[i, b], s.y[i, b], s.x[j, b], s.y[j, b], sp)
+                ux[i, q] += c(ex, zero)
+                uy[i, q] += c(ey, zero)
+                ux[j, q] -= c(ex, zero)
+                uy[j, q] -= c(ey, zero)
+
+
+@inline
+def _vehicle_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
+                  out: State) -> None:
+    """``out`` = the robots of swarms ``ub0 + q`` moved by the field vectors plus the
+    feedforward (model -1: ``out.x, out.y`` = the field vectors)."""
+    for i in range(ux.shape[0]):
+        for q in range(ux.shape[1]):
             b = ub0 + np.uint64(q)
             fx = ux[i, q] + ff[0, b]
             fy = uy[i, q] + ff[1, b]
             if model < 0:
-                ox[i, b] = fx
-                oy[i, b] = fy
+                out.x[i, b] = fx
+                out.y[i, b] = fy
             elif model == MODEL_HOLONOMIC:
-                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = holonomic(
-                    x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params_of(veh, b), dt)
+                out.x[i, b], out.y[i, b], out.th[i, b], out.v[i, b] = holonomic(
+                    s.x[i, b], s.y[i, b], s.th[i, b], fx, fy, vehicle_params_of(veh, b), dt)
             else:
-                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = unicycle(
-                    x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params_of(veh, b),
-                    dt)
+                out.x[i, b], out.y[i, b], out.th[i, b], out.v[i, b] = unicycle(
+                    s.x[i, b], s.y[i, b], s.th[i, b], s.v[i, b], fx, fy,
+                    vehicle_params_of(veh, b), dt)
 
 
-@parallel_kernel
-def batched_step(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, model: int,
-                 dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """One step of B swarms (:func:`_batched_task`) on Numba's thread pool, a task each."""
-    for task in prange((x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
+@block
+def _batched_task(task: Any, state: State, pk: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
+                  out: State) -> None:
+    """Task ``task`` (the swarms from ``task * SWARMS_PER_TASK`` on) of one synchronous step
+    of B swarms of n robots; both step kernels call it (one compiled body serves both, and
+    Numba's parallel passes are not run over it).
+
+    Args:
+        task: int64, ``0 <= task < ceil(B / SWARMS_PER_TASK)``.
+        state: the columns ``[n, B]`` (float64 or float32).
+        pk: ``[N_PARAMS, B]`` packed formations; veh: ``[N_VEHICLE, B]``.
+        ff: ``[2, B]`` a velocity added to the field vectors of each swarm (feedforward).
+        model: -1 field only (``out.x, out.y`` = field vectors), 0 holonomic, 1 unicycle.
+        dt: seconds.
+        out: ``[n, B]`` the new state.
+    """
+    n = state.x.shape[0]
+    b0 = task * SWARMS_PER_TASK
+    m = min(state.x.shape[1], b0 + SWARMS_PER_TASK) - b0
+    # Swarm b = ub0 + q as an unsigned index: b0 + q in int64, with task an argument that
+    # LLVM cannot prove >= 0, kept Numba's negative-index select on every access, and the
+    # loops over q gathered instead of loading consecutive swarms.
+    ub0: Any = np.uint64(b0)
+    ux = np.empty((n, m), dtype=state.x.dtype)
+    uy = np.empty((n, m), dtype=state.x.dtype)
+    _formation_terms(ub0, state, pk, ux, uy)
+    rare = _pair_sums(ub0, state, pk, ux, uy)
+    for q in range(m):
+        if rare[q] != 0:
+            _rare_pairs(ub0 + np.uint64(q), q, state, pk, ux, uy)
+    _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
+
+
+def batched_step(state: State, pk: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
+                 out: State) -> None:
+    """One step of B swarms (:func:`_batched_task`, the same arguments), a task each."""
+    for task in prange((state.x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
         # (task as int64: prange's index is unsigned, and a second integer type would
         # compile the task again)
-        _batched_task(np.int64(task), x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)
+        _batched_task(np.int64(task), state, pk, veh, ff, model, dt, out)
 
 
-@kernel
-def batched_step_serial(x: Arr, y: Arr, th: Arr, v: Arr, pk: Arr, veh: Arr, ff: Arr, model: int,
-                        dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """One step of B swarms (:func:`_batched_task`) on the calling thread (no thread-pool
-    launch: small problems)."""
-    for task in range((x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
-        _batched_task(np.int64(task), x, y, th, v, pk, veh, ff, model, dt, ox, oy, oth, ov)
+batched_step, batched_step_serial = twins(batched_step)

@@ -27,7 +27,8 @@ from swarmband.kernels._core import (
     unicycle,
     vehicle_params,
 )
-from swarmband.kernels._jit import block, c, inline, kernel, parallel_kernel
+from swarmband.kernels._fastmath import c
+from swarmband.kernels._jit import block, inline, kernel, twins
 from swarmband.kernels._pack import (
     A_AVOID,
     CUT2_HI,
@@ -37,6 +38,7 @@ from swarmband.kernels._pack import (
     MODEL_HOLONOMIC,
     RADIUS,
 )
+from swarmband.kernels._records import Drive, State
 
 Arr = Any
 
@@ -149,18 +151,18 @@ def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: Any, me: Any,
 
 
 @kernel
-def dense_step(x: Arr, y: Arr, th: Arr, v: Arr, tid: Arr, pk: Arr, veh: Arr, model: int,
-               dt: Any, ffx: Any, ffy: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
+def dense_step(state: State, tid: Arr, pk: Arr, veh: Arr, drive: Drive, out: State) -> None:
     """One synchronous step of a swarm, all pairs, serial.
 
     Args:
-        x, y, th, v: ``[n]`` state columns (float64 or float32, one type for all).
+        state: the columns ``[n]`` (float64 or float32, one type for all).
         tid: ``[n]`` int64 the robots' ids, for the tie-break of coincident robots (E23).
         pk: ``[N_PARAMS, 1]`` packed formation; veh: ``[N_VEHICLE]`` vehicle parameters.
-        model: -1 field only (``ox, oy`` = the field vectors), 0 holonomic, 1 unicycle.
-        dt: seconds; ffx, ffy: a velocity added to every robot's field vector (feedforward).
-        ox, oy, oth, ov: ``[n]`` outputs (the new state), distinct from the inputs.
+        drive: the model (-1: ``out.x, out.y`` = the field vectors), dt and feedforward.
+        out: ``[n]`` the new state, distinct from the inputs.
     """
+    x, y, th, v = state
+    model, dt, ffx, ffy = drive
     n = x.shape[0]
     fp = formation_params(pk, 0)
     sp = sense_params(pk, 0)
@@ -171,12 +173,14 @@ def dense_step(x: Arr, y: Arr, th: Arr, v: Arr, tid: Arr, pk: Arr, veh: Arr, mod
         ux = fx + ax + ffx
         uy = fy + ay + ffy
         if model < 0:
-            ox[i] = ux
-            oy[i] = uy
+            out.x[i] = ux
+            out.y[i] = uy
         elif model == MODEL_HOLONOMIC:
-            ox[i], oy[i], oth[i], ov[i] = holonomic(x[i], y[i], th[i], ux, uy, vp, dt)
+            out.x[i], out.y[i], out.th[i], out.v[i] = holonomic(x[i], y[i], th[i], ux, uy, vp,
+                                                                dt)
         else:
-            ox[i], oy[i], oth[i], ov[i] = unicycle(x[i], y[i], th[i], v[i], ux, uy, vp, dt)
+            out.x[i], out.y[i], out.th[i], out.v[i] = unicycle(x[i], y[i], th[i], v[i], ux, uy,
+                                                               vp, dt)
 
 
 @kernel
@@ -202,10 +206,10 @@ def robot_kernel_ids(px: float, py: float, nb: Arr, pk: Arr, me: int,
     return fx + ax, fy + ay
 
 
-@inline
-def _integrate(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr, model: int,
+def integrate(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr, model: int,
               dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """Only the vehicle step: ``(x, y, th, v)`` moved by the field vectors ``(ux, uy)``."""
+    """Only the vehicle step: ``(x, y, th, v)`` moved by the field vectors ``(ux, uy)``
+    into ``(ox, oy, oth, ov)``, all ``[n]``."""
     vp = vehicle_params(veh)
     for i in prange(x.shape[0]):
         if model == MODEL_HOLONOMIC:
@@ -215,23 +219,25 @@ def _integrate(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr, mode
                                                    vp, dt)
 
 
-@parallel_kernel
-def integrate(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr, model: int,
-              dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """:func:`_integrate` on Numba's thread pool (``prange`` loops in parallel)."""
-    _integrate(x, y, th, v, ux, uy, veh, model, dt, ox, oy, oth, ov)
+integrate, integrate_serial = twins(integrate)
 
 
-@kernel
-def integrate_serial(x: Arr, y: Arr, th: Arr, v: Arr, ux: Arr, uy: Arr, veh: Arr, model: int,
-                     dt: Any, ox: Arr, oy: Arr, oth: Arr, ov: Arr) -> None:
-    """:func:`_integrate` on the calling thread (no thread-pool launch: small problems)."""
-    _integrate(x, y, th, v, ux, uy, veh, model, dt, ox, oy, oth, ov)
+def table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
+                    kappa: Arr, ox: Arr, oy: Arr) -> None:
+    """``fields.pairwise_avoidance(p, q, mask, alpha, dR, kappa)`` where each robot has its
+    own picture of the others (what it last heard), float64; ``table_repulsion`` on Numba's
+    thread pool, ``table_repulsion_serial`` on the calling thread (small swarms).
 
+    Args:
+        px, py: ``[n]`` the robots' own positions.
+        qx, qy: ``[n, m]`` entry j as robot i believes it; mask: ``[n, m]`` booleans, True
+            where robot i senses entry j (never itself).
+        alpha, dR, kappa: ``[n]`` each robot's S_avoid constants.
+        ox, oy: ``[n]`` the repulsion on each robot (written).
 
-@inline
-def _table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
-                     kappa: Arr, ox: Arr, oy: Arr) -> None:
+    A sensed entry at the robot's very position pushes it by ``S_avoid(0)
+    tie_direction(i, j)`` (E23, the row and column indices as ids, as the reference).
+    """
     for i in prange(px.shape[0]):
         ax = 0.0
         ay = 0.0
@@ -254,27 +260,4 @@ def _table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, 
         oy[i] = ay
 
 
-@parallel_kernel
-def table_repulsion(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
-                    kappa: Arr, ox: Arr, oy: Arr) -> None:
-    """``fields.pairwise_avoidance(p, q, mask, alpha, dR, kappa)`` where each robot has its
-    own picture of the others (what it last heard), float64, on Numba's thread pool.
-
-    Args:
-        px, py: ``[n]`` the robots' own positions.
-        qx, qy: ``[n, m]`` entry j as robot i believes it; mask: ``[n, m]`` booleans, True
-            where robot i senses entry j (never itself).
-        alpha, dR, kappa: ``[n]`` each robot's S_avoid constants.
-        ox, oy: ``[n]`` the repulsion on each robot (written).
-
-    A sensed entry at the robot's very position pushes it by ``S_avoid(0)
-    tie_direction(i, j)`` (E23, the row and column indices as ids, as the reference).
-    """
-    _table_repulsion(px, py, qx, qy, mask, alpha, dR, kappa, ox, oy)
-
-
-@kernel
-def table_repulsion_serial(px: Arr, py: Arr, qx: Arr, qy: Arr, mask: Arr, alpha: Arr, dR: Arr,
-                           kappa: Arr, ox: Arr, oy: Arr) -> None:
-    """:func:`table_repulsion` on the calling thread (small swarms)."""
-    _table_repulsion(px, py, qx, qy, mask, alpha, dR, kappa, ox, oy)
+table_repulsion, table_repulsion_serial = twins(table_repulsion)

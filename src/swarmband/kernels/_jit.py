@@ -1,70 +1,77 @@
-"""Numba plumbing shared by the kernels: typed decorators, dtype-generic constants, a SIMD exp.
+"""How the kernels are compiled: typed decorators, serial and thread-pool twins, the disk cache.
 
 Every kernel is compiled with ``cache=True`` (the compiled code lands in ``__pycache__``, so a
 process pays the compile time once per machine), ``error_model="numpy"`` (a division by zero
 gives inf instead of raising, which keeps loops vectorisable) and the fast-math flags
 ``contract`` (fused multiply-adds), ``reassoc`` and ``nsz`` (which let LLVM vectorise sums
-over neighbours; the order of a sum changes its last bits, nothing more). The exp below is
-compiled separately with ``contract`` only: LLVM keeps fast-math flags per instruction when
-it inlines it, and its ``(x + 1.5 * 2^52) - 1.5 * 2^52`` rounding and Cody-Waite reduction must
-not be re-associated.
+over neighbours; the order of a sum changes its last bits, nothing more).
 
-The kernels are written once and compiled for float64 and float32 arrays. A bare literal
-such as ``0.5`` is a float64 in Numba and would promote float32 arithmetic to float64, so
-constants go through :func:`c`, which takes the type of its second argument.
-
-``fexp`` is the one transcendental that dominates the step: glibc's ``exp`` is an opaque call
-that stops LLVM from vectorising the loop it sits in (4.6 ns per sigmoid here), while the
-polynomial below vectorises (1.0 ns) to 1.2e-15 relative (float64).
+A kernel with ``prange`` loops is written once and compiled twice by :func:`twins`: on
+Numba's thread pool, and on the calling thread (small problems, where a pool launch costs
+more than the work).
 
 Numba keys a kernel's disk cache on the source of the file that defines it, not on the
-helpers it inlines from other files: edit :func:`fexp` here and every cached kernel elsewhere
-would go on running the old code (after a ``git pull`` of an editable install, too). The
-decorators below therefore add a hash of every source file of this package to each kernel's
-cache key (:data:`SOURCES_STAMP`).
+helpers it inlines from other files: edit ``_fastmath.fexp`` (or a physics term of
+``swarmband.fields`` or ``swarmband.dynamics``) and every cached kernel elsewhere would go on
+running the old code (after a ``git pull`` of an editable install, too). The decorators
+below therefore add a hash of every source file of the packages the kernels are built from
+to each kernel's cache key (:data:`SOURCES_STAMP`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 import os
+import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 import numba
-import numpy as np
-from numba import types
-from numba.extending import intrinsic, overload
+
+# (imported from here by modules another change rewrites, _core.py, _pack.py, spacing.py,
+# swarm.py and __init__.py: these lines go when they import from _fastmath and _threads)
+from swarmband.kernels._fastmath import c as c
+from swarmband.kernels._fastmath import fexp as fexp
+from swarmband.kernels._fastmath import fsincos as fsincos
+from swarmband.kernels._fastmath import tiny_for as tiny_for
+from swarmband.kernels._threads import PARALLEL_MIN as PARALLEL_MIN
+from swarmband.kernels._threads import prepare_threads as prepare_threads
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 FASTMATH = {"contract", "reassoc", "nsz"}
 
-PARALLEL_MIN = 16_384
-"""From this many robots (agents, for batched swarms) a step runs on Numba's thread pool;
-below it on the calling thread: a pool launch costs 20-150 us on the development VMs, 5 of
-them per cell-list step, which is more than the work a second core saves for small swarms."""
-_EXACT = {"contract"}
+STAMPED = ("kernels", "fields", "dynamics")
+"""The subpackages of ``swarmband`` whose sources :data:`SOURCES_STAMP` covers: the kernels,
+and the physics terms they inline."""
 
 
-def sources_stamp(directory: str) -> str:
-    """SHA-256 of the names and contents of the ``.py`` files in ``directory``."""
+def sources_stamp(root: str, packages: tuple[str, ...] = STAMPED) -> str:
+    """SHA-256 of the names and contents of the ``.py`` files in ``root``'s ``packages``
+    (subpackages included)."""
     h = hashlib.sha256()
-    for name in sorted(os.listdir(directory)):
-        if name.endswith(".py"):
-            with open(os.path.join(directory, name), "rb") as f:
-                h.update(name.encode() + b"\0" + f.read() + b"\0")
+    for package in packages:
+        top = os.path.join(root, package)
+        for here, dirs, files in os.walk(top):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(files):
+                if name.endswith(".py"):
+                    path = os.path.join(here, name)
+                    with open(path, "rb") as f:
+                        rel = os.path.relpath(path, root).replace(os.sep, "/")
+                        h.update(rel.encode() + b"\0" + f.read() + b"\0")
     return h.hexdigest()
 
 
-SOURCES_STAMP = sources_stamp(os.path.dirname(os.path.abspath(__file__)))
-"""The hash of this package's sources that every kernel's cache entry is keyed on."""
+SOURCES_STAMP = sources_stamp(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+"""The hash of the kernels' sources (:data:`STAMPED`) that every kernel's cache entry is
+keyed on."""
 
 
 def _keyed_on_the_package(dispatcher: Any) -> Any:
     """Key a cached dispatcher's disk cache on :data:`SOURCES_STAMP` as well as on its own
-    file (Numba's stamp), so that an edit to any kernel source recompiles every kernel.
+    file (Numba's stamp), so that an edit to any source the kernels are built from (any
+    file of :data:`STAMPED`) recompiles every kernel.
 
     This reaches into Numba's cache object (``_cache._cache_file._source_stamp``, Numba
     0.59-0.68); where that is not there, Numba's own stamp is left, as without this.
@@ -144,230 +151,20 @@ def inline(fn: F) -> F:
     return cast(F, numba.njit(inline="always", error_model="numpy", fastmath=FASTMATH)(fn))
 
 
-# --- the thread pool -------------------------------------------------------------------
+def twins(fn: F) -> tuple[F, F]:
+    """``(parallel, serial)``: one function with ``prange`` loops compiled as a kernel on
+    Numba's thread pool (:func:`parallel_kernel`) and as one on the calling thread
+    (:func:`kernel`: without ``parallel`` Numba runs ``prange`` as ``range``).
 
-
-def prepare_threads() -> None:
-    """Set up Numba's thread pool for the kernels, keeping what the user chose.
-
-    Called before the first parallel kernel runs, in the thread that will call it:
-
-    - the ``workqueue`` threading layer, unless the user chose one (``NUMBA_THREADING_LAYER``
-      or ``numba.config.THREADING_LAYER``), and only before Numba's pool has started. On the
-      2-core development VMs the OpenMP layer that Numba picks by default when it is
-      installed parks its workers so deeply that every parallel launch costs 4-8 ms
-      (measured: median 8 ms for an empty ``prange`` loop, against 22 us with
-      ``workqueue``), which dwarfs a step of 10^5 robots;
-    - at most as many threads as the CPUs this process may use: Numba sizes its pool by
-      the CPUs it may run on, which ignores a container's CPU quota (``docker --cpus``, a
-      Kubernetes limit, a batch job's cgroup), and more threads than the quota slowed a
-      step of 2e5 robots by about a third (measured: 16 threads in a 1-CPU quota 7.7e6
-      agent-steps/s, 1 thread 1.2e7). ``loky.cpu_count()`` reads the quota (cgroup v1 and
-      v2) and the affinity; ``numba.set_num_threads`` applies it to the calling thread.
-      Kept: ``NUMBA_NUM_THREADS``, and a smaller count the user set for the thread.
+    The serial kernel is compiled from a copy of the function named ``<name>_serial``: Numba
+    files a cached kernel under its qualified name and first line, and keys the entries in
+    that file on the signature and the bytecode, not on the compile options, so two kernels
+    of the one function would load each other's machine code from the cache.
     """
-    from numba.np.ufunc import parallel
-
-    config: Any = numba.config
-    if not parallel._is_initialized and not os.environ.get("NUMBA_THREADING_LAYER"):
-        if str(config.THREADING_LAYER).lower() == "default":
-            config.THREADING_LAYER = "workqueue"
-    if os.environ.get("NUMBA_NUM_THREADS"):
-        return
-    import loky
-
-    fit = max(1, int(loky.cpu_count()))
-    if numba.get_num_threads() > fit:
-        numba.set_num_threads(fit)
-
-
-# --- dtype-generic constants ---------------------------------------------------------------
-
-
-def c(value: float, like: Any) -> Any:
-    """``value`` as a scalar of ``like``'s float type (float32 or float64), inside kernels."""
-    return type(like)(value)
-
-
-@overload(c, inline="always")
-def _c_impl(value: Any, like: Any) -> Any:
-    # (the implementations' parameters must match this function's, annotations included)
-    if isinstance(like, types.Float) and like.bitwidth == 32:
-
-        def as32(value: Any, like: Any) -> Any:
-            return np.float32(value)
-
-        return as32
-
-    def as64(value: Any, like: Any) -> Any:
-        return np.float64(value)
-
-    return as64
-
-
-# --- bit casts for 2**k ------------------------------------------------------------------
-
-
-@intrinsic
-def _i64_as_f64(typingctx: Any, x: Any) -> Any:
-    sig = types.float64(types.int64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return sig, codegen
-
-
-@intrinsic
-def _i32_as_f32(typingctx: Any, x: Any) -> Any:
-    sig = types.float32(types.int32)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.bitcast(args[0], context.get_value_type(types.float32))
-
-    return sig, codegen
-
-
-# (typed for mypy as plain callables: inside kernels an intrinsic takes only its operand)
-_AS_F64: Any = _i64_as_f64
-_AS_F32: Any = _i32_as_f32
-
-# --- exp -----------------------------------------------------------------------------------
-
-_LOG2E = 1.4426950408889634
-_LN2_HI = 6.93147180369123816490e-01
-_LN2_LO = 1.90821492927058770002e-10
-_SHIFT64 = 6755399441055744.0  # 1.5 * 2^52: adding and subtracting it rounds to an integer
-_SHIFT32 = 12582912.0  # 1.5 * 2^23
-
-
-@numba.njit(error_model="numpy", fastmath=_EXACT)
-def fexp64(x: float) -> float:
-    """exp(x) for float64: Cody-Waite reduction by ln 2 and a degree-10 polynomial.
-
-    The polynomial is ``1 + r + r^2 q(r)``, q of degree 8 fitted to ``(e^r - 1 - r) / r^2``
-    on Chebyshev nodes of |r| <= ln(2) / 2 (near-minimax): two multiply-adds fewer than the
-    degree-12 Taylor polynomial it replaced (3e-16), which with atan2's single division took
-    about 5 % off a step of a large swarm. |error| <= 2e-15 relative (measured 1.2e-15;
-    tests/test_kernels.py). The argument is clamped to [-460, 460]: exp(-460) = 1e-200
-    stands in for anything smaller, which never matters in the sigmoids and weights it feeds
-    (they are summed with terms of order one), and it keeps every product of the field far
-    from the subnormal range, where x86 arithmetic is a hundred times slower (a step of
-    robots far from the band was 10x slower without it).
-    """
-    x = min(max(x, -460.0), 460.0)
-    kf = (x * _LOG2E + _SHIFT64) - _SHIFT64
-    r = (x - kf * _LN2_HI) - kf * _LN2_LO
-    p = 2.761878719243541e-07
-    p = p * r + 2.7625163501256544e-06
-    p = p * r + 2.4801524427566598e-05
-    p = p * r + 0.00019841208640987093
-    p = p * r + 0.0013888888914769942
-    p = p * r + 0.00833333335377954
-    p = p * r + 0.04166666666663029
-    p = p * r + 0.16666666666648228
-    p = p * r + 0.5000000000000001
-    p = p * r + 1.0
-    p = p * r + 1.0
-    k = np.int64(kf)
-    return p * _AS_F64((k + 1023) << 52)  # type: ignore[no-any-return]
-
-
-@numba.njit(error_model="numpy", fastmath=_EXACT)
-def fexp32(x: np.float32) -> np.float32:
-    """exp(x) for float32: the same scheme with a degree-7 polynomial (<= 2 ulp).
-
-    The argument is clamped to [-50, 50] (exp(-50) = 2e-22, far below what float32 resolves
-    in a sum of order one, and far from float32's subnormals).
-    """
-    x = min(max(x, np.float32(-50.0)), np.float32(50.0))
-    kf = (x * np.float32(_LOG2E) + np.float32(_SHIFT32)) - np.float32(_SHIFT32)
-    r = (x - kf * np.float32(0.693145751953125)) - kf * np.float32(1.428606765330187e-06)
-    p = np.float32(1.9841270e-04)
-    p = p * r + np.float32(1.3888889e-03)
-    p = p * r + np.float32(8.3333333e-03)
-    p = p * r + np.float32(4.1666667e-02)
-    p = p * r + np.float32(1.6666667e-01)
-    p = p * r + np.float32(0.5)
-    p = p * r + np.float32(1.0)
-    p = p * r + np.float32(1.0)
-    k = np.int32(kf)
-    return p * _AS_F32((k + np.int32(127)) << np.int32(23))  # type: ignore[no-any-return]
-
-
-# sin and cos on |r| <= pi / 4 (the polynomials of fdlibm's __kernel_sin and __kernel_cos)
-_SIN_P = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-          2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
-_COS_P = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-          -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
-# pi / 2 in three parts of 33 bits (products with k below 2^20 are exact)
-_PIO2_1 = 1.57079632673412561417e+00
-_PIO2_2 = 6.07710050630396597660e-11
-_PIO2_3 = 2.02226624871116645580e-21
-
-
-@numba.njit(inline="always", error_model="numpy", fastmath=_EXACT)
-def _horner(z: float, p: tuple[float, ...]) -> float:
-    """``p[0] + p[1] z + ... + p[-1] z^(len - 1)`` by Horner's rule (a constant-length loop:
-    LLVM unrolls it)."""
-    acc = p[len(p) - 1]
-    for k in range(len(p) - 2, -1, -1):
-        acc = acc * z + p[k]
-    return acc
-
-
-@numba.njit(error_model="numpy", fastmath=_EXACT)
-def fsincos(a: float) -> tuple[float, float]:
-    """``(sin a, cos a)`` in float64 for an angle of any float type, branch-free
-    (vectorisable); compiled with ``contract`` only, as :func:`fexp64` (its rounding by
-    ``1.5 * 2^52`` must not be re-associated away).
-
-    libm's ``sin`` and ``cos`` are opaque calls that keep LLVM from vectorising the loop
-    around them (the unicycle's step makes three). Reduction ``r = a - k pi / 2`` with pi / 2
-    in three parts (exact for |a| < 1e6; headings are wrapped to [-pi, pi)), fdlibm's
-    polynomials on |r| <= pi / 4, and the quadrant ``k mod 4`` picked by 0/1 blends: within
-    2e-16 of NumPy's for |a| <= 1e3 (tests/test_kernels.py).
-    """
-    x = np.float64(a)
-    kf = (x * (2.0 / math.pi) + _SHIFT64) - _SHIFT64
-    r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_3
-    z = r * r
-    sr = r + r * z * _horner(z, _SIN_P)
-    cr = (1.0 - 0.5 * z) + z * z * _horner(z, _COS_P)
-    q = np.int64(kf) & 3
-    odd = (q & 1) == 1
-    m = 1.0 if odd else 0.0  # (a blend: the arms are plain values)
-    s1 = m * cr + (1.0 - m) * sr
-    c1 = m * sr + (1.0 - m) * cr
-    s_sign = 1.0 - 2.0 * np.float64((q >> 1) & 1)  # quadrants 2, 3: -sin
-    c_sign = 1.0 - 2.0 * np.float64(((q + 1) >> 1) & 1)  # quadrants 1, 2: -cos
-    return s_sign * s1, c_sign * c1
-
-
-def fexp(x: Any) -> Any:
-    """exp(x) in ``x``'s own float type, vectorisable (:func:`fexp64`, :func:`fexp32`)."""
-    return np.exp(x)
-
-
-@overload(fexp, inline="always")
-def _fexp_impl(x: Any) -> Any:
-    if isinstance(x, types.Float) and x.bitwidth == 32:
-
-        def exp32(x: Any) -> Any:
-            return fexp32(x)
-
-        return exp32
-
-    def exp64(x: Any) -> Any:
-        return fexp64(x)
-
-    return exp64
-
-
-def tiny_for(dtype: Any) -> float:
-    """The weight below which a repulsion term is dropped: far below the rounding of the sum.
-
-    float64: 1e-17 (the field vectors are O(1); 1e-17 is a tenth of their last bit);
-    float32: 1e-9 (a hundredth of float32's).
-    """
-    return 1e-9 if np.dtype(dtype) == np.float32 else 1e-17
+    serial = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_serial",
+                                fn.__defaults__, fn.__closure__)
+    serial.__qualname__ = fn.__qualname__ + "_serial"
+    serial.__module__ = fn.__module__
+    serial.__doc__ = fn.__doc__
+    serial.__annotations__ = fn.__annotations__
+    return parallel_kernel(fn), kernel(cast(F, serial))

@@ -18,8 +18,9 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _batched
-from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 from swarmband.kernels._pack import N_PARAMS, N_VEHICLE, V_GAIN, pack_vehicle, set_pose
+from swarmband.kernels._records import State
+from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 from swarmband.kernels.swarm import MODEL_FIELD, Vehicle
 
 
@@ -111,8 +112,8 @@ class BatchedSwarms:
             self.set_pose(self.pk[:2].T.astype(np.float64), heading)
         self._set_ff(center_velocity)
         c, o = self.cols, self.spare
-        self._kernel(c[0], c[1], c[2], c[3], self.pk, self.veh, self.ff, self.model,
-                     self.dtype.type(dt), o[0], o[1], o[2], o[3])
+        self._kernel(State(*c), self.pk, self.veh, self.ff, self.model, self.dtype.type(dt),
+                     State(*o))
         self.cols, self.spare = o, c
 
     def run(self, steps: int, dt: float) -> None:
@@ -134,8 +135,8 @@ class BatchedSwarms:
         """``[B, n, 2]`` the field vectors of (28)/(30) at the current state."""
         self._set_ff(center_velocity)
         c, o = self.cols, self.spare
-        self._kernel(c[0], c[1], c[2], c[3], self.pk, self.veh, self.ff, MODEL_FIELD,
-                     self.dtype.type(0.0), o[0], o[1], o[2], o[3])
+        self._kernel(State(*c), self.pk, self.veh, self.ff, MODEL_FIELD, self.dtype.type(0.0),
+                     State(*o))
         return np.stack([o[0].T, o[1].T], axis=-1).astype(np.float64)
 
 

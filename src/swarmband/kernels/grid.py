@@ -16,8 +16,9 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.kernels import _cells
-from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
+from swarmband.kernels import _bands, _cells
+from swarmband.kernels._records import Bands, GridKeys, State
+from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 
 IntArray = npt.NDArray[np.int32]
 
@@ -54,9 +55,10 @@ class Grid:
     def nkeys(self) -> int:
         return self.ncy * self.nfx
 
-    def as_tuple(self) -> tuple[float, float, float, float, int, int, int]:
-        """``(x0, y0, inv_h, inv_w, ncy, nfx, k)`` as the kernels take it."""
-        return (self.x0, self.y0, 1.0 / self.cs, self.k / self.cs, self.ncy, self.nfx, self.k)
+    def keys(self) -> GridKeys:
+        """What the kernels compute a robot's key from."""
+        return GridKeys(self.x0, self.y0, 1.0 / self.cs, self.k / self.cs, self.ncy, self.nfx,
+                        self.k)
 
     def covers(self, bbox: tuple[float, float, float, float]) -> bool:
         """Whether a bounding box lies inside the interior cells."""
@@ -137,8 +139,8 @@ class CellList:
         self.nchunk = max(1, int(numba.get_num_threads())) if self.parallel else 1
         self.counts: IntArray = np.zeros((self.nchunk, 1), dtype=np.int32)
         self.boff: IntArray = np.zeros(2, dtype=np.int32)
-        self.bx = np.zeros(3 * self.n + _cells.SLACK, dtype=self.dtype)
-        self.by = np.zeros(3 * self.n + _cells.SLACK, dtype=self.dtype)
+        self.bx = np.zeros(3 * self.n + _bands.SLACK, dtype=self.dtype)
+        self.by = np.zeros(3 * self.n + _bands.SLACK, dtype=self.dtype)
         self.bbox = np.empty(((self.n + _cells.BLOCK - 1) // _cells.BLOCK, 4), dtype=np.float64)
         self.steps = 0
 
@@ -151,8 +153,7 @@ class CellList:
         if self.counts.shape[1] != g.nkeys:
             self.counts = np.zeros((self.nchunk, g.nkeys), dtype=np.int32)
             self.boff = np.zeros(g.nkeys + 1, dtype=np.int32)
-        x0, y0, inv_h, inv_w, ncy, nfx, k = g.as_tuple()
-        kern.compute_keys(x, y, x0, y0, inv_h, inv_w, ncy, nfx, k, self.key)
+        kern.compute_keys(x, y, g.keys(), self.key)
 
     def rekey(self, x: npt.NDArray[Any], y: npt.NDArray[Any]) -> None:
         """Recompute every robot's key after its position was replaced (regrid if the
@@ -164,8 +165,7 @@ class CellList:
         if g is None or not g.covers(box) or g.too_coarse_for(box):
             self.regrid(x, y)
             return
-        x0, y0, inv_h, inv_w, ncy, nfx, k = g.as_tuple()
-        self.kernels.compute_keys(x, y, x0, y0, inv_h, inv_w, ncy, nfx, k, self.key)
+        self.kernels.compute_keys(x, y, g.keys(), self.key)
 
     def build_bands(self, x: npt.NDArray[Any], y: npt.NDArray[Any]) -> None:
         """Write every robot into its 3 bands (counting sort of 3n entries by key)."""
@@ -185,9 +185,13 @@ class CellList:
         kern = self.kernels
         kern.histogram(self.key, g.nfx, False, self.counts)
         kern.offsets(self.counts, self.boff)
-        kern.scatter_state(self.key, self.counts, cols[0], cols[1], cols[2], cols[3], ids,
-                             out[0], out[1], out[2], out[3], out_ids, self.spare_key)
+        kern.scatter_state(self.key, self.counts, State(*cols), ids, State(*out), out_ids,
+                           self.spare_key)
         self.key, self.spare_key = self.spare_key, self.key
+
+    def bands(self) -> Bands:
+        """The keys and bands :meth:`build_bands` wrote, as the step kernel takes them."""
+        return Bands(self.key, self.boff, self.bx, self.by)
 
     def after_step(self, x: npt.NDArray[Any], y: npt.NDArray[Any]) -> bool:
         """Rebuild the grid when the robots have left it or gathered far inside it; returns

@@ -34,6 +34,7 @@ from swarmband.kernels._pack import (
     pack_vehicle,
     set_pose,
 )
+from swarmband.kernels._records import Drive, State
 from swarmband.kernels.grid import CellList
 
 Search = Literal["auto", "dense", "cells"]
@@ -259,26 +260,25 @@ class FastSwarm:
             self.step(dt)
 
     def _run_kernel(self, model: int, dt: Any, ffx: Any, ffy: Any) -> None:
-        c = self.cols
-        o = self.spare
+        c = State(*self.cols)
+        o = State(*self.spare)
+        drive = Drive(model, dt, ffx, ffy)
         if self.cells is None:
-            _dense.dense_step(c[0], c[1], c[2], c[3], self.tie, self.pk, self.veh, model, dt,
-                              ffx, ffy, o[0], o[1], o[2], o[3])
+            _dense.dense_step(c, self.tie, self.pk, self.veh, drive, o)
             if model >= 0:
-                self.cols, self.spare = o, c
+                self.cols, self.spare = self.spare, self.cols
             return
         cl = self.cells
         g = cl.grid
         assert g is not None
-        cl.build_bands(c[0], c[1])
-        cl.kernels.cells_step(c[0], c[1], c[2], c[3], self.ids, self.tie, cl.key, cl.boff, cl.bx,
-                              cl.by, g.as_tuple(), self.pk, self.veh, model, dt, ffx, ffy, o[0],
-                              o[1], o[2], o[3], cl.bbox)
+        cl.build_bands(c.x, c.y)
+        cl.kernels.cells_step(c, self.ids, self.tie, cl.bands(), g.keys(), self.pk, self.veh,
+                              drive, o, cl.bbox)
         if model < 0:
-            self._field = (o[0].copy(), o[1].copy())
+            self._field = (o.x.copy(), o.y.copy())
             return
-        self.cols, self.spare = o, c
-        if cl.after_step(o[0], o[1]) or cl.due_for_resort():
+        self.cols, self.spare = self.spare, self.cols
+        if cl.after_step(o.x, o.y) or cl.due_for_resort():
             self._resort()
 
     def _resort(self) -> None:
@@ -312,11 +312,10 @@ class FastSwarm:
         ffx, ffy = self._ff(center_velocity)
         zero = self.dtype.type(0.0)
         if self.cells is None:
-            o = self.spare
-            _dense.dense_step(self.cols[0], self.cols[1], self.cols[2], self.cols[3], self.tie,
-                              self.pk, self.veh, MODEL_FIELD, zero, ffx, ffy, o[0], o[1], o[2],
-                              o[3])
-            return np.stack([o[0], o[1]], axis=-1).astype(np.float64)
+            o = State(*self.spare)
+            _dense.dense_step(State(*self.cols), self.tie, self.pk, self.veh,
+                              Drive(MODEL_FIELD, zero, ffx, ffy), o)
+            return np.stack([o.x, o.y], axis=-1).astype(np.float64)
         self._run_kernel(MODEL_FIELD, zero, ffx, ffy)
         out = np.empty((self.n, 2), dtype=np.float64)
         out[self.ids, 0] = self._field[0]
