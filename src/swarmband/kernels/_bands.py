@@ -87,7 +87,7 @@ def _round_up(m: int, width: int) -> int:
     return (m + width - 1) // width * width
 
 
-def _band_sum_py(xi: Any, yi: Any, a: int, cnt: int, bands: Bands,
+def _band_sum_py(xi: Any, yi: Any, a: int, cnt: int, bx: Arr, by: Arr,
                  pt: PairTest) -> tuple[Any, Any, Any]:
     """The repulsion on one robot from the band entries ``a .. a + cnt``, masked.
 
@@ -115,8 +115,8 @@ def _band_sum_py(xi: Any, yi: Any, a: int, cnt: int, bands: Bands,
     cf = c(cnt, xi)
     qf = zero
     m = _round_up(cnt, lanes(xi))
-    px = bands.bx[a:a + m]
-    py = bands.by[a:a + m]
+    px = bx[a:a + m]
+    py = by[a:a + m]
     for q in range(m):
         dx = xi - px[q]
         dy = yi - py[q]
@@ -146,19 +146,17 @@ def _fits(bx: Arr, a: int, m: int) -> bool:
 
 
 @inline
-def _band_sum2(q0: Query, q1: Query, bands: Bands,
+def _band_sum2(q0: Query, q1: Query, bx: Arr, by: Arr,
                pt: PairTest) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
     the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
     x0, y0, a0, c0 = q0
     x1, y1, a1, c1 = q1
-    bx = bands.bx
-    by = bands.by
     lo, hi, small, ap = pt.lo, pt.hi, pt.small, pt.ap
     m = _round_up(max(c0, c1), lanes(x0))
     if not (_fits(bx, a0, m) and _fits(bx, a1, m)):
-        r0 = _band_sum_call(x0, y0, a0, c0, bands, pt)
-        r1 = _band_sum_call(x1, y1, a1, c1, bands, pt)
+        r0 = _band_sum_call(x0, y0, a0, c0, bx, by, pt)
+        r1 = _band_sum_call(x1, y1, a1, c1, bx, by, pt)
         return r0[0], r0[1], r1[0], r1[1], r0[2] + r1[2]
     zero = c(0.0, x0)
     one = c(1.0, x0)
@@ -198,7 +196,7 @@ def _band_sum2(q0: Query, q1: Query, bands: Bands,
 
 
 @inline
-def _band_sum4(q0: Query, q1: Query, q2: Query, q3: Query, bands: Bands,
+def _band_sum4(q0: Query, q1: Query, q2: Query, q3: Query, bx: Arr, by: Arr,
                pt: PairTest) -> tuple[Any, ...]:
     """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
     leave registers for four chains; float64 spills with four)."""
@@ -206,15 +204,13 @@ def _band_sum4(q0: Query, q1: Query, q2: Query, q3: Query, bands: Bands,
     x1, y1, a1, c1 = q1
     x2, y2, a2, c2 = q2
     x3, y3, a3, c3 = q3
-    bx = bands.bx
-    by = bands.by
     lo, hi, small, ap = pt.lo, pt.hi, pt.small, pt.ap
     m = _round_up(max(max(c0, c1), max(c2, c3)), 8)
     if not (_fits(bx, a0, m) and _fits(bx, a1, m) and _fits(bx, a2, m) and _fits(bx, a3, m)):
-        r0 = _band_sum_call(x0, y0, a0, c0, bands, pt)
-        r1 = _band_sum_call(x1, y1, a1, c1, bands, pt)
-        r2 = _band_sum_call(x2, y2, a2, c2, bands, pt)
-        r3 = _band_sum_call(x3, y3, a3, c3, bands, pt)
+        r0 = _band_sum_call(x0, y0, a0, c0, bx, by, pt)
+        r1 = _band_sum_call(x1, y1, a1, c1, bx, by, pt)
+        r2 = _band_sum_call(x2, y2, a2, c2, bx, by, pt)
+        r3 = _band_sum_call(x3, y3, a3, c3, bx, by, pt)
         return (r0[0], r0[1], r1[0], r1[1], r2[0], r2[1], r3[0], r3[1],
                 r0[2] + r1[2] + r2[2] + r3[2])
     zero = c(0.0, x0)
@@ -277,8 +273,8 @@ def _band_sum4(q0: Query, q1: Query, q2: Query, q3: Query, bands: Bands,
 
 @block  # (called, not inlined: it runs for rare pairs only, and Numba's IR inlining of it
 # at its four sites took a third of the step's compile time)
-def _rare_terms(s: int, a: int, cnt: int, x: Arr, y: Arr, bands: Bands, pt: PairTest, ids: Arr,
-                tie: Arr) -> tuple[Any, Any]:
+def _rare_terms(s: int, a: int, cnt: int, x: Arr, y: Arr, bx: Arr, by: Arr, pt: PairTest,
+                ids: Arr, tie: Arr) -> tuple[Any, Any]:
     """The exact terms of the entries of robot s's range that :func:`is_rare` flags.
 
     Entries at a zero offset are the robot itself and any robot at its very position; where
@@ -292,8 +288,8 @@ def _rare_terms(s: int, a: int, cnt: int, x: Arr, y: Arr, bands: Bands, pt: Pair
     ax = zero
     ay = zero
     same = 0
-    px = bands.bx[a:a + cnt]
-    py = bands.by[a:a + cnt]
+    px = bx[a:a + cnt]
+    py = by[a:a + cnt]
     for j in range(cnt):
         dx = xi - px[j]
         dy = yi - py[j]
@@ -360,8 +356,7 @@ def _quads_impl(s0: Any, m: Any, x: Any, y: Any, bands: Any, k: Any, pt: Any, id
 
     def four(s0: Any, m: Any, x: Any, y: Any, bands: Any, k: Any, pt: Any, ids: Any, tie: Any,
              ux: Any, uy: Any) -> Any:
-        key = bands.key
-        boff = bands.boff
+        key, boff, bx, by = bands
         t4 = m // 4 * 4
         for t in range(0, t4, 4):
             s = s0 + t
@@ -379,13 +374,13 @@ def _quads_impl(s0: Any, m: Any, x: Any, y: Any, bands: Any, k: Any, pt: Any, id
             c3 = boff[qd + k + 1] - a3
             ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare = _band_sum4(
                 (x[s], y[s], a0, c0), (x[s + 1], y[s + 1], a1, c1),
-                (x[s + 2], y[s + 2], a2, c2), (x[s + 3], y[s + 3], a3, c3), bands, pt)
+                (x[s + 2], y[s + 2], a2, c2), (x[s + 3], y[s + 3], a3, c3), bx, by, pt)
             if rare > 4:  # (each robot meets its own entry once)
                 for u in range(4):
                     qq = key[s + u]
                     aa = boff[qq - k]
-                    rx, ry = _rare_terms(s + u, aa, boff[qq + k + 1] - aa, x, y, bands, pt,
-                                         ids, tie)
+                    rx, ry = _rare_terms(s + u, aa, boff[qq + k + 1] - aa, x, y, bx, by,
+                                         pt, ids, tie)
                     ux[t + u] += rx
                     uy[t + u] += ry
             ux[t] += ax0
@@ -413,8 +408,9 @@ def block_repulsion(s0: int, m: int, x: Arr, y: Arr, bands: Bands, k: int, pt: P
             ``k`` bins left of its own to ``k`` right).
         ids, tie: a robot's id is ``tie[ids[s]]`` (E23, for robots at one point).
     """
-    key = bands.key
-    boff = bands.boff
+    # (the arrays out of the named tuple once: read from it inside the loops, every read
+    # took a reference count, two atomic operations)
+    key, boff, bx, by = bands
     t4 = _quads(s0, m, x, y, bands, k, pt, ids, tie, ux, uy)
     for t in range(t4, m - 1, 2):
         s = s0 + t
@@ -425,12 +421,12 @@ def block_repulsion(s0: int, m: int, x: Arr, y: Arr, bands: Bands, k: int, pt: P
         a1 = boff[q1 - k]
         c1 = boff[q1 + k + 1] - a1
         ax0, ay0, ax1, ay1, rare = _band_sum2((x[s], y[s], a0, c0), (x[s + 1], y[s + 1], a1, c1),
-                                              bands, pt)
+                                              bx, by, pt)
         if rare > 2:  # pairs at the sensing radius, tiny or zero offsets besides their own
-            rx, ry = _rare_terms(s, a0, c0, x, y, bands, pt, ids, tie)
+            rx, ry = _rare_terms(s, a0, c0, x, y, bx, by, pt, ids, tie)
             ax0 += rx
             ay0 += ry
-            rx, ry = _rare_terms(s + 1, a1, c1, x, y, bands, pt, ids, tie)
+            rx, ry = _rare_terms(s + 1, a1, c1, x, y, bx, by, pt, ids, tie)
             ax1 += rx
             ay1 += ry
         ux[t] += ax0
@@ -443,9 +439,9 @@ def block_repulsion(s0: int, m: int, x: Arr, y: Arr, bands: Bands, k: int, pt: P
         q = key[s]
         a = boff[q - k]
         cnt = boff[q + k + 1] - a
-        ax, ay, rare = _band_sum(x[s], y[s], a, cnt, bands, pt)
+        ax, ay, rare = _band_sum(x[s], y[s], a, cnt, bx, by, pt)
         if rare > 1:
-            rx, ry = _rare_terms(s, a, cnt, x, y, bands, pt, ids, tie)
+            rx, ry = _rare_terms(s, a, cnt, x, y, bx, by, pt, ids, tie)
             ax += rx
             ay += ry
         ux[t] += ax

@@ -45,19 +45,21 @@ SWARMS_PER_TASK = 128
 @inline
 def _formation_terms(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> None:
     """``ux, uy`` ``[n, m]`` = the formation terms of (28)/(30) of swarms ``ub0 + q``."""
+    x, y = s.x, s.y  # (once: a read of the named tuple in a loop takes a reference count)
     for i in range(ux.shape[0]):
         for q in range(ux.shape[1]):
             b = ub0 + np.uint64(q)
-            ux[i, q], uy[i, q] = formation_velocity(s.x[i, b], s.y[i, b], formation_params(pk, b))
+            ux[i, q], uy[i, q] = formation_velocity(x[i, b], y[i, b], formation_params(pk, b))
 
 
 @inline
 def _pair_sums(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> Arr:
     """Adds the repulsion of every pair (i < j) in the fast form, masked, to ``ux, uy``
     ``[n, m]``; returns ``[m]`` how many pairs of each swarm need :func:`_rare_pairs`."""
+    x, y = s.x, s.y
     n = ux.shape[0]
     m = ux.shape[1]
-    zero = c(0.0, s.x[0, ub0])
+    zero = c(0.0, x[0, ub0])
     one = c(1.0, zero)
     small = small_d2(zero)
     rare = np.zeros(m, dtype=np.int64)
@@ -65,8 +67,8 @@ def _pair_sums(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> Arr:
         for j in range(i + 1, n):
             for q in range(m):
                 b = ub0 + np.uint64(q)
-                dx = s.x[i, b] - s.x[j, b]
-                dy = s.y[i, b] - s.y[j, b]
+                dx = x[i, b] - x[j, b]
+                dy = y[i, b] - y[j, b]
                 d2 = dx * dx + dy * dy
                 lo = pk[CUT2_LO, b]
                 ok = (d2 <= lo) & (d2 > small)
@@ -83,19 +85,20 @@ def _pair_sums(ub0: Any, s: State, pk: Arr, ux: Arr, uy: Arr) -> Arr:
 def _rare_pairs(b: Any, q: int, s: State, pk: Arr, ux: Arr, uy: Arr) -> None:
     """Adds the exact terms of swarm b's pairs that :func:`is_rare` flags (at the sensing
     radius, tiny offsets, and coincident robots: the tie-break of E23) to column q."""
-    zero = c(0.0, s.x[0, b])
+    x, y = s.x, s.y
+    zero = c(0.0, x[0, b])
     small = small_d2(zero)
     sp = sense_params(pk, b)
     for i in range(ux.shape[0]):
         for j in range(i + 1, ux.shape[0]):
-            dx = s.x[i, b] - s.x[j, b]
-            dy = s.y[i, b] - s.y[j, b]
+            dx = x[i, b] - x[j, b]
+            dy = y[i, b] - y[j, b]
             d2 = dx * dx + dy * dy
             if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
                 if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
                     ex, ey = coincident_term(i, j, sp)
                 else:
-                    ex, ey = exact_term(s.x[i, b], s.y[i, b], s.x[j, b], s.y[j, b], sp)
+                    ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
                 ux[i, q] += c(ex, zero)
                 uy[i, q] += c(ey, zero)
                 ux[j, q] -= c(ex, zero)
@@ -107,21 +110,22 @@ def _vehicle_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, model
                   out: State) -> None:
     """``out`` = the robots of swarms ``ub0 + q`` moved by the field vectors plus the
     feedforward (model -1: ``out.x, out.y`` = the field vectors)."""
+    x, y, th, v = s
+    ox, oy, oth, ov = out
     for i in range(ux.shape[0]):
         for q in range(ux.shape[1]):
             b = ub0 + np.uint64(q)
             fx = ux[i, q] + ff[0, b]
             fy = uy[i, q] + ff[1, b]
             if model < 0:
-                out.x[i, b] = fx
-                out.y[i, b] = fy
+                ox[i, b] = fx
+                oy[i, b] = fy
             elif model == MODEL_HOLONOMIC:
-                out.x[i, b], out.y[i, b], out.th[i, b], out.v[i, b] = holonomic(
-                    s.x[i, b], s.y[i, b], s.th[i, b], fx, fy, vehicle_params_of(veh, b), dt)
+                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = holonomic(
+                    x[i, b], y[i, b], th[i, b], fx, fy, vehicle_params_of(veh, b), dt)
             else:
-                out.x[i, b], out.y[i, b], out.th[i, b], out.v[i, b] = unicycle(
-                    s.x[i, b], s.y[i, b], s.th[i, b], s.v[i, b], fx, fy,
-                    vehicle_params_of(veh, b), dt)
+                ox[i, b], oy[i, b], oth[i, b], ov[i, b] = unicycle(
+                    x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params_of(veh, b), dt)
 
 
 @block

@@ -162,6 +162,7 @@ def dense_step(state: State, tid: Arr, pk: Arr, veh: Arr, drive: Drive, out: Sta
         out: ``[n]`` the new state, distinct from the inputs.
     """
     x, y, th, v = state
+    ox, oy, oth, ov = out  # (once: a read of a named tuple in a loop takes a reference count)
     model, dt, ffx, ffy = drive
     n = x.shape[0]
     fp = formation_params(pk, 0)
@@ -173,14 +174,12 @@ def dense_step(state: State, tid: Arr, pk: Arr, veh: Arr, drive: Drive, out: Sta
         ux = fx + ax + ffx
         uy = fy + ay + ffy
         if model < 0:
-            out.x[i] = ux
-            out.y[i] = uy
+            ox[i] = ux
+            oy[i] = uy
         elif model == MODEL_HOLONOMIC:
-            out.x[i], out.y[i], out.th[i], out.v[i] = holonomic(x[i], y[i], th[i], ux, uy, vp,
-                                                                dt)
+            ox[i], oy[i], oth[i], ov[i] = holonomic(x[i], y[i], th[i], ux, uy, vp, dt)
         else:
-            out.x[i], out.y[i], out.th[i], out.v[i] = unicycle(x[i], y[i], th[i], v[i], ux, uy,
-                                                               vp, dt)
+            ox[i], oy[i], oth[i], ov[i] = unicycle(x[i], y[i], th[i], v[i], ux, uy, vp, dt)
 
 
 @kernel
