@@ -71,7 +71,7 @@ from swarmband.kernels import (  # noqa: E402
     pack_robot,
     robot_velocity_fast,
 )
-from swarmband.kernels._jit import prepare_threads  # noqa: E402
+from swarmband.kernels._threads import prepare_threads  # noqa: E402
 
 RADIUS = 20.0
 DT = 0.05

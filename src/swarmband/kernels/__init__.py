@@ -27,8 +27,8 @@ Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pac
 :func:`pack_arrays`).
 """
 
+from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.kernels._dense import table_repulsion, table_repulsion_serial
-from swarmband.kernels._jit import PARALLEL_MIN
 from swarmband.kernels._pack import (
     N_PARAMS,
     FormationLike,
@@ -39,11 +39,11 @@ from swarmband.kernels._pack import (
     pack_formations,
     pack_vehicle,
 )
+from swarmband.kernels._threads import PARALLEL_MIN
 from swarmband.kernels.batch import BatchedSwarms, step_batched
 from swarmband.kernels.robot import pack_robot, robot_kernel, robot_kernel_ids, robot_velocity_fast
 from swarmband.kernels.spacing import spacing_correction
 from swarmband.kernels.swarm import (
-    DENSE_LIMIT,
     EngineWorkspace,
     FastSwarm,
     FleetLike,

@@ -22,6 +22,7 @@ from swarmband.kernels._core import (
     formation_velocity,
     holonomic,
     pair_factor,
+    steering,
     unicycle,
     vehicle_params_of,
 )
@@ -115,8 +116,9 @@ def _vehicle_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, model
     for i in range(ux.shape[0]):
         for q in range(ux.shape[1]):
             b = ub0 + np.uint64(q)
-            fx = ux[i, q] + ff[0, b]
-            fy = uy[i, q] + ff[1, b]
+            zero = c(0.0, ff[0, b])
+            fx = steering(ux[i, q], zero, zero, ff[0, b])  # (28)
+            fy = steering(uy[i, q], zero, zero, ff[1, b])
             if model < 0:
                 ox[i, b] = fx
                 oy[i, b] = fy

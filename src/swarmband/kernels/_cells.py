@@ -21,9 +21,11 @@ from swarmband.kernels._core import (
     formation_params,
     formation_velocity,
     holonomic,
+    steering,
     unicycle,
     vehicle_params,
 )
+from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import MODEL_HOLONOMIC
 from swarmband.kernels._records import Bands, Drive, GridKeys, State
@@ -55,9 +57,11 @@ def _field_out(s0: int, m: int, ux: Arr, uy: Arr, drive: Drive, out: State) -> N
     feedforward (model -1)."""
     oxb = out.x[s0:s0 + m]
     oyb = out.y[s0:s0 + m]
-    for t in range(m):
-        oxb[t] = ux[t] + drive.ffx
-        oyb[t] = uy[t] + drive.ffy
+    ffx, ffy = drive.ffx, drive.ffy
+    zero = c(0.0, ffx)
+    for t in range(m):  # (28): ux, uy hold the field and the members' repulsion already
+        oxb[t] = steering(ux[t], zero, zero, ffx)
+        oyb[t] = steering(uy[t], zero, zero, ffy)
 
 
 @inline
@@ -75,14 +79,17 @@ def _vehicle_step(s: State, s0: int, m: int, ux: Arr, uy: Arr, veh: Arr, drive: 
     ovb = out.v[s0:s0 + m]
     vp = vehicle_params(veh)
     dt, ffx, ffy = drive.dt, drive.ffx, drive.ffy
+    zero = c(0.0, ffx)
     if drive.model == MODEL_HOLONOMIC:
         for t in range(m):
-            oxb[t], oyb[t], othb[t], ovb[t] = holonomic(xb[t], yb[t], thb[t], ux[t] + ffx,
-                                                        uy[t] + ffy, vp, dt)
+            oxb[t], oyb[t], othb[t], ovb[t] = holonomic(
+                xb[t], yb[t], thb[t], steering(ux[t], zero, zero, ffx),
+                steering(uy[t], zero, zero, ffy), vp, dt)
     else:
         for t in range(m):
-            oxb[t], oyb[t], othb[t], ovb[t] = unicycle(xb[t], yb[t], thb[t], vb[t], ux[t] + ffx,
-                                                       uy[t] + ffy, vp, dt)
+            oxb[t], oyb[t], othb[t], ovb[t] = unicycle(
+                xb[t], yb[t], thb[t], vb[t], steering(ux[t], zero, zero, ffx),
+                steering(uy[t], zero, zero, ffy), vp, dt)
 
 
 @inline

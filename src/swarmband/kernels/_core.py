@@ -34,7 +34,8 @@ from swarmband.fields.avoid import avoid_strength
 from swarmband.fields.avoid import tie_unit as tie_term
 from swarmband.fields.combined import band_field, line_pull
 from swarmband.fields.combined import steering as steering_term
-from swarmband.kernels._jit import c, inline
+from swarmband.kernels._fastmath import c
+from swarmband.kernels._jit import inline
 from swarmband.kernels._lift import PRIMITIVES, blend, lift
 from swarmband.kernels._pack import (
     A_AVOID,
@@ -115,7 +116,7 @@ _line_pull = lift(line_pull)
 _avoid_strength = lift(avoid_strength)
 _avoid_strength_exact = lift(avoid_strength, exact=True)
 _tie_term = lift(tie_term)
-# The sum (28) with the feedforward, one component: ``steering(fx, ax, ffx)``.
+# The sum (28) with the feedforward, one component: ``steering(fx, ax, ox, ffx)``.
 steering = lift(steering_term)
 
 

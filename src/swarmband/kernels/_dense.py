@@ -23,6 +23,7 @@ from swarmband.kernels._core import (
     holonomic,
     pair_factor,
     s_avoid_zero,
+    steering,
     tie_unit,
     unicycle,
     vehicle_params,
@@ -164,6 +165,7 @@ def dense_step(state: State, tid: Arr, pk: Arr, veh: Arr, drive: Drive, out: Sta
     x, y, th, v = state
     ox, oy, oth, ov = out  # (once: a read of a named tuple in a loop takes a reference count)
     model, dt, ffx, ffy = drive
+    zero = c(0.0, ffx)
     n = x.shape[0]
     fp = formation_params(pk, 0)
     sp = sense_params(pk, 0)
@@ -171,8 +173,8 @@ def dense_step(state: State, tid: Arr, pk: Arr, veh: Arr, drive: Drive, out: Sta
     for i in range(n):
         fx, fy = formation_velocity(x[i], y[i], fp)
         ax, ay = dense_repulsion(x[i], y[i], x, y, sp, tid[i], tid, 1)
-        ux = fx + ax + ffx
-        uy = fy + ay + ffy
+        ux = steering(fx, ax, zero, ffx)  # (28): no obstacles in the kernels
+        uy = steering(fy, ay, zero, ffy)
         if model < 0:
             ox[i] = ux
             oy[i] = uy

@@ -28,15 +28,6 @@ from typing import Any, TypeVar, cast
 
 import numba
 
-# (imported from here by modules another change rewrites, _core.py, _pack.py, spacing.py,
-# swarm.py and __init__.py: these lines go when they import from _fastmath and _threads)
-from swarmband.kernels._fastmath import c as c
-from swarmband.kernels._fastmath import fexp as fexp
-from swarmband.kernels._fastmath import fsincos as fsincos
-from swarmband.kernels._fastmath import tiny_for as tiny_for
-from swarmband.kernels._threads import PARALLEL_MIN as PARALLEL_MIN
-from swarmband.kernels._threads import prepare_threads as prepare_threads
-
 F = TypeVar("F", bound=Callable[..., Any])
 
 FASTMATH = {"contract", "reassoc", "nsz"}

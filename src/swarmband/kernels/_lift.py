@@ -20,7 +20,8 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
-from swarmband.kernels._jit import c, fexp, fsincos, inline
+from swarmband.kernels._fastmath import c, fexp, fsincos
+from swarmband.kernels._jit import inline
 
 F = TypeVar("F", bound=Callable[..., Any])
 

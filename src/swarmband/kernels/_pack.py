@@ -19,7 +19,7 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields import FieldParams, Flow, flow_sign
 from swarmband.fields._types import ArrayLike, FloatArray
-from swarmband.kernels._jit import tiny_for
+from swarmband.kernels._fastmath import tiny_for
 
 
 class FormationLike(Protocol):

@@ -18,8 +18,9 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields import Flow
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.combined import feedforward
+from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.kernels import _dense
-from swarmband.kernels._jit import PARALLEL_MIN, prepare_threads
 from swarmband.kernels._pack import (
     MODELS,
     N_PARAMS,
@@ -32,6 +33,7 @@ from swarmband.kernels._pack import (
     set_pose,
 )
 from swarmband.kernels._records import Drive, State
+from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 from swarmband.kernels.grid import CellList
 
 Search = Literal["auto", "dense", "cells"]
@@ -48,8 +50,6 @@ class FleetLike(Protocol):
 
     def params(self, kind: str) -> Any: ...
 
-DENSE_LIMIT = 64
-"""Up to this many robots ``search="auto"`` uses all pairs; above it the cell list."""
 
 MODEL_FIELD = -1
 
@@ -222,7 +222,7 @@ class FastSwarm:
             return t(0.0), t(0.0)
         cv = np.asarray(center_velocity, dtype=np.float64).reshape(2)
         g = float(self.veh[V_GAIN])
-        return t(cv[0] / g), t(cv[1] / g)
+        return t(feedforward(cv[0], g)), t(feedforward(cv[1], g))
 
     # -- stepping -------------------------------------------------------------------------
 
