@@ -55,17 +55,18 @@ def _copy_of_the_package(tmp_path: Path) -> Path:
 
 
 def test_an_edited_helper_recompiles_the_cached_kernels_that_inline_it(tmp_path: Path) -> None:
-    """A kernel of ``_dense.py``, cached, is compiled again after an edit to the integration
-    helper in ``_core.py`` (the file of the kernel itself unchanged), and runs the new code."""
+    """A kernel of ``_dense.py``, cached, is compiled again after an edit to the holonomic
+    step it inlines, written once in ``fields/vehicle.py`` and lifted (the file of the kernel
+    itself unchanged), and runs the new code."""
     root = _copy_of_the_package(tmp_path)
     cache = tmp_path / "cache"
     assert _probe(root, cache) == (0.5, 0)
     assert _probe(root, cache) == (0.5, 1)
-    core = root / "swarmband" / "kernels" / "_core.py"
-    text = core.read_text()
-    old = "return px + dt * vx, py + dt * vy, wrap(heading), speed"
+    term = root / "swarmband" / "fields" / "vehicle.py"
+    text = term.read_text()
+    old = "return px + dt * mx, py + dt * my, wrap(heading), speed"
     assert text.count(old) == 1
-    core.write_text(text.replace(old, old.replace("px + dt * vx", "px + 2.0 * dt * vx")))
+    term.write_text(text.replace(old, old.replace("px + dt * mx", "px + 2.0 * dt * mx")))
     assert _probe(root, cache) == (1.0, 0)
 
 
