@@ -230,6 +230,22 @@ def test_stage_wins_over_a_scheduled_change_and_changes_apply_by_time() -> None:
     assert plan.overrides(25.0, 10) == {"R_star": 24.0, "gamma": 0.8}
 
 
+def test_the_plan_hands_out_each_formation_and_its_constants_once() -> None:
+    """:meth:`FormationPlan.at`: the formation at the origin and its field constants, the
+    same objects while neither the changes applied, the members known nor the shape change."""
+    plan = FormationPlan(
+        base=BASE, stages={10: {"R_star": 24.0}}, changes=(ParameterChange(5.0, {"gamma": 0.8}),)
+    )
+    f, fp = plan.at(0.0, 5)
+    assert f == plan.formation(0.0, 5, (0.0, 0.0), 0.0)
+    assert fp == f.field_params()
+    assert plan.at(4.0, 5)[0] is f and plan.at(4.0, 5)[1] is fp
+    assert plan.at(6.0, 5)[0].gamma == 0.8  # the scheduled change applied
+    assert plan.at(0.0, 10)[0].R_star == 24.0  # the stage of 10 members
+    wide, _ = plan.at(0.0, 5, {"R_star": 30.0})  # the convoy's ellipse
+    assert wide.R_star == 30.0 and plan.at(0.0, 5)[0] is f
+
+
 @pytest.mark.parametrize("n_known", [1, 5, 9, 10, 13])
 def test_dR_avoid_fill_is_fill_times_perimeter_over_n(n_known: int) -> None:
     fill = 0.9

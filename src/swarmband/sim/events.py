@@ -80,6 +80,10 @@ class FormationPlan:
     flow: float = 1.0
     dR_avoid_fill: float | None = None
     even: EvenSpacing | None = None
+    # (changes applied, members known, shape override) -> what :meth:`at` hands out.
+    _at: dict[tuple[Any, ...], tuple[Formation, FieldParams]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         fill = self.dR_avoid_fill
@@ -122,6 +126,23 @@ class FormationPlan:
         if self.even is not None:
             f = self.even.shaped(f, n_known)
         return f
+
+    def at(
+        self, t: float, n_known: int, shape: dict[str, Any] | None = None
+    ) -> tuple[Formation, FieldParams]:
+        """The formation at time t for a robot that knows n members, centred at the origin
+        with heading 0 (the step's pose is kept apart), and its field constants: computed
+        once per count of scheduled changes applied, member count and ``shape`` override
+        (the convoy's ellipse), then cached."""
+        applied = sum(1 for c in self.changes if c.time <= t + 1e-9)
+        key = (applied, n_known, tuple(sorted(shape.items())) if shape else None)
+        got = self._at.get(key)
+        if got is None:
+            if len(self._at) > 4096:
+                self._at.clear()
+            f = self.formation(t, n_known, (0.0, 0.0), 0.0, shape)
+            got = self._at[key] = (f, f.field_params())
+        return got
 
     def perp_on(self, t: float) -> bool:
         return self.perp and (self.perp_until is None or t < self.perp_until - 1e-9)

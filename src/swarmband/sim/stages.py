@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.fields import FieldParams
 from swarmband.formations import Formation, Surfaces
 from swarmband.sim.convoy import enclosing_ellipse
 from swarmband.sim.events import stack_params
@@ -137,28 +136,15 @@ class ConvoyPose:
 
 class Formations:
     """The first stage: the plan's formation for the member count each active robot knows
-    (robots that know different swarm sizes may steer to different formations), cached: it
-    changes only with the scheduled changes applied, the members known and the convoy's
-    ellipse."""
+    (robots that know different swarm sizes may steer to different formations), as the
+    plan hands it out (:meth:`~swarmband.sim.events.FormationPlan.at`, cached with its field
+    constants: it changes only with the scheduled changes applied, the members known and
+    the convoy's ellipse)."""
 
     def __init__(self, spec: RunSpec) -> None:
         self.plan = spec.plan
         self.n = spec.swarm.n
         self.reach = spec.swarm.sensing_radius
-        self.cache: dict[tuple[Any, ...], Formation] = {}
-
-    def formation(self, t: float, n_known: int, shape: dict[str, Any] | None) -> Formation:
-        """The formation's shape and size (centre and heading are the step's, kept apart)."""
-        plan = self.plan
-        applied = sum(1 for c in plan.changes if c.time <= t + 1e-9)
-        key = (applied, n_known, tuple(sorted(shape.items())) if shape else None)
-        f = self.cache.get(key)
-        if f is None:
-            if len(self.cache) > 4096:
-                self.cache.clear()
-            f = plan.formation(t, n_known, (0.0, 0.0), 0.0, shape)
-            self.cache[key] = f
-        return f
 
     def __call__(
         self, t: float, known: npt.NDArray[np.int64], pose: Pose, active: BoolArray
@@ -167,16 +153,17 @@ class Formations:
         inv: IntArray | None = None
         if ka.size == 0 or ka.min() == ka.max():  # the usual case: one formation for all
             counts = [int(ka[0]) if ka.size else 1]
-            forms = [self.formation(t, counts[0], pose.shape)]
+            f, fp = self.plan.at(t, counts[0], pose.shape)
+            forms = [f]
             major = 0
         else:
             uniq, inv_a = np.unique(ka, return_inverse=True)
             counts = [int(k) for k in uniq]
-            forms = [self.formation(t, int(k), pose.shape) for k in uniq]
+            forms = [self.plan.at(t, int(k), pose.shape)[0] for k in uniq]
             inv = np.zeros(self.n, dtype=np.intp)
             inv[active] = inv_a
             major = int(np.argmax(np.bincount(inv_a, minlength=len(uniq))))
-        fp: FieldParams = forms[0].field_params() if inv is None else stack_params(forms, inv)
+            fp = stack_params(forms, inv)
         # Shared terms stay scalars (they broadcast); later stages make them per robot.
         tg = Targets(
             center=np.asarray(pose.center, dtype=np.float64), heading=pose.heading, fp=fp,
