@@ -390,11 +390,11 @@ class EngineWorkspace:
         ``center`` ``[2]`` / ``heading``: the kept one, refilled, while the robots' count, the
         search, the radius and the vehicle stay."""
         fl: Flow = "front" if flow >= 0 else "back"
-        pk = pack_formation(formation, sensing_radius=sensing_radius, perp=perp, flow=fl,
-                            dtype=dtype)
-        p64 = pk.astype(np.float64)  # (float32 -> float64 -> float32 is exact)
-        set_pose(p64, center, heading)
-        pk = p64.astype(pk.dtype)
+        pk = pack_arrays(
+            **formation.field_params()._asdict(), center=center, heading=heading,
+            sensing_radius=sensing_radius, perp=float(perp), flow=1.0 if flow >= 0 else -1.0,
+            line=formation.is_line, dtype=dtype,
+        )  # fmt: skip
         key = (ids.size, np.dtype(dtype).name, search, float(sensing_radius), vehicle)
         fs = self.swarm
         if fs is not None and self.key == key:
