@@ -124,6 +124,11 @@ def test_formations_of_their_own_and_silent_members_are_computed_compiled() -> N
         t=100.0, fixes=pos, active=active, targets=tg, perp=1.0, obstacles=None,
         heard=sim.Heard(positions=last, fresh=fresh),
     )  # fmt: skip
+    # Neither per-robot formations nor a silent member avoided can take the fused kernels.
+    assert not backend.fuses(snap)
+    assert not backend.fuses(
+        dataclasses.replace(snap, targets=dataclasses.replace(tg, uniform=True))
+    )  # fmt: skip
     calls: list[int] = []
     real = backend.reference.commands
 

@@ -135,9 +135,9 @@ def test_the_fused_compiled_step_is_the_reference_step(name: str, over: dict[str
     state = eng.state.copy()
     for k in range(5):
         snap = eng.snapshot(k)
-        assert snap.targets.uniform
+        assert snap.targets.uniform and fused.fuses(snap)
         want = ref.step(state, snap)
-        got = fused.fused(state, snap)
+        got = fused.step(state, snap)
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
         state = eng.state = want
 
@@ -156,9 +156,9 @@ def test_the_fused_step_keeps_inactive_robots_and_parts_coincident_ones() -> Non
     eng.state[~active, 3] = 0.5  # the membership phase stops them
     snap = eng.snapshot(0)
     state = eng.state.copy()
-    assert snap.targets.uniform and np.array_equal(snap.active, active)
+    assert snap.targets.uniform and np.array_equal(snap.active, active) and fused.fuses(snap)
     want = NumpyStep(spec).step(state, snap)
-    got = fused.fused(state, snap)
+    got = fused.step(state, snap)
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
     np.testing.assert_array_equal(got[~active, :3], state[~active, :3])
     assert np.all(got[~active, 3] == 0.0)

@@ -382,7 +382,7 @@ class CompiledStep:
 
     Where every active robot steers to one formation, the fleet is one holonomic or unicycle
     model and nobody silent is still avoided, the fused kernels take both phases of the step
-    (:meth:`fused`: an :class:`~swarmband.kernels.EngineWorkspace`'s swarm). Otherwise
+    (:meth:`step`: an :class:`~swarmband.kernels.EngineWorkspace`'s swarm). Otherwise
     (Ackermann or mixed fleets, per-robot formations after a join or a failure, a
     leader-follower line, the even mode, discs, silent members avoided until the timeout,
     lossy or latent links) the pair sums, the O(n k) part, run compiled
@@ -416,23 +416,23 @@ class CompiledStep:
     def supports(cls, spec: Any) -> str | None:
         return _compiled_reason(spec)
 
-    def step(self, state: Array, snap: Snapshot) -> Array:
-        """Both phases fused (:meth:`fused`) where every active robot steers to one
-        formation, all heard alike, nobody silent avoided and no discs; else the command
-        phase with the pair sums compiled and the reference's vehicle phase."""
-        tg, heard = snap.targets, snap.heard
+    def fuses(self, snap: Snapshot) -> bool:
+        """Whether the fused kernels take both phases of the step from ``snap``: every active
+        robot steers to one formation, all heard alike, nobody silent avoided and no discs
+        (the fused kernels avoid the convoy's vehicles only, points of the robots' kappa)."""
+        heard = snap.heard
         silent = heard.shared and bool(np.any(heard.fresh & ~snap.active))
-        # The fused kernels avoid the convoy's vehicles only (points of the robots' kappa).
         discs = snap.obstacle_radii is not None
-        if self._fuses and tg.uniform and heard.shared and not (silent or discs):
-            return self.fused(state, snap)
-        return self.reference.move(state, self._command(snap, state), snap)
+        return self._fuses and snap.targets.uniform and heard.shared and not (silent or discs)
 
-    def fused(self, state: Array, snap: Snapshot) -> Array:
-        """Both phases in the fused kernels: every active robot steers to the one formation
-        ``targets.record`` (at the record's pose) by its fix, senses the active robots and
-        the convoy's vehicles (points of the robots' kappa) within the sensing radius, and
-        moves; the inactive robots stand (speed 0). The new state ``[n, 4]``."""
+    def step(self, state: Array, snap: Snapshot) -> Array:
+        """The new state ``[n, 4]``. Where :meth:`fuses`, both phases in the fused kernels:
+        every active robot steers to the one formation ``targets.record`` (at the record's
+        pose) by its fix, senses the active robots and the convoy's vehicles within the
+        sensing radius, and moves; the inactive robots stand (speed 0). Else the command
+        phase with the pair sums compiled and the reference's vehicle phase."""
+        if not self.fuses(snap):
+            return self.reference.move(state, self._command(snap, state), snap)
         from swarmband.kernels import integrate
 
         spec, tg, vehicle = self.spec, snap.targets, self.vehicle
