@@ -182,7 +182,6 @@ class LocalStep:
     def __init__(self, spec: RunSpec, robot: int) -> None:
         self.spec, self.me = spec, robot
         sw, cm, plan = spec.swarm, spec.comms, spec.plan
-        self._cache: dict[tuple[int, int], tuple[Formation, FieldParams]] = {}
         self._surfaces: dict[tuple[int, int], tuple[Surfaces, Formation, int]] = {}
         self.radio = (
             CenterRadio(sw.n, cm.period, cm.latency, cm.loss,
@@ -214,17 +213,9 @@ class LocalStep:
             self.pred_pos = np.array(heard[self.pred][:2], dtype=np.float64)
 
     def formation(self, t: float, n_known: int) -> tuple[Formation, FieldParams]:
-        """The plan's formation for ``n_known`` members and its constants, cached as the
-        engine caches it."""
-        plan = self.spec.plan
-        applied = sum(1 for c in plan.changes if c.time <= t + 1e-9)
-        got = self._cache.get((applied, n_known))
-        if got is None:
-            if len(self._cache) > 4096:
-                self._cache.clear()
-            f = plan.formation(t, n_known, (0.0, 0.0), 0.0, None)
-            got = self._cache[(applied, n_known)] = (f, f.field_params())
-        return got
+        """The plan's formation for ``n_known`` members and its constants (the plan caches
+        them, for the simulator and the robots alike)."""
+        return self.spec.plan.at(t, n_known)
 
     def surface(self, group: IntArray, mine: int) -> tuple[Surfaces, Formation, int]:
         """This robot's surface ``(surfaces, formation, count)``: its surface's formation
