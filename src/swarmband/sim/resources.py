@@ -329,12 +329,6 @@ def memory_limit(proc: Path = Path("/proc/self"), root: Path = Path("/")) -> Lim
         return None
 
 
-def available_memory() -> int | None:
-    """Bytes of memory available to a new allocation (see :func:`memory_limit`)."""
-    got = memory_limit()
-    return None if got is None else got.available
-
-
 # -- the checks ------------------------------------------------------------------------------
 
 

@@ -306,12 +306,3 @@ def _arc_coordinates(
     s_own, P = arc_coordinate(own, c, h, R, g)
     s_q, _ = arc_coordinate(q, c[i], h[i], R[i], g[i])
     return s_own, s_q, P
-
-
-def check_shape(shape: str) -> None:
-    """The even mode spreads robots along an ellipse, a circle or an arc."""
-    if shape not in ("ellipse", "circle", "arc"):
-        raise InvalidInput(
-            f"formation.spacing = 'even' is not allowed with shape = {shape!r}: "
-            "must be 'ellipse', 'circle' or 'arc' (a line keeps the paper's field (30))"
-        )
