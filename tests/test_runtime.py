@@ -752,7 +752,9 @@ def test_bad_messages_dropped_by_every_agent() -> None:
     """An attack on the wall clock: every bad message dropped and counted by the recorder (on
     the launcher's session, which the attacker reaches directly) and by the agents it reaches,
     none accepted, none of it in the record. (On a loaded machine Zenoh's gossip may leave an
-    agent unlinked to the attacker: it hears none of it, which is no failure of the checks.)"""
+    agent unlinked to the attacker: it hears none of it, which is no failure of the checks; or
+    link it late to a robot: a replay of that robot's earlier state is then new to it, and
+    rightly accepted, so the replays are counted only where every robot was heard before.)"""
     ov = {"sim.duration": 10.0}
     done = _run(prepare("paper-circle", ov), Faults(attacks=(Attack(200, 3.0, 3.0),)),
                 clock="wall")  # fmt: skip
@@ -768,10 +770,12 @@ def test_bad_messages_dropped_by_every_agent() -> None:
         assert a["accepted"] <= genuine  # never more than the robots and the centre sent
     reached = {i: a for i, a in agents.items() if sum(a["drops"].values()) > 0}
     assert reached, "the attack reached no agent"
+    assert all(a["heard_all_at"] is not None for a in agents.values())  # the mesh closed
     for i, a in reached.items():
         d = a["drops"]
         assert d["out_of_range"] >= sent["out_of_range"], (i, d)
-        assert d["replayed"] + d["stale"] >= sent["replayed"], (i, d)
+        if a["heard_all_at"] is not None and a["heard_all_at"] < 3.0:
+            assert d["replayed"] + d["stale"] >= sent["replayed"], (i, d)
         bad_bytes = d["malformed"] + d["version"] + d["unauthenticated"]
         assert bad_bytes >= sent["malformed"] + sent["forged"], (i, d)
     sent_states = sum(a["broadcasts"] for a in agents.values())

@@ -137,6 +137,10 @@ class AgentStats:
     late_states: int = 0  # sim clock: peers' states of a step not in when it was taken
     placed: list[float] | None = None  # where a joiner appeared instead of its start: x, y, t
     tokens_ignored: int = 0  # liveliness tokens of ids outside the swarm
+    # Scenario time by which it had heard every other robot once (None: it never did). Until
+    # then a replay of a robot it has not heard is new to it, so accepted: no receiver can
+    # tell a replayed message from a late one of a sender it has no newer message of.
+    heard_all_at: float | None = None
     open_error: str | None = None  # why its Zenoh session could not be opened
     close_error: str | None = None  # what failed while its token and session were closed
 
@@ -300,6 +304,9 @@ class Agent:
             msg = self.inbox.accept(payload, key)
             if isinstance(msg, RobotState) and msg.robot != self.cfg.robot:
                 self._heard_at[msg.robot] = t
+                everyone = len(self._heard_at) >= self.spec.swarm.n - 1
+                if everyone and self.stats.heard_all_at is None:
+                    self.stats.heard_all_at = t
                 self._heard[msg.robot] = (msg.x, msg.y, msg.heading)
             elif isinstance(msg, CenterState):
                 self._center = CenterFix(msg.x, msg.y, msg.phi, msg.vx, msg.vy)

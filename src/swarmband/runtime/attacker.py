@@ -106,6 +106,16 @@ class Attacker:
                 if len(self.heard) < 4096:
                     self.heard.append((bytes(sample.payload.to_bytes()), key))
 
+    def await_links(self, peers: int, stop: threading.Event, limit: float = 5.0) -> int:
+        """Wait (at most ``limit`` wall seconds) until this session is linked to ``peers``
+        Zenoh peers; how many it is linked to. Zenoh's gossip links peers one by one, and a
+        robot not yet linked would hear none of the flood, or only its end."""
+        deadline = time.monotonic() + limit
+        linked = len(list(self.session.info.peers_zid()))
+        while linked < peers and time.monotonic() < deadline and not stop.wait(0.05):
+            linked = len(list(self.session.info.peers_zid()))
+        return linked
+
     def flood(self, count: int, spread: float, stop: threading.Event) -> Counter[str]:
         """Send ``count`` of each kind over about ``spread`` wall seconds; what was sent."""
         import zenoh
@@ -119,7 +129,8 @@ class Attacker:
         }
         order = [(k, m) for i in range(count) for k, ms in batches.items() for m in ms[i : i + 1]]
         pause = spread / max(len(order), 1)
-        for kind, (payload, where) in order:
+        start = time.monotonic()
+        for i, (kind, (payload, where)) in enumerate(order):
             if stop.is_set():
                 break
             pub = self._pubs.get(where)
@@ -131,8 +142,10 @@ class Attacker:
                 )
             pub.put(payload)
             self.sent[kind] += 1
-            if pause > 1e-4:
-                stop.wait(pause)
+            # Paced by the clock, not by sleeps that a busy machine lengthens one by one.
+            ahead = start + (i + 1) * pause - time.monotonic()
+            if ahead > 1e-4:
+                stop.wait(ahead)
         return self.sent
 
     def close(self) -> None:

@@ -142,6 +142,7 @@ def _attacker_process(
         stop = threading.Event()
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
         stop.wait(wait)  # listen first: a replay needs genuine messages
+        att.await_links(n + 1, stop)  # every robot and the launcher
         sent = att.flood(count, spread, stop)
         Path(report).write_text(json.dumps(dict(sent)) + "\n", encoding="utf-8")
         att.close()
