@@ -751,11 +751,11 @@ def test_a_wall_clock_swarm_completes(tmp_path: Path) -> None:
 def test_bad_messages_dropped_by_every_agent() -> None:
     """An attack on the wall clock: every bad message dropped and counted by the recorder (on
     the launcher's session, which the attacker reaches directly) and by the agents it reaches,
-    none accepted, none of it in the record. (On a loaded machine Zenoh's gossip may leave an
-    agent unlinked to the attacker: it hears none of it, which is no failure of the checks; or
-    link it late to a robot: a replay of that robot's earlier state is then new to it, and
-    rightly accepted, so the replays are counted only where every robot was heard before.)"""
-    ov = {"sim.duration": 10.0}
+    none accepted, none of it in the record. On a loaded machine Zenoh's gossip may link an
+    agent to the attacker late, or never: it hears the rest of the flood, or none of it, which
+    is no failure of the checks; and a replay of a robot it has not yet heard is new to it,
+    and rightly accepted, so replays are counted only at agents that had heard every robot."""
+    ov = {"sim.duration": 16.0}  # (the attack may start a wall second late: await_links)
     done = _run(prepare("paper-circle", ov), Faults(attacks=(Attack(200, 3.0, 3.0),)),
                 clock="wall")  # fmt: skip
     rt = done.runtime
@@ -765,19 +765,24 @@ def test_bad_messages_dropped_by_every_agent() -> None:
     assert sent == {k: 200 for k in ATTACK_KINDS}
     agents = _survivors(done)
     assert sorted(agents) == list(range(10))
+    assert all(a["heard_all_at"] is not None for a in agents.values())  # the mesh closed
     genuine = rt["recorder"]["messages"]["state"] + rt["recorder"]["messages"]["center"]
     for a in agents.values():
         assert a["accepted"] <= genuine  # never more than the robots and the centre sent
-    reached = {i: a for i, a in agents.items() if sum(a["drops"].values()) > 0}
-    assert reached, "the attack reached no agent"
-    assert all(a["heard_all_at"] is not None for a in agents.values())  # the mesh closed
-    for i, a in reached.items():
+    whole = 0
+    for i, a in agents.items():
         d = a["drops"]
-        assert d["out_of_range"] >= sent["out_of_range"], (i, d)
-        if a["heard_all_at"] is not None and a["heard_all_at"] < 3.0:
-            assert d["replayed"] + d["stale"] >= sent["replayed"], (i, d)
+        # The flood goes round by round (forged, replayed, malformed, out of range), and only
+        # the out-of-range kind is out of range: the rounds this agent heard, the first and
+        # the last perhaps in part.
+        rounds = d["out_of_range"]
+        assert rounds <= sent["out_of_range"], (i, d)
         bad_bytes = d["malformed"] + d["version"] + d["unauthenticated"]
-        assert bad_bytes >= sent["malformed"] + sent["forged"], (i, d)
+        assert bad_bytes >= 2 * (rounds - 1), (i, d)  # its forged and malformed ones
+        if a["heard_all_at"] < 3.0:
+            assert d["replayed"] + d["stale"] >= rounds - 1, (i, d)
+        whole += rounds == sent["out_of_range"] and bad_bytes >= 400
+    assert whole >= 1, "no agent heard the whole attack"
     sent_states = sum(a["broadcasts"] for a in agents.values())
     assert 0 < rt["recorder"]["messages"]["state"] <= sent_states
     dropped = sum(v for k, v in rt["recorder"].items()

@@ -106,10 +106,11 @@ class Attacker:
                 if len(self.heard) < 4096:
                     self.heard.append((bytes(sample.payload.to_bytes()), key))
 
-    def await_links(self, peers: int, stop: threading.Event, limit: float = 5.0) -> int:
+    def await_links(self, peers: int, stop: threading.Event, limit: float = 1.0) -> int:
         """Wait (at most ``limit`` wall seconds) until this session is linked to ``peers``
         Zenoh peers; how many it is linked to. Zenoh's gossip links peers one by one, and a
-        robot not yet linked would hear none of the flood, or only its end."""
+        robot not yet linked would hear none of the flood, or only its end (a robot it links
+        to later hears the rest: every robot that hears a message of it drops it)."""
         deadline = time.monotonic() + limit
         linked = len(list(self.session.info.peers_zid()))
         while linked < peers and time.monotonic() < deadline and not stop.wait(0.05):

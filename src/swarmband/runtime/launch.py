@@ -130,7 +130,7 @@ def _agent_process(
 
 
 def _attacker_process(
-    swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, wait: float,
+    swarm: str, n: int, key_file: str, connect: str, count: int, spread: float, at: float,
     seed: int, report: str, launcher: int,
 ) -> None:  # fmt: skip
     die_with(launcher)
@@ -141,8 +141,11 @@ def _attacker_process(
         att = Attacker(session, swarm, n, key, seed)
         stop = threading.Event()
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
-        stop.wait(wait)  # listen first: a replay needs genuine messages
-        att.await_links(n + 1, stop)  # every robot and the launcher
+        # Listen first (a replay needs genuine messages) until the attack's wall time `at`,
+        # however late this process started; then until linked to every robot and the
+        # launcher (at most a second more).
+        stop.wait(max(at - time.time(), 0.0))
+        att.await_links(n + 1, stop, limit=1.0)
         sent = att.flood(count, spread, stop)
         Path(report).write_text(json.dumps(dict(sent)) + "\n", encoding="utf-8")
         att.close()
@@ -366,7 +369,7 @@ class Launcher:
         pr = ctx.Process(
             target=_attacker_process,
             args=(self.opt.swarm, self.n, key_file, endpoint, attack.count,
-                  attack.spread / scale, wait, self.spec.seed + k,
+                  attack.spread / scale, time.time() + wait, self.spec.seed + k,
                   str(self.workdir / f"attacker-{k}.json"), self.pid),
             name="attacker",
         )  # fmt: skip
