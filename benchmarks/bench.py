@@ -62,7 +62,7 @@ from scipy.spatial import cKDTree  # noqa: E402
 
 from swarmband.control import robot_velocity  # noqa: E402
 from swarmband.dynamics import HolonomicParams, holonomic  # noqa: E402
-from swarmband.fields import field_by_shape, sparse_avoidance  # noqa: E402
+from swarmband.fields import formation_field, sparse_avoidance  # noqa: E402
 from swarmband.formations import Formation  # noqa: E402
 from swarmband.kernels import (  # noqa: E402
     BatchedSwarms,
@@ -175,7 +175,7 @@ def numpy_step(state: np.ndarray, f: Formation, fp: Any) -> np.ndarray:
     pairs = cKDTree(pos).query_pairs(RADIUS, output_type="ndarray")
     i = np.r_[pairs[:, 0], pairs[:, 1]]
     j = np.r_[pairs[:, 1], pairs[:, 0]]
-    u = field_by_shape(pos, f.center, f.heading, fp)
+    u = formation_field(pos, f.center, f.heading, fp)
     u = u + sparse_avoidance(pos, i, j, fp.alpha_avoid, fp.dR_avoid, fp.kappa)
     return holonomic.step(state, u, DT, VEHICLE)
 

@@ -14,7 +14,9 @@ from swarmband import kernels
 from swarmband.fields import weight
 from swarmband.fields.even import (
     RAY_SHARE,
+    ArcPairs,
     EvenWeights,
+    Walls,
     arc_coordinate,
     arc_offsets,
     ellipse_perimeters,
@@ -46,7 +48,7 @@ def test_an_evenly_spaced_ring_needs_no_correction(correction, m: int) -> None:
     n, P = 12, 120.0
     s = np.arange(n) * (P / n) + 3.0
     i, j, d = _ring_pairs(s, P, reach=35.0)  # 3 neighbours a side in range
-    delta, lone = correction(n, i, d, j > i, m, 35.0)
+    delta, lone = correction(n, ArcPairs(i, d, j > i), m, 35.0)
     np.testing.assert_allclose(delta, 0.0, atol=1e-12)
     assert not lone.any()
 
@@ -57,7 +59,7 @@ def test_a_displaced_robot_is_sent_back_to_the_middle_of_its_neighbours(correcti
     s = np.arange(n) * 10.0
     s[4] += 3.0  # 3 m ahead of its place
     i, j, d = _ring_pairs(s, P, reach=25.0)
-    delta, _ = correction(n, i, d, j > i, 1, 25.0)
+    delta, _ = correction(n, ArcPairs(i, d, j > i), 1, 25.0)
     assert delta[4] == pytest.approx(-3.0)  # back by 3 m: (7 - 13) / 2
     assert delta[3] == pytest.approx(1.5) and delta[5] == pytest.approx(1.5)  # into the hole
     assert np.all(delta[[0, 1, 2, 6, 7, 8, 9]] == 0.0)
@@ -67,7 +69,7 @@ def test_a_displaced_robot_is_sent_back_to_the_middle_of_its_neighbours(correcti
 def test_a_robot_with_nobody_ahead_moves_ahead_and_one_alone_is_lone(correction) -> None:
     # robots 0 and 1 sense each other 4 m apart; robot 2 senses nobody
     i, j, d = np.array([0, 1]), np.array([1, 0]), np.array([4.0, -4.0])
-    delta, lone = correction(3, i, d, j > i, 2, 10.0)
+    delta, lone = correction(3, ArcPairs(i, d, j > i), 2, 10.0)
     assert delta[1] == pytest.approx(3.0)  # a virtual neighbour at the range, 10 m: (10 - 4) / 2
     assert delta[0] == pytest.approx(-3.0)
     assert lone.tolist() == [False, False, True] and delta[2] == 0.0
@@ -82,7 +84,7 @@ def test_an_arc_is_even_between_its_walls(correction, m: int) -> None:
     wall = half + gap / 2
     i, j = np.nonzero(~np.eye(n, dtype=bool))
     d = s[j] - s[i]
-    delta, lone = correction(n, i, d, j > i, m, 100.0, wall - s, wall + s)
+    delta, lone = correction(n, ArcPairs(i, d, j > i), m, 100.0, Walls(wall - s, wall + s))
     np.testing.assert_allclose(delta, 0.0, atol=1e-12)
     assert not lone.any()
     # the end robot pulled in by 2 m is sent out again; one beyond a wall comes back
@@ -90,7 +92,7 @@ def test_an_arc_is_even_between_its_walls(correction, m: int) -> None:
     s2[-1] -= 2.0
     s2[0] = -wall - 5.0
     d2 = s2[j] - s2[i]
-    delta2, _ = correction(n, i, d2, j > i, m, 100.0, wall - s2, wall + s2)
+    delta2, _ = correction(n, ArcPairs(i, d2, j > i), m, 100.0, Walls(wall - s2, wall + s2))
     assert delta2[-1] > 0.5
     assert delta2[0] == 100.0
 
@@ -115,23 +117,24 @@ def test_the_compiled_correction_equals_the_reference(
     i, j = np.nonzero(sense)
     d = s[j] - s[i]
     cap = rng.uniform(5, 60, n)
-    wa = wb = None
+    w = None
     if walls:
         wall = rng.uniform(20, 60)
-        wa, wb = wall - s, wall + s
-    ref = spacing_correction(n, i, d, j > i, m, cap, wa, wb)
-    got = kernels.spacing_correction(n, i, d, j > i, m, cap, wa, wb)
+        w = Walls(ahead=wall - s, behind=wall + s)
+    pairs = ArcPairs(i=i, d=d, tie=j > i)
+    ref = spacing_correction(n, pairs, m, cap, w)
+    got = kernels.spacing_correction(n, pairs, m, cap, w)
     np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(got[1], ref[1])
 
 
 def test_the_compiled_correction_refuses_bad_pairs() -> None:
     with pytest.raises(ValueError, match="one length"):
-        kernels.spacing_correction(3, [0, 1], [1.0], [True, False], 1, 5.0)
+        kernels.spacing_correction(3, ArcPairs([0, 1], [1.0], [True, False]), 1, 5.0)
     with pytest.raises(ValueError, match="index robots"):
-        kernels.spacing_correction(2, [0, 2], [1.0, 1.0], [True, False], 1, 5.0)
+        kernels.spacing_correction(2, ArcPairs([0, 2], [1.0, 1.0], [True, False]), 1, 5.0)
     with pytest.raises(ValueError, match="m = 0"):
-        kernels.spacing_correction(2, [0], [1.0], [True], 0, 5.0)
+        kernels.spacing_correction(2, ArcPairs([0], [1.0], [True]), 0, 5.0)
 
 
 @pytest.mark.parametrize("gamma", [1.0, 0.3, 2.0])

@@ -8,7 +8,7 @@ erratum in ``docs/errata.md``.
 
 from swarmband.fields.alphas import alpha_avoid, alpha_in, alpha_out, alpha_perp
 from swarmband.fields.avoid import pairwise_avoidance, s_avoid, sparse_avoidance, tie_direction
-from swarmband.fields.combined import combined_field, field_by_shape, formation_field, line_field
+from swarmband.fields.combined import combined_field, formation_field, line_field
 from swarmband.fields.flow import Flow, flow_sign
 from swarmband.fields.frame import (
     elliptic_distance,
@@ -42,7 +42,6 @@ __all__ = [
     "ellipse_perimeter",
     "ellipse_perimeter_exact",
     "elliptic_distance",
-    "field_by_shape",
     "flow_sign",
     "formation_field",
     "line_field",

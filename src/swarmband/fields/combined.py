@@ -90,8 +90,10 @@ def formation_field(
     fp: FieldParams,
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
+    line: ArrayLike = False,
 ) -> FloatArray:
-    """The formation field of (23), corrected: ``W(r) n + flow SGN(y) N_perp(r) t``.
+    """The formation field of (23), corrected: ``W(r) n + flow SGN(y) N_perp(r) t``; where
+    ``line`` is True, the line field (30) instead (:func:`line_field`).
 
     n is the unit outward normal of (8) (erratum E11), W = S_in - S_out of (17) (E3), t the
     normal turned by +90 degrees (E4), N_perp of (20) with (22) per side (E5) and SGN of (21)
@@ -104,10 +106,24 @@ def formation_field(
         fp: the formation's derived constants.
         perp: multiplier of the N_perp term: 1 on, 0 off (Section V-A), or ``[n]``.
         flow: +1 to flow along the band to the front of the formation, -1 to the back.
+        line: the line field (30) for all (True) or per robot (``[n]``).
 
     Returns:
-        ``[n, 2]`` world-frame vectors, of length at most about 1.
+        ``[n, 2]`` world-frame vectors without repulsion, of length at most about 1.
     """
+    ln = np.asarray(line, dtype=bool)
+    if ln.all() and ln.size:
+        return line_field(p, center, heading, fp)
+    ff = _band_formation_field(p, center, heading, fp, perp, flow)
+    if not ln.any():
+        return ff
+    return np.where(ln[..., None], line_field(p, center, heading, fp), ff)
+
+
+def _band_formation_field(
+    p: ArrayLike, center: ArrayLike, heading: ArrayLike, fp: FieldParams, perp: ArrayLike,
+    flow: ArrayLike,
+) -> FloatArray:  # fmt: skip
     pf = to_formation_frame(p, center, heading)
     r = elliptic_distance(pf, fp.gamma)
     n = outward_normal(pf, fp.gamma)
@@ -172,7 +188,7 @@ def combined_field(
     Returns:
         ``[n, 2]`` world-frame vectors.
     """
-    v = field_by_shape(p, center, heading, fp, perp=perp, flow=flow, line=line)
+    v = formation_field(p, center, heading, fp, perp=perp, flow=flow, line=line)
     q = np.asarray(q, dtype=np.float64)
     if q.ndim < 2:
         q = q.reshape(-1, 2)
@@ -190,27 +206,3 @@ def combined_field(
         )
         v = steering(v, rep, 0.0, 0.0)
     return v
-
-
-def field_by_shape(
-    p: ArrayLike,
-    center: ArrayLike,
-    heading: ArrayLike,
-    fp: FieldParams,
-    perp: ArrayLike = 1.0,
-    flow: ArrayLike = 1.0,
-    line: ArrayLike = False,
-) -> FloatArray:
-    """(23) or, where ``line`` is True (scalar or ``[n]``), the line field (30).
-
-    Returns:
-        ``[n, 2]`` world-frame vectors without repulsion.
-    """
-    ln = np.asarray(line, dtype=bool)
-    if not ln.any():
-        return formation_field(p, center, heading, fp, perp=perp, flow=flow)
-    lf = line_field(p, center, heading, fp)
-    if ln.all():
-        return lf
-    ff = formation_field(p, center, heading, fp, perp=perp, flow=flow)
-    return np.where(ln[..., None], lf, ff)

@@ -27,7 +27,7 @@ Arrays: ``[n]`` per robot, ``[K]`` per sensing pair ``(i_k, j_k)``: robot ``i_k`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -109,15 +109,30 @@ def _nearest(owner: IntArray, dist: FloatArray, n: int, m: int) -> FloatArray:
     return out
 
 
+class ArcPairs(NamedTuple):
+    """The even mode's sensing pairs, ``[K]`` each.
+
+    Attributes:
+        i: the robot of each pair.
+        d: the neighbour's arc offset from it (:func:`arc_offsets`), metres.
+        tie: booleans, for ``d == 0``: the neighbour counts as ahead (the larger id).
+    """
+
+    i: ArrayLike
+    d: ArrayLike
+    tie: ArrayLike
+
+
+class Walls(NamedTuple):
+    """An arc's walls seen from each robot: ``ahead [n]``, ``behind [n]`` the distances along
+    the band to the wall ahead and to the wall behind, metres (negative beyond it)."""
+
+    ahead: ArrayLike
+    behind: ArrayLike
+
+
 def spacing_correction(
-    n: int,
-    i: ArrayLike,
-    d: ArrayLike,
-    tie: ArrayLike,
-    m: int,
-    cap: float,
-    wall_ahead: ArrayLike | None = None,
-    wall_behind: ArrayLike | None = None,
+    n: int, pairs: ArcPairs, m: int, cap: ArrayLike, walls: Walls | None = None
 ) -> tuple[FloatArray, BoolArray]:
     """``(Delta, lone)``: each robot's arc offset to the middle of its neighbour window.
 
@@ -131,7 +146,7 @@ def spacing_correction(
     a virtual one at ``cap`` on the empty side: ``Delta = +-max(cap - x_1, 0) / 2``. A robot
     that senses nobody is ``lone`` (``Delta = 0``).
 
-    Arcs: ``wall_ahead [n]`` and ``wall_behind [n]`` are the distances along the band from
+    Arcs: ``walls.ahead [n]`` and ``walls.behind [n]`` are the distances along the band from
     each robot to the walls (negative beyond them). Every sensed neighbour, and the robot
     itself, is mirrored in each wall (``2 wall_ahead - d`` ahead, ``2 wall_behind + d``
     behind), so that evenly spaced robots see evenly spaced images across the end. A robot
@@ -139,24 +154,22 @@ def spacing_correction(
 
     Args:
         n: robots.
-        i: ``[K]`` the robot of each sensing pair.
-        d: ``[K]`` the neighbour's arc offset (:func:`arc_offsets`), metres.
-        tie: ``[K]`` booleans, for ``d == 0``: the neighbour counts as ahead.
+        pairs: the sensing pairs (:class:`ArcPairs`).
         m: neighbours per side, >= 1.
-        cap: metres, the range assumed on a side where nobody is sensed (> 0).
-        wall_ahead, wall_behind: ``[n]`` metres, or None for a closed ellipse.
+        cap: metres, the range assumed on a side where nobody is sensed (> 0), or ``[n]``.
+        walls: an arc's walls (:class:`Walls`), or None for a closed ellipse.
 
     Returns:
         ``Delta [n]`` metres (positive: move ahead, counter-clockwise) and ``lone [n]``.
     """
-    ii = np.asarray(i, dtype=np.intp)
-    dd = np.asarray(d, dtype=np.float64)
-    ahead = (dd > 0.0) | ((dd == 0.0) & np.asarray(tie, dtype=bool))
+    ii = np.asarray(pairs.i, dtype=np.intp)
+    dd = np.asarray(pairs.d, dtype=np.float64)
+    ahead = (dd > 0.0) | ((dd == 0.0) & np.asarray(pairs.tie, dtype=bool))
     a_own, a_dist = [ii[ahead]], [dd[ahead]]
     b_own, b_dist = [ii[~ahead]], [-dd[~ahead]]
-    if wall_ahead is not None and wall_behind is not None:
-        wa = np.asarray(wall_ahead, dtype=np.float64)
-        wb = np.asarray(wall_behind, dtype=np.float64)
+    if walls is not None:
+        wa = np.asarray(walls.ahead, dtype=np.float64)
+        wb = np.asarray(walls.behind, dtype=np.float64)
         everyone = np.arange(n, dtype=np.intp)
         for own, off in ((ii, dd), (everyone, np.zeros(n))):
             img_a = 2.0 * wa[own] - off  # ahead of the robot when > 0
@@ -176,7 +189,7 @@ def spacing_correction(
     total = np.sum(np.where(both, A0 - B0, 0.0), axis=1)
     delta = window_middle(total, w, na, nb, A0[:, 0], B0[:, 0], cap)
     lone = (na == 0) & (nb == 0)
-    if wall_ahead is not None and wall_behind is not None:
+    if walls is not None:
         delta = beyond_walls(delta, wa, wb, cap)
         lone = lone & (wa >= 0.0) & (wb >= 0.0)
     return np.asarray(delta, dtype=np.float64), np.asarray(lone, dtype=bool)

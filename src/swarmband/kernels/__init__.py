@@ -24,7 +24,7 @@ pass per step:
   :func:`integrate`: the vehicle models alone; :func:`field`: ``control.swarm_velocity``.
 
 Formations are passed as packed float arrays (:func:`pack_formation`, :func:`pack_formations`,
-:func:`pack_arrays`).
+:func:`pack_field_params`).
 """
 
 from swarmband.fields.neighbours import DENSE_LIMIT
@@ -33,7 +33,6 @@ from swarmband.kernels._pack import (
     N_PARAMS,
     FormationLike,
     VehicleLike,
-    pack_arrays,
     pack_field_params,
     pack_formation,
     pack_formations,
@@ -68,7 +67,6 @@ __all__ = [
     "fast_path_supported",
     "field",
     "integrate",
-    "pack_arrays",
     "pack_field_params",
     "pack_formation",
     "pack_formations",

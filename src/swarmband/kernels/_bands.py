@@ -145,130 +145,66 @@ def _fits(bx: Arr, a: int, m: int) -> bool:
     return bool(a + m <= bx.shape[0])
 
 
-@inline
-def _band_sum2(q0: Query, q1: Query, bx: Arr, by: Arr,
-               pt: PairTest) -> tuple[Any, Any, Any, Any, Any]:
-    """:func:`_band_sum` for two robots in one loop (two independent dependency chains:
-    the sum over ~20 candidates is latency-bound when done for one robot at a time)."""
-    x0, y0, a0, c0 = q0
-    x1, y1, a1, c1 = q1
-    lo, hi, small, ap = pt.lo, pt.hi, pt.small, pt.ap
-    m = _round_up(max(c0, c1), lanes(x0))
-    if not (_fits(bx, a0, m) and _fits(bx, a1, m)):
-        r0 = _band_sum_call(x0, y0, a0, c0, bx, by, pt)
-        r1 = _band_sum_call(x1, y1, a1, c1, bx, by, pt)
-        return r0[0], r0[1], r1[0], r1[1], r0[2] + r1[2]
-    zero = c(0.0, x0)
-    one = c(1.0, x0)
-    ax0 = zero
-    ay0 = zero
-    ax1 = zero
-    ay1 = zero
-    rare = zero
-    c0f = c(c0, x0)
-    c1f = c(c1, x0)
-    qf = zero
-    p0x = bx[a0:a0 + m]
-    p0y = by[a0:a0 + m]
-    p1x = bx[a1:a1 + m]
-    p1y = by[a1:a1 + m]
-    for q in range(m):
-        dx = x0 - p0x[q]
-        dy = y0 - p0y[q]
-        d2 = dx * dx + dy * dy
-        inside = qf < c0f
-        ok = (d2 <= lo) & (d2 > small) & inside
-        rare += one if is_rare(d2, lo, hi, small) & inside else zero
-        f = pair_factor(max(d2, small), ap) * (one if ok else zero)
-        ax0 += f * dx
-        ay0 += f * dy
-        ex = x1 - p1x[q]
-        ey = y1 - p1y[q]
-        e2 = ex * ex + ey * ey
-        inside1 = qf < c1f
-        ok1 = (e2 <= lo) & (e2 > small) & inside1
-        rare += one if is_rare(e2, lo, hi, small) & inside1 else zero
-        g = pair_factor(max(e2, small), ap) * (one if ok1 else zero)
-        ax1 += g * ex
-        ay1 += g * ey
-        qf += one
-    return ax0, ay0, ax1, ay1, rare
+def _joint_source(k: int) -> str:
+    """The source of ``_band_sum{k}``: :func:`_band_sum` for ``k`` robots in one loop, ``k``
+    independent dependency chains (the sum over ~20 candidates is latency-bound when done
+    for one robot at a time). Generated, so that the per-robot lines are written once, in
+    :data:`_CHAIN`; the loop is the one :func:`_band_sum` runs, unrolled over the robots."""
+    r = range(k)
+    queries = ", ".join(f"q{u}: Query" for u in r)
+    fits = " and ".join(f"_fits(bx, a{u}, m)" for u in r)
+    longest = f"c{k - 1}"
+    for u in reversed(range(k - 1)):
+        longest = f"max(c{u}, {longest})"
+    lines = [
+        f"def _band_sum{k}({queries}, bx: Arr, by: Arr, pt: PairTest) -> tuple[Any, ...]:",
+        *(f"    x{u}, y{u}, a{u}, c{u} = q{u}" for u in r),
+        "    lo, hi, small, ap = pt.lo, pt.hi, pt.small, pt.ap",
+        f"    m = _round_up({longest}, lanes(x0))",
+        f"    if not ({fits}):",
+        *(f"        r{u} = _band_sum_call(x{u}, y{u}, a{u}, c{u}, bx, by, pt)" for u in r),
+        "        return (" + "".join(f"r{u}[0], r{u}[1], " for u in r)
+        + " + ".join(f"r{u}[2]" for u in r) + ")",
+        "    zero = c(0.0, x0)",
+        "    one = c(1.0, x0)",
+        *(f"    ax{u} = ay{u} = zero" for u in r),
+        "    rare = zero",
+        *(f"    c{u}f = c(c{u}, x0)" for u in r),
+        "    qf = zero",
+        *(f"    p{u}x = bx[a{u}:a{u} + m]\n    p{u}y = by[a{u}:a{u} + m]" for u in r),
+        "    for q in range(m):",
+        *(_CHAIN.format(u=u) for u in r),
+        "        qf += one",
+        "    return (" + "".join(f"ax{u}, ay{u}, " for u in r) + "rare)",
+    ]
+    return "\n".join(lines) + "\n"
 
 
-@inline
-def _band_sum4(q0: Query, q1: Query, q2: Query, q3: Query, bx: Arr, by: Arr,
-               pt: PairTest) -> tuple[Any, ...]:
-    """:func:`_band_sum` for four robots in one loop (used for float32, whose 8-lane vectors
-    leave registers for four chains; float64 spills with four)."""
-    x0, y0, a0, c0 = q0
-    x1, y1, a1, c1 = q1
-    x2, y2, a2, c2 = q2
-    x3, y3, a3, c3 = q3
-    lo, hi, small, ap = pt.lo, pt.hi, pt.small, pt.ap
-    m = _round_up(max(max(c0, c1), max(c2, c3)), 8)
-    if not (_fits(bx, a0, m) and _fits(bx, a1, m) and _fits(bx, a2, m) and _fits(bx, a3, m)):
-        r0 = _band_sum_call(x0, y0, a0, c0, bx, by, pt)
-        r1 = _band_sum_call(x1, y1, a1, c1, bx, by, pt)
-        r2 = _band_sum_call(x2, y2, a2, c2, bx, by, pt)
-        r3 = _band_sum_call(x3, y3, a3, c3, bx, by, pt)
-        return (r0[0], r0[1], r1[0], r1[1], r2[0], r2[1], r3[0], r3[1],
-                r0[2] + r1[2] + r2[2] + r3[2])
-    zero = c(0.0, x0)
-    one = c(1.0, x0)
-    ax0 = ay0 = ax1 = ay1 = ax2 = ay2 = ax3 = ay3 = zero
-    rare = zero
-    c0f = c(c0, x0)
-    c1f = c(c1, x0)
-    c2f = c(c2, x0)
-    c3f = c(c3, x0)
-    qf = zero
-    p0x = bx[a0:a0 + m]
-    p0y = by[a0:a0 + m]
-    p1x = bx[a1:a1 + m]
-    p1y = by[a1:a1 + m]
-    p2x = bx[a2:a2 + m]
-    p2y = by[a2:a2 + m]
-    p3x = bx[a3:a3 + m]
-    p3y = by[a3:a3 + m]
-    for q in range(m):
-        dx = x0 - p0x[q]
-        dy = y0 - p0y[q]
+_CHAIN = """\
+        dx = x{u} - p{u}x[q]
+        dy = y{u} - p{u}y[q]
         d2 = dx * dx + dy * dy
-        inside = qf < c0f
+        inside = qf < c{u}f
         rare += one if is_rare(d2, lo, hi, small) & inside else zero
         f = pair_factor(max(d2, small), ap) * (
             one if (d2 <= lo) & (d2 > small) & inside else zero)
-        ax0 += f * dx
-        ay0 += f * dy
-        dx = x1 - p1x[q]
-        dy = y1 - p1y[q]
-        d2 = dx * dx + dy * dy
-        inside = qf < c1f
-        rare += one if is_rare(d2, lo, hi, small) & inside else zero
-        f = pair_factor(max(d2, small), ap) * (
-            one if (d2 <= lo) & (d2 > small) & inside else zero)
-        ax1 += f * dx
-        ay1 += f * dy
-        dx = x2 - p2x[q]
-        dy = y2 - p2y[q]
-        d2 = dx * dx + dy * dy
-        inside = qf < c2f
-        rare += one if is_rare(d2, lo, hi, small) & inside else zero
-        f = pair_factor(max(d2, small), ap) * (
-            one if (d2 <= lo) & (d2 > small) & inside else zero)
-        ax2 += f * dx
-        ay2 += f * dy
-        dx = x3 - p3x[q]
-        dy = y3 - p3y[q]
-        d2 = dx * dx + dy * dy
-        inside = qf < c3f
-        rare += one if is_rare(d2, lo, hi, small) & inside else zero
-        f = pair_factor(max(d2, small), ap) * (
-            one if (d2 <= lo) & (d2 > small) & inside else zero)
-        ax3 += f * dx
-        ay3 += f * dy
-        qf += one
-    return ax0, ay0, ax1, ay1, ax2, ay2, ax3, ay3, rare
+        ax{u} += f * dx
+        ay{u} += f * dy"""
+
+
+def _joint(k: int) -> Any:
+    """``_band_sum{k}``, compiled from :func:`_joint_source` (inlined into its callers, so
+    that their cached kernels hold it)."""
+    space = globals()  # (the module's: the function reads its helpers as any other here)
+    exec(compile(_joint_source(k), f"<{__name__}._band_sum{k}>", "exec"), space)
+    return inline(space[f"_band_sum{k}"])
+
+
+_band_sum2 = _joint(2)
+""":func:`_band_sum` for two robots in one loop."""
+_band_sum4 = _joint(4)
+""":func:`_band_sum` for four robots in one loop (float32, whose 8-lane vectors leave
+registers for four chains; float64 spills with four)."""
 
 
 @block  # (called, not inlined: it runs for rare pairs only, and Numba's IR inlining of it

@@ -52,29 +52,22 @@ def _c_impl(value: Any, like: Any) -> Any:
 # --- bit casts for 2**k ------------------------------------------------------------------
 
 
-@intrinsic
-def _i64_as_f64(typingctx: Any, x: Any) -> Any:
-    sig = types.float64(types.int64)
+def _bit_cast(to: Any, frm: Any) -> Any:
+    """An intrinsic that reads the bits of a ``frm`` integer as a ``to`` float."""
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
+    @intrinsic
+    def cast(typingctx: Any, x: Any) -> Any:
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            return builder.bitcast(args[0], context.get_value_type(to))
 
-    return sig, codegen
+        return to(frm), codegen
 
-
-@intrinsic
-def _i32_as_f32(typingctx: Any, x: Any) -> Any:
-    sig = types.float32(types.int32)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.bitcast(args[0], context.get_value_type(types.float32))
-
-    return sig, codegen
+    return cast
 
 
 # (typed for mypy as plain callables: inside kernels an intrinsic takes only its operand)
-_AS_F64: Any = _i64_as_f64
-_AS_F32: Any = _i32_as_f32
+_AS_F64: Any = _bit_cast(types.float64, types.int64)
+_AS_F32: Any = _bit_cast(types.float32, types.int32)
 
 # --- exp -----------------------------------------------------------------------------------
 

@@ -80,21 +80,11 @@ def _as_dtype(dtype: Any) -> np.dtype[Any]:
     return d
 
 
-def pack_arrays(
-    *,
-    R_star: ArrayLike,
-    gamma: ArrayLike,
-    dR_in: ArrayLike,
-    dR_out: ArrayLike,
-    alpha_in: ArrayLike,
-    alpha_out: ArrayLike,
-    alpha_perp_in: ArrayLike,
-    alpha_perp_out: ArrayLike,
-    dR_avoid: ArrayLike,
-    alpha_avoid: ArrayLike,
-    kappa: ArrayLike,
+def pack_field_params(
+    fp: FieldParams,
     center: ArrayLike = (0.0, 0.0),
     heading: ArrayLike = 0.0,
+    *,
     sensing_radius: ArrayLike = math.inf,
     perp: ArrayLike = 1.0,
     flow: ArrayLike = 1.0,
@@ -105,7 +95,7 @@ def pack_arrays(
     """Pack field constants (scalars, or ``[B]`` arrays for B swarms) into ``[N_PARAMS(, B)]``.
 
     Args:
-        R_star ... kappa: the constants of :class:`swarmband.fields.FieldParams`.
+        fp: the constants of :class:`swarmband.fields.FieldParams`, each a scalar or ``[B]``.
         center: ``[2]`` or ``[B, 2]``; heading: scalar or ``[B]`` (radians).
         sensing_radius: metres (``inf``: every member is sensed).
         perp: multiplier of the N_perp term (1 on, 0 off); flow: +1 front, -1 back.
@@ -120,10 +110,7 @@ def pack_arrays(
     dt = _as_dtype(dtype)
     cen = np.asarray(center, dtype=np.float64)
     cols = {
-        "R_star": R_star, "gamma": gamma, "dR_in": dR_in, "dR_out": dR_out,
-        "alpha_in": alpha_in, "alpha_out": alpha_out, "alpha_perp_in": alpha_perp_in,
-        "alpha_perp_out": alpha_perp_out, "dR_avoid": dR_avoid, "alpha_avoid": alpha_avoid,
-        "kappa": kappa, "heading": heading, "sensing_radius": sensing_radius, "perp": perp,
+        **fp._asdict(), "heading": heading, "sensing_radius": sensing_radius, "perp": perp,
         "flow": flow, "line": line, "cx": cen[..., 0], "cy": cen[..., 1],
         "formation_weight": formation_weight,
     }
@@ -183,24 +170,6 @@ def _set_cut(out: FloatArray, dt: np.dtype[Any]) -> None:
         out[CUT2_HI] = np.where(np.isinf(out[CUT2_HI]), np.inf, np.minimum(out[CUT2_HI], big))
 
 
-def pack_field_params(
-    fp: FieldParams,
-    center: ArrayLike = (0.0, 0.0),
-    heading: ArrayLike = 0.0,
-    *,
-    sensing_radius: ArrayLike = math.inf,
-    perp: ArrayLike = 1.0,
-    flow: ArrayLike = 1.0,
-    line: ArrayLike = False,
-    dtype: Any = np.float64,
-) -> npt.NDArray[Any]:
-    """:func:`pack_arrays` from a :class:`~swarmband.fields.FieldParams` (scalars or ``[B]``)."""
-    return pack_arrays(
-        **fp._asdict(), center=center, heading=heading, sensing_radius=sensing_radius,
-        perp=perp, flow=flow, line=line, dtype=dtype,
-    )
-
-
 def pack_formation(
     formation: FormationLike,
     *,
@@ -217,10 +186,10 @@ def pack_formation(
         perp: whether the N_perp band flow is on; flow: "front" or "back".
         dtype: float64 or float32.
     """
-    return pack_arrays(
-        **formation.field_params()._asdict(), center=formation.center,
-        heading=formation.heading, sensing_radius=sensing_radius, perp=float(perp),
-        flow=flow_sign(flow), line=formation.is_line, dtype=dtype,
+    return pack_field_params(
+        formation.field_params(), formation.center, formation.heading,
+        sensing_radius=sensing_radius, perp=float(perp), flow=flow_sign(flow),
+        line=formation.is_line, dtype=dtype,
     )  # fmt: skip
 
 
@@ -238,10 +207,10 @@ def pack_formations(
     fps = [f.field_params() for f in formations]
     fields = {k: np.array([getattr(p, k) for p in fps], dtype=np.float64)
               for k in FieldParams._fields}
-    return pack_arrays(
-        **fields,
-        center=np.array([f.center for f in formations], dtype=np.float64),
-        heading=np.array([f.heading for f in formations], dtype=np.float64),
+    return pack_field_params(
+        FieldParams(**fields),
+        np.array([f.center for f in formations], dtype=np.float64),
+        np.array([f.heading for f in formations], dtype=np.float64),
         sensing_radius=sensing_radius, perp=perp, flow=flow_sign(flow),
         line=np.array([f.is_line for f in formations]), dtype=dtype,
     )

@@ -3,7 +3,7 @@
 For parameter sweeps, Monte-Carlo studies and reinforcement learning: B swarms of n robots,
 each with its own formation parameters, centre, heading and sensing radius (the columns of a
 packed ``[N_PARAMS, B]`` array from :func:`~swarmband.kernels.pack_formations` or
-:func:`~swarmband.kernels.pack_arrays`), all pairs within each swarm, parallel over swarms.
+:func:`~swarmband.kernels.pack_field_params`), all pairs within each swarm, parallel over swarms.
 Swarm b evolves exactly as a :class:`~swarmband.kernels.FastSwarm` of its own would.
 """
 

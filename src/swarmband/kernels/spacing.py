@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
-from swarmband.fields.even import beyond_walls, window_middle
+from swarmband.fields.even import ArcPairs, Walls, beyond_walls, window_middle
 from swarmband.kernels._jit import inline, kernel
 from swarmband.kernels._lift import lift
 
@@ -82,14 +82,7 @@ def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb:
 
 
 def spacing_correction(
-    n: int,
-    i: ArrayLike,
-    d: ArrayLike,
-    tie: ArrayLike,
-    m: int,
-    cap: ArrayLike,
-    wall_ahead: ArrayLike | None = None,
-    wall_behind: ArrayLike | None = None,
+    n: int, pairs: ArcPairs, m: int, cap: ArrayLike, walls: Walls | None = None
 ) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
     """``(Delta [n], lone [n])`` as :func:`swarmband.fields.even.spacing_correction`,
     compiled (one pass over the ``[K]`` pairs, O(K m)).
@@ -98,9 +91,9 @@ def spacing_correction(
         InvalidInput (a ValueError): pairs of different lengths, a robot index outside
             ``0 .. n - 1``, or m < 1.
     """
-    ii = np.ascontiguousarray(i, dtype=np.int64)
-    dd = np.ascontiguousarray(d, dtype=np.float64)
-    tt = np.ascontiguousarray(tie, dtype=np.bool_)
+    ii = np.ascontiguousarray(pairs.i, dtype=np.int64)
+    dd = np.ascontiguousarray(pairs.d, dtype=np.float64)
+    tt = np.ascontiguousarray(pairs.tie, dtype=np.bool_)
     if not (ii.ndim == dd.ndim == tt.ndim == 1 and ii.shape == dd.shape == tt.shape):
         raise InvalidInput(
             f"i, d and tie must be [K] arrays of one length, got {ii.shape}, {dd.shape}, {tt.shape}"
@@ -110,14 +103,10 @@ def spacing_correction(
     if ii.size and (ii.min() < 0 or ii.max() >= n):
         raise InvalidInput(f"i must index robots 0 .. {n - 1}")
     capa = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, dtype=np.float64), (n,)))
-    walls = wall_ahead is not None and wall_behind is not None
-    wa = np.ascontiguousarray(
-        np.broadcast_to(np.asarray(wall_ahead if walls else 0.0, dtype=np.float64), (n,))
-    )
-    wb = np.ascontiguousarray(
-        np.broadcast_to(np.asarray(wall_behind if walls else 0.0, dtype=np.float64), (n,))
-    )
+    ahead, behind = (0.0, 0.0) if walls is None else walls
+    wa = np.ascontiguousarray(np.broadcast_to(np.asarray(ahead, dtype=np.float64), (n,)))
+    wb = np.ascontiguousarray(np.broadcast_to(np.asarray(behind, dtype=np.float64), (n,)))
     delta = np.empty(n)
     lone = np.empty(n, dtype=np.bool_)
-    _correction(n, ii, dd, tt, int(m), capa, wa, wb, walls, delta, lone)
+    _correction(n, ii, dd, tt, int(m), capa, wa, wb, walls is not None, delta, lone)
     return delta, lone

@@ -20,6 +20,7 @@ from swarmband.fields import Flow
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.combined import feedforward
 from swarmband.fields.neighbours import DENSE_LIMIT
+from swarmband.fields.params import FieldParams
 from swarmband.kernels import _dense
 from swarmband.kernels._pack import (
     MODELS,
@@ -27,7 +28,7 @@ from swarmband.kernels._pack import (
     V_GAIN,
     FormationLike,
     VehicleLike,
-    pack_arrays,
+    pack_field_params,
     pack_formation,
     pack_vehicle,
     set_pose,
@@ -390,10 +391,10 @@ class EngineWorkspace:
         ``center`` ``[2]`` / ``heading``: the kept one, refilled, while the robots' count, the
         search, the radius and the vehicle stay."""
         fl: Flow = "front" if flow >= 0 else "back"
-        pk = pack_arrays(
-            **formation.field_params()._asdict(), center=center, heading=heading,
-            sensing_radius=sensing_radius, perp=float(perp), flow=1.0 if flow >= 0 else -1.0,
-            line=formation.is_line, dtype=dtype,
+        pk = pack_field_params(
+            formation.field_params(), center, heading, sensing_radius=sensing_radius,
+            perp=float(perp), flow=1.0 if flow >= 0 else -1.0, line=formation.is_line,
+            dtype=dtype,
         )  # fmt: skip
         key = (ids.size, np.dtype(dtype).name, search, float(sensing_radius), vehicle)
         fs = self.swarm
@@ -439,12 +440,13 @@ def repulsion(
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 2:
         raise InvalidInput(f"positions must have shape [n, 2], got {p.shape}")
-    one = 1.0
-    pk = pack_arrays(
+    one = 1.0  # the formation's constants: unused (formation_weight 0)
+    fp = FieldParams(
         R_star=one, gamma=one, dR_in=one, dR_out=one, alpha_in=one, alpha_out=one,
         alpha_perp_in=one, alpha_perp_out=one, dR_avoid=dR_avoid, alpha_avoid=alpha_avoid,
-        kappa=kappa, sensing_radius=sensing_radius, perp=0.0, formation_weight=0.0,
+        kappa=kappa,
     )  # fmt: skip
+    pk = pack_field_params(fp, sensing_radius=sensing_radius, perp=0.0, formation_weight=0.0)
     n = p.shape[0]
     radius = float(sensing_radius)
     key = ("repulsion", n, search, radius)

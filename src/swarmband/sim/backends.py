@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 from swarmband.control.sensing import sense_mask
 from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.errors import InvalidInput
-from swarmband.fields import field_by_shape, pairwise_avoidance, sparse_avoidance
+from swarmband.fields import formation_field, pairwise_avoidance, sparse_avoidance
 from swarmband.fields.avoid import edge_avoidance
 from swarmband.fields.combined import feedforward, steering
 from swarmband.fields.even import spacing_correction as reference_correction
@@ -194,7 +194,7 @@ def desired_velocities(
     """
     own, tg = snap.fixes, snap.targets
     obstacles = snap.obstacles if snap.obstacles is not None else NO_OBSTACLES
-    v = field_by_shape(
+    v = formation_field(
         own, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=flow, line=tg.line
     )  # fmt: skip
     v = reference_repulsion(
@@ -484,7 +484,7 @@ class CompiledStep:
     def _paper(self, snap: Snapshot, state: Array | None) -> Array:
         """(28)/(30): the formation terms of the reference, the repulsion compiled."""
         tg = snap.targets
-        v = field_by_shape(
+        v = formation_field(
             snap.fixes, tg.center, tg.heading, tg.fp, perp=snap.perp, flow=self.spec.plan.flow,
             line=tg.line,
         )  # fmt: skip

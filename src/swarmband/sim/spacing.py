@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
+from swarmband.fields import even as terms
 from swarmband.fields.even import EvenWeights, arc_coordinate, arc_offsets, even_field
 from swarmband.fields.guard import Barrier, Movers, contact_guard
 from swarmband.formations import Formation
@@ -256,10 +257,9 @@ def even_commands(
     reach = targets.spacing_range if targets.spacing_reach is None else targets.spacing_reach
     cap = np.minimum(reach, 0.5 * P)
     wall = None if closed else _per_robot(targets.wall, n)
-    delta, lone = correction(
-        n, i, d, j > i, even.neighbours, cap,
-        None if wall is None else wall - s_own, None if wall is None else wall + s_own,
-    )  # fmt: skip
+    walls = None if wall is None else terms.Walls(ahead=wall - s_own, behind=wall + s_own)
+    pairs = terms.ArcPairs(i=i, d=d, tie=j > i)
+    delta, lone = correction(n, pairs, even.neighbours, cap, walls)
     weights = EvenWeights(
         gain=even.gain, centring=even.centring, circulation=even.circulation,
         reverse=even.reverse, perp=perp, flow=flow,

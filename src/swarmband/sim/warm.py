@@ -103,11 +103,12 @@ def _dense_and_engine() -> None:
 
 def _spacing() -> None:
     """The even-spacing controller's correction (with and without an arc's walls)."""
+    from swarmband.fields.even import ArcPairs, Walls
     from swarmband.kernels import spacing_correction
 
-    i, d, tie = np.array([0, 1]), np.array([1.0, -1.0]), np.array([True, False])
-    spacing_correction(2, i, d, tie, 2, 5.0)
-    spacing_correction(2, i, d, tie, 2, 5.0, np.ones(2), np.ones(2))
+    pairs = ArcPairs(i=np.array([0, 1]), d=np.array([1.0, -1.0]), tie=np.array([True, False]))
+    spacing_correction(2, pairs, 2, 5.0)
+    spacing_correction(2, pairs, 2, 5.0, Walls(ahead=np.ones(2), behind=np.ones(2)))
 
 
 def _both(run: Callable[[bool], None]) -> None:
