@@ -135,6 +135,64 @@ def test_above_the_bound_warns_on_stderr_and_flags_it() -> None:
     assert "swarmband: warning:" in result.stderr and "(29)" in result.stderr
 
 
+# --- reading and departures -----------------------------------------------------------------
+
+
+def test_every_scenario_states_its_reading_and_departures() -> None:
+    """The reading of (25) and gamma, and one line per term the scenario adds to the paper's
+    equations, each naming the key that sets it."""
+    from swarmband.scenarios import builtin_names
+
+    for name in builtin_names():
+        d = params_json(name)
+        assert d["reading"] == {"avoid": "distance", "gamma": "ratio"}, name
+        assert isinstance(d["departures"], list) and all(
+            isinstance(x, str) and x.split(":")[0] for x in d["departures"]
+        ), name
+    assert params_json("paper-arc")["departures"] == []  # the paper's equations alone
+    keys = {x.split(":")[0].split(" =")[0] for x in params_json("paper-convoy")["departures"]}
+    assert keys == {"center.feedforward", "formation.perp_until", "formation.dR_avoid_fill",
+                    "convoy"}  # fmt: skip
+    assert any(x.startswith('formation.spacing = "even"')
+               for x in params_json("even-circle")["departures"])  # fmt: skip
+    assert any(x.startswith("surfaces: 2 surfaces") and "(5)" in x
+               for x in params_json("surfaces-rings")["departures"])  # fmt: skip
+
+
+def test_departures_follow_the_scenario_file(tmp_path: Any) -> None:
+    """A fixed centre adds no centre-velocity term; a moving one with feedforward on does, and
+    a reading set in the file is the one reported."""
+    base = (
+        '[swarm]\nn_robots = 4\n[formation]\nR_star = 10.0\ndR_avoid = 3.0\n'
+        '[formation.reading]\navoid = "uncentred"\ngamma = "printed"\n'
+    )
+    still = tmp_path / "still.toml"
+    still.write_text(base, encoding="utf-8")
+    d = params_json(str(still))
+    assert d["reading"] == {"avoid": "uncentred", "gamma": "printed"}
+    assert d["departures"] == []
+    moving = tmp_path / "moving.toml"
+    moving.write_text(
+        base + '[center]\npath = "waypoints"\nwaypoints = [[0.0, 0.0], [50.0, 0.0]]\n'
+        "speed = 0.5\n", encoding="utf-8",
+    )  # fmt: skip
+    assert [x.split(":")[0] for x in params_json(str(moving))["departures"]] == [
+        "center.feedforward"
+    ]
+    off = tmp_path / "off.toml"
+    off.write_text(moving.read_text(encoding="utf-8").replace(
+        "speed = 0.5", "speed = 0.5\nfeedforward = false"), encoding="utf-8")  # fmt: skip
+    assert params_json(str(off))["departures"] == []
+
+
+def test_table_states_the_reading_and_departures() -> None:
+    result = invoke("params", "paper-circle")
+    assert result.exit_code == 0, result.stderr
+    assert "reading: avoid = distance, gamma = ratio" in result.stdout
+    assert "formation.perp_until = 20 s" in result.stdout
+    assert "nothing" in invoke("params", "paper-arc").stdout
+
+
 # --- table -----------------------------------------------------------------------------------
 
 

@@ -13,8 +13,15 @@ from rich.table import Table
 from rich.text import Text
 
 from swarmband.cli.errors import PROG, InputError
-from swarmband.cli.resolve import known_names, resolve_after, resolve_formation, resolve_surfaces
+from swarmband.cli.resolve import (
+    known_names,
+    resolve_after,
+    resolve_formation,
+    resolve_scenario,
+    resolve_surfaces,
+)
 from swarmband.formations import DispersionWarning, Formation, check_dispersion
+from swarmband.scenarios import departures, reading
 
 # Rows of the table: key -> (unit and meaning, the paper's equations). The inputs, then from
 # FIRST_DERIVED on what formation.derived() gives.
@@ -38,7 +45,7 @@ ROWS: dict[str, tuple[str, str]] = {
     "alpha_perp_in": ("1/m²; N_perp inside R*", "(22)"),
     "alpha_avoid": ("1/m; slope of S_avoid", "(27)"),
     "semi_axis_B": ("m; semi-axis B = gamma R*", "(16)"),
-    "perimeter": ("m; of the R* ellipse (Ramanujan)", "(29)"),
+    "perimeter": ("m; of the R* ellipse, the approximation of (29) corrected", "(29)"),
     "dR_avoid_max": ("m; even-spread bound, perimeter / N", "(29)"),
 }
 FIRST_DERIVED = "R_in"
@@ -145,6 +152,11 @@ def params_command(
             for f, k in surfaces
         ]
 
+    sc = resolve_scenario(name)
+    if sc is not None:  # how it reads (25) and gamma, and what it adds to the paper's terms
+        out["reading"] = reading(sc)
+        out["departures"] = departures(sc)
+
     for stage_label, f, count in stages:
         message = _dispersion_warning(f, count)
         if message is not None:
@@ -158,10 +170,17 @@ def params_command(
         for i, rec in enumerate(out["surfaces"]):
             where = f"offset {_fmt(rec['offset'])} m, turn {_fmt(rec['turn'])} rad"
             console.print(_table(f"{label}, surfaces.{i} ({where}): {rec['n_robots']} robots", rec))
-        return
-    console.print(_table(f"{label}: {n} robots", out))
+    else:
+        console.print(_table(f"{label}: {n} robots", out))
     if after is not None:
         console.print(_table(f"{label}, after the stage change: {after[1]} robots", out["after"]))
+    if sc is not None:
+        r = out["reading"]
+        console.print(f"reading: avoid = {r['avoid']}, gamma = {r['gamma']} (docs/errata.md)")
+        added = out["departures"]
+        console.print("added to the paper's equations: " + ("nothing" if not added else ""))
+        for line in added:
+            console.print(f"  - {line}")
 
 
 def register(app: typer.Typer) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from swarmband.cli.errors import InputError, user_input
 from swarmband.formations import PRESETS, Formation
-from swarmband.scenarios import builtin_names, load
+from swarmband.scenarios import Scenario, builtin_names, load
 
 
 def known_names() -> list[str]:
@@ -93,3 +93,12 @@ def resolve_surfaces(name_or_file: str) -> list[tuple[Formation, int]]:
     with user_input(name_or_file):
         sc = load(name_or_file).scenario
         return list(zip(sc.surface_formations(), [s.robots for s in sc.surfaces], strict=True))
+
+
+def resolve_scenario(name_or_file: str) -> Scenario | None:
+    """The scenario that NAME_OR_FILE stands for (a built-in one, also where a preset has its
+    name, or a scenario file), or None for a preset alone."""
+    if name_or_file not in builtin_names() and not _looks_like_file(name_or_file):
+        return None
+    with user_input(name_or_file):
+        return load(name_or_file).scenario

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from swarmband.scenarios.departures import departures, reading
 from swarmband.scenarios.errors import ScenarioError
 from swarmband.scenarios.loader import Loaded, apply_overrides, builtin_names, builtin_text, load
 from swarmband.scenarios.registry import describe, resolved_toml
@@ -25,8 +26,10 @@ __all__ = [
     "build",
     "builtin_names",
     "builtin_text",
+    "departures",
     "describe",
     "load",
+    "reading",
     "resolved_toml",
 ]
 
