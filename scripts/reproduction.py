@@ -12,6 +12,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -119,8 +120,10 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
      "robots gather on the front of a circle of R* = 100 m, spaced by dR_avoid",
      ["band_fraction_final", "front_fraction", "collisions"], _arc),
     ("paper-influx", "Table III, Fig. 13",
-     "5 join at t3: R* 12 -> 24; they fail at t8; the rest notice after a timeout, back to 12",
-     ["band_fraction_final", "collisions"], _influx),
+     "5 join at t3: R* 12 -> 24; they fail at t8; the rest notice after a timeout, back to 12 "
+     "(how the five survivors spread is not claimed: they end bunched at the front, see "
+     "spacing_cv and front_fraction)",
+     ["band_fraction_final", "collisions", "spacing_cv", "front_fraction"], _influx),
     ("paper-convoy", "Section V-C, Figs. 14-15",
      "40 robots surround a 3-vehicle convoy; the ellipse turns circular as the convoy bunches",
      ["band_fraction_final", "collisions", "spacing_cv"], _convoy),
@@ -130,16 +133,18 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("obstacle-pass", "Section VI, observation 3 (a large static obstacle)",
      "large static obstacles cause deviations of the swarm's centre from the formation's",
      ["band_fraction_final", "collisions", "spacing_cv"], _obstacle),
-    ("surfaces-rings", "Section II, (5): several surfaces summed (two rings, one centre)",
-     "\"multiple surfaces could be used to create more complicated formations\"",
+    ("surfaces-rings", "an extension, the paper's future work (Sections I, VII): several "
+     "surfaces, each with its own robots (two rings, one centre); (5) weighs the fields of one "
+     "surface", "\"multiple surfaces could be used to create more complicated formations\"",
      ["band_fraction_final", "time_to_band_all", "collisions", "spacing_cv"], _surfaces),
-    ("surfaces-pair", "Section II, (5): two ellipses around two centres, moving and turning",
+    ("surfaces-pair", "the same extension: two ellipses around two centres, moving and turning",
      "(the same, around a moving centre)",
      ["band_fraction_final", "time_to_band_all", "collisions", "spacing_cv"], _surfaces),
     ("field-ellipse", "Table IV ellipse, Fig. 17",
      "4 Ackermann UGVs with GPS hold an ellipse around a moving centre, dR_avoid apart",
      ["band_fraction_final", "time_to_band", "collisions", "min_separation", "center_lag"], _std),
-    ("field-line", "Table IV line, Figs. 18-19",
+    ("field-line", "Table IV line, Figs. 18-19 (10 m is the input leader_follower.spacing: the "
+     "paper gives no distance, only Fig. 18's result)",
      "3 UGVs, leader-follower, end up about 10 m apart in a line",
      ["collisions", "min_separation_all"], _line),
 ]
@@ -208,46 +213,73 @@ READING_EXPERIMENTS: list[tuple[str, str, Claim]] = [
 ]
 
 
-def readings_matrix(seeds: int) -> str:
+def _cell(job: tuple[str, dict[str, object], int, Claim]) -> tuple[int, str]:
+    """One cell of the matrix: in how many of the seeds the claim holds, seed 0's numbers."""
+    name, ov, seeds, judge = job
+    held, first = 0, ""
+    for seed in range(seeds):
+        tr = simulate(name, ov, seed=seed).trajectory
+        ok, text = judge(_std(tr), tr)
+        held += ok
+        first = first or text
+    return held, first
+
+
+def readings_matrix(seeds: int, jobs: int = 2) -> str:
     """The experiment x reading matrix: with the printed parameters, in how many of the seeds
-    the paper's claim holds, with the numbers of seed 0."""
-    head = ("| experiment | claim judged | gamma reading | "
+    the paper's claim holds, with the numbers of seed 0. Where the centre moves, each reading
+    runs twice: with swarmband's centre-velocity term and with (28) as printed (without it)."""
+    head = ("| experiment | claim judged | gamma reading | centre-velocity term | "
             + " | ".join(f"avoid = {a}" for a in AVOID_READINGS) + " |\n"
-            + "|---|---|---|" + "---|" * len(AVOID_READINGS) + "\n")
-    rows = []
-    score: dict[tuple[str, str], list[int]] = {}
+            + "|---|---|---|---|" + "---|" * len(AVOID_READINGS) + "\n")
+    layout = []  # (name, claim, label, ff, gammas it stands for, [jobs])
     for name, claim, judge in READING_EXPERIMENTS:
         sc = S.load(name).scenario
         # gamma = 1 reads alike every way; a convoy sets its own gamma from its vehicles.
         alike = float(sc.formation.gamma) == 1.0 or sc.convoy is not None
+        moving = sc.center.path != "fixed" or sc.convoy is not None
         for g in ("ratio",) if alike else GAMMA_READINGS:
-            cells = []
-            for a in AVOID_READINGS:
-                ov = {"formation.reading.avoid": a, "formation.reading.gamma": g}
-                held, first = 0, ""
-                for seed in range(seeds):
-                    tr = simulate(name, ov, seed=seed).trajectory
-                    ok, text = judge(_std(tr), tr)
-                    held += ok
-                    first = first or text
-                for gg in GAMMA_READINGS if alike else (g,):
-                    score.setdefault((a, gg), []).append(held)
-                cells.append(f"{held}/{seeds}: {first}")
             label = g if not alike else (
                 "(the convoy sets gamma)" if sc.convoy is not None else "(gamma = 1: all alike)"
             )
-            rows.append(f"| `{name}` | {claim} | {label} | " + " | ".join(cells) + " |")
-            print(f"{name} gamma={g}: done", flush=True)
-    total = {k: sum(v) for k, v in score.items()}
+            for ff in (True, False) if moving else (None,):
+                cell_jobs = []
+                for a in AVOID_READINGS:
+                    ov: dict[str, object] = {
+                        "formation.reading.avoid": a, "formation.reading.gamma": g}
+                    if ff is not None:
+                        ov["center.feedforward"] = ff
+                    cell_jobs.append((name, ov, seeds, judge))
+                stands = GAMMA_READINGS if alike else (g,)
+                layout.append((name, claim, label, ff, stands, cell_jobs))
+    flat = [j for *_, cj in layout for j in cj]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        done = iter(list(pool.map(_cell, flat)))
+    rows = []
+    score: dict[tuple[str, str, bool], list[int]] = {}
+    for name, claim, label, ff, stands, cell_jobs in layout:
+        cells = []
+        for a, _ in zip(AVOID_READINGS, cell_jobs, strict=True):
+            held, first = next(done)
+            for variant in (True, False) if ff is None else (ff,):
+                for gg in stands:
+                    score.setdefault((a, gg, variant), []).append(held)
+            cells.append(f"{held}/{seeds}: {first}")
+        term = "(the centre is fixed)" if ff is None else ("on" if ff else "off: (28) as printed")
+        rows.append(f"| `{name}` | {claim} | {label} | {term} | " + " | ".join(cells) + " |")
     runs = seeds * len(READING_EXPERIMENTS)
-    tally = ", ".join(
-        f"avoid = {a} with gamma = {g}: {n}"
-        for (a, g), n in sorted(total.items(), key=lambda kv: -kv[1])
-    )
+    tallies = []
+    for variant, what in ((True, "with the centre-velocity term"),
+                          (False, "with (28) as printed (no centre-velocity term)")):
+        total = {(a, g): sum(v) for (a, g, f), v in score.items() if f is variant}
+        tallies.append(f"{what}: " + ", ".join(
+            f"avoid = {a} with gamma = {g}: {n}"
+            for (a, g), n in sorted(total.items(), key=lambda kv: -kv[1])
+        ))
     return (
         head + "\n".join(rows)
-        + f"\n\nRuns (of {runs}, every experiment once per reading) in which the claim held: "
-        + tally + ".\n"
+        + f"\n\nRuns (of {runs}: every experiment, {seeds} seeds, per reading) in which the "
+        "claim held, " + "; ".join(tallies) + ".\n"
     )
 
 
@@ -264,7 +296,8 @@ def _fmt(vals: list[float]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--reading-seeds", type=int, default=3, help="seeds per reading cell")
+    ap.add_argument("--reading-seeds", type=int, default=10, help="seeds per reading cell")
+    ap.add_argument("--jobs", type=int, default=2, help="processes for the reading matrix")
     ap.add_argument("--out", type=Path, default=Path("docs/reproduction.md"))
     args = ap.parse_args()
     known = set(S.builtin_names())
@@ -295,7 +328,7 @@ def main() -> None:
     )
     t0 = time.time()
     matrix = READINGS_HEAD.format(seeds_last=args.reading_seeds - 1) + readings_matrix(
-        args.reading_seeds
+        args.reading_seeds, args.jobs
     ) + READINGS_NOTES
     print(f"readings: {time.time() - t0:.1f} s")
     text = head + "\n".join(rows) + "\n" + NOTES + matrix + figures
@@ -351,8 +384,14 @@ NOTES = """
   ellipse is the convoy's extent along and across its direction of travel plus a 15 m margin,
   and dR_avoid is re-chosen every step as 90 % of the bound (29) for the current ellipse.
 - **Leader-follower line (Table IV).** The paper does not say how a beta robot follows its
-  predecessor; swarmband pulls it with the line field (30) of a circle of R* = 10 m around the
-  predecessor (pull in from outside only), so each beta trails about 10 m behind.
+  predecessor, only that it "stays at a minimum specified distance away", nor what that
+  distance is: 10 m is the result of its Fig. 18, taken here as the input
+  (`leader_follower.spacing`). swarmband pulls each beta with the line field (30) of a circle
+  of R* = 10 m around its predecessor (pull in from outside only), so it trails about 10 m
+  behind.
+- **Field experiments (Section VI).** The paper announces "three different sets of field
+  experiments" and describes two, the ellipse (VI-A) and the line (VI-B); the third is not
+  described, and has no scenario here.
 - **The centre over the radio (Section VI-A).** "This coordinate is a function of time, which
   all robots periodically receive": `field-ellipse` receives the centre as a broadcast
   (`center.broadcast = true`) at its comms period (0.2 s), latency (0.1 s) and loss (5 %) and
@@ -374,8 +413,9 @@ NOTES = """
   Passing such a disc on its band, the swarm's centroid leaves the formation centre by 8 m on
   average (0.5 m before, 0.01 m after): the paper's "large static obstacles will also cause
   deviations from the desired formation", measured.
-- **Several surfaces summed ((5); Section I: "multiple surfaces could be used to create more
-  complicated formations").** The paper uses one surface and prints no experiment with more.
+- **Several surfaces (an extension; Section I: "multiple surfaces could be used to create more
+  complicated formations", and Section VII's future work).** The paper's (5) weighs the fields
+  of one surface; it uses one surface and prints no experiment with more.
   `[[surfaces]]` gives each surface its own parameters, offset and turn in the formation frame
   and its robots; (5)'s weights are memberships (w = 1 for a robot's own surface, 0 for the
   others). Equal weights would not do: the plain sum of two concentric rings' fields has its
@@ -388,9 +428,14 @@ NOTES = """
   robots of one surface repel those of another as any neighbour; the compiled path runs the
   pair sums compiled and the per-robot surface terms in NumPy.
 - **Holes (Section IV-C: a swarm small for its ring "may not uniformly be distributed").**
-  `even-holes` fails a quarter of an even ring of 20 at once: the paper's field leaves the
-  holes (spacing_cv about 1.1, the largest gap 5 even gaps); the even mode closes them in
-  5-7 s.
+  `even-holes` fails a quarter of an even ring of 20 at once (t = 60 s). Over seeds 0-9, the
+  paper's field (`formation.spacing = "paper"`) with N_perp switched off at 40 s, as Section
+  V-A does once the ring is spread: spacing_cv 0.19 (0.04-0.59) before the failures, 0.50 just
+  after, 0.15 (0.03-0.42) at 150 s, the largest gap 1.5 (1.05-2.5) even gaps: it refills the
+  hole, in most seeds nearly evenly. With N_perp left on, the band flow bunches the robots at
+  the front and the holes stay (spacing_cv 1.08, 0.97-1.16, the largest gap 5 even gaps). The
+  even mode closes them in 5-7 s (spacing_cv 0.000). Reproduce:
+  `--set formation.spacing=paper --set formation.perp_until=40` on `swarmband run even-holes`.
 """
 
 

@@ -414,6 +414,19 @@ def test_e09_printed_29_is_sqrt_of_negative_for_table_ii_ellipse() -> None:
     assert _printed_bound(100.0, 1.0, 10) == pytest.approx(avoid_bound(100.0, 1.0, 10))
 
 
+def test_e09_ramanujans_first_approximation_is_39_times_closer() -> None:
+    """The perimeter of (29), corrected, against Ramanujan's first approximation at b/a = 0.2:
+    0.81 % low against 0.021 %, about 39 times (docs/errata.md, E9)."""
+    a, b = 1.0, 0.2
+    exact = ellipse_perimeter_exact(a, b)
+    ramanujan = math.pi * (3 * (a + b) - math.sqrt((3 * a + b) * (a + 3 * b)))
+    err29 = (ellipse_perimeter(a, b) - exact) / exact
+    err_r = (ramanujan - exact) / exact
+    assert err29 == pytest.approx(-0.0081, abs=5e-5)
+    assert err_r == pytest.approx(-0.00021, abs=5e-6)
+    assert abs(err29 / err_r) == pytest.approx(39, abs=1)
+
+
 def test_e09_corrected_bound_is_perimeter_over_n() -> None:
     a, b = 24.0, 12.0
     p = ellipse_perimeter(a, b)
@@ -608,6 +621,17 @@ def test_e17_sgn_uses_alpha_perp_out_so_it_is_not_scale_free() -> None:
     assert n_perp(10 * r, g.R_star, g.alpha_perp_in, g.alpha_perp_out) == pytest.approx(
         n_perp(r, f.R_star, f.alpha_perp_in, f.alpha_perp_out))
     assert abs(sgn(10 * y, g.alpha_perp_out)) < 0.5 * abs(sgn(y, f.alpha_perp_out))
+
+
+def test_e17_sgn_is_half_at_ln3_over_alpha_perp() -> None:
+    """SGN = -tanh(alpha_perp y / 2): |SGN| = 1/2 at |y| = ln 3 / alpha_perp, 0.64 m for
+    Table II's dR = 2, 2.5 m for Table IV's dR = 4 and 0.16 m for dR = 1 (eps = 0.001)."""
+    for dR, width in ((2.0, 0.64), (4.0, 2.5), (1.0, 0.16)):
+        alpha = -math.log(0.001) / dR**2  # (22)
+        y = math.log(3.0) / alpha
+        assert y == pytest.approx(width, rel=0.02)
+        assert abs(sgn(np.array([y, -y]), alpha)) == pytest.approx([0.5, 0.5], abs=1e-12)
+        assert sgn(np.array([y]), alpha)[0] == pytest.approx(-math.tanh(alpha * y / 2))
 
 
 # --- E18: (27) against (25) ------------------------------------------------------------------

@@ -65,7 +65,7 @@ CLAIM_TESTS = {
     "even-influx": "test_spacing:test_the_ring_spreads_again_after_members_join_and_fail",
     "even-convoy": "test_spacing:test_the_even_convoy_escort_settles_evenly_on_the_straight",
     "even-holes": "test_spacing:"
-    "test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers",
+    "test_holes_are_closed_in_even_mode_and_by_the_papers_field_once_perp_is_off",
     "skinny-line": "test_the_skinny_ellipse_holds_a_line_whose_offset_grows_with_gamma",
     "obstacle-pass": "test_obstacles:"
     "test_the_formation_passes_a_large_obstacle_and_its_centre_strays_then_returns",

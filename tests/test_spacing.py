@@ -303,10 +303,12 @@ def test_a_mixed_fleet_spreads_evenly_and_rides_the_ring() -> None:
     assert m["collisions"] == 0
 
 
-def test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers() -> None:
-    """A quarter of an even ring of 20 fails at once (t = 60 s). Measured (seeds 0-2): the
+def test_holes_are_closed_in_even_mode_and_by_the_papers_field_once_perp_is_off() -> None:
+    """A quarter of an even ring of 20 fails at once (t = 60 s). Measured (seeds 0-9): the
     even mode is whole and even again 5-7 s later (spacing_cv 0.000 at the end); the paper's
-    field on the same run ends with spacing_cv 1.03-1.11, its largest gap ~5 even gaps."""
+    field with N_perp left on ends bunched, spacing_cv 0.97-1.16, its largest gap ~5 even
+    gaps; with N_perp switched off at 40 s, as Section V-A does, it refills the hole too:
+    spacing_cv 0.50 just after the failures, 0.15 (0.03-0.42) at the end (seed 0: 0.057)."""
     for seed in (0,):
         even = sb.simulate("even-holes", seed=seed)
         tr = even.trajectory
@@ -316,6 +318,11 @@ def test_holes_left_by_failures_are_closed_in_even_mode_and_stay_in_the_papers()
         gaps = arc_spacing(paper.trajectory, -1)
         assert spacing_cv(paper.trajectory, -1) > 0.5
         assert gaps.max() > 3.0 * gaps.mean()
+        off = sb.simulate(
+            "even-holes", {"formation.spacing": "paper", "formation.perp_until": 40.0}, seed=seed
+        )
+        assert spacing_cv(off.trajectory, -1) <= 0.15
+        assert off.metrics["collisions"] == 0
 
 
 def test_each_robot_listens_as_far_as_its_own_member_count_asks() -> None:
