@@ -454,32 +454,80 @@ is the number of seeds (0-{seeds_last}) in which the claim holds, with seed 0's 
 
 """
 
-READINGS_NOTES = """
-**No single reading makes every printed table work.** The project's reading (`distance`,
-`ratio`) holds the claims of the moving and changing formations (Table III's influx, the
-convoy, Table IV's ellipse and line) but not the even spread of Table II's ellipse and circle
-nor the arc's half circle: its repulsion is half strength at dR_avoid and gone by about
-2 dR_avoid, shorter than the gaps the printed dR_avoid leaves (docs/errata.md E20). The
-printed square root (`sqrt`) is half strength at dR_avoid^2 (19 m for dR_avoid = 4.4 m): it
-spreads the printed ellipse and circle evenly and covers about half the arc's circle, as
-Section IV-B says, but pushes robots out of the band of the ellipse of Table I and breaks the
-runs whose neighbours are close by (the influx, the convoy, Table IV), and it makes S_avoid
-depend on the unit of length (E6). The gamma readings change which ellipse the printed
-parameters draw (E1); only with the printed square root does the wider ellipse of (4) leave
-room for the spread. The `uncentred` form of (27) is half strength at contact: robots bunch
-(cv up to 1.9) and the convoy's members touch.
+#: Per experiment: the reading its printed numbers reproduce in the matrix, and the others.
+DECISIONS: list[tuple[str, str, str]] = [
+    (
+        '`paper-ellipse` (Table II)',
+        '`sqrt` with gamma `printed` (or `surface`): 7/10 spread evenly',
+        '`distance`, `uncentred`: 0/10 (cv 0.6-1.2)',
+    ),
+    (
+        '`paper-circle` (Table II)',
+        'none reliably: `sqrt` 2/10 (even, but robots pushed out of the band)',
+        '`distance`, `uncentred`: 0/10',
+    ),
+    (
+        '`paper-arc` (Table II)',
+        '`sqrt`: 10/10, about 0.43 of the circle covered',
+        '`distance` 0.10, `uncentred` 0.01 of it',
+    ),
+    (
+        '`paper-influx` (Table III)',
+        '`distance`: 10/10; with gamma `printed` or `surface` also (28) as printed, without'
+        ' the centre-velocity term',
+        'gamma `ratio` without the term 0/10 (robots left behind the moving centre); `sqrt`'
+        ' at most 4/10',
+    ),
+    (
+        '`paper-convoy` (Section V-C)',
+        '`distance` with the centre-velocity term: 10/10',
+        'without it 0/10 (band 0.35); `sqrt` 0/10; `uncentred` touches',
+    ),
+    (
+        '`field-ellipse` (Table IV)',
+        '`distance`: 10/10 (9/10 without the centre-velocity term)',
+        '`sqrt` 0/10 (out of the band); `uncentred` closer than 0.8 dR_avoid',
+    ),
+    (
+        '`field-line` (Table IV)',
+        '`distance` (or `uncentred`): 10/10 with or without the term',
+        '`sqrt` 0/10 (13 m and 29 m apart)',
+    ),
+]
 
-**swarmband recommends its default (`avoid = "distance"`, `gamma = "ratio"`).** The S_avoid
-reading by distance holds the most claims in the runs above (12 of 21 runs, with any gamma
-reading; the square root at most 8), and it is the only one whose strength does not depend on
-the unit of length. The runs do not choose between the gamma readings (12 each with the
-distance reading: the two experiments with gamma < 1 fail or hold alike); `ratio` is the one
-Table I and the text define (gamma = YLength / XLength, "makes the y-axis skinnier"), while (1)
-and (4) contradict each other (E1). Where a printed
-dR_avoid is too short for an even spread, re-choose it within the bound (29) (`tuned-ellipse`,
-`tuned-circle`, `formation.dR_avoid_fill`) or use the even-spacing mode (docs/spacing.md),
-rather than a reading that breaks the other experiments.
+
+READINGS_NOTES_TEMPLATE = """
+**The readings as a hypothesis about the authors' code.** No single reading makes every printed
+table work, and the pattern over 10 seeds per cell is not random: the static formations of
+Section V-A (Table II) are reproduced by the printed square root, the moving and changing ones
+(Table III, the convoy of Section V-C, the field tests of Table IV) by the reading by distance.
+With the printed square root and gamma as printed in (4), dR_avoid^2 is about 0.83 of the
+perimeter per robot in Table II's ellipse and in both stages of Table III, which suggests the
+simulations and the field tests may have run different code. Per experiment:
+
+{decisions}
+
+The printed square root (`sqrt`) is half strength at dR_avoid^2 (19 m for dR_avoid = 4.4 m): it
+spreads the printed ellipse and covers about half the arc's circle, as Section IV-B says, but
+breaks the runs whose neighbours are close by, and it makes S_avoid depend on the unit of length
+(E6). The `uncentred` form of (27) is half strength at contact: robots bunch and the convoy's
+members touch. The gamma readings change which ellipse the printed parameters draw (E1); with
+the reading by distance they decide only whether Table III holds without the centre-velocity
+term.
+
+**swarmband's default stays `avoid = "distance"`, `gamma = "ratio"`** (the most claims held in
+the matrix, and the only S_avoid reading whose strength does not depend on the unit of length;
+`ratio` is the gamma Table I and the text define), with the centre-velocity term where the
+centre moves. `swarmband params NAME --json` states each scenario's reading and what it adds to
+the paper's equations (`"reading"`, `"departures"`). Where a printed dR_avoid is too short for
+an even spread under the default, re-choose it within the bound (29) (`tuned-ellipse`,
+`tuned-circle`, `formation.dR_avoid_fill`) or use the even-spacing mode (docs/spacing.md).
 """
+
+READINGS_NOTES = READINGS_NOTES_TEMPLATE.format(decisions="\n".join(
+    ["| experiment | the reading its printed numbers reproduce (10 seeds) | what the others give |",
+     "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in DECISIONS]
+))
 
 
 if __name__ == "__main__":
