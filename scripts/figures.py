@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -77,14 +78,16 @@ FIGURES: list[PaperFigure] = [
                 _snapshots((0.0, 15.0, 30.0, 45.0)), "fig10-ellipse-tuned.png"),
     PaperFigure("11", "Final positions of a swarm of ten robots that enter a circle formation",
                 "paper-circle", _final, "fig11-circle.png"),
-    PaperFigure("12", "Snapshot of a swarm of ten robots that enter an arc formation, "
-                "t = 0, 15, 30, 45 s", "paper-arc", _snapshots((0.0, 15.0, 30.0, 45.0)),
-                "fig12-arc.png"),
+    PaperFigure("12", "Snapshot of a swarm of ten robots that enter an arc formation (the "
+                "paper's t = 0, 15, 30, 45 s; here t = 0, 45, 150, 400 s: the robots reach the "
+                "band at about 45 s and gather into the arc over minutes)", "paper-arc",
+                _snapshots((0.0, 45.0, 150.0, 400.0)), "fig12-arc.png"),
     PaperFigure("13", "Ten robots on an ellipse with the sudden influx of five members at t3 "
                 "and their failure at t8", "paper-influx", _snapshots(), "fig13-influx.png"),
-    PaperFigure("14", "40 robots travel and surround a convoy of vehicles, t = 1, 135, 225, "
-                "260", "paper-convoy", _snapshots((1.0, 135.0, 225.0, 260.0)),
-                "fig14-convoy.png"),
+    PaperFigure("14", "40 robots travel and surround a convoy of vehicles (the paper's t = 1, "
+                "135, 225, 260; here t = 1, 260, 310, 380 s: the start, the convoy bunching "
+                "before the turn, in the turn, after it)", "paper-convoy",
+                _snapshots((1.0, 260.0, 310.0, 380.0)), "fig14-convoy.png"),
     PaperFigure("15", "Swarm-formation parameters change as the convoy travels",
                 "paper-convoy", parameters_figure, "fig15-convoy-parameters.png"),
     PaperFigure("17", "Ellipse robot formation at t1, t2, t3 and t4 (four UGVs, Table IV)",
@@ -127,14 +130,17 @@ def main(argv: list[str] | None = None) -> int:
                 runs[f.scenario] = simulate(f.scenario, seed=a.seed).trajectory
             fig = f.draw(runs[f.scenario])
         own = fig.get_suptitle()
-        fig.suptitle(f"Fig. {f.number} of the paper: {f.caption}\n"
-                     f"swarmband: {own or f.scenario} (seed {a.seed})", fontsize=9)  # fmt: skip
+        # Wrapped to the figure's width (about 15 characters an inch at 9 points), so that a
+        # one-panel figure does not clip it.
+        width = max(int(fig.get_figwidth() * 15), 40)
+        caption = textwrap.fill(f"Fig. {f.number} of the paper: {f.caption}", width)
+        fig.suptitle(f"{caption}\nswarmband: {own or f.scenario} (seed {a.seed})", fontsize=9)
         save(fig, a.out / f.file)
         print(f"{a.out / f.file}  ({time.perf_counter() - t0:.1f} s)", flush=True)
     (a.out / "index.md").write_text(
         "# The paper's figures, drawn by swarmband\n\n"
         f"`scripts/figures.py --out {a.out} --seed {a.seed}`\n\n"
-        + index_table(chosen, ".") + "\n",
+        + index_table(FIGURES, ".") + "\n",  # (every figure, also after --only)
         encoding="utf-8",
     )
     return 0

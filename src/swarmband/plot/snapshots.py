@@ -59,7 +59,8 @@ def snapshots_figure(traj: Trajectory, steps: list[int] | None = None) -> Figure
     boxes = [step_box(traj, k).padded() for k in ks]
     common = shared_view(boxes)
     aspect = view_aspect(boxes if common is None else [common])
-    fig = new_figure((5.2 * ncols, (4.6 * aspect + 0.7) * nrows + 1.0))
+    # (one panel: wider, so that the legend's two columns and the title fit)
+    fig = new_figure((5.2 * ncols if ncols > 1 else 6.4, (4.6 * aspect + 0.7) * nrows + 1.0))
     scenes: list[Scene] = []
     for i, k in enumerate(ks):
         ax = fig.add_subplot(nrows, ncols, i + 1)
@@ -75,7 +76,7 @@ def snapshots_figure(traj: Trajectory, steps: list[int] | None = None) -> Figure
     c = center_path(traj)
     moved = bool(np.nanmax(np.ptp(c, axis=0)) > 1e-6) if c.size else False
     handles = scenes[0].legend_handles(inactive=inactive, obstacles=has_obstacles(traj), path=moved)
-    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize="small",
-               frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncols=4 if ncols > 1 else 2,
+               fontsize="small", frameon=False)
     fig.suptitle(title(traj, f"swarm snapshots ({traj.n_robots} robots)"))
     return fig
