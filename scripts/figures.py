@@ -29,6 +29,7 @@ from swarmband import scenarios as S
 from swarmband.plot import (
     distances_figure,
     field_figure,
+    gradient_fields_figure,
     parameters_figure,
     paths3d_figure,
     snapshots_figure,
@@ -61,11 +62,15 @@ class PaperFigure:
     number: str
     caption: str
     scenario: str
-    draw: Callable[[Trajectory], Figure] | None  # None: the formation's field (no run)
+    # None: the formation's field and weights; "parts": the fields it is built from (no run)
+    draw: Callable[[Trajectory], Figure] | str | None
     file: str
 
 
 FIGURES: list[PaperFigure] = [
+    PaperFigure("4-5", "Vector fields directed toward the centre (G+), away from it (G-), "
+                "perpendicular to them; the in and out fields combined", "paper-ellipse",
+                "parts", "fig04-05-parts.png"),
     PaperFigure("4-8", "Vector fields G+, G-, the perpendicular field, their combination, and "
                 "the weighting functions S_in, S_out, N_perp and W(r)", "paper-ellipse", None,
                 "fig04-08-fields.png"),
@@ -122,9 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict[str, Trajectory] = {}
     for f in chosen:
         t0 = time.perf_counter()
-        if f.draw is None:
+        if f.draw is None or isinstance(f.draw, str):
             formation = S.load(f.scenario).scenario.formation.formation()
-            fig = field_figure(formation, f.scenario)
+            drawer = field_figure if f.draw is None else gradient_fields_figure
+            fig = drawer(formation, f.scenario)
         else:
             if f.scenario not in runs:
                 runs[f.scenario] = simulate(f.scenario, seed=a.seed).trajectory

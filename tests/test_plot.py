@@ -199,6 +199,33 @@ def test_field_arrows_point_in_outside_and_out_inside(formation: Formation) -> N
     np.testing.assert_allclose(np.asarray(grid_q.V).ravel(), g.v.ravel())
 
 
+def test_the_parts_of_the_field_are_drawn_apart() -> None:
+    """Figs. 4(a)-(c) and 5: G+ points to the centre, G- away, the perpendicular field is
+    normal to both, and Fig. 5's arrows are (23) with N_perp off: W(r) n, out inside R_in and
+    in outside R_out; a line has no such parts."""
+    from swarmband.fields import formation_field
+    from swarmband.formations import PRESETS
+    from swarmband.plot import gradient_fields_figure
+
+    f = PRESETS["paper-ellipse"].formation
+    fig = gradient_fields_figure(f, name="test")
+    quivers = [next(c for c in ax.collections if isinstance(c, Quiver)) for ax in fig.axes]
+    assert len(quivers) == 4
+    g_in, g_out, perp, combined = (
+        np.column_stack([np.asarray(q.U).ravel(), np.asarray(q.V).ravel()]) for q in quivers
+    )
+    p = np.asarray(quivers[0].get_offsets())
+    np.testing.assert_allclose(g_in, -g_out)
+    np.testing.assert_allclose(np.sum(g_in * perp, axis=1), 0.0, atol=1e-12)
+    away = np.linalg.norm(p - np.asarray(f.center), axis=1) > 1.0  # (the normal is 0 there)
+    np.testing.assert_allclose(np.linalg.norm(g_in[away], axis=1), 1.0)
+    assert np.all(np.sum(g_in[away] * (np.asarray(f.center) - p[away]), axis=1) > 0)
+    want = formation_field(p, f.center, f.heading, f.field_params(), perp=0.0)
+    np.testing.assert_allclose(combined, want)
+    with pytest.raises(ValueError, match="line"):
+        gradient_fields_figure(Formation(shape="line", R_star=20.0, gamma=0.05, dR_avoid=3.0))
+
+
 # --- the command line ---------------------------------------------------------------------
 
 

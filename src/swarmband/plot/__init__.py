@@ -7,7 +7,8 @@ Each figure kind is a function returning a :class:`matplotlib.figure.Figure` (ma
 - :func:`parameters_figure` (Fig. 15): the formation's parameters over time.
 - :func:`distances_figure` (Fig. 18): distances between members over time.
 - :func:`paths3d_figure` (Fig. 19): robot paths with time on the vertical axis.
-- :func:`field_figure` (Figs. 4-8): a formation's vector field and weighting functions.
+- :func:`field_figure` (Figs. 4-8): a formation's vector field and weighting functions;
+  :func:`gradient_fields_figure` (Figs. 4(a)-(c), 5): the fields it is built from, apart.
 - :func:`write_gif`: an animated GIF of the run.
 
 :func:`draw_all` writes all that apply to a run into a folder (``swarmband plot``).
@@ -23,7 +24,7 @@ from swarmband.formations import Formation
 from swarmband.plot._common import DPI, save
 from swarmband.plot.animation import make_animation, write_gif
 from swarmband.plot.distances import distances_figure, nearest_neighbour_distances
-from swarmband.plot.field import FieldGrid, field_figure, field_grid
+from swarmband.plot.field import FieldGrid, field_figure, field_grid, gradient_fields_figure
 from swarmband.plot.parameters import parameters_figure
 from swarmband.plot.paths3d import paths3d_figure
 from swarmband.plot.snapshots import snapshot_steps, snapshots_figure
@@ -100,6 +101,7 @@ __all__ = [
     "draw_all",
     "field_figure",
     "field_grid",
+    "gradient_fields_figure",
     "make_animation",
     "nearest_neighbour_distances",
     "parameters_figure",

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.figure import Figure
 
+from swarmband.errors import InvalidInput
 from swarmband.fields import (
     elliptic_distance,
     formation_field,
@@ -23,6 +24,7 @@ from swarmband.fields import (
     outward_normal,
     s_in,
     s_out,
+    tangent,
     to_formation_frame,
     to_world_frame,
     weight,
@@ -117,6 +119,53 @@ def field_figure(formation: Formation, name: str | None = None) -> Figure:
     return fig
 
 
+def gradient_fields_figure(formation: Formation, name: str | None = None) -> Figure:
+    """The fields (23) is built from, each on its own (Figs. 4(a)-(c) and 5): (a) G+ towards
+    the centre, (b) G- away from it, unit vectors along the normal of (8) (E11, E12); (c) the
+    field perpendicular to them, the tangent t (E4), which alone circles the band; and Fig. 5,
+    the in and out fields limited and combined, ``W(r) n`` ((17), the N_perp term off).
+
+    Args:
+        formation: an ellipse or circle (a line's field (30) has no such parts).
+        name: what to call it in the title.
+    """
+    f = formation
+    if f.is_line:
+        raise InvalidInput("gradient_fields_figure: a line formation has no band field (23)")
+    grid = field_grid(f, n=21)
+    p = np.stack([grid.x.ravel(), grid.y.ravel()], axis=-1)
+    pf = to_formation_frame(p, f.center, f.heading)
+    n_out = to_world_frame(outward_normal(pf, f.gamma), f.heading)
+    t = to_world_frame(tangent(outward_normal(pf, f.gamma)), f.heading)
+    combined = formation_field(p, f.center, f.heading, f.field_params(), perp=0.0)
+    panels = (
+        ("Fig. 4(a): G+, towards the centre", -n_out, "tab:blue"),
+        ("Fig. 4(b): G−, away from the centre", n_out, "tab:red"),
+        ("Fig. 4(c): perpendicular to them (t)", t, "tab:green"),
+        ("Fig. 5: in and out fields combined, W(r) n", combined, "black"),
+    )
+    step = float(np.diff(grid.x[0, :2])[0])
+    fig = new_figure((11.0, 8.4))
+    for i, (title, vec, colour) in enumerate(panels):
+        ax = fig.add_subplot(2, 2, i + 1)
+        ax.quiver(p[:, 0], p[:, 1], vec[:, 0], vec[:, 1], color=colour, angles="xy",
+                  scale_units="xy", scale=1.0 / (0.8 * step), width=0.003, headwidth=3.5,
+                  headlength=4.0, zorder=3)
+        for radius, style in ((f.R_star, "-"), (f.R_in, "--"), (f.R_out, ":")):
+            e = ellipse_xy(f.center[0], f.center[1], f.heading, radius, f.gamma * radius)
+            ax.plot(e[:, 0], e[:, 1], ls=style, lw=1.4 if style == "-" else 1.0,
+                    color=BAND if style == "-" else "0.3", zorder=4)
+        ax.plot([f.center[0]], [f.center[1]], "+", ms=10, mew=2, color=CENTER, zorder=5)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_title(title, fontsize="medium")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    label = name if name else "formation"
+    fig.suptitle(f"{label}: the fields (23) is built from\n{_params_line(f)}; "
+                 "R*, R_in, R_out: solid, dashed, dotted")
+    return fig
+
+
 def _draw_field(panel: Any, f: Formation, grid: FieldGrid) -> None:
     """The left panel: the field's arrows on ``grid``, the band flow on R*, the three
     ellipses and the centre, with the colour bar of the outward component."""
@@ -172,8 +221,11 @@ def _draw_weights(panel: Any, f: Formation) -> None:
     w = weight(r, f.alpha_in, f.alpha_out, f.R_star, f.dR_in, f.dR_out)
     a = axs[0]
     if not f.is_line:
-        a.plot(r, si, color="tab:red", lw=1.8, label=r"$S_{in}$ (pushes out, inside)")
-    a.plot(r, so, color="tab:blue", lw=1.8, label=r"$S_{out}$ (pulls in, outside)")
+        # (Fig. 6's text, after (17), names them the other way round: E15)
+        a.plot(r, si, color="tab:red", lw=1.8,
+               label=r"$S_{in}$ (pushes out, inside; Fig. 6's text: $S_{out}$)")
+    a.plot(r, so, color="tab:blue", lw=1.8,
+           label=r"$S_{out}$ (pulls in, outside; Fig. 6's text: $S_{in}$)")
     if not f.is_line:
         a.plot(r, npp, color="tab:green", lw=1.8, ls="--", label=r"$N_\perp$ (flow along band)")
     a.set_ylabel("weight")
