@@ -74,8 +74,8 @@ FIGURES: list[PaperFigure] = [
     PaperFigure("4-8", "Vector fields G+, G-, the perpendicular field, their combination, and "
                 "the weighting functions S_in, S_out, N_perp and W(r)", "paper-ellipse", None,
                 "fig04-08-fields.png"),
-    PaperFigure("9", "Skinny ellipse with swarm members trapped inside", "skinny-line", None,
-                "fig09-skinny-ellipse.png"),
+    PaperFigure("9", "Skinny ellipse with swarm members trapped inside", "skinny-line",
+                _final, "fig09-skinny-ellipse.png"),
     PaperFigure("10", "Snapshot of a swarm of ten robots that enter an ellipse formation, "
                 "t = 0, 15, 30, 45 s (Table II as printed)", "paper-ellipse",
                 _snapshots((0.0, 15.0, 30.0, 45.0)), "fig10-ellipse.png"),
