@@ -283,6 +283,58 @@ def readings_matrix(seeds: int, jobs: int = 2) -> str:
     )
 
 
+def _perp_cell(job: tuple[str, dict[str, object], int, Claim]) -> tuple[int, str, list[float]]:
+    """:func:`_cell`, and the times at which N_perp was switched off (one per seed that
+    switched it off)."""
+    name, ov, seeds, judge = job
+    held, first, off = 0, "", []
+    for seed in range(seeds):
+        tr = simulate(name, ov, seed=seed).trajectory
+        ok, text = judge(_std(tr), tr)
+        held += ok
+        first = first or text
+        off += [float(line.split("t = ")[1].split(" s")[0]) for line in tr.meta["log"]
+                if line.endswith("N_perp switched off")]  # fmt: skip
+    return held, first, off
+
+
+def perp_rule_table(seeds: int, jobs: int = 2) -> str:
+    """Section V-A's experiments with N_perp switched off as each scenario does (a fixed
+    time, or never for the arc) and by the paper's own words (``perp_until = "dispersed"``),
+    under swarmband's reading and under the printed square root with gamma as printed."""
+    readings = (("distance", "ratio"), ("sqrt", "printed"))
+    layout = []
+    for name, claim, judge in READING_EXPERIMENTS[:3]:
+        sc = S.load(name).scenario
+        own = sc.formation.perp_until
+        timer = f"at {own:g} s (the scenario's)" if own is not None else "never (the scenario's)"
+        for rule, ov_rule in ((timer, {}), ('once dispersed ("dispersed")',
+                                            {"formation.perp_until": "dispersed"})):
+            cell_jobs = [
+                (name, {"formation.reading.avoid": a, "formation.reading.gamma": g, **ov_rule},
+                 seeds, judge)
+                for a, g in readings
+            ]
+            layout.append((name, claim, rule, cell_jobs))
+    flat = [j for *_, cj in layout for j in cj]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        done = iter(list(pool.map(_perp_cell, flat)))
+    head = ("| experiment | claim judged | N_perp switched off | "
+            + " | ".join(f"avoid = {a}, gamma = {g}" for a, g in readings) + " |\n"
+            + "|---|---|---|" + "---|" * len(readings) + "\n")
+    rows = []
+    for name, claim, rule, cell_jobs in layout:
+        cells = []
+        for _ in cell_jobs:
+            held, first, off = next(done)
+            span = f"{min(off):.0f}" if off and min(off) == max(off) else (
+                f"{min(off):.0f}-{max(off):.0f}" if off else "")
+            when = f"off in {len(off)}/{seeds} runs" + (f" (t = {span} s)" if off else "")
+            cells.append(f"{held}/{seeds}: {first}; {when}")
+        rows.append(f"| `{name}` | {claim} | {rule} | " + " | ".join(cells) + " |")
+    return head + "\n".join(rows) + "\n"
+
+
 def _fmt(vals: list[float]) -> str:
     v = np.asarray(vals, dtype=float)
     if np.all(np.isnan(v)):
@@ -329,7 +381,9 @@ def main() -> None:
     t0 = time.time()
     matrix = READINGS_HEAD.format(seeds_last=args.reading_seeds - 1) + readings_matrix(
         args.reading_seeds, args.jobs
-    ) + READINGS_NOTES
+    ) + READINGS_NOTES + PERP_HEAD.format(seeds_last=args.reading_seeds - 1) + perp_rule_table(
+        args.reading_seeds, args.jobs
+    ) + PERP_NOTES
     print(f"readings: {time.time() - t0:.1f} s")
     text = head + "\n".join(rows) + "\n" + NOTES + matrix + figures
     args.out.write_text(text, encoding="utf-8")
@@ -528,6 +582,30 @@ READINGS_NOTES = READINGS_NOTES_TEMPLATE.format(decisions="\n".join(
     ["| experiment | the reading its printed numbers reproduce (10 seeds) | what the others give |",
      "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in DECISIONS]
 ))
+
+
+PERP_HEAD = """
+## N_perp switched off as Section V-A says
+
+"The N_perp field is utilized until the robots are equally dispersed, and then, it is turned
+off". The paper gives no test; `[formation] perp_until = "dispersed"` reads its words: N_perp
+off at the first step where every robot is in the band and the gaps along R* are even to
+spacing_cv 0.1 (on an arc, the gaps between its robots). Section V-A's experiments, seeds
+0-{seeds_last}, each cell as in the matrix above:
+
+"""
+
+PERP_NOTES = """
+Read literally, the rule almost never fires for the ellipse and the circle, under either
+reading (0 of 10 runs for the ellipse, 1 of 20 for the circle): with N_perp on, SGN turns the
+flow towards the front on both sides, so the robots bunch there and are not equally dispersed
+while it is on (the ellipse ends with spacing_cv 1.75 under the default reading, seed 0). It
+fires in every run of the arc, whose robots gather evenly apart at the front. So for the
+ellipse and the circle the paper must have switched N_perp off by some other test, or by
+hand; their scenarios keep a fixed time (`formation.perp_until = 20`, which `swarmband
+params` lists among their departures), and `paper-arc` keeps N_perp on, as its claim (robots
+at the front) holds either way.
+"""
 
 
 if __name__ == "__main__":

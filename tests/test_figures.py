@@ -23,7 +23,7 @@ def _module():
 def test_every_result_figure_of_the_paper_has_a_scenario_and_a_file():
     figures = _module().FIGURES
     numbers = {f.number for f in figures}
-    assert numbers == {"4-8", "9", "10", "11", "12", "13", "14", "15", "17", "18", "19"}
+    assert numbers == {"4-5", "4-8", "9", "10", "11", "12", "13", "14", "15", "17", "18", "19"}
     assert set(f.scenario for f in figures) <= set(S.builtin_names())
     assert len({f.file for f in figures}) == len(figures)
 
@@ -36,3 +36,4 @@ def test_the_script_draws_the_chosen_figures_titled_and_indexed(tmp_path):
     assert all((tmp_path / f).stat().st_size > 10_000 for f in files if f.endswith(".png"))
     index = (tmp_path / "index.md").read_text(encoding="utf-8")
     assert "| Fig. 9 | Skinny ellipse with swarm members trapped inside |" in index
+    assert "| Fig. 14 |" in index  # every figure indexed, drawn this time or not

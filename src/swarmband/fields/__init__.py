@@ -23,6 +23,8 @@ from swarmband.fields.limiting import n_perp, s_in, s_out, sgn, weight
 from swarmband.fields.ops import sigmoid
 from swarmband.fields.params import FieldParams
 from swarmband.fields.perimeter import (
+    arc_gaps,
+    arc_positions_of,
     avoid_bound,
     ellipse_arc_length,
     ellipse_perimeter,
@@ -36,6 +38,8 @@ __all__ = [
     "alpha_in",
     "alpha_out",
     "alpha_perp",
+    "arc_gaps",
+    "arc_positions_of",
     "avoid_bound",
     "combined_field",
     "ellipse_arc_length",

@@ -79,3 +79,26 @@ def ellipse_arc_length(theta: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArr
     s_tall = b_ * ellipeinc(th, m)
     s_wide = a_ * (ellipeinc(th - np.pi / 2.0, m) + ellipe(m))
     return np.asarray(np.where(tall, s_tall, s_wide), dtype=np.float64)
+
+
+def arc_positions_of(pf: ArrayLike, R_star: float, gamma: float) -> tuple[FloatArray, float]:
+    """``(s, P)``: points ``pf`` ``[m, 2]`` (formation frame) projected on the R* ellipse by
+    their elliptic angle ``atan2(y / gamma, x)``, as arc-length parameters ``s`` ``[m]``
+    (metres from the front point ``(R*, 0)`` counter-clockwise, in ``[0, P)``, unsorted), and
+    the perimeter P (exact)."""
+    p = np.asarray(pf, dtype=np.float64).reshape(-1, 2)
+    theta = np.mod(np.arctan2(p[:, 1] / gamma, p[:, 0]), 2.0 * np.pi)
+    a, b = R_star, gamma * R_star
+    P = ellipse_perimeter_exact(a, b) if R_star > 0.0 else 0.0
+    s = ellipse_arc_length(theta, a, b)
+    return (np.clip(s, 0.0, np.nextafter(P, 0.0)) if P > 0 else s), P
+
+
+def arc_gaps(s: ArrayLike, P: float) -> FloatArray:
+    """``[m]`` gaps (metres) between consecutive arc-length parameters ``s`` ``[m]`` around
+    an ellipse of perimeter P: ``s_(2) - s_(1), ..., s_(m) - s_(m-1)`` of the sorted ones and
+    the wrap-around gap ``P - s_(m) + s_(1)``, summing to P. Empty for fewer than two."""
+    ss = np.sort(np.asarray(s, dtype=np.float64).ravel())
+    if ss.size < 2:
+        return np.zeros(0)
+    return np.asarray(np.append(np.diff(ss), P - ss[-1] + ss[0]), dtype=np.float64)

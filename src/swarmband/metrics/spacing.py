@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmband.fields import ellipse_arc_length, ellipse_perimeter_exact
+from swarmband.fields import arc_gaps, arc_positions_of
 from swarmband.metrics._common import (
     NAN,
     FloatArray,
@@ -36,15 +36,9 @@ def arc_positions(traj: Trajectory, step: int = -1) -> tuple[FloatArray, float]:
     and the ellipse's perimeter P. Robots with non-finite positions are left out."""
     k = step_index(traj, step)
     f = traj.formation
-    R, g = float(f["R_star"][k]), float(f["gamma"][k])
     pf = frame_at(traj, k)
     keep = np.asarray(traj.active[k], dtype=np.bool_) & np.isfinite(pf).all(axis=-1)
-    pf = pf[keep]
-    theta = np.mod(np.arctan2(pf[:, 1] / g, pf[:, 0]), 2.0 * np.pi)
-    a, b = R, g * R
-    P = ellipse_perimeter_exact(a, b) if R > 0.0 else 0.0
-    s = ellipse_arc_length(theta, a, b)
-    return np.clip(s, 0.0, np.nextafter(P, 0.0)) if P > 0 else s, P
+    return arc_positions_of(pf[keep], float(f["R_star"][k]), float(f["gamma"][k]))
 
 
 def arc_spacing(traj: Trajectory, step: int = -1) -> FloatArray:
@@ -55,11 +49,7 @@ def arc_spacing(traj: Trajectory, step: int = -1) -> FloatArray:
     the gaps are ``s_(2) - s_(1), ..., s_(m) - s_(m-1)`` and the wrap-around gap
     ``P - s_(m) + s_(1)``; they sum to P. Empty for fewer than two robots.
     """
-    s, P = arc_positions(traj, step)
-    if s.size < 2:
-        return np.zeros(0)
-    s = np.sort(s)
-    return np.asarray(np.append(np.diff(s), P - s[-1] + s[0]), dtype=np.float64)
+    return arc_gaps(*arc_positions(traj, step))
 
 
 def final_arc_spacing(traj: Trajectory) -> FloatArray:

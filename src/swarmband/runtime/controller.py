@@ -65,13 +65,19 @@ class Decision:
 
 
 def supported(spec: RunSpec) -> None:
-    """Refuse what the process runtime does not run: a convoy escort.
+    """Refuse what the process runtime does not run: a convoy escort, N_perp switched off by
+    the whole swarm's dispersion.
 
     Raises:
         InvalidInput: naming the scenario's key.
     """
     if spec.convoy is not None:
         raise InvalidInput("[convoy]: the process runtime does not run a convoy escort yet")
+    if spec.plan.perp_until == "dispersed":
+        raise InvalidInput(
+            "formation.perp_until = 'dispersed' is not allowed in the process runtime: the "
+            "test looks at the whole swarm, which no robot sees; give a time in seconds"
+        )
 
 
 class RobotController:

@@ -31,7 +31,7 @@ def departures(sc: Scenario) -> list[str]:
         )
     if not f.perp:
         out.append("formation.perp = false: no N_perp band flow at all ((28) has it)")
-    elif f.perp_until is not None:
+    elif f.perp_until is not None and f.perp_until != "dispersed":  # (the paper's own rule)
         out.append(
             f"formation.perp_until = {f.perp_until:g} s: N_perp switched off at a fixed time "
             "(Section V-A: once the robots are equally dispersed)"

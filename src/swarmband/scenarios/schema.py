@@ -222,7 +222,9 @@ class FormationSection(_Section):
     kappa: float = _formation_default("kappa")
     epsilon: float = _formation_default("epsilon")
     perp: bool = True  # the N_perp band flow (Section V-A switches it off once spread)
-    perp_until: Time | None = None  # seconds; None: never switched off
+    # seconds, or "dispersed" (Section V-A: once the robots are equally dispersed,
+    # swarmband.sim.dispersion); None: never switched off
+    perp_until: Time | Literal["dispersed"] | None = None
     flow: Literal["front", "back"] = "front"
     dR_avoid_fill: float | None = Field(
         default=None, gt=0, le=DR_AVOID_FILL_MAX
@@ -249,6 +251,11 @@ class FormationSection(_Section):
     @model_validator(mode="after")
     def _formation_valid(self) -> FormationSection:
         self.formation()  # cross-parameter checks (dR_in < R_star, kappa > 2 epsilon, circle)
+        if self.perp_until == "dispersed" and self.shape not in ("ellipse", "circle", "arc"):
+            raise ValueError(
+                f"perp_until = 'dispersed' is not allowed with shape = {self.shape!r}: must "
+                "be 'ellipse', 'circle' or 'arc' (the robots spread along a band)"
+            )
         if self.spacing == "even" and self.shape not in ("ellipse", "circle", "arc"):
             raise ValueError(
                 f"spacing = 'even' is not allowed with shape = {self.shape!r}: must be "
@@ -595,6 +602,7 @@ class Scenario(_Section):
             "[convoy]": self.convoy is not None,
             "formation.stages": bool(f.stages),
             "formation.dR_avoid_fill": f.dR_avoid_fill is not None,
+            "formation.perp_until = 'dispersed'": f.perp_until == "dispersed",
             "events of kind 'set'": any(e.kind == "set" for e in self.events),
         }
         for what, present in clashes.items():

@@ -28,6 +28,7 @@ from swarmband.sim.backends import Heard, Snapshot, StepBackend, backend_for
 from swarmband.sim.centers import CenterPath
 from swarmband.sim.comms import CommsModel, Network
 from swarmband.sim.convoy import Convoy
+from swarmband.sim.dispersion import DISPERSED, DISPERSED_CV, equally_dispersed
 from swarmband.sim.events import FormationPlan, Membership, clear_spot
 from swarmband.sim.obstacles import Obstacles
 from swarmband.sim.radio import CenterRadio
@@ -227,6 +228,7 @@ class Engine:
         self.stages = target_stages(spec, self.radio)
         self.avoided = Avoided(spec)
         self._perp: float | None = None
+        self._dispersed = False  # perp_until = "dispersed": the robots were, N_perp is off
         self._shape: tuple[float, float, float] | None = None
         self._avoid: tuple[float, ...] | None = None  # each surface's dR_avoid
 
@@ -243,7 +245,7 @@ class Engine:
             active = self.spec.swarm.membership.active(t)
             self.state[~active, 3] = 0.0
             self._events(t, active)
-        perp = 1.0 if self.spec.plan.perp_on(t) else 0.0
+        perp = 1.0 if self.spec.plan.perp_on(t) and not self._dispersed else 0.0
         if self._perp is not None and perp != self._perp:
             self.log.append(f"t = {t:.2f} s: N_perp switched {'on' if perp else 'off'}")
         self._perp = perp
@@ -327,6 +329,12 @@ class Engine:
                 f"gamma = {f.gamma:g}, dR_avoid = {f.dR_avoid:.3g}"
             )
         self._shape = shape
+        if spec.plan.perp_until == DISPERSED and snap.perp and not self._dispersed:
+            a = snap.active
+            if equally_dispersed(snap.fixes[a], f, tg.record_center, tg.record_heading):
+                self._dispersed = True  # N_perp off from the next step (membership logs it)
+                self.log.append(f"t = {t:.2f} s: the robots are equally dispersed "
+                                f"(all in the band, spacing_cv <= {DISPERSED_CV:g})")  # fmt: skip
         return StepRecord(
             active=snap.active, formation=f, center=tg.record_center, heading=tg.record_heading,
             obstacles=snap.obstacles, surface_avoid=avoid,

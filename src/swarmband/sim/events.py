@@ -63,7 +63,9 @@ class FormationPlan:
             ``{10: {"R_star": 24}}`` over a base of R* = 12.
         changes: scheduled parameter changes, applied in time order on top of ``base``.
         perp: whether the N_perp band flow is on at the start.
-        perp_until: seconds after which N_perp is switched off (Section V-A); None: never.
+        perp_until: seconds after which N_perp is switched off (Section V-A), or
+            ``"dispersed"``: once the robots are equally dispersed, as Section V-A words it
+            (:mod:`swarmband.sim.dispersion`; the engine tests it); None: never.
         flow: +1 towards the front of the formation, -1 towards its back.
         dR_avoid_fill: when set, dR_avoid is re-chosen every step as this fraction of the
             corrected bound (29) for the members known (re-choosing parameters as the swarm
@@ -76,7 +78,7 @@ class FormationPlan:
     stages: dict[int, dict[str, Any]] = field(default_factory=dict)
     changes: tuple[ParameterChange, ...] = ()
     perp: bool = True
-    perp_until: float | None = None
+    perp_until: float | str | None = None
     flow: float = 1.0
     dR_avoid_fill: float | None = None
     even: EvenSpacing | None = None
@@ -145,7 +147,10 @@ class FormationPlan:
         return got
 
     def perp_on(self, t: float) -> bool:
-        return self.perp and (self.perp_until is None or t < self.perp_until - 1e-9)
+        """N_perp on at t by the schedule (``"dispersed"``: on until the engine sees the
+        robots dispersed)."""
+        until = self.perp_until
+        return self.perp and (not isinstance(until, float | int) or t < until - 1e-9)
 
 
 def stack_params(formations: list[Formation], index: npt.NDArray[np.intp]) -> FieldParams:
