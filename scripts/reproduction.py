@@ -597,7 +597,7 @@ spacing_cv 0.1 (on an arc, the gaps between its robots). Section V-A's experimen
 
 PERP_NOTES = """
 Read literally, the rule almost never fires for the ellipse and the circle, under either
-reading (0 of 10 runs for the ellipse, 1 of 20 for the circle): with N_perp on, SGN turns the
+reading (in none of the 20 runs of the ellipse, in 1 of the 20 of the circle): with N_perp on, SGN turns the
 flow towards the front on both sides, so the robots bunch there and are not equally dispersed
 while it is on (the ellipse ends with spacing_cv 1.75 under the default reading, seed 0). It
 fires in every run of the arc, whose robots gather evenly apart at the front. So for the
