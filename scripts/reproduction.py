@@ -213,16 +213,19 @@ READING_EXPERIMENTS: list[tuple[str, str, Claim]] = [
 ]
 
 
-def _cell(job: tuple[str, dict[str, object], int, Claim]) -> tuple[int, str]:
-    """One cell of the matrix: in how many of the seeds the claim holds, seed 0's numbers."""
+def _cell(job: tuple[str, dict[str, object], int, Claim]) -> tuple[int, str, list[float]]:
+    """One cell of the matrix: in how many of the seeds the claim holds, seed 0's numbers, and
+    the times at which N_perp was switched off (one per seed that switched it off)."""
     name, ov, seeds, judge = job
-    held, first = 0, ""
+    held, first, off = 0, "", []
     for seed in range(seeds):
         tr = simulate(name, ov, seed=seed).trajectory
         ok, text = judge(_std(tr), tr)
         held += ok
         first = first or text
-    return held, first
+        off += [float(line.split("t = ")[1].split(" s")[0]) for line in tr.meta["log"]
+                if line.endswith("N_perp switched off")]  # fmt: skip
+    return held, first, off
 
 
 def readings_matrix(seeds: int, jobs: int = 2) -> str:
@@ -260,7 +263,7 @@ def readings_matrix(seeds: int, jobs: int = 2) -> str:
     for name, claim, label, ff, stands, cell_jobs in layout:
         cells = []
         for a, _ in zip(AVOID_READINGS, cell_jobs, strict=True):
-            held, first = next(done)
+            held, first, _ = next(done)
             for variant in (True, False) if ff is None else (ff,):
                 for gg in stands:
                     score.setdefault((a, gg, variant), []).append(held)
@@ -283,21 +286,6 @@ def readings_matrix(seeds: int, jobs: int = 2) -> str:
     )
 
 
-def _perp_cell(job: tuple[str, dict[str, object], int, Claim]) -> tuple[int, str, list[float]]:
-    """:func:`_cell`, and the times at which N_perp was switched off (one per seed that
-    switched it off)."""
-    name, ov, seeds, judge = job
-    held, first, off = 0, "", []
-    for seed in range(seeds):
-        tr = simulate(name, ov, seed=seed).trajectory
-        ok, text = judge(_std(tr), tr)
-        held += ok
-        first = first or text
-        off += [float(line.split("t = ")[1].split(" s")[0]) for line in tr.meta["log"]
-                if line.endswith("N_perp switched off")]  # fmt: skip
-    return held, first, off
-
-
 def perp_rule_table(seeds: int, jobs: int = 2) -> str:
     """Section V-A's experiments with N_perp switched off as each scenario does (a fixed
     time, or never for the arc) and by the paper's own words (``perp_until = "dispersed"``),
@@ -318,7 +306,7 @@ def perp_rule_table(seeds: int, jobs: int = 2) -> str:
             layout.append((name, claim, rule, cell_jobs))
     flat = [j for *_, cj in layout for j in cj]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        done = iter(list(pool.map(_perp_cell, flat)))
+        done = iter(list(pool.map(_cell, flat)))
     head = ("| experiment | claim judged | N_perp switched off | "
             + " | ".join(f"avoid = {a}, gamma = {g}" for a, g in readings) + " |\n"
             + "|---|---|---|" + "---|" * len(readings) + "\n")
@@ -597,14 +585,14 @@ spacing_cv 0.1 (on an arc, the gaps between its robots). Section V-A's experimen
 
 PERP_NOTES = """
 Read literally, the rule almost never fires for the ellipse and the circle, under either
-reading (in none of the 20 runs of the ellipse, in 1 of the 20 of the circle): with N_perp on, SGN turns the
-flow towards the front on both sides, so the robots bunch there and are not equally dispersed
-while it is on (the ellipse ends with spacing_cv 1.75 under the default reading, seed 0). It
-fires in every run of the arc, whose robots gather evenly apart at the front. So for the
-ellipse and the circle the paper must have switched N_perp off by some other test, or by
-hand; their scenarios keep a fixed time (`formation.perp_until = 20`, which `swarmband
-params` lists among their departures), and `paper-arc` keeps N_perp on, as its claim (robots
-at the front) holds either way.
+reading (in none of the 20 runs of the ellipse, in 1 of the 20 of the circle): with N_perp on,
+SGN turns the flow towards the front on both sides, so the robots bunch there and are not
+equally dispersed while it is on (the ellipse ends with spacing_cv 1.75 under the default
+reading, seed 0). It fires in every run of the arc, whose robots gather evenly apart at the
+front. So for the ellipse and the circle the paper must have switched N_perp off by some other
+test, or by hand; their scenarios keep a fixed time (`formation.perp_until = 20`, which
+`swarmband params` lists among their departures), and `paper-arc` keeps N_perp on, as its claim
+(robots at the front) holds either way.
 """
 
 

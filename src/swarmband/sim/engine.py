@@ -314,7 +314,9 @@ class Engine:
     def record(self, snap: Snapshot) -> StepRecord:
         """The record phase: what the trajectory keeps of the step besides the state (the
         formation most robots steer to and its pose; with several surfaces, each one's
-        dR_avoid), the formation's changes logged."""
+        dR_avoid), the formation's changes logged; with ``perp_until = "dispersed"``,
+        Section V-A's test (:func:`~swarmband.sim.dispersion.equally_dispersed`), which
+        switches N_perp off from the next step."""
         spec, t, tg = self.spec, snap.t, snap.targets
         f = tg.record
         shape = (f.R_star, f.gamma, f.dR_avoid)
