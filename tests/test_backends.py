@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 import swarmband as sb
+import swarmband.scenarios as S
 import swarmband.sim as sim
+from swarmband.errors import InvalidInput
 from swarmband.scenarios.registry import describe
 from swarmband.workflow import prepare
 
@@ -45,6 +47,16 @@ def _run(name: str, **overrides: object) -> sb.RunResult:
     return sb.simulate(name, {**SHORT, **overrides})
 
 
+def _reads_sqrt(name: str) -> bool:
+    """Whether a built-in reads (25) with its printed square root (Table II's scenarios),
+    which runs on the NumPy reference only."""
+    return S.load(name).scenario.formation.reading.avoid == "sqrt"
+
+
+# paper-circle's own reading runs on NumPy only: the backend choice is tested read by distance.
+BY_DISTANCE = {"formation.reading.avoid": "distance"}
+
+
 BUILTINS = sorted(name for name, _ in describe())
 
 
@@ -57,6 +69,11 @@ def test_every_builtin_is_compared() -> None:
 @pytest.mark.parametrize("case", [*BUILTINS, *VARIANTS])
 def test_every_builtin_gives_the_reference_run_on_the_compiled_backend(case: str) -> None:
     name, extra = VARIANTS.get(case, (case, RUNS.get(case, {})))
+    if _reads_sqrt(name):  # refused in one line, chosen NumPy by auto; compared by distance
+        with pytest.raises(InvalidInput, match="'sqrt' is not allowed with the compiled kernels"):
+            _run(name, **{"sim.kernel": "numba", **extra})
+        assert isinstance(sim.Engine(_run(name, **extra).spec).backend(), sim.NumpyStep)
+        extra = {**extra, **BY_DISTANCE}
     ref = _run(name, **{"sim.kernel": "numpy", **extra})
     fast = _run(name, **{"sim.kernel": "numba", **extra})
     assert not isinstance(sim.Engine(fast.spec).backend(), sim.NumpyStep)
@@ -77,7 +94,7 @@ def test_every_builtin_gives_the_reference_run_on_the_compiled_backend(case: str
     ],
 )
 def test_the_backend_is_chosen_once_from_the_run(overrides: dict[str, object], kind: type) -> None:
-    engine = sim.Engine(prepare("paper-circle", {**SHORT, **overrides}).spec)
+    engine = sim.Engine(prepare("paper-circle", {**SHORT, **BY_DISTANCE, **overrides}).spec)
     assert isinstance(engine.backend(), kind)
 
 
@@ -88,13 +105,13 @@ def test_convoy_and_joins_take_the_copying_compiled_step() -> None:
 
 @pytest.mark.parametrize("search, cells", [("dense", "dense"), ("kdtree", "cells")])
 def test_sim_search_reaches_the_compiled_backend(search: str, cells: str) -> None:
-    over = {**SHORT, "sim.kernel": "numba", "sim.search": search}
+    over = {**SHORT, **BY_DISTANCE, "sim.kernel": "numba", "sim.search": search}
     engine = sim.Engine(prepare("paper-circle", over).spec)
     backend = engine.backend()
     assert isinstance(backend, sim.ResidentStep) and backend.search == cells
     traj = engine.run()
     assert backend.swarm is not None and backend.swarm.search == cells
-    ref = _run("paper-circle", **{"sim.kernel": "numpy", "sim.search": search})
+    ref = _run("paper-circle", **{**BY_DISTANCE, "sim.kernel": "numpy", "sim.search": search})
     np.testing.assert_allclose(traj.pos, ref.trajectory.pos, rtol=0, atol=1e-8)
 
 

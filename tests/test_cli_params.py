@@ -64,11 +64,12 @@ def test_json_paper_ellipse_values() -> None:
     assert d["alpha_out"] == pytest.approx(math.log(999.0) / 2.0, rel=1e-12)
     assert d["alpha_perp"] == pytest.approx(-math.log(1e-3) / 4.0, rel=1e-12)  # (22)
     assert d["alpha_avoid"] == pytest.approx(math.log(0.999 / 0.001) / 4.4, rel=1e-12)  # (27)
-    # Ramanujan's perimeter of the 24 m x 12 m ellipse, and the bound (29) for 10 robots.
-    a, b = 24.0, 12.0
+    # (29)'s perimeter (corrected, E9) of the ellipse that runs, and the bound (29) for 10
+    # robots: gamma = 0.5 read as printed in (4), B = R* / gamma: 24 m x 48 m.
+    a, b = 24.0, 48.0
     perimeter = math.pi * math.sqrt(2 * (a * a + b * b) - (a - b) ** 2 / 2)
     assert d["perimeter"] == pytest.approx(perimeter, rel=1e-12)
-    assert d["dR_avoid_max"] == pytest.approx(11.62, abs=0.005)
+    assert d["dR_avoid_max"] == pytest.approx(23.24, abs=0.005)
     assert d["dR_avoid_max"] == pytest.approx(perimeter / 10, rel=1e-12)
     assert d["n_robots"] == 10
     assert d["dispersion_ok"] is True
@@ -82,13 +83,14 @@ def test_json_input_parameters_under_schema_names() -> None:
         assert key in d
     assert d["shape"] == "ellipse"
     assert d["R_star"] == f.R_star == 24.0
-    assert d["gamma"] == 0.5
+    assert d["gamma"] == 2.0 and f.gamma == 0.5  # Table II's 0.5, read as printed in (4)
     assert (d["dR_in"], d["dR_out"], d["dR_avoid"]) == (2.0, 2.0, 4.4)
     assert (d["kappa"], d["epsilon"]) == (1.0, 0.001)
     assert d["center"] == [0.0, 0.0]
     assert d["heading"] == 0.0
-    # The inputs in the JSON rebuild the same formation.
-    assert Formation.model_validate({k: d[k] for k in INPUT_KEYS}) == f
+    # The inputs in the JSON rebuild the formation that runs.
+    ran = Formation.model_validate({**{k: d[k] for k in INPUT_KEYS}, "avoid": d["avoid"]})
+    assert ran == f.replace(gamma=2.0, avoid="sqrt")
 
 
 @pytest.mark.parametrize("name", list(PRESETS))
@@ -118,7 +120,7 @@ def test_influx_has_an_after_stage() -> None:
     after = d["after"]
     assert after["R_star"] == 24.0 and after["n_robots"] == 10
     assert after["R_in"] == pytest.approx(22.0) and after["R_out"] == pytest.approx(26.0)
-    assert after["dR_avoid_max"] == pytest.approx(11.62, abs=0.005)
+    assert after["dR_avoid_max"] == pytest.approx(23.24, abs=0.005)  # 24 m x 48 m (gamma printed)
     for key in (*DERIVED_KEYS, *INPUT_KEYS, "n_robots"):
         assert key in after, key
     # --n-robots sets the first stage's count only.
@@ -127,7 +129,7 @@ def test_influx_has_an_after_stage() -> None:
 
 
 def test_above_the_bound_warns_on_stderr_and_flags_it() -> None:
-    result = invoke("params", "paper-ellipse", "--n-robots", "30", "--json")
+    result = invoke("params", "paper-ellipse", "--n-robots", "60", "--json")
     assert result.exit_code == 0
     d = json.loads(result.stdout)
     assert d["dispersion_ok"] is False
@@ -143,16 +145,23 @@ def test_every_scenario_states_its_reading_and_departures() -> None:
     equations, each naming the key that sets it."""
     from swarmband.scenarios import builtin_names
 
+    # The readings the paper's printed numbers reproduce (docs/reproduction.md's matrix):
+    # Table II's with the printed square root and gamma as in (4), Table III's by distance.
+    table2 = {"avoid": "sqrt", "gamma": "printed"}
+    decided = {"paper-ellipse": table2, "paper-circle": table2, "paper-arc": table2,
+               "paper-influx": {"avoid": "distance", "gamma": "printed"}}  # fmt: skip
     for name in builtin_names():
         d = params_json(name)
-        assert d["reading"] == {"avoid": "distance", "gamma": "ratio"}, name
+        assert d["reading"] == decided.get(name, {"avoid": "distance", "gamma": "ratio"}), name
+        if name.startswith(("paper-", "field-")):  # (28) as printed: no centre-velocity term
+            assert not any(x.startswith("center.feedforward") for x in d["departures"]), name
         assert isinstance(d["departures"], list) and all(
             isinstance(x, str) and x.split(":")[0] for x in d["departures"]
         ), name
     assert params_json("paper-arc")["departures"] == []  # the paper's equations alone
     keys = {x.split(":")[0].split(" =")[0] for x in params_json("paper-convoy")["departures"]}
-    assert keys == {"center.feedforward", "formation.perp_until", "formation.dR_avoid_fill",
-                    "convoy"}  # fmt: skip
+    assert keys == {"formation.perp_until", "formation.dR_avoid_fill", "convoy"}
+    assert any(x.startswith("center.feedforward") for x in params_json("even-convoy")["departures"])
     assert any(x.startswith('formation.spacing = "even"')
                for x in params_json("even-circle")["departures"])  # fmt: skip
     assert any(x.startswith("surfaces: 2 surfaces") and "(5)" in x
@@ -188,7 +197,7 @@ def test_departures_follow_the_scenario_file(tmp_path: Any) -> None:
 def test_table_states_the_reading_and_departures() -> None:
     result = invoke("params", "paper-circle")
     assert result.exit_code == 0, result.stderr
-    assert "reading: avoid = distance, gamma = ratio" in result.stdout
+    assert "reading: avoid = sqrt, gamma = printed (docs/errata.md)" in result.stdout
     assert "formation.perp_until = 20 s" in result.stdout
     assert "nothing" in invoke("params", "paper-arc").stdout
 
@@ -202,13 +211,14 @@ def test_table_lists_the_parameters() -> None:
     out = result.stdout
     for key in (*DERIVED_KEYS, *INPUT_KEYS, "n_robots"):
         assert key in out, key
-    assert "11.6196" in out  # dR_avoid_max for 10 robots
+    # dR_avoid_max for 10 robots on the ellipse that runs: gamma as printed in (4), 24 m x 48 m
+    assert "23.2393" in out and "the printed gamma 0.5 is B / A = 2" in out
     assert "(18)" in out and "(29)" in out  # equation numbers
     assert result.stderr == ""  # 4.4 m is within the bound: no warning
 
 
 def test_table_warns_above_the_bound() -> None:
-    result = invoke("params", "paper-ellipse", "--n-robots", "30")
+    result = invoke("params", "paper-ellipse", "--n-robots", "60")
     assert result.exit_code == 0
     assert "dR_avoid_max" in result.stdout
     warnings = [ln for ln in result.stderr.splitlines() if ln.startswith("swarmband: warning:")]
@@ -301,7 +311,7 @@ def test_console_script_module_runs(tmp_path: Any) -> None:
         capture_output=True, text=True, cwd=tmp_path, timeout=120, check=False,
     )
     assert ok.returncode == 0, ok.stderr
-    assert json.loads(ok.stdout)["dR_avoid_max"] == pytest.approx(11.62, abs=0.005)
+    assert json.loads(ok.stdout)["dR_avoid_max"] == pytest.approx(23.24, abs=0.005)
     bad = subprocess.run(
         [sys.executable, "-m", "swarmband", "params", "no-such-formation"],
         capture_output=True, text=True, cwd=tmp_path, timeout=120, check=False,

@@ -118,7 +118,8 @@ def test_run_formation_parquet(run_dir: Path) -> None:
     assert table.column_names == FORMATION_COLUMNS
     assert table.num_rows == 101
     assert np.all(table.column("R_star").to_numpy() == 24.0)
-    assert np.all(table.column("gamma").to_numpy() == 0.5)
+    # gamma as printed in (4) (paper-ellipse's reading): B = R* / gamma, so B / A = 2
+    assert np.all(table.column("gamma").to_numpy() == 2.0)
     assert np.all(table.column("dR_avoid").to_numpy() == 4.4)  # Table II, as printed
     assert np.all(table.column("n_active").to_numpy() == 10)
 
@@ -333,7 +334,7 @@ def test_warnings_are_one_line_each(tmp_path: Path) -> None:
     at 80 columns when stderr was not a terminal)."""
     proc = swarmband_cmd(
         "run", "paper-ellipse", "--out", str(tmp_path / "o"), "--set", "sim.duration=0.5",
-        "--set", "formation.dR_avoid=20", "--no-figures", "--quiet",
+        "--set", "formation.dR_avoid=30", "--no-figures", "--quiet",
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]

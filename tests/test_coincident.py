@@ -124,7 +124,8 @@ def test_sparse_pairs_equal_the_dense_mask_for_coincident_robots() -> None:
 
 
 def run(overrides: list[str]) -> tuple[sim.Trajectory, float]:
-    loaded = S.load("paper-circle", overrides)
+    # read by distance: the compiled kernels refuse paper-circle's printed square root of (25)
+    loaded = S.load("paper-circle", ["formation.reading.avoid=distance", *overrides])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StartOverlapWarning)
         spec = S.build(loaded.scenario, loaded.source, loaded.base_dir)

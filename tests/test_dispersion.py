@@ -60,16 +60,23 @@ def test_an_arc_is_dispersed_by_the_gaps_between_its_robots() -> None:
 def test_the_engine_switches_n_perp_off_once_dispersed_and_the_ellipse_never_is() -> None:
     """Read literally, the rule fires for Table II's arc (its robots evenly apart at the
     front) and never for the ellipse: the band flow N_perp itself bunches the robots at the
-    front (seed 0: spacing_cv 1.75 at the end with it on, 0.64 with the 20 s timer)."""
+    front (seed 0, by distance: spacing_cv 1.75 at the end with it on, 0.64 with the 20 s
+    timer; with the printed root 0.27 and 0.12)."""
     arc = sb.simulate("paper-arc", {"formation.perp_until": "dispersed"}, seed=0)
     log = arc.trajectory.meta["log"]
     hit = [line for line in log if "equally dispersed" in line]
     assert len(hit) == 1
     t_hit = float(hit[0].split("t = ")[1].split(" s")[0])
     assert f"t = {t_hit + 0.05:.2f} s: N_perp switched off" in log
+    # under the scenario's reading (the printed root) and swarmband's (by distance) alike
     ell = sb.simulate("paper-ellipse", {"formation.perp_until": "dispersed"}, seed=0)
     assert not any("N_perp" in line for line in ell.trajectory.meta["log"])
-    assert ell.metrics["spacing_cv"] > 1.0 and ell.metrics["band_fraction_final"] == 1.0
+    assert ell.metrics["spacing_cv"] > 0.2 and ell.metrics["band_fraction_final"] == 1.0
+    flat = sb.simulate("paper-ellipse", {"formation.perp_until": "dispersed",
+                                         "formation.reading.avoid": "distance",
+                                         "formation.reading.gamma": "ratio"}, seed=0)  # fmt: skip
+    assert not any("N_perp" in line for line in flat.trajectory.meta["log"])
+    assert flat.metrics["spacing_cv"] > 1.0 and flat.metrics["band_fraction_final"] == 1.0
 
 
 def test_the_rule_is_refused_where_it_has_no_meaning() -> None:

@@ -29,8 +29,13 @@ MOVING = [
 ]
 
 
+# paper-circle reads (25) with its printed square root, which runs on the NumPy reference
+# only (the compiled kernels refuse it): the kernel tests take its field read by distance.
+BY_DISTANCE = "formation.reading.avoid=distance"
+
+
 def run(overrides: list[str]) -> sim.Trajectory:
-    return swarmband.simulate("paper-circle", overrides).trajectory
+    return swarmband.simulate("paper-circle", [BY_DISTANCE, *overrides]).trajectory
 
 
 @pytest.mark.parametrize(
@@ -48,7 +53,7 @@ def test_compiled_step_gives_the_reference_trajectory(extra: list[str]) -> None:
 
 
 def spec(overrides: list[str]) -> sim.RunSpec:
-    loaded = S.load("paper-circle", overrides)
+    loaded = S.load("paper-circle", [BY_DISTANCE, *overrides])
     return S.build(loaded.scenario, loaded.source, loaded.base_dir)
 
 
@@ -71,7 +76,7 @@ def test_record_every_zero_keeps_only_the_final_step() -> None:
 
 def test_compiled_step_with_joining_robots_gives_the_reference_trajectory(tmp_path) -> None:
     """Robots joining at run time (and GPS noise) take the per-step compiled path."""
-    text = S.builtin_text("paper-circle") + (
+    text = S.builtin_text("paper-circle").replace('avoid = "sqrt"', 'avoid = "distance"') + (
         '\n[[events]]\ntime = 2.0\nkind = "join"\nrobots = [0, 1, 2, 3, 4]\n'
     )
     scn = tmp_path / "join.toml"

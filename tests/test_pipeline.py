@@ -25,10 +25,14 @@ from swarmband.sim.stages import (
 from swarmband.workflow import prepare
 
 SHORT = {"sim.duration": 2.0}
+# paper-circle reads (25) with its printed square root, which runs on the NumPy reference
+# only (the compiled kernels refuse it): the backend tests take its field read by distance.
+BY_DISTANCE = {"formation.reading.avoid": "distance"}
 
 
 def _spec(name: str, **over: object) -> object:
-    return prepare(name, {**SHORT, **over}).spec
+    by = BY_DISTANCE if name == "paper-circle" else {}
+    return prepare(name, {**SHORT, **by, **over}).spec
 
 
 def test_each_backend_says_what_it_supports() -> None:
@@ -59,8 +63,8 @@ def test_the_first_backend_that_supports_the_run_is_chosen() -> None:
 
 @pytest.mark.parametrize("name", ["numpy", "compiled", "resident"])
 def test_a_named_backend_runs_the_run_as_chosen_ones_do(name: str) -> None:
-    ref = sb.simulate("paper-circle", {**SHORT, "sim.kernel": "numpy"})
-    got = sb.simulate("paper-circle", SHORT, backend=name)
+    ref = sb.simulate("paper-circle", {**SHORT, **BY_DISTANCE, "sim.kernel": "numpy"})
+    got = sb.simulate("paper-circle", {**SHORT, **BY_DISTANCE}, backend=name)
     np.testing.assert_allclose(got.trajectory.pos, ref.trajectory.pos, rtol=0, atol=1e-8)
     eng = Engine(got.spec, name)  # type: ignore[arg-type]
     assert eng.backend().name == name

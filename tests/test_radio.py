@@ -28,9 +28,10 @@ def test_lost_broadcasts_leave_a_robot_with_an_older_centre():
 
 def test_a_slow_radio_makes_the_swarm_lag_behind_a_moving_centre():
     """field-ellipse's centre moves at 0.5 m/s; heard every 10 s with 2 s latency, robots
-    steer to a centre up to 12 s old: they trail it by about 0.5 m/s x (5 + 2) s more."""
+    steer to a centre up to 12 s old: they trail it by about 0.5 m/s x (5 + 2) s more (with
+    the centre-velocity term, which alone keeps them up with an exactly known centre)."""
     slow = {"comms.period": 10.0, "comms.latency": 2.0, "comms.loss": 0.0,
-            "sim.duration": 200.0, "sim.dt": 0.1}  # fmt: skip
+            "sim.duration": 200.0, "sim.dt": 0.1, "center.feedforward": True}  # fmt: skip
     exact = sb.simulate("field-ellipse", {**slow, "center.broadcast": False}, seed=0).metrics
     radio = sb.simulate("field-ellipse", slow, seed=0).metrics
     assert radio["center_lag"] > exact["center_lag"] + 2.0

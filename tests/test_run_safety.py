@@ -497,7 +497,7 @@ def test_a_slow_first_compiled_step_says_it_is_compiling(
     monkeypatch.setattr(run_cmd, "COMPILE_NOTICE_AFTER", 0.01)
     monkeypatch.setattr(Prepared, "run", slow_first_step)
     res = invoke("run", "paper-circle", "--out", str(tmp_path / "r"), *SHORT,
-                 "--set", "sim.kernel=numba")  # fmt: skip
+                 "--set", "sim.kernel=numba", "--set", "formation.reading.avoid=distance")
     assert res.exit_code == 0, res.stderr
     assert "compiling the Numba kernels" in res.stderr
 

@@ -89,7 +89,7 @@ def _simulator_commands(spec: Any, state: np.ndarray, t: float) -> tuple[np.ndar
 )  # fmt: skip
 def test_controller_agrees_with_the_simulator(name: str, t: float) -> None:
     spec = prepare(name).spec
-    assert spec.feedforward
+    ff = spec.feedforward  # paper-influx and field-line run (28) alone, without the term
     n = spec.swarm.n
     state = _perturbed_state(spec, seed=len(name))
     u_sim, cv = _simulator_commands(spec, state, t)
@@ -101,12 +101,12 @@ def test_controller_agrees_with_the_simulator(name: str, t: float) -> None:
     for i in range(n):
         ctl = RobotController(spec, i)
         heard = {j: (state[j, 0], state[j, 1], state[j, 2]) for j in range(n) if j != i}
-        want = u_sim[i] + cv[i] / gain[i]
+        want = u_sim[i] + (cv[i] / gain[i] if ff else 0.0)
         for center in (None, exact):
             d = ctl.decide(t, state[i], heard, center)
             assert d.n_known == n
             assert np.allclose(d.u, want, rtol=1e-9, atol=1e-12), (name, i, d.u, want)
-    if name.endswith("influx"):  # a moving centre: the feedforward term is really there
+    if name == "even-influx":  # a moving centre: the feedforward term is really there
         assert np.linalg.norm(cv[0]) > 0.1
 
 
@@ -507,10 +507,14 @@ def _no_process_left() -> None:
 
 
 def _short_influx(tmp_path: Path) -> Path:
-    """paper-influx with the join at 2 s, the failure at 6 s, 8 s in all."""
+    """paper-influx with the join at 2 s, the failure at 6 s, 8 s in all, with the
+    centre-velocity term: without it the members trail the centre and one stands where a
+    joiner appears, which the simulator moves off from the members' true positions and an
+    agent from the positions it heard (stale by up to a comms period), so the two runs part."""
     text = (BUILTIN / "paper-influx.toml").read_text(encoding="utf-8")
     for old, new in (("time = 60.0", "time = 2.0"), ("time = 160.0", "time = 6.0"),
                      ("duration = 240.0", "duration = 8.0"),
+                     ("feedforward = false", "feedforward = true"),
                      ('name = "paper-influx"', 'name = "short-influx"')):  # fmt: skip
         assert text.count(old) == 1, old
         text = text.replace(old, new)

@@ -95,9 +95,11 @@ def log_times(tr: Trajectory, pattern: str) -> list[float]:
 T_SET = 10.05  # between two steps (dt 0.1) and two records (every 0.2 s)
 
 
-def _run_set(tmp_path: Path, name: str, values: str, duration: float) -> Trajectory:
+def _run_set(
+    tmp_path: Path, name: str, values: str, duration: float, *more: str
+) -> Trajectory:
     path = with_extra(tmp_path, name, set_event(T_SET, values))
-    return simulate(path, (*FAST, f"sim.duration={duration}"))
+    return simulate(path, (*FAST, f"sim.duration={duration}", *more))
 
 
 def test_set_event_changes_R_star_exactly_at_its_time(tmp_path: Path) -> None:
@@ -126,13 +128,15 @@ def test_set_event_changes_R_star_exactly_at_its_time(tmp_path: Path) -> None:
 
 
 def test_set_event_changes_shape_and_gamma(tmp_path: Path) -> None:
-    """paper-ellipse (24 m x 12 m) becomes a circle of R* = 24 m at 10.05 s: gamma in the
-    trajectory switches 0.5 -> 1 at the first record after, and the robots end on the circle
-    (r measured with gamma = 1, which the old ellipse's band would not contain).
+    """paper-ellipse read with gamma = B / A (24 m x 12 m) becomes a circle of R* = 24 m at
+    10.05 s: gamma in the trajectory switches 0.5 -> 1 at the first record after, and the
+    robots end on the circle (r measured with gamma = 1, which the old ellipse's band would not
+    contain).
 
     Measured (seeds 0-2, dt 0.1): time_to_band 15.2-23.6 s, no collisions.
     """
-    tr = _run_set(tmp_path, "paper-ellipse", 'shape = "circle", gamma = 1.0', 50.0)
+    tr = _run_set(tmp_path, "paper-ellipse", 'shape = "circle", gamma = 1.0', 50.0,
+                  "formation.reading.gamma=ratio", "formation.reading.avoid=distance")
     t, g = tr.t, tr.formation["gamma"]
     k = first_index_at_or_after(t, T_SET)
     assert np.all(g[:k] == 0.5) and np.all(g[k:] == 1.0)
@@ -905,7 +909,8 @@ def test_field_line_betas_trail_their_predecessors_within_R_out() -> None:
     """Each beta within about R_out = spacing + dR = 11 m of its predecessor, behind it along
     the direction of travel, over the last 60 s (the centre stops at 260 s).
 
-    Measured (seed 0, dt 0.1): distances 7.5-11.44 m, cos(link, travel) >= 0.98.
+    Measured (seed 0, dt 0.1): distances 7.5-11.76 m ((28) alone; 11.44 m with the
+    centre-velocity term), cos(link, travel) >= 0.98.
     """
     tr = run("field-line", FAST)
     last = tr.t >= tr.t[-1] - 60.0
@@ -915,7 +920,7 @@ def test_field_line_betas_trail_their_predecessors_within_R_out() -> None:
     for i in (1, 2):
         link = tr.pos[last, i - 1] - tr.pos[last, i]  # from beta to its predecessor
         dist = np.hypot(link[:, 0], link[:, 1])
-        assert dist.max() <= r_out + 0.5, (i, dist.max())
+        assert dist.max() <= r_out + 1.0, (i, dist.max())
         assert dist.min() >= 0.5 * 10.0
         cos = np.sum(link * travel, axis=-1) / dist
         assert cos.min() > 0.9, (i, cos.min())  # behind, along the direction of travel
@@ -927,17 +932,19 @@ def test_field_line_betas_trail_their_predecessors_within_R_out() -> None:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_without_feedforward_the_swarm_lags_behind_the_centre(seed: int) -> None:
-    """paper-influx with center.feedforward = false shows Section VI-C's observation: the
-    robots trail the moving centre, and some end outside the band behind it; with
-    feedforward (the default) all are in the band, gathered at the front (N_perp flow).
+    """paper-influx read with gamma = B / A, with center.feedforward = false ((28) alone)
+    shows Section VI-C's observation: the robots trail the moving centre, and some end
+    outside the band behind it; with the centre-velocity term all are in the band, gathered
+    at the front (N_perp flow). (As printed, gamma read as in (4), Table III holds without it.)
 
     Measured (seeds 0-3, dt 0.1, t >= 200 s, 5 robots): mean formation-frame x of the robots
     +8.6 to +9.0 m with feedforward, -8.1 to -10.5 m without; band fraction 1 against
     0.68-0.8 (final: 1 against 0.6-0.8, the robots out at x = -13 to -14.5 m, r > R_out);
     center_lag NaN without feedforward (never settles).
     """
-    on = run("paper-influx", FAST, seed)
-    off = run("paper-influx", (*FAST, "center.feedforward=false"), seed)
+    ratio = (*FAST, "formation.reading.gamma=ratio")
+    on = run("paper-influx", (*ratio, "center.feedforward=true"), seed)
+    off = run("paper-influx", (*ratio, "center.feedforward=false"), seed)
     late = on.t >= 200.0
     assert np.array_equal(on.t, off.t)
 
@@ -960,6 +967,8 @@ def test_without_feedforward_the_swarm_lags_behind_the_centre(seed: int) -> None
     out = off.active[-1] & ((r < r_in) | (r > r_out))
     assert out.any() and np.all(x[out] < 0.0) and np.all(r[out] > r_out)
     assert math.isfinite(M.center_lag(on)) and math.isnan(M.center_lag(off))
+    # as the scenario runs it, gamma read as printed in (4): (28) alone holds Table III
+    assert M.band_fraction_final(run("paper-influx", FAST, seed)) == 1.0
 
 
 # -- large swarms: the k-d tree neighbour search --------------------------------------------

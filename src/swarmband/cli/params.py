@@ -176,7 +176,12 @@ def params_command(
         console.print(_table(f"{label}, after the stage change: {after[1]} robots", out["after"]))
     if sc is not None:
         r = out["reading"]
-        console.print(f"reading: avoid = {r['avoid']}, gamma = {r['gamma']} (docs/errata.md)")
+        printed = sc.formation.gamma
+        note = "" if r["gamma"] == "ratio" or printed == 1.0 else (
+            f"; the printed gamma {_fmt(printed)} is B / A = {_fmt(formation.gamma)}")
+        console.print(
+            f"reading: avoid = {r['avoid']}, gamma = {r['gamma']}{note} (docs/errata.md)"
+        )
         added = out["departures"]
         console.print("added to the paper's equations: " + ("nothing" if not added else ""))
         for line in added:

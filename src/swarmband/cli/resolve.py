@@ -40,6 +40,16 @@ def unknown_name(name: str, known: list[str], what: str) -> InputError:
     )
 
 
+def _as_read(name: str, printed: Formation) -> Formation:
+    """A preset's printed formation as its built-in scenario reads it (its reading of (25)
+    and of gamma: under ``reading.gamma = "printed"`` Table II's 0.5 is B / A = 2), so that
+    ``params NAME`` shows what ``run NAME`` runs."""
+    if name not in builtin_names():
+        return printed
+    r = load(name).scenario.formation.reading
+    return printed.replace(gamma=r.gamma_of(printed.gamma), avoid=r.avoid)
+
+
 def _from_scenario(name_or_file: str) -> tuple[Formation, int, str]:
     """The formation of a built-in scenario or a scenario file, with its robot count."""
     if name_or_file not in builtin_names() and not Path(name_or_file).exists():
@@ -66,7 +76,7 @@ def resolve_formation(name_or_file: str) -> tuple[Formation, int, str]:
     with user_input(name_or_file):
         if name_or_file in PRESETS:
             preset = PRESETS[name_or_file]
-            return preset.formation, preset.n_robots, preset.name
+            return _as_read(name_or_file, preset.formation), preset.n_robots, preset.name
         if name_or_file in builtin_names() or _looks_like_file(name_or_file):
             return _from_scenario(name_or_file)
         raise unknown_name(name_or_file, known_names(), "a built-in formation or a scenario file")
@@ -82,7 +92,8 @@ def resolve_after(name_or_file: str) -> tuple[Formation, int] | None:
     if preset is None or preset.after is None:
         return None
     n_after = preset.n_robots_after if preset.n_robots_after is not None else preset.n_robots
-    return preset.after, n_after
+    with user_input(name_or_file):
+        return _as_read(name_or_file, preset.after), n_after
 
 
 def resolve_surfaces(name_or_file: str) -> list[tuple[Formation, int]]:
