@@ -302,17 +302,24 @@ def readings_matrix(seeds: int, jobs: int = 2) -> str:
 
 
 def perp_rule_table(seeds: int, jobs: int = 2) -> str:
-    """Section V-A's experiments with N_perp switched off as each scenario does (a fixed
-    time, or never for the arc) and by the paper's own words (``perp_until = "dispersed"``),
-    under swarmband's reading and under the printed square root with gamma as printed."""
+    """Section V-A's experiments with N_perp switched off by the paper's own words
+    (``perp_until = "dispersed"``) and as the scenario does otherwise (a fixed time; never,
+    for the arc, which takes the rule), under swarmband's reading and under the printed
+    square root with gamma as printed."""
     readings = (("distance", "ratio"), ("sqrt", "printed"))
     layout = []
     for name, claim, judge in READING_EXPERIMENTS[:3]:
         sc = S.load(name).scenario
         own = sc.formation.perp_until
-        timer = f"at {own:g} s (the scenario's)" if own is not None else "never (the scenario's)"
-        for rule, ov_rule in ((timer, {}), ('once dispersed ("dispersed")',
-                                            {"formation.perp_until": "dispersed"})):
+        rules: tuple[tuple[str, dict[str, object]], ...]
+        if own == "dispersed":  # the scenario takes the rule: against N_perp never off
+            never = {"formation.perp_until": 10 * sc.sim.duration}
+            rules = (("never", never), ('once dispersed ("dispersed", the scenario\'s)', {}))
+        else:
+            timer = f"at {own:g} s (the scenario's)" if own is not None else "never"
+            rules = ((timer, {}), ('once dispersed ("dispersed")',
+                                   {"formation.perp_until": "dispersed"}))
+        for rule, ov_rule in rules:
             cell_jobs = [
                 (name, {"formation.reading.avoid": a, "formation.reading.gamma": g, **ov_rule},
                  seeds, judge)
@@ -647,8 +654,9 @@ equally dispersed while it is on (the ellipse ends with spacing_cv 1.75 under th
 reading, seed 0). It fires in every run of the arc, whose robots gather evenly apart at the
 front. So for the ellipse and the circle the paper must have switched N_perp off by some other
 test, or by hand; their scenarios keep a fixed time (`formation.perp_until = 20`, which
-`swarmband params` lists among their departures), and `paper-arc` keeps N_perp on, as its claim
-(robots at the front) holds either way.
+`swarmband params` lists among their departures). `paper-arc` takes the rule: once its robots
+are equally dispersed at the front, N_perp goes off and, under the printed square root, they
+spread over about 0.44 of the circle.
 """
 
 

@@ -196,23 +196,27 @@ def test_the_papers_names_run_the_printed_parameters() -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 3])
 def test_table2_arc_gathers_at_the_front_dR_avoid_apart(seed: int) -> None:
-    """R* = 100 m: all robots on the front, evenly apart, over about half the circle (Section
-    IV-B) with (25)'s printed square root; read by distance, dR_avoid apart over a tenth.
+    """R* = 100 m: the robots gather at the front, evenly apart, N_perp is switched off once
+    they are equally dispersed (Section V-A's rule), and they spread over about half the
+    circle (Section IV-B) with (25)'s printed square root; read by distance, they stay
+    dR_avoid apart over a tenth of it (the rule does not fire at dt 0.1).
 
-    Measured (seeds 0-3, 8, dt 0.1): front_fraction 1 (0.9 on seed 2), band_fraction_final 1,
-    arc gaps between neighbours 4.91-5.00 dR_avoid (dR_avoid = 6 m, half strength at 36 m),
-    0.426 of the circle covered; by distance (seeds 0-2, 4-7, 9-11): gaps 1.05-1.22 dR_avoid.
+    Measured (seeds 0-3, 8, dt 0.1): N_perp off at 132-168 s; front_fraction 0.9-1,
+    band_fraction_final 1, arc gaps between neighbours 5.0-6.4 dR_avoid (dR_avoid = 6 m, half
+    strength at 36 m), 0.44-0.46 of the circle covered; by distance (seeds 0-2, 4-7, 9-11):
+    gaps 1.05-1.22 dR_avoid.
     """
     tr = run("paper-arc", seed, FAST)
     dR = float(tr.formation["dR_avoid"][-1])
-    assert M.front_fraction(tr) == 1.0
+    assert sum("N_perp switched off" in line for line in tr.meta["log"]) == 1
+    assert M.front_fraction(tr) >= 0.9
     assert M.band_fraction_final(tr) == 1.0
     assert M.collisions(tr) == 0
     gaps = arc_gaps_without_largest(tr)
     assert gaps.size == tr.n_robots - 1
-    assert np.all(gaps >= 4.5 * dR) and np.all(gaps <= 5.5 * dR), gaps / dR
+    assert np.all(gaps >= 4.5 * dR) and np.all(gaps <= 7.0 * dR), gaps / dR
     covered = gaps.sum() / M.gap_stats(tr)["perimeter"]
-    assert 0.35 <= covered <= 0.5, covered  # "about half" of it
+    assert 0.4 <= covered <= 0.5, covered  # "about half" of it
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -236,7 +240,7 @@ def test_table2_arc_gathered_by_the_end_on_the_slow_seeds() -> None:
     for seed in (8,):
         tr = run("paper-arc", seed, FAST)
         gaps = arc_gaps_without_largest(tr)
-        assert np.all(gaps <= 5.5 * float(tr.formation["dR_avoid"][-1])), (seed, gaps)
+        assert np.all(gaps <= 7.0 * float(tr.formation["dR_avoid"][-1])), (seed, gaps)
     for seed in (3, 8):
         tr = run("paper-arc", seed, FAST + BY_DISTANCE + COMPILED)
         gaps = arc_gaps_without_largest(tr)
