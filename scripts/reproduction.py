@@ -129,7 +129,8 @@ EXPERIMENTS: list[tuple[str, str, str, list[str], Measure]] = [
     ("tuned-circle", "Table II circle, dR_avoid re-chosen: 6.8 m", "(the same claim)",
      ["band_fraction_final", "time_to_band", "collisions", "spacing_cv"], _std),
     ("paper-arc", "Table II arc, Fig. 12",
-     "robots gather on the front of a circle of R* = 100 m, spaced by dR_avoid",
+     "robots gather on the front of a circle of R* = 100 m, about half of its perimeter empty "
+     "(Section IV-B)",
      ["band_fraction_final", "front_fraction", "collisions"], _arc),
     ("paper-influx", "Table III, Fig. 13",
      "5 join at t3: R* 12 -> 24; they fail at t8; the rest notice after a timeout, back to 12 "
@@ -568,12 +569,12 @@ DECISIONS: list[tuple[str, str, str]] = [
     ),
     (
         '`paper-circle` (Table II)',
-        'none reliably: `sqrt` 2/10 (even, but robots pushed out of the band)',
+        'none reliably: `sqrt` 2/10 (even, but slow: the last robots in the band after 45 s)',
         '`distance`, `uncentred`: 0/10',
     ),
     (
         '`paper-arc` (Table II)',
-        '`sqrt`: 10/10, about 0.43 of the circle covered',
+        '`sqrt`: 10/10, about 0.44 of the circle covered',
         '`distance` 0.10, `uncentred` 0.01 of it',
     ),
     (
@@ -620,18 +621,35 @@ members touch. The gamma readings change which ellipse the printed parameters dr
 the reading by distance they decide only whether Table III holds without the centre-velocity
 term.
 
-**swarmband's default stays `avoid = "distance"`, `gamma = "ratio"`** (the most claims held in
-the matrix, and the only S_avoid reading whose strength does not depend on the unit of length;
-`ratio` is the gamma Table I and the text define), with the centre-velocity term where the
-centre moves. `swarmband params NAME --json` states each scenario's reading and what it adds to
-the paper's equations (`"reading"`, `"departures"`). Where a printed dR_avoid is too short for
-an even spread under the default, re-choose it within the bound (29) (`tuned-ellipse`,
-`tuned-circle`, `formation.dR_avoid_fill`) or use the even-spacing mode (docs/spacing.md).
+**Each `paper-*` and `field-*` scenario runs the reading its numbers reproduce** (the last
+column), and (28) as printed: the paper adds no centre-velocity term to any experiment (it
+proposes one in Section VI-C as a remedy), so none of them does; the convoy then misses its
+claim, which the row above says. **swarmband's default stays `avoid = "distance"`, `gamma =
+"ratio"`** for everything else (the most claims held in the matrix, and the only S_avoid
+reading whose strength does not depend on the unit of length; `ratio` is the gamma Table I and
+the text define), with the centre-velocity term where the centre moves (`tuned-*`, `even-*`,
+`skinny-line`, `obstacle-pass`, `surfaces-*`). `swarmband params NAME --json` states each
+scenario's reading and what it adds to the paper's equations (`"reading"`, `"departures"`).
+Where a printed dR_avoid is too short for an even spread under the default, re-choose it
+within the bound (29) (`tuned-ellipse`, `tuned-circle`, `formation.dR_avoid_fill`) or use the
+even-spacing mode (docs/spacing.md).
 """
 
+#: How each scenario runs, from that evidence (its TOML file says the same).
+RUNS_AS = {
+    "paper-ellipse": "`sqrt`, gamma `printed`",
+    "paper-circle": "`sqrt`, gamma `printed` (Table II's reading: one code for one table)",
+    "paper-arc": "`sqrt`, gamma `printed`",
+    "paper-influx": "`distance`, gamma `printed`; (28) alone",
+    "paper-convoy": "`distance`; (28) alone (a shortfall: the robots trail the convoy)",
+    "field-ellipse": "`distance`; (28) alone",
+    "field-line": "`distance`; (28) alone",
+}
+
 READINGS_NOTES = READINGS_NOTES_TEMPLATE.format(decisions="\n".join(
-    ["| experiment | the reading its printed numbers reproduce (10 seeds) | what the others give |",
-     "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in DECISIONS]
+    ["| experiment | the reading its printed numbers reproduce (10 seeds) | what the others give "
+     "| the scenario runs |", "|---|---|---|---|"]
+    + [f"| {a} | {b} | {c} | {RUNS_AS[a.split('`')[1]]} |" for a, b, c in DECISIONS]
 ))
 
 

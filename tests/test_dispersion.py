@@ -96,3 +96,15 @@ def test_the_papers_own_rule_is_no_departure() -> None:
     assert not any(d.startswith("formation.perp_until") for d in departures(sc))
     assert any(d.startswith("formation.perp_until = 20 s") for d in departures(
         load("paper-circle").scenario))
+
+
+def test_the_rule_fires_on_the_compiled_kernels_as_on_the_reference() -> None:
+    """The resident kernels keep the positions inside, where the test cannot read them: a run
+    with the rule takes the copying compiled step, and switches N_perp off at the reference's
+    step (paper-arc read by distance, which the kernels run)."""
+    ov = {"sim.dt": 0.1, "sim.record_every": 2, "formation.reading.avoid": "distance",
+          "formation.reading.gamma": "ratio"}  # fmt: skip
+    logs = [sb.simulate("paper-arc", {**ov, "sim.kernel": k}).trajectory.meta["log"]
+            for k in ("numpy", "numba")]  # fmt: skip
+    assert logs[0] == logs[1]
+    assert sum("N_perp switched off" in line for line in logs[0]) == 1

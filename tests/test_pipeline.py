@@ -48,6 +48,11 @@ def test_each_backend_says_what_it_supports() -> None:
     for kind in (CompiledStep, ResidentStep):
         reason = kind.supports(sqrt)
         assert reason is not None and "'sqrt'" in reason
+    # Section V-A's dispersion test reads the positions each step: the copying kernels run it
+    arc = _spec("paper-arc", **BY_DISTANCE)
+    why = ResidentStep.supports(arc)
+    assert why is not None and "perp_until = 'dispersed'" in why
+    assert isinstance(choose_backend(arc, compiled=True), CompiledStep)
     gps = ResidentStep.supports(_spec("paper-circle", **{"comms.gps_sigma": 0.1}))
     assert gps is not None and "gps_sigma" in gps
 

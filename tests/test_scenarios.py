@@ -199,7 +199,7 @@ def test_table2_arc_gathers_at_the_front_dR_avoid_apart(seed: int) -> None:
     """R* = 100 m: the robots gather at the front, evenly apart, N_perp is switched off once
     they are equally dispersed (Section V-A's rule), and they spread over about half the
     circle (Section IV-B) with (25)'s printed square root; read by distance, they stay
-    dR_avoid apart over a tenth of it (the rule does not fire at dt 0.1).
+    about dR_avoid apart over a tenth of it.
 
     Measured (seeds 0-3, 8, dt 0.1): N_perp off at 132-168 s; front_fraction 0.9-1,
     band_fraction_final 1, arc gaps between neighbours 5.0-6.4 dR_avoid (dR_avoid = 6 m, half
@@ -223,15 +223,16 @@ def test_table2_arc_gathers_at_the_front_dR_avoid_apart(seed: int) -> None:
 def test_table2_arc_read_by_distance_gathers_dR_avoid_apart(seed: int) -> None:
     """The same arc read by distance: neighbours about dR_avoid apart, a tenth of the circle.
 
-    Measured (seeds 0-2, 4-7, 9-11, dt 0.05 and 0.1): front_fraction 1, band_fraction_final 1,
-    arc gaps 6.27-7.31 m = 1.05-1.22 dR_avoid, one empty gap of ~568 m; time_to_band 42-48 s.
+    Measured (seeds 0-3, 8, dt 0.1): N_perp off by the rule at 181-354 s, front_fraction 1,
+    band_fraction_final 1, arc gaps 1.26-1.65 dR_avoid, 0.12-0.13 of the circle covered (with
+    N_perp kept on, seeds 0-2, 4-7, 9-11: 1.05-1.22 dR_avoid, time_to_band 42-48 s).
     """
     tr = run("paper-arc", seed, FAST + BY_DISTANCE + COMPILED)
     dR = float(tr.formation["dR_avoid"][-1])
     assert M.front_fraction(tr) == 1.0 and M.band_fraction_final(tr) == 1.0
     assert M.collisions(tr) == 0
     gaps = arc_gaps_without_largest(tr)
-    assert np.all(gaps >= 0.8 * dR) and np.all(gaps <= 1.6 * dR), gaps / dR
+    assert np.all(gaps >= 0.8 * dR) and np.all(gaps <= 2.0 * dR), gaps / dR
     # the robots form one arc: the empty gap is most of the circle
     assert np.sort(M.final_arc_spacing(tr))[-1] > 0.8 * M.gap_stats(tr)["perimeter"]
 
@@ -244,7 +245,7 @@ def test_table2_arc_gathered_by_the_end_on_the_slow_seeds() -> None:
     for seed in (3, 8):
         tr = run("paper-arc", seed, FAST + BY_DISTANCE + COMPILED)
         gaps = arc_gaps_without_largest(tr)
-        assert np.all(gaps <= 1.6 * float(tr.formation["dR_avoid"][-1])), (seed, gaps)
+        assert np.all(gaps <= 2.0 * float(tr.formation["dR_avoid"][-1])), (seed, gaps)
 
 
 # -- Table III: influx and failure ---------------------------------------------------------

@@ -612,7 +612,8 @@ class ResidentStep:
     def supports(cls, spec: Any) -> str | None:
         """None where nothing per robot changes: all robots active throughout, exact
         positions, perfect links, no convoy, no obstacles, one surface, no leader-follower
-        line, no even mode, and the fleet one holonomic or unicycle model."""
+        line, no even mode, N_perp not switched by the robots' dispersion, and the fleet one
+        holonomic or unicycle model."""
         from swarmband.kernels import fast_path_supported
 
         reason = _compiled_reason(spec)
@@ -631,6 +632,8 @@ class ResidentStep:
              "unicycle model"),
             (spec.plan.even is None, "formation.spacing = 'even'"),
             (spec.surfaces is None, "[[surfaces]]"),
+            # Section V-A's test reads every robot's position each step, which stays inside
+            (spec.plan.perp_until != "dispersed", "formation.perp_until = 'dispersed'"),
         )  # fmt: skip
         for ok, what in needs:
             if not ok:
