@@ -7,9 +7,10 @@ Run from the repository root::
 Each PNG is titled with the figure it stands for and the swarmband scenario and seed that
 drew it; ``index.md`` in the folder lists them beside the paper's captions (the same table is
 in docs/reproduction.md). The paper's numbers are used where the names say so: the paper-*
-and field-* scenarios run the printed parameters (Tables II-IV); Fig. 10 is drawn twice, as
-printed and with dR_avoid re-chosen (tuned-ellipse), because the printed value does not
-spread the robots (docs/reproduction.md).
+and field-* scenarios run the printed parameters (Tables II-IV), each with the reading its
+table's numbers reproduce and (28) as printed; Fig. 10 is drawn twice, as printed and with
+swarmband's reading and dR_avoid re-chosen (tuned-ellipse), under which the printed value
+would not spread the robots (docs/reproduction.md).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class PaperFigure:
     # None: the formation's field and weights; "parts": the fields it is built from (no run)
     draw: Callable[[Trajectory], Figure] | str | None
     file: str
+    overrides: tuple[str, ...] = ()  # --set KEY=VALUE of the run, where not the scenario's own
 
 
 FIGURES: list[PaperFigure] = [
@@ -79,7 +81,8 @@ FIGURES: list[PaperFigure] = [
     PaperFigure("10", "Snapshot of a swarm of ten robots that enter an ellipse formation, "
                 "t = 0, 15, 30, 45 s (Table II as printed)", "paper-ellipse",
                 _snapshots((0.0, 15.0, 30.0, 45.0)), "fig10-ellipse.png"),
-    PaperFigure("10", "(the same, dR_avoid re-chosen: 10.5 m)", "tuned-ellipse",
+    PaperFigure("10", "(the same with swarmband's reading, (25) of the distance and gamma = "
+                "B / A, and dR_avoid re-chosen: 10.5 m)", "tuned-ellipse",
                 _snapshots((0.0, 15.0, 30.0, 45.0)), "fig10-ellipse-tuned.png"),
     PaperFigure("11", "Final positions of a swarm of ten robots that enter a circle formation",
                 "paper-circle", _final, "fig11-circle.png"),
@@ -91,11 +94,17 @@ FIGURES: list[PaperFigure] = [
                 "and their failure at t8", "paper-influx", _snapshots(), "fig13-influx.png"),
     PaperFigure("14", "40 robots travel and surround a convoy of vehicles (the paper's t = 1, "
                 "135, 225, 260; here t = 1, 260, 310, 380 s: the start, the convoy bunching "
-                "before the turn, in the turn, after it)", "paper-convoy",
+                "before the turn, in the turn, after it; with (28) as printed the robots trail "
+                "the convoy)", "paper-convoy",
                 _snapshots((1.0, 260.0, 310.0, 380.0)), "fig14-convoy.png"),
+    PaperFigure("14", "(the same with swarmband's centre-velocity term, the remedy of Section "
+                "VI-C: the robots surround the convoy)", "paper-convoy",
+                _snapshots((1.0, 260.0, 310.0, 380.0)), "fig14-convoy-feedforward.png",
+                ("center.feedforward=true",)),
     PaperFigure("15", "Swarm-formation parameters change as the convoy travels",
                 "paper-convoy", parameters_figure, "fig15-convoy-parameters.png"),
-    PaperFigure("17", "Ellipse robot formation at t1, t2, t3 and t4 (four UGVs, Table IV)",
+    PaperFigure("17", "Ellipse robot formation at t1, t2, t3 and t4 (four UGVs, Table IV; with "
+                "(28) as printed they trail the moving centre)",
                 "field-ellipse", _snapshots(), "fig17-field-ellipse.png"),
     PaperFigure("18", "Distance between swarm members (the leader-follower line)",
                 "field-line", distances_figure, "fig18-field-line-distances.png"),
@@ -109,7 +118,8 @@ def index_table(figures: list[PaperFigure], folder: str) -> str:
     file (relative to ``folder``)."""
     lines = ["| paper | caption | swarmband scenario | file |", "|---|---|---|---|"]
     for f in figures:
-        lines.append(f"| Fig. {f.number} | {f.caption} | `{f.scenario}` | "
+        run = f.scenario + "".join(f" --set {o}" for o in f.overrides)
+        lines.append(f"| Fig. {f.number} | {f.caption} | `{run}` | "
                      f"[{f.file}]({folder}/{f.file}) |")  # fmt: skip
     return "\n".join(lines)
 
@@ -124,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     if not chosen:
         ap.error(f"--only: no figure {a.only!r}; known: {', '.join(f.number for f in FIGURES)}")
     a.out.mkdir(parents=True, exist_ok=True)
-    runs: dict[str, Trajectory] = {}
+    runs: dict[tuple[str, ...], Trajectory] = {}
     for f in chosen:
         t0 = time.perf_counter()
         if f.draw is None or isinstance(f.draw, str):
@@ -132,15 +142,17 @@ def main(argv: list[str] | None = None) -> int:
             drawer = field_figure if f.draw is None else gradient_fields_figure
             fig = drawer(formation, f.scenario)
         else:
-            if f.scenario not in runs:
-                runs[f.scenario] = simulate(f.scenario, seed=a.seed).trajectory
-            fig = f.draw(runs[f.scenario])
+            key = (f.scenario, *f.overrides)
+            if key not in runs:
+                runs[key] = simulate(f.scenario, list(f.overrides), seed=a.seed).trajectory
+            fig = f.draw(runs[key])
         own = fig.get_suptitle()
         # Wrapped to the figure's width (about 15 characters an inch at 9 points), so that a
         # one-panel figure does not clip it.
         width = max(int(fig.get_figwidth() * 15), 40)
         caption = textwrap.fill(f"Fig. {f.number} of the paper: {f.caption}", width)
-        fig.suptitle(f"{caption}\nswarmband: {own or f.scenario} (seed {a.seed})", fontsize=9)
+        ran = "".join(f", --set {o}" for o in f.overrides)
+        fig.suptitle(f"{caption}\nswarmband: {own or f.scenario}{ran} (seed {a.seed})", fontsize=9)
         save(fig, a.out / f.file)
         print(f"{a.out / f.file}  ({time.perf_counter() - t0:.1f} s)", flush=True)
     (a.out / "index.md").write_text(

@@ -401,8 +401,8 @@ def test_fatan2_against_numpy(dtype: type, bound: float) -> None:
     lengths from 1e-13 to 1e13, the axes and diagonals included."""
     import numba
 
-    from swarmband.kernels._core import fatan2
     from swarmband.kernels._jit import FASTMATH
+    from swarmband.kernels._lift import fatan2
 
     @numba.njit(fastmath=FASTMATH, error_model="numpy")  # (as the kernels that inline it)
     def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -165,9 +165,66 @@ def _remainder(x: Any, y: Any) -> Any:
     return x - y * np.floor(x * (c(1.0, x) / y))
 
 
-# (and "arctan2", the kernels' fatan2, registered by kernels._core, where it is defined)
+@inline
+def norm_floor(like: Any) -> Any:
+    """A tiny normal number of ``like``'s type (1e-300, float32: 1e-37): dividing by it
+    stays finite, and no unit vector's scaled length is below it."""
+    t = c(1e-300, like)
+    return t if t > c(0.0, like) else c(1e-37, like)
+
+
+_ATAN_C1 = 0.41421356237309503  # tan(pi / 8)
+_ATAN_OFF1 = math.atan(_ATAN_C1)
+_ATAN_T1 = 0.19891236737965800  # tan(pi / 16): bounds of the three reduction intervals
+_ATAN_T2 = 0.66817863791929890  # tan(3 pi / 16)
+# atan(t) = t (1 - z/3 + z^2/5 - ...), z = t^2, |t| <= tan(pi/16): 12 terms reach 1e-17.
+_ATAN_P = tuple((-1.0) ** k / (2 * k + 1) for k in range(12))
+
+
+@inline
+def fatan2(y: Any, x: Any) -> Any:
+    """atan2(y, x) in ``x``'s float type, branch-free (vectorisable), for (x, y) != (0, 0).
+
+    Octant reduction to t = min / max in [0, 1], then to |t'| <= tan(pi/16) by
+    atan(t) = atan(c) + atan((t - c) / (1 + t c)) with c = 0 or tan(pi/8) or 1, and a Taylor
+    polynomial: error below 4e-16 rad (float64). t' is formed from min and max directly,
+    ``(min - c max) / (max + c min)``: one division where t and t' took three (the heading
+    of every robot is computed each step). Returns a value in [-pi, pi]; y = -0 gives
+    +0 or +pi (wrapped to -pi by :func:`wrap`, as the reference's wrap of atan2).
+    """
+    one = c(1.0, x)
+    zero = c(0.0, x)
+    ax = abs(x)
+    ay = abs(y)
+    num = min(ax, ay)
+    den = max(max(ax, ay), norm_floor(x))
+    hi_ = num > c(_ATAN_T2, x) * den
+    mid = (num > c(_ATAN_T1, x) * den) & (num <= c(_ATAN_T2, x) * den)
+    cc = blend(hi_, one, blend(mid, c(_ATAN_C1, x), zero))
+    tr = (num - cc * den) / (den + cc * num)
+    off = blend(hi_, c(math.pi / 4.0, x), blend(mid, c(_ATAN_OFF1, x), zero))
+    z = tr * tr
+    p = c(_ATAN_P[11], x)
+    p = p * z + c(_ATAN_P[10], x)
+    p = p * z + c(_ATAN_P[9], x)
+    p = p * z + c(_ATAN_P[8], x)
+    p = p * z + c(_ATAN_P[7], x)
+    p = p * z + c(_ATAN_P[6], x)
+    p = p * z + c(_ATAN_P[5], x)
+    p = p * z + c(_ATAN_P[4], x)
+    p = p * z + c(_ATAN_P[3], x)
+    p = p * z + c(_ATAN_P[2], x)
+    p = p * z + c(_ATAN_P[1], x)
+    p = p * z + one
+    r = off + tr * p
+    r = blend(ay > ax, c(math.pi / 2.0, x) - r, r)
+    r = blend(x < zero, c(math.pi, x) - r, r)
+    return -r if y < zero else r
+
+
 PRIMITIVES.update(
     {
+        "arctan2": fatan2,
         "clip": _clip,
         "magnitude": _magnitude,
         "sincos": _sincos,
