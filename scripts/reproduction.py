@@ -23,6 +23,7 @@ from swarmband.metrics import (
     all_metrics,
     final_arc_spacing,
     member_distances,
+    path_crossings,
     surface_metrics,
 )
 from swarmband.metrics.center import center_offset
@@ -73,18 +74,16 @@ def _skinny(tr: Trajectory) -> dict[str, float]:
     side = np.sign(y[np.argsort(x)])
     # The zigzag in time: crossings of the path in the last 100 s, a side counted only beyond
     # 0.1 B of it (the robots that sit on the path jitter around it by rounding).
-    late = pf[tr.t >= tr.t[-1] - 100, :, 1]
-    h = 0.1 * float(tr.formation["gamma"][-1] * tr.formation["R_star"][-1])
-    crossing = []
-    for k in range(late.shape[1]):
-        sides = np.sign(late[:, k])[np.abs(late[:, k]) > h]
-        crossing.append(int(np.sum(sides[1:] != sides[:-1])))
+    since = tr.t[-1] - 100
+    crossing = path_crossings(tr, since, 0.1 * float(tr.formation["gamma"][-1]
+                                                     * tr.formation["R_star"][-1]))
+    late = pf[tr.t >= since, :, 1]
     swing = [np.abs(late[:, k]).max() for k, n in enumerate(crossing) if n]
     return {"mean distance from the path at the end (m)": float(np.abs(y).mean()),
             "share of neighbours on opposite sides": float(np.mean(side[1:] != side[:-1])),
             "length of the line (m)": float(np.ptp(x)),
-            "robots crossing the path, last 100 s": float(sum(n > 0 for n in crossing)),
-            "their crossings per second": float(sum(crossing) / 100.0),
+            "robots crossing the path, last 100 s": float(np.count_nonzero(crossing)),
+            "their crossings per second": float(crossing.sum() / 100.0),
             "their swing off the path (m)": float(max(swing)) if swing else 0.0}
 
 

@@ -454,3 +454,22 @@ def test_all_metrics_degenerate_runs_are_nan(T: int, n: int) -> None:
         assert math.isnan(m[k]), k
     if T == 0 or n == 0:
         assert all(math.isnan(v) for k, v in m.items() if k != "collisions")
+
+
+def test_path_crossings_count_side_changes_beyond_the_hysteresis() -> None:
+    """Robot 0 zigzags across the axis (0.3 m each side), robot 1 jitters on it (1e-9 m),
+    robot 2 keeps its side; the formation turned 90 degrees, so the axis is world x = 0.
+    Only t >= since counts."""
+    from swarmband.metrics import path_crossings
+
+    ys = np.array([0.3, -0.3, 0.3, -0.3, 0.3, 0.2])
+    jitter = np.array([1e-9, -1e-9, 1e-9, -1e-9, 1e-9, -1e-9])
+    pos = np.zeros((6, 3, 2))
+    pos[:, 0, 0], pos[:, 1, 0], pos[:, 2, 0] = -ys, -jitter, -0.5  # y_frame = -x_world
+    pos[:, :, 1] = np.arange(6)[:, None]  # along the axis
+    tr = make_traj(pos, phi=math.pi / 2, t=np.arange(6.0))
+    assert path_crossings(tr, 0.0, 0.05).tolist() == [4, 0, 0]
+    assert path_crossings(tr, 2.0, 0.05).tolist() == [2, 0, 0]  # t = 2, 3, 4, 5
+    assert path_crossings(tr, 0.0, 0.0).tolist() == [4, 5, 0]  # no hysteresis: the jitter
+    with pytest.raises(ValueError, match="hysteresis"):
+        path_crossings(tr, 0.0, -1.0)

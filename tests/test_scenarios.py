@@ -530,11 +530,8 @@ def test_the_skinny_ellipse_holds_a_line_whose_offset_grows_with_gamma(gamma: fl
     assert np.ptp(x) > 30.0  # along the major axis (2 R* = 40 m)
     assert M.collisions(tr) == 0
     if gamma == 0.02:
-        late = pf[tr.t >= tr.t[-1] - 100.0, :, 1]
-        crossings = []
-        for k in range(late.shape[1]):
-            sides = np.sign(late[:, k])[np.abs(late[:, k]) > 0.1 * B]
-            crossings.append(int(np.sum(sides[1:] != sides[:-1])))
-        swinging = [k for k, n in enumerate(crossings) if n]
-        assert len(swinging) == 1 and crossings[swinging[0]] >= 100, crossings
-        assert np.abs(late[:, swinging[0]]).max() < 0.25 * B
+        since = tr.t[-1] - 100.0
+        crossings = M.path_crossings(tr, since, 0.1 * B)
+        (swinging,) = np.flatnonzero(crossings)  # one robot only
+        assert crossings[swinging] >= 100, crossings
+        assert np.abs(pf[tr.t >= since, swinging, 1]).max() < 0.25 * B

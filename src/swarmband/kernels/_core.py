@@ -67,8 +67,6 @@ from swarmband.kernels._pack import (
 
 Arr = Any  # a Numba array inside the kernels
 
-
-
 # Named parameter records (Numba compiles named tuples like tuples: no cost, and no
 # positional unpacking of a dozen values whose order must be remembered).
 FormationTerms = namedtuple(

@@ -19,6 +19,7 @@ from swarmband.metrics.band import (
     time_to_band_all,
 )
 from swarmband.metrics.center import center_lag, center_offset, centroid
+from swarmband.metrics.line import path_crossings
 from swarmband.metrics.respread import EVEN_CV, respread_time
 from swarmband.metrics.separation import (
     Contact,
@@ -68,6 +69,7 @@ __all__ = [
     "member_distances",
     "min_separation",
     "min_separation_all",
+    "path_crossings",
     "respread_time",
     "separation_per_step",
     "settle_index",

@@ -41,6 +41,7 @@ from swarmband.fields.combined import feedforward, steering
 from swarmband.fields.even import spacing_correction as reference_correction
 from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.formations import Formation
+from swarmband.sim.dispersion import DISPERSED
 from swarmband.sim.spacing import Guard, even_commands
 from swarmband.sim.targets import Targets
 
@@ -633,7 +634,7 @@ class ResidentStep:
             (spec.plan.even is None, "formation.spacing = 'even'"),
             (spec.surfaces is None, "[[surfaces]]"),
             # Section V-A's test reads every robot's position each step, which stays inside
-            (spec.plan.perp_until != "dispersed", "formation.perp_until = 'dispersed'"),
+            (spec.plan.perp_until != DISPERSED, f"formation.perp_until = '{DISPERSED}'"),
         )  # fmt: skip
         for ok, what in needs:
             if not ok:
