@@ -28,6 +28,7 @@ from swarmband.fields.combined import feedforward
 from swarmband.formations import Formation, Surfaces
 from swarmband.sim import RunSpec
 from swarmband.sim.backends import Heard, NumpyStep, Snapshot
+from swarmband.sim.dispersion import DISPERSED
 from swarmband.sim.radio import CenterRadio
 from swarmband.sim.targets import Targets
 
@@ -73,9 +74,9 @@ def supported(spec: RunSpec) -> None:
     """
     if spec.convoy is not None:
         raise InvalidInput("[convoy]: the process runtime does not run a convoy escort yet")
-    if spec.plan.perp_until == "dispersed":
+    if spec.plan.perp_until == DISPERSED:
         raise InvalidInput(
-            "formation.perp_until = 'dispersed' is not allowed in the process runtime: the "
+            f"formation.perp_until = '{DISPERSED}' is not allowed in the process runtime: the "
             "test looks at the whole swarm, which no robot sees; give a time in seconds"
         )
 

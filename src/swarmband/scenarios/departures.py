@@ -9,6 +9,7 @@ equations alone (errata resolved). docs/reproduction.md says which experiment ne
 from __future__ import annotations
 
 from swarmband.scenarios.schema import Scenario
+from swarmband.sim.dispersion import DISPERSED
 
 __all__ = ["departures", "reading"]
 
@@ -31,7 +32,7 @@ def departures(sc: Scenario) -> list[str]:
         )
     if not f.perp:
         out.append("formation.perp = false: no N_perp band flow at all ((28) has it)")
-    elif f.perp_until is not None and f.perp_until != "dispersed":  # (the paper's own rule)
+    elif f.perp_until is not None and f.perp_until != DISPERSED:  # (the paper's own rule)
         out.append(
             f"formation.perp_until = {f.perp_until:g} s: N_perp switched off at a fixed time "
             "(Section V-A: once the robots are equally dispersed)"
