@@ -16,6 +16,7 @@ import swarmband
 from swarmband.runtime.controller import CenterFix, Decision, RobotController, supported
 from swarmband.sim import Engine
 from swarmband.sim.backends import Heard, NumpyStep, Snapshot
+from swarmband.sim.stages import Pose, Sight
 from swarmband.workflow import prepare
 
 BUILTIN = Path(swarmband.__file__).parent / "scenarios" / "builtin"
@@ -59,9 +60,15 @@ class WholeSwarm:
             if center is None
             else ((center.x, center.y), center.phi, np.array([center.vx, center.vy]))
         )
-        tg = self._engine.targets(
-            t, fixes, self._active, known, None, center_fix=fix, members=fresh
-        )
+        eng = self._engine
+        at = eng.path_pose(t)
+        if fix is not None:
+            at = Pose(center=fix[0], heading=fix[1], velocity=fix[2])
+        steer = eng.formations(t, known, at, self._active)
+        sight = Sight(t=t, own=fixes, active=self._active, members=fresh, table=None)
+        for stage in eng.stages:
+            steer = stage(steer, sight)
+        tg = steer.targets
         obs = self._obstacles
         perp = 1.0 if spec.plan.perp_on(t) else 0.0
         snap = Snapshot(

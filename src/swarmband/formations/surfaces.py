@@ -125,7 +125,7 @@ class Surfaces:
         )
 
     def steer(
-        self, center: ArrayLike, heading: ArrayLike
+        self, center: ArrayLike, heading: ArrayLike, which: IntArray | None = None
     ) -> tuple[FieldParams, Array, Array, npt.NDArray[np.bool_]]:
         """What each robot steers to, (5) with membership weights.
 
@@ -133,24 +133,27 @@ class Surfaces:
             center: the swarm's centre, ``[2]``, or ``[n, 2]`` where each robot has its own
                 picture of it (the centre over the radio).
             heading: the swarm's heading, scalar or ``[n]`` (radians).
+            which: ``[n]`` the surface of each robot steered; default :attr:`which` (some of
+                the robots: those one robot hears).
 
         Returns:
             ``(fp, centers [n, 2], headings [n], line [n])``: the constants of each robot's
             surface as ``[n]`` arrays, and that surface's centre, heading and line flag.
         """
-        n = self.n
+        w = self.which if which is None else which
+        n = w.shape[0]
         c = np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 2))
         h = np.broadcast_to(np.asarray(heading, dtype=np.float64), (n,))
-        off = np.array([f.center for f in self.formations], dtype=np.float64)[self.which]
-        turn = np.array([f.heading for f in self.formations], dtype=np.float64)[self.which]
+        off = np.array([f.center for f in self.formations], dtype=np.float64)[w]
+        turn = np.array([f.heading for f in self.formations], dtype=np.float64)[w]
         ch, sh = np.cos(h), np.sin(h)
         centers = np.stack(
             [c[:, 0] + ch * off[:, 0] - sh * off[:, 1], c[:, 1] + sh * off[:, 0] + ch * off[:, 1]],
             axis=-1,
         )
         cols = list(zip(*(f.field_params() for f in self.formations), strict=True))
-        fp = FieldParams(*(np.asarray(col, dtype=np.float64)[self.which] for col in cols))
-        line = np.array([f.is_line for f in self.formations], dtype=bool)[self.which]
+        fp = FieldParams(*(np.asarray(col, dtype=np.float64)[w] for col in cols))
+        line = np.array([f.is_line for f in self.formations], dtype=bool)[w]
         return fp, centers, h + turn, line
 
     # -- a plain description, for run folders ----------------------------------------

@@ -23,13 +23,12 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams
 from swarmband.fields.combined import feedforward
-from swarmband.formations import Formation, Surfaces
 from swarmband.sim import RunSpec
 from swarmband.sim.backends import Heard, NumpyStep, Snapshot
 from swarmband.sim.dispersion import DISPERSED
 from swarmband.sim.radio import CenterRadio
+from swarmband.sim.stages import Formations, PathPose, Pose, Sight, target_stages
 from swarmband.sim.targets import Targets
 
 Array = npt.NDArray[np.float64]
@@ -134,7 +133,7 @@ class RobotController:
             else ((center.x, center.y), center.phi, np.array([center.vx, center.vy]))
         )
         rows = np.asarray(ids, dtype=np.intp)
-        tg = self._step.targets(t, rows, mine, fix)
+        tg = self._step.targets(t, rows, mine, np.ascontiguousarray(poses[:, :2]), fix)
         u = self._step.command(t, rows, mine, poses, tg)
         if self.spec.feedforward:  # the paper's remedy for lag (Section VI-C), as the simulator
             cv = np.asarray(tg.center_velocity, dtype=np.float64).reshape(-1, 2)
@@ -163,42 +162,27 @@ class RobotController:
 # -- the simulator's parts -----------------------------------------------------------------
 
 
-def _rows(fp: FieldParams, m: int) -> FieldParams:
-    """One robot's formation constants as ``[m]`` arrays (the simulator's per-robot form)."""
-    return FieldParams(*(np.full(m, float(np.ravel(x)[0])) for x in fp))
-
-
-def _pick(fp: FieldParams, row: int) -> FieldParams:
-    """The constants of one row, as the simulator's functions take them for that row."""
-    return FieldParams(*(np.asarray(x)[row : row + 1] if np.ndim(x) else x for x in fp))
-
-
 class LocalStep:
     """The simulator's step for robot ``robot`` over the m robots it hears (rows ``rows``, in
-    id order, its own at ``mine``), with only itself active: what
-    :meth:`swarmband.sim.Engine.targets` and :meth:`swarmband.sim.backends.NumpyStep.commands`
-    compute for its row of the whole swarm. The command is the reference step's own command
-    phase over the m rows (:meth:`command`); the targets are laid out here
-    (:meth:`targets`), as the engine's targets phase lays them out over all N robots.
-
-    The simulator's terms that are per robot there (a leader-follower line, the centre over
-    the radio, several surfaces) are ``[m]`` arrays here, every row this robot's own (only its
-    row is active: the others' rows are never read into its command).
-    """
+    id order, its own at ``mine``), with only itself active: the engine's targets phase, its
+    stages (:mod:`swarmband.sim.stages`) over those m rows (:meth:`targets`), and the
+    reference step's command phase over them (:meth:`command`), for its row of the whole
+    swarm. The others' rows are never read into its command."""
 
     def __init__(self, spec: RunSpec, robot: int) -> None:
         self.spec, self.me = spec, robot
-        sw, cm, plan = spec.swarm, spec.comms, spec.plan
-        self._surfaces: dict[tuple[int, int], tuple[Surfaces, Formation, int]] = {}
-        self.radio = (
+        sw, cm = spec.swarm, spec.comms
+        radio = (
             CenterRadio(sw.n, cm.period, cm.latency, cm.loss,
                         np.random.default_rng(np.random.SeedSequence([spec.seed, 7])))
             if spec.center_broadcast else None
         )  # fmt: skip
+        self.path_pose = PathPose(spec)
+        self.formations = Formations(spec)
+        self.stages = target_stages(spec, radio)
         lf = spec.leader_follower
         self.pred: int | None = None  # a beta's predecessor: where it was last heard
         self.pred_pos = np.zeros(2)
-        self.alpha = lf.order[0] if lf is not None else None
         if lf is not None:
             if sorted(lf.order) != list(range(sw.n)):
                 raise InvalidInput("leader_follower.order must list every robot once")
@@ -206,10 +190,6 @@ class LocalStep:
             self.pred = lf.order[at - 1] if at > 0 else None
             if self.pred is not None:
                 self.pred_pos = np.array(sw.init_pos[self.pred], dtype=np.float64)
-            self.beta: FieldParams = plan.base.replace(
-                shape="line", R_star=lf.spacing, gamma=1.0, dR_in=lf.dR, dR_out=lf.dR,
-                center=(0.0, 0.0), heading=0.0,
-            ).field_params()  # fmt: skip
         self.reference = NumpyStep(spec)  # its command phase, over the m robots heard
         obs = spec.obstacles
         self.obstacles = obs if obs is not None and obs.k else None
@@ -219,110 +199,38 @@ class LocalStep:
         if self.pred is not None and self.pred in heard:
             self.pred_pos = np.array(heard[self.pred][:2], dtype=np.float64)
 
-    def formation(self, t: float, n_known: int) -> tuple[Formation, FieldParams]:
-        """The plan's formation for ``n_known`` members and its constants (the plan caches
-        them, for the simulator and the robots alike)."""
-        return self.spec.plan.at(t, n_known)
-
-    def surface(self, group: IntArray, mine: int) -> tuple[Surfaces, Formation, int]:
-        """This robot's surface ``(surfaces, formation, count)``: its surface's formation
-        (dR_avoid re-chosen by the even mode for the ``count`` members it hears there, itself
-        included) placed as the simulator's :meth:`~swarmband.formations.Surfaces.steer`
-        places it, for robot 0 of ``surfaces`` (k + 1 robots: itself, then one on each
-        surface, as a Surfaces must have every surface followed); the formation as given."""
-        sf = self.spec.surfaces
-        assert sf is not None
-        s = int(group[mine])
-        even = self.spec.plan.even
-        count = max(int(np.count_nonzero(group == s)), 1) if even is not None else 0
-        got = self._surfaces.get((s, count))
-        if got is None:
-            f = sf.formations[s] if even is None else even.shaped(sf.formations[s], count)
-            forms = tuple(f if k == s else g for k, g in enumerate(sf.formations))
-            ones = Surfaces(forms, np.concatenate([[s], np.arange(sf.k)]).astype(np.intp))
-            got = self._surfaces[(s, count)] = (ones, sf.formations[s], count)
-        return got
-
-    def centre(
+    def pose(
         self, t: float, center_fix: tuple[tuple[float, float], float, Array] | None
-    ) -> tuple[Array, float, Array]:
-        """The formation's centre ``(position [2], heading, velocity [2])``: the path's at
-        ``t``, or ``center_fix``, the one the robot heard."""
-        if center_fix is not None:
-            return np.asarray(center_fix[0], dtype=np.float64), center_fix[1], center_fix[2]
-        path = self.spec.center
-        p = path.position(t)
-        vel = path.velocity(t) if path.t.shape[0] > 1 else np.zeros(2)
-        return np.asarray((float(p[0]), float(p[1])), dtype=np.float64), path.heading(t), vel
-
-    def steered(
-        self, t: float, fp: FieldParams, line: bool, centre: tuple[Array, float, Array]
-    ) -> tuple[FieldParams, bool, Array, float, Array]:
-        """What this robot steers to before the surfaces, ``(fp, line, centre [2], heading,
-        centre velocity [2])``: the formation of constants ``fp`` (a line or not) around the
-        ``centre``, a beta's line around its predecessor, or the formation around the centre
-        it received over the radio."""
-        center, hdg, vel = centre
-        if self.pred is not None:  # a beta: the line field (30) around its predecessor
-            fp, line = self.beta, True
-            center, hdg, vel = self.pred_pos, 0.0, np.zeros(2)
-        if self.radio is not None:  # the centre of the newest broadcast it received
-            path = self.spec.center
-            sent = float(self.radio.heard(t)[self.me])
-            center, hdg = np.array(path.position(sent)), float(path.heading(sent))
-            vel = np.array(path.velocity(sent)) if path.t.shape[0] > 1 else np.zeros(2)
-        return fp, line, center, hdg, np.asarray(vel, dtype=np.float64)
+    ) -> Pose:
+        """The formation's pose: the path's at ``t``, or ``center_fix``
+        ``((x, y), heading, velocity [2])``, the centre the robot heard."""
+        if center_fix is None:
+            return self.path_pose(t)
+        (x, y), hdg, vel = center_fix
+        return Pose(center=(x, y), heading=hdg, velocity=vel)
 
     def targets(
         self,
         t: float,
         rows: IntArray,
         mine: int,
+        fixes: Array,
         center_fix: tuple[tuple[float, float], float, Array] | None,
     ) -> Targets:
-        """The formation terms of the m robots heard (``rows`` ``[m]``), as
-        :meth:`~swarmband.sim.Engine.targets` gives this robot's row (recorded: the plan's
-        formation for the m members known, around the path's centre or ``center_fix``)."""
-        spec, m = self.spec, rows.shape[0]
-        f, fp0 = self.formation(t, m)
-        base = self.centre(t, center_fix)
-        fp, line, center, hdg, vel = self.steered(t, fp0, f.is_line, base)
-        # Which terms the simulator has per robot: the formation's for a leader-follower line
-        # and several surfaces, the centre's for those and the centre over the radio.
-        own_form = self.alpha is not None
-        own_centre = own_form or self.radio is not None
-        even, sf = spec.plan.even, spec.surfaces
-        group: IntArray | None = None
-        counted = (f, m)
-        if sf is not None:  # (5): its own surface, around the centre
-            group = sf.which[rows]
-            ones, plain, count = self.surface(group, mine)
-            fp, c, h, ln = ones.steer(center, hdg)
-            fp, center, hdg, line = _pick(fp, 0), c[0], float(h[0]), bool(ln[0])
-            counted, own_form, own_centre = (plain, count), True, True
-        wall: Array | float = math.inf
-        reach = spec.swarm.sensing_radius
-        own_reach: Array | float | None = None
-        if even is not None:  # it listens (m + 1) even gaps of the members it counts
-            g, k = counted
-            reach = even.spacing_range([even.gap(g, k)], reach)
-            own_reach = reach if sf is None else np.full(m, reach)
-            if even.arc_fraction is not None:
-                wall = even.walls(g, k) if sf is None else np.full(m, even.walls(g, k))
-        lines: npt.NDArray[np.bool_] | bool = line
-        if own_form:  # the simulator's per-robot terms, every row this robot's own
-            fp, lines = _rows(fp, m), np.full(m, line)
-        centers: Array = center
-        headings: Array | float = hdg
-        if own_centre:
-            centers, headings = np.broadcast_to(center, (m, 2)), np.full(m, hdg)
-            vel = np.broadcast_to(vel, (m, 2))
-        return Targets(
-            center=centers, heading=headings, fp=fp, line=lines, record=f, center_velocity=vel,
-            record_center=(float(base[0][0]), float(base[0][1])), record_heading=base[1],
-            uniform=not own_centre, wall=wall, spacing_range=reach, group=group,
-            spacing_reach=own_reach,
-        )
+        """The targets of the m robots heard (``rows`` ``[m]``, where they are ``fixes``
+        ``[m, 2]``), as the engine's targets phase gives this robot's row: the plan's
+        formation for the m members known, refined by the run's stages."""
+        m = rows.shape[0]
+        active = np.zeros(m, dtype=bool)
+        active[mine] = True
+        steer = self.formations(t, np.full(m, m, dtype=np.int64), self.pose(t, center_fix), active)
+        sight = Sight(
+            t=t, own=fixes, active=active, members=np.ones(m, dtype=bool), rows=rows,
+            leads=np.broadcast_to(self.pred_pos, (m, 2)),  # only its own row is read
+        )  # fmt: skip
+        for stage in self.stages:
+            steer = stage(steer, sight)
+        return steer.targets
 
     def command(self, t: float, rows: IntArray, mine: int, poses: Array, tg: Targets) -> Array:
         """This robot's field vector (28)/(30), or the even mode's with its contact guard,

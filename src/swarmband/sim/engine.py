@@ -39,7 +39,6 @@ from swarmband.sim.stages import (
     ConvoyPose,
     Formations,
     PathPose,
-    Pose,
     Sight,
     target_stages,
 )
@@ -273,22 +272,15 @@ class Engine:
         known: npt.NDArray[np.int64],
         vehicles: Array | None,
         lead_heading: float = 0.0,
-        center_fix: tuple[tuple[float, float], float, Array] | None = None,
         members: BoolArray | None = None,
     ) -> Targets:
         """The targets phase: what every robot steers to at time t (see :class:`Targets`):
         the formation for the members it knows at the step's pose (the path's, or the
         convoy's ellipse around ``vehicles [k, 2]``), refined by the run's stages.
 
-        ``center_fix``: ``((x, y), heading, velocity [2])``, the centre as one robot last
-        heard it (the process runtime), in place of the path's. ``members``: ``[n]`` the
-        robots counted on each surface by the even mode (default: the active ones; the
-        process runtime: those the robot hears; ``[n, n]``, row i what robot i hears: the
-        loop's lossy links)."""
+        ``members``: ``[n]`` the robots counted on each surface by the even mode (default:
+        the active ones; ``[n, n]``, row i what robot i hears: lossy links)."""
         at = self.path_pose(t) if vehicles is None else self.convoy(vehicles, lead_heading)
-        if center_fix is not None:
-            (x, y), hdg, vel = center_fix
-            at = Pose(center=(x, y), heading=hdg, velocity=vel, shape=at.shape)
         steer = self.formations(t, known, at, active)
         sight = Sight(t=t, own=own, active=active, members=members, table=self._heard)
         for stage in self.stages:

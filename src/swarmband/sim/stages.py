@@ -53,16 +53,28 @@ class Pose:
 
 @dataclass(frozen=True, kw_only=True)
 class Sight:
-    """What the targets phase knows of the robots at time ``t``: each one's own fix
-    ``[n, 2]``, who is active ``[n]``, the members each counts (None: the active ones;
-    ``[n]`` one picture; ``[n, n]`` row i robot i's) and what each heard of the others over
-    lossy links (``[n, n, 2]``; None: the fixes, shared)."""
+    """What the targets phase knows of the m robots it lays out at time ``t``: each one's own
+    fix ``[m, 2]``, who is active ``[m]``, the members each counts (None: the active ones;
+    ``[m]`` one picture; ``[m, m]`` row i robot i's) and what each heard of the others over
+    lossy links (``[m, m, 2]``; None: the fixes, shared).
+
+    ``rows``: the ids of the robots the rows stand for, ``[m]`` in id order; None: row i is
+    robot i of the whole swarm (the simulator). A robot's process lays out itself and the
+    members it hears, and gives ``leads``: ``[m, 2]`` where each row's leader-follower
+    predecessor is as that robot last heard it (Section VI-B), the predecessor being one it
+    may not hear now."""
 
     t: float
     own: Array
     active: BoolArray
     members: BoolArray | None = None
     table: Array | None = None
+    rows: IntArray | None = None
+    leads: Array | None = None
+
+    def ids(self) -> IntArray:
+        """``[m]`` the ids of the robots the rows stand for."""
+        return np.arange(self.active.shape[0]) if self.rows is None else self.rows
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,12 +155,13 @@ class Formations:
 
     def __init__(self, spec: RunSpec) -> None:
         self.plan = spec.plan
-        self.n = spec.swarm.n
         self.reach = spec.swarm.sensing_radius
 
     def __call__(
         self, t: float, known: npt.NDArray[np.int64], pose: Pose, active: BoolArray
     ) -> Steer:
+        """The formations of the rows laid out: ``known`` ``[m]`` the member count each row
+        knows, ``active`` ``[m]``."""
         ka = known[active]
         inv: IntArray | None = None
         if ka.size == 0 or ka.min() == ka.max():  # the usual case: one formation for all
@@ -160,7 +173,7 @@ class Formations:
             uniq, inv_a = np.unique(ka, return_inverse=True)
             counts = [int(k) for k in uniq]
             forms = [self.plan.at(t, int(k), pose.shape)[0] for k in uniq]
-            inv = np.zeros(self.n, dtype=np.intp)
+            inv = np.zeros(active.shape[0], dtype=np.intp)
             inv[active] = inv_a
             major = int(np.argmax(np.bincount(inv_a, minlength=len(uniq))))
             fp = stack_params(forms, inv)
@@ -183,35 +196,45 @@ class LeaderFollowerStage:
     def __init__(self, spec: RunSpec) -> None:
         lf = spec.leader_follower
         assert lf is not None
-        self.n = spec.swarm.n
         self.alpha = lf.order[0]
-        self.idx = np.asarray(lf.order[1:], dtype=np.intp)
-        self.pred = np.asarray(lf.order[:-1], dtype=np.intp)
+        #: ``[n]`` each robot's predecessor (-1: alpha's).
+        self.pred = np.full(spec.swarm.n, -1, dtype=np.intp)
+        self.pred[np.asarray(lf.order[1:], dtype=np.intp)] = lf.order[:-1]
         self.beta = spec.plan.base.replace(
             shape="line", R_star=lf.spacing, gamma=1.0, dR_in=lf.dR, dR_out=lf.dR,
             center=(0.0, 0.0), heading=0.0,
         )  # fmt: skip
 
     def __call__(self, steer: Steer, sight: Sight) -> Steer:
-        n, alpha, idx, pred = self.n, self.alpha, self.idx, self.pred
-        tg = steer.targets
-        major = 0 if steer.inv is None else int(steer.inv[alpha])
+        tg, ids = steer.targets, sight.ids()
+        m = ids.shape[0]
+        alpha = ids == self.alpha
+        beta = np.flatnonzero(~alpha)  # the rows that follow
+        major = 0 if steer.inv is None or not alpha.any() else int(steer.inv[alpha][0])
         allf = [steer.forms[major], self.beta]
-        which = np.ones(n, dtype=np.intp)
-        which[alpha] = 0
-        centers = np.broadcast_to(tg.center, (n, 2)).copy()
-        centers[idx] = sight.own[pred] if sight.table is None else sight.table[idx, pred]
-        headings = np.full(n, tg.heading)
-        headings[idx] = 0.0
-        cvel = np.broadcast_to(tg.center_velocity, (n, 2)).copy()
-        cvel[idx] = 0.0
-        line = np.ones(n, dtype=bool)
+        which = (~alpha).astype(np.intp)
+        centers = np.broadcast_to(tg.center, (m, 2)).copy()
+        centers[beta] = self.leads(sight, beta, self.pred[ids[beta]])
+        headings = np.full(m, tg.heading)
+        headings[beta] = 0.0
+        cvel = np.broadcast_to(tg.center_velocity, (m, 2)).copy()
+        cvel[beta] = 0.0
+        line = np.ones(m, dtype=bool)
         line[alpha] = allf[0].is_line
         tg = replace(
             tg, center=centers, heading=headings, fp=stack_params(allf, which), line=line,
             record=allf[0], center_velocity=cvel, uniform=False,
         )  # fmt: skip
         return replace(steer, targets=tg)
+
+    @staticmethod
+    def leads(sight: Sight, beta: IntArray, pred: IntArray) -> Array:
+        """``[k, 2]`` where the following rows ``beta`` know their predecessors (ids
+        ``pred``): as given, as heard over lossy links, or their fixes."""
+        if sight.leads is not None:
+            return sight.leads[beta]
+        assert sight.rows is None, "a robot's own layout gives where its predecessor is"
+        return sight.own[pred] if sight.table is None else sight.table[beta, pred]
 
 
 class CenterBroadcastStage:
@@ -225,6 +248,8 @@ class CenterBroadcastStage:
     def __call__(self, steer: Steer, sight: Sight) -> Steer:
         path = self.path
         sent = self.radio.heard(sight.t)
+        if sight.rows is not None:
+            sent = sent[sight.rows]
         times, which = np.unique(sent, return_inverse=True)
         moving = path.t.shape[0] > 1
         c = np.array([path.position(float(s)) for s in times])
@@ -247,37 +272,42 @@ class SurfacesStage:
         assert spec.surfaces is not None
         self.surfaces = spec.surfaces
         self.even = spec.plan.even
-        self.n = spec.swarm.n
         self.cache: dict[bytes, tuple[Surfaces, Pairs]] = {}
 
     def __call__(self, steer: Steer, sight: Sight) -> Steer:
         sf, pairs, entry = self.surfaces, steer.pairs, steer.entry
-        group = sf.which
+        group = sf.which if sight.rows is None else sf.which[sight.rows]
+        placed, which = sf, group
         if self.even is not None:  # its surface's dR_avoid for the members the robot knows
-            counts = members_on_surface(sf, sight.active, sight.members)
-            sf, pairs = self.shaped(sf, counts)
-            entry = sf.which  # one entry per (surface, count)
+            counts = members_on_surface(group, sf.k, sight.active, sight.members)
+            placed, pairs = self.shaped(group, counts, whole=sight.rows is None)
+            entry = which = placed.which  # one entry per (surface, count)
         tg = steer.targets
-        fp, centers, headings, line = sf.steer(tg.center, tg.heading)
+        fp, centers, headings, line = placed.steer(tg.center, tg.heading, which)
         tg = replace(
             tg, center=centers, heading=headings, fp=fp, line=line,
-            center_velocity=np.broadcast_to(tg.center_velocity, (self.n, 2)), uniform=False,
-            group=group,
+            center_velocity=np.broadcast_to(tg.center_velocity, (group.shape[0], 2)),
+            uniform=False, group=group,
         )  # fmt: skip
         return replace(steer, targets=tg, pairs=pairs, entry=entry)
 
-    def shaped(self, sf: Surfaces, counts: npt.NDArray[np.int64]) -> tuple[Surfaces, Pairs]:
-        """The surfaces as the robots steer to them, each robot's with dR_avoid re-chosen by
-        the even mode for the members it counts there (``counts [n]``), and the
-        ``(surface, count)`` of each of them (cached where each surface has one count).
+    def shaped(
+        self, group: IntArray, counts: npt.NDArray[np.int64], whole: bool = True
+    ) -> tuple[Surfaces, Pairs]:
+        """The surfaces as the rows steer to them, each row's with dR_avoid re-chosen by the
+        even mode for the members it counts on its surface ``group`` (``counts [m]``), and
+        the ``(surface, count)`` of each of them. ``whole``: the rows are the whole swarm.
 
         Robots of one surface that count its members alike share one entry; where they
-        differ (lossy links), each count is a surface of its own, placed alike."""
-        even = self.even
+        differ (lossy links), each count is a surface of its own, placed alike. Kept where
+        each surface has one count, and for a robot's own layout (its few rows)."""
+        even, sf = self.even, self.surfaces
         assert even is not None
-        uniq, inv = np.unique(np.stack([sf.which, counts]), axis=1, return_inverse=True)
-        alike = uniq.shape[1] == sf.k  # then entry s is surface s, and inv is sf.which
-        got = self.cache.get(uniq.tobytes()) if alike else None
+        uniq, inv = np.unique(np.stack([group, counts]), axis=1, return_inverse=True)
+        inv = inv.reshape(-1).astype(np.intp)
+        alike = whole and uniq.shape[1] == sf.k  # then entry s is surface s, and inv is which
+        key = uniq.tobytes() if alike else uniq.tobytes() + inv.tobytes()
+        got = self.cache.get(key)
         if got is None:
             if len(self.cache) > 4096:
                 self.cache.clear()
@@ -285,27 +315,28 @@ class SurfacesStage:
             forms = tuple(even.shaped(f, c) for f, c in pairs)
             if alike:
                 got = (sf if forms == sf.formations else Surfaces(forms, sf.which), pairs)
-                self.cache[uniq.tobytes()] = got
-            else:  # counts that change from step to step: nothing worth keeping
-                got = (Surfaces(forms, inv.reshape(-1).astype(np.intp)), pairs)
+            else:
+                got = (Surfaces(forms, inv), pairs)
+            if alike or not whole:  # counts that change from step to step: not worth it
+                self.cache[key] = got
         return got
 
 
 def members_on_surface(
-    sf: Surfaces, active: BoolArray, members: BoolArray | None
+    group: IntArray, k: int, active: BoolArray, members: BoolArray | None
 ) -> npt.NDArray[np.int64]:
-    """``[n]`` how many members each robot counts on its own surface, itself included (at
-    least 1).
+    """``[m]`` how many members each row counts on its own surface ``group`` ``[m]`` (of
+    ``k``), itself included (at least 1).
 
-    ``members``: None (the active robots, known to all), ``[n]`` (one picture for every
-    robot: perfect links, or the process runtime's one robot) or ``[n, n]`` (row i: the
-    members robot i heard from within the timeout, lossy or latent links). A robot counts
-    the others of its surface it believes alive, and itself if it is active or among them
-    (a silent member counts until the timeout)."""
-    w = sf.which
+    ``members``: None (the active robots, known to all), ``[m]`` (one picture for every
+    row: perfect links, or a robot's own layout of those it hears) or ``[m, m]`` (row i:
+    the members robot i heard from within the timeout, lossy or latent links). A robot
+    counts the others of its surface it believes alive, and itself if it is active or among
+    them (a silent member counts until the timeout)."""
+    w = group
     if members is None or members.ndim == 1:  # one picture, shared
         m = active if members is None else members
-        others = np.bincount(w[m], minlength=sf.k)[w] - m
+        others = np.bincount(w[m], minlength=k)[w] - m
         itself = m | active
     else:
         itself = np.diagonal(members) | active
@@ -323,14 +354,13 @@ class EvenStage:
     def __init__(self, spec: RunSpec) -> None:
         assert spec.plan.even is not None
         self.even: EvenSpacing = spec.plan.even
-        self.n = spec.swarm.n
         self.reach = spec.swarm.sensing_radius
 
     def __call__(self, steer: Steer, sight: Sight) -> Steer:
         even, pairs, entry = self.even, steer.pairs, steer.entry
         r = np.array([even.spacing_range([even.gap(f, k)], self.reach) for f, k in pairs])
         own_reach = float(r[0]) if entry is None else r[entry]
-        mine = np.broadcast_to(own_reach, (self.n,))[sight.active]
+        mine = np.broadcast_to(own_reach, sight.active.shape)[sight.active]
         reach = float(mine.max()) if mine.size else float(r.max())
         wall: Array | float = math.inf
         if even.arc_fraction is not None:
