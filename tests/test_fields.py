@@ -24,6 +24,7 @@ from swarmband.fields import (
     ellipse_perimeter_exact,
     elliptic_distance,
     formation_field,
+    from_formation_frame,
     line_field,
     n_perp,
     outward_normal,
@@ -202,6 +203,20 @@ def test_world_frame_inverts_formation_frame():
     phi = rng.uniform(-4, 4, size=20)
     back = to_world_frame(to_formation_frame(p, [0.0, 0.0], phi), phi)
     np.testing.assert_allclose(back, p, atol=1e-12)
+
+
+def test_from_formation_frame_inverts_the_formation_frame():
+    """(3) corrected (E2), and (5)'s surface placement: a world point taken to a frame at c
+    turned by phi and placed back is where it was, per row and for one frame."""
+    rng = np.random.default_rng(2)
+    p = rng.normal(size=(20, 2)) * 10
+    c = rng.normal(size=(20, 2)) * 5
+    phi = rng.uniform(-4, 4, size=20)
+    back = from_formation_frame(to_formation_frame(p, c, phi), c, phi)
+    np.testing.assert_allclose(back, p, atol=1e-12)
+    # An offset ahead along the heading lands ahead of the centre.
+    ahead = from_formation_frame([2.0, 0.0], [1.0, 1.0], math.pi / 2)
+    np.testing.assert_allclose(ahead, [1.0, 3.0], atol=1e-14)
 
 
 def test_elliptic_distance_semi_axes():

@@ -12,6 +12,7 @@ from swarmband.fields.combined import combined_field, formation_field, line_fiel
 from swarmband.fields.flow import Flow, flow_sign
 from swarmband.fields.frame import (
     elliptic_distance,
+    from_formation_frame,
     outward_normal,
     surface,
     surface_gradient,
@@ -48,6 +49,7 @@ __all__ = [
     "elliptic_distance",
     "flow_sign",
     "formation_field",
+    "from_formation_frame",
     "line_field",
     "n_perp",
     "outward_normal",

@@ -35,6 +35,29 @@ def to_formation_frame(p: ArrayLike, center: ArrayLike, heading: ArrayLike) -> F
     return np.stack([x, y], axis=-1)
 
 
+def from_formation_frame(pf: ArrayLike, center: ArrayLike, heading: ArrayLike) -> FloatArray:
+    """Where a point of the formation frame is in the world: ``c + R(phi) pf``, the inverse
+    of :func:`to_formation_frame` (a surface's centre placed by its offset from the swarm's,
+    (5)).
+
+    Args:
+        pf: formation-frame coordinates, ``[..., 2]``.
+        center: formation centre, ``[2]`` or broadcastable to ``pf``.
+        heading: phi in radians, scalar or ``[...]``.
+
+    Returns:
+        ``[..., 2]`` world positions.
+    """
+    v = np.asarray(pf, dtype=np.float64)
+    c = np.asarray(center, dtype=np.float64)
+    phi = np.asarray(heading, dtype=np.float64)
+    co, s = np.cos(phi), np.sin(phi)
+    return np.stack(
+        [c[..., 0] + co * v[..., 0] - s * v[..., 1], c[..., 1] + s * v[..., 0] + co * v[..., 1]],
+        axis=-1,
+    )
+
+
 def to_world_frame(v: ArrayLike, heading: ArrayLike) -> FloatArray:
     """Rotate formation-frame vectors back to the world frame: ``R(phi) v``.
 

@@ -19,7 +19,6 @@ from the swarm's heading (radians), so the surfaces move and turn with the centr
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -28,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.errors import InvalidInput
-from swarmband.fields import FieldParams
+from swarmband.fields import FieldParams, from_formation_frame
 from swarmband.fields._types import ArrayLike
 from swarmband.formations.formation import Formation
 
@@ -116,13 +115,8 @@ class Surfaces:
     def placed(self, k: int, center: ArrayLike, heading: float) -> Formation:
         """Surface k in the world, for a swarm centre ``[2]`` and heading (radians)."""
         f = self.formations[k]
-        c = np.asarray(center, dtype=np.float64)
-        ox, oy = f.center
-        ch, sh = math.cos(heading), math.sin(heading)
-        return f.replace(
-            center=(float(c[0] + ch * ox - sh * oy), float(c[1] + sh * ox + ch * oy)),
-            heading=float(heading + f.heading),
-        )
+        x, y = from_formation_frame(f.center, center, heading)
+        return f.replace(center=(float(x), float(y)), heading=float(heading + f.heading))
 
     def steer(
         self, center: ArrayLike, heading: ArrayLike, which: IntArray | None = None
@@ -146,11 +140,7 @@ class Surfaces:
         h = np.broadcast_to(np.asarray(heading, dtype=np.float64), (n,))
         off = np.array([f.center for f in self.formations], dtype=np.float64)[w]
         turn = np.array([f.heading for f in self.formations], dtype=np.float64)[w]
-        ch, sh = np.cos(h), np.sin(h)
-        centers = np.stack(
-            [c[:, 0] + ch * off[:, 0] - sh * off[:, 1], c[:, 1] + sh * off[:, 0] + ch * off[:, 1]],
-            axis=-1,
-        )
+        centers = from_formation_frame(off, c, h)
         cols = list(zip(*(f.field_params() for f in self.formations), strict=True))
         fp = FieldParams(*(np.asarray(col, dtype=np.float64)[w] for col in cols))
         line = np.array([f.is_line for f in self.formations], dtype=bool)[w]

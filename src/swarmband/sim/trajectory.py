@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.fields import elliptic_distance, to_formation_frame
+from swarmband.fields import elliptic_distance, from_formation_frame, to_formation_frame
 from swarmband.formations import Formation, Surfaces
 
 FORMATION_COLUMNS: tuple[str, ...] = (
@@ -130,9 +130,9 @@ def surface_columns(
     f = sf.formations[k]
     form = dict(formation)
     phi = np.asarray(form["phi"], dtype=np.float64)
-    (ox, oy), T = f.center, phi.shape[0]
-    form["xc"] = form["xc"] + np.cos(phi) * ox - np.sin(phi) * oy
-    form["yc"] = form["yc"] + np.sin(phi) * ox + np.cos(phi) * oy
+    T = phi.shape[0]
+    c = from_formation_frame(f.center, np.stack([form["xc"], form["yc"]], axis=-1), phi)
+    form["xc"], form["yc"] = c[:, 0], c[:, 1]
     form["phi"] = phi + f.heading
     for name in ("R_star", "gamma", "dR_in", "dR_out", "dR_avoid"):
         form[name] = np.full(T, float(getattr(f, name)))
