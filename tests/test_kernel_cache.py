@@ -214,3 +214,43 @@ def test_a_cache_directory_others_can_write_is_not_used(tmp_path: Path) -> None:
     assert Path(cache).parent == tmp_path and Path(cache) != taken
     assert os.stat(cache).st_mode & 0o077 == 0
     assert list(taken.iterdir()) == []
+
+
+def test_two_processes_saving_one_kernel_at_once_keep_each_entry(tmp_path: Path) -> None:
+    """Numba numbers a new entry after the index it read: two writers that both read the
+    index before either saved would both write entry 1, and the index would name one
+    signature over the other's machine code ("can't unbox array" ever after). Under the
+    package's lock the second reads the index only once the first has saved.
+
+    The writers are threads with their own lock files open (flock excludes them as it does
+    processes); each waits after reading the index for the other to read it too, which only
+    an unlocked cache lets happen (the wait then gives up)."""
+    import threading
+
+    from numba.core.caching import IndexDataCacheFile
+
+    cf = IndexDataCacheFile(str(tmp_path), "kernel", "stamp")
+    _jit._one_writer(cf)
+    both_read = threading.Barrier(2, timeout=0.5)
+    read = cf._load_index
+
+    def read_then_wait() -> dict[object, str]:
+        index = read()
+        try:
+            both_read.wait()
+        except threading.BrokenBarrierError:
+            pass
+        return index
+
+    cf._load_index = read_then_wait  # type: ignore[method-assign]
+    keys = {("float64",): "f64 code", ("float32",): "f32 code"}
+    threads = [threading.Thread(target=cf.save, args=kv) for kv in keys.items()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=30.0)
+    cf._load_index = read  # type: ignore[method-assign]
+    index = read()
+    assert set(index) == set(keys) and len(set(index.values())) == 2, index
+    for key, code in keys.items():
+        assert cf.load(key) == code

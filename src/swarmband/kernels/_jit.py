@@ -28,6 +28,11 @@ from typing import Any, TypeVar, cast
 
 import numba
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: Numba's own, unlocked cache
+    fcntl = None  # type: ignore[assignment]
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 FASTMATH = {"contract", "reassoc", "nsz"}
@@ -70,7 +75,44 @@ def _keyed_on_the_package(dispatcher: Any) -> Any:
     cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
     if cache_file is not None and hasattr(cache_file, "_source_stamp"):
         cache_file._source_stamp = (cache_file._source_stamp, SOURCES_STAMP)
+        _one_writer(cache_file)
     return dispatcher
+
+
+def _one_writer(cache_file: Any) -> None:
+    """Make Numba's save and load of one kernel's cache entries atomic across processes: an
+    exclusive lock on ``<index>.lock`` while an entry is saved, a shared one while one is
+    loaded.
+
+    Numba numbers a new entry's data file after the index it has just read, so two
+    processes that compile two signatures of one kernel at once (the two workers of
+    :mod:`swarmband.sim.warm`, float64 and float32) can both write entry 1: the index then
+    names one signature and the file holds the other's machine code, and every later call
+    fails with "can't unbox array". Where no lock can be taken (no ``fcntl``, a cache
+    directory not made yet), Numba's own behaviour is left.
+    """
+    index = getattr(cache_file, "_index_path", None)
+    if fcntl is None or index is None:
+        return
+    path = index + ".lock"
+
+    def locked(op: Callable[..., Any], mode: int) -> Callable[..., Any]:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            try:
+                f = open(path, "ab")
+            except OSError:
+                return op(*args, **kwargs)
+            with f:
+                fcntl.flock(f, mode)
+                try:
+                    return op(*args, **kwargs)
+                finally:
+                    fcntl.flock(f, fcntl.LOCK_UN)
+
+        return run
+
+    cache_file.save = locked(cache_file.save, fcntl.LOCK_EX)
+    cache_file.load = locked(cache_file.load, fcntl.LOCK_SH)
 
 
 def _private_cache_dir() -> str:
