@@ -73,7 +73,11 @@ def _at_most(name: str, v: float | None, top: float, what: str) -> None:
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    # A key's docstring is its description: the documentation's scenario reference is
+    # generated from these models.
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, strict=True, use_attribute_docstrings=True
+    )
 
     @field_validator("*", mode="after")
     @classmethod
@@ -110,9 +114,13 @@ class VehicleGroup(_Section):
     """A group of robots with their own vehicle model (heterogeneous fleets)."""
 
     count: int = Field(ge=1, le=MAX_ROBOTS)
+    """robots"""
     vehicle: Vehicle = "holonomic"
+    """Allowed: as `swarm.vehicle`."""
     max_speed: float | None = Field(default=None, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s"""
     params: dict[str, float] = Field(default_factory=dict)
+    """on top of `swarm.params`. Allowed: as `swarm.params`."""
 
     @field_validator("params")
     @classmethod
@@ -121,14 +129,27 @@ class VehicleGroup(_Section):
 
 
 class SwarmSection(_Section):
+    """``[swarm]`` (required): the robots, their vehicle model and what they sense."""
+
     n_robots: int = Field(ge=1)
+    """robots"""
     vehicle: Vehicle = "holonomic"
+    """vehicle model. Allowed: `holonomic`, `unicycle`, `ackermann`."""
     max_speed: float = Field(default=2.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s"""
     gain: float = Field(default=2.0, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s per unit of the field vector"""
     sensing_radius: float = Field(default=20.0, gt=0)  # m; inf: every robot sees every other
+    """m"""
     vehicle_radius: float = Field(default=0.3, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m; contacts (section 4)"""
     params: dict[str, float] = Field(default_factory=dict)  # further vehicle-model parameters
+    """unicycle: `max_turn_rate`, `k_heading`, `max_accel`; ackermann: `wheelbase`, `max_steer`,
+    `max_accel`, `k_heading`, `k_speed`, `v_min`, `max_reverse` (`dynamics/`). Allowed: the vehicle
+    model's other parameters, not `max_speed` or `gain`.
+    """
     groups: list[VehicleGroup] = Field(default_factory=list)  # overrides vehicle per group
+    """mixed fleets, robots taken in order. Allowed: counts add up to `n_robots`."""
 
     @field_validator("n_robots")
     @classmethod
@@ -165,18 +186,26 @@ class _FormationOverrides(_Section):
     """Formation parameters a section may set on top of ``[formation]`` (None: keep it)."""
 
     R_star: float | None = None
+    """m, as in `[formation]`; unset: `[formation]`'s."""
     gamma: float | None = None
+    """As in `[formation]`; unset: `[formation]`'s."""
     dR_in: float | None = None
+    """m, as in `[formation]`; unset: `[formation]`'s."""
     dR_out: float | None = None
+    """m, as in `[formation]`; unset: `[formation]`'s."""
     dR_avoid: float | None = None
+    """m, as in `[formation]`; unset: `[formation]`'s."""
     kappa: float | None = None
+    """As in `[formation]`; unset: `[formation]`'s."""
     epsilon: float | None = None
+    """As in `[formation]`; unset: `[formation]`'s. The formation these make is checked whole."""
 
 
 class Stage(_FormationOverrides):
     """Overrides used while a robot knows of at least ``n_robots`` members (Table III)."""
 
     n_robots: int = Field(ge=1, le=MAX_ROBOTS)
+    """members known"""
 
     def overrides(self) -> dict[str, float]:
         return {k: v for k, v in self.model_dump(exclude={"n_robots"}).items() if v is not None}
@@ -201,7 +230,13 @@ class ReadingSection(_Section):
     """
 
     avoid: AvoidReading = _formation_default("avoid")
+    """S_avoid (25): logistic of the distance; the printed square root (NumPy backend only); (27)
+    as printed. Allowed: `distance`, `sqrt`, `uncentred`.
+    """
     gamma: Literal["ratio", "printed", "surface"] = "ratio"
+    """semi-axes (R*, gamma R*); (R*, R* / gamma); (R*, R* / sqrt(gamma)). Allowed: `ratio`,
+    `printed`, `surface`.
+    """
 
     def gamma_of(self, gamma: float) -> float:
         """The B / A that the scenario's ``gamma`` stands for under this reading."""
@@ -213,34 +248,63 @@ class ReadingSection(_Section):
 
 
 class FormationSection(_Section):
+    """``[formation]`` (required): the formation the robots take, the field that draws them there
+    (Section IV) and how its ambiguous printed equations are read.
+    """
+
     shape: Shape = _formation_default("shape")
+    """Section IV. Allowed: `ellipse`, `circle`, `arc`, `line`, `leader_follower_line`."""
     R_star: float
+    """m; R*, semi-axis A along the heading. Allowed: [1e-9, 1e9]."""
     gamma: float = _formation_default("gamma")
+    """B / A (under `reading.gamma = "ratio"`). Allowed: [1e-6, 1e6]; 1 for a circle."""
     dR_in: float = 2.0
+    """m; band inside R*, R_in = R* - dR_in. Allowed: [1e-9, 1e9], < `R_star`."""
     dR_out: float = 2.0
+    """m; band outside R*, R_out = R* + dR_out. Allowed: [1e-9, 1e9]."""
     dR_avoid: float
+    """m; S_avoid at half strength (25). Allowed: [1e-9, 1e9]."""
     kappa: float = _formation_default("kappa")
+    """repulsion strength (25). Allowed: (0, 1e6], > 2 `epsilon`."""
     epsilon: float = _formation_default("epsilon")
+    """limiting functions' value at R* (18). Allowed: [1e-15, 0.5)."""
     perp: bool = True  # the N_perp band flow (Section V-A switches it off once spread)
+    """the N_perp band flow on"""
     # seconds, or "dispersed" (Section V-A: once the robots are equally dispersed,
     # swarmband.sim.dispersion); None: never switched off
     perp_until: Time | Literal["dispersed"] | None = None
+    """s; N_perp switched off from then; `"dispersed"`: once every robot is in the band and the
+    gaps along R* have spacing_cv <= 0.1 (Section V-A's rule; ellipse, circle, arc; not with
+    `[[surfaces]]` nor in the process runtime; `sim/dispersion.py`). Allowed: [0, 1e10].
+    """
     flow: Literal["front", "back"] = "front"
+    """direction of the band flow. Allowed: `front`, `back`."""
     dR_avoid_fill: float | None = Field(
         default=None, gt=0, le=DR_AVOID_FILL_MAX
     )  # re-choose dR_avoid per step
+    """dR_avoid re-chosen at run time as this share of the bound (29)"""
     stages: list[Stage] = Field(default_factory=list)
+    """Table III stages, below"""
     # "paper": the field (28) as published (errata resolved); "even": docs/spacing.md
     spacing: Literal["paper", "even"] = "paper"
+    """`paper`: the field (28); `even`: docs/spacing.md. Allowed: `paper`, `even` (`even`:
+    ellipse, circle or arc only).
+    """
     # even arcs; None: sections.formation.ARC_FRACTION
     arc_fraction: float | None = Field(default=None, gt=0, lt=1)
+    """share of the perimeter an arc covers. Allowed: (0, 1); `even` arcs only."""
     spacing_neighbours: int = Field(default=EvenSpacing.neighbours, ge=1, le=8)  # m, per side
+    """`even`: neighbours per side"""
     spacing_gain: float = Field(default=EvenSpacing.gain, gt=0, le=100, allow_inf_nan=False)  # 1/m
+    """`even`: 1/m"""
     circulation: float | None = Field(default=None, ge=0, lt=1, allow_inf_nan=False)
+    """tangential command, field units. Allowed: [0, 1); `even` only."""
     # the even mode's contact guard: the centre distance kept (m); None: 2 vehicle_radius +
     # swarmband.sim.spacing.MARGIN
     clearance: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
+    """m; centre distance the contact guard keeps. Allowed: (0, 100]; `even` only."""
     reading: ReadingSection = Field(default_factory=ReadingSection)
+    """how ambiguous printed equations are read (the `[formation.reading]` keys)."""
 
     @field_validator(*PARAMETERS)
     @classmethod
@@ -306,22 +370,41 @@ class FormationSection(_Section):
 
 
 class CenterSection(_Section):
+    """``[center]``: how the formation's centre moves: fixed, along waypoints, a timed track or a
+    GPX recording.
+    """
+
     path: Literal["fixed", "waypoints", "track", "gpx"] = "fixed"
+    """Allowed: `fixed`, `waypoints`, `track`, `gpx`."""
     position: Point = (0.0, 0.0)
+    """m, world frame (`fixed`). Allowed: each coordinate in [-1e9, 1e9]."""
     # radians; None: 0 for fixed, direction of travel otherwise
     heading: float | None = Field(default=None, allow_inf_nan=False)
+    """rad"""
     waypoints: list[Point] | None = None
+    """m. Allowed: required for `waypoints`."""
     # m/s along waypoints
     speed: float | None = Field(default=None, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s along the waypoints. Allowed: (0, 1e6]; required for `waypoints`."""
     track: list[TimedPoint] | None = None  # [[t, x, y], ...] for "track"
+    """s, m. Allowed: >= 2 points, t in [0, 1e10] strictly increasing; required for `track`."""
     start_time: Time = 0.0  # s the centre waits before moving
+    """s the centre waits before moving (`waypoints`). Allowed: [0, 1e10]."""
     file: str | None = None  # GPX file, relative to the scenario file
+    """GPX file, relative to the scenario file. Allowed: required for `gpx`."""
     time_scale: TimeScale = 1.0
+    """multiplies the track's durations (`gpx`). Allowed: [1e-6, 1e6]."""
     start: Time = 0.0  # s of the recording to skip
+    """s of the recording to skip (`gpx`). Allowed: [0, 1e10]."""
     max_speed: float | None = Field(default=None, gt=0)  # GPS-glitch speed limit; inf: none
+    """m/s; GPS-glitch limit (`gpx`)"""
     feedforward: bool = True  # add the centre's velocity to the field (Section VI-C's remedy)
+    """add the centre's velocity to the field (Section VI-C)"""
     # the centre over the radio at the comms period, latency and loss (Section VI-A)
     broadcast: bool = False
+    """the centre received over the radio (`[comms]`). Allowed: not with `[convoy]` or
+    `[leader_follower]`.
+    """
 
     @field_validator("max_speed")
     @classmethod
@@ -347,18 +430,30 @@ class CenterSection(_Section):
 
 
 class InitSection(_Section):
+    """``[init]``: where the robots start."""
+
     # m, half-width of the square
     spread: float = Field(default=30.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m, half-width of the square around the centre's position (when each robot joins)"""
     positions: list[Point] | None = None  # explicit starting positions, one per robot
+    """m. Allowed: exactly `n_robots` points."""
 
 
 class SimSection(_Section):
+    """``[sim]``: the run's length, step, seed, recording and backend."""
+
     duration: float = Field(default=60.0, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    """s. Allowed: (0, 1e10]; `duration / dt` <= 1e9."""
     dt: float = Field(default=0.05, gt=0, le=10, allow_inf_nan=False)
+    """s, the step"""
     seed: int = Field(default=0, ge=0)
+    """random seed. Allowed: >= 0."""
     record_every: int = Field(default=1, ge=0)  # 0: no trajectory, the final step only
+    """record every k-th step and always the final one; 0: the final step only. Allowed: >= 0."""
     search: Literal["auto", "dense", "kdtree"] = "auto"
+    """neighbour search. Allowed: `auto`, `dense`, `kdtree`."""
     kernel: Literal["auto", "numpy", "numba"] = "auto"  # numba: the compiled kernels
+    """`numba`: the compiled kernels. Allowed: `auto`, `numpy`, `numba`."""
 
     @model_validator(mode="after")
     def _steps(self) -> SimSection:
@@ -373,18 +468,35 @@ class SimSection(_Section):
 
 
 class CommsSection(_Section):
+    """``[comms]``: the network between the robots (left out: a perfect one)."""
+
     period: Time = CommsModel.period
+    """s between a robot's broadcasts; 0: every step. Allowed: [0, 1e10]."""
     latency: Time = CommsModel.latency
+    """s from broadcast to reception. Allowed: [0, 1e10]."""
     loss: float = Field(default=CommsModel.loss, ge=0, lt=1)
+    """probability a receiver misses a broadcast"""
     gps_sigma: float = Field(default=CommsModel.gps_sigma, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m, standard deviation of each GPS fix per axis"""
     timeout: float = Field(default=CommsModel.timeout, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    """s without news after which a member is believed failed"""
 
 
 class Event(_Section):
+    """``[[events]]``: joins, failures and formation changes at set times. A robot may not fail
+    before it joins; every formation a ``set`` leads to is checked when the file is loaded.
+    """
+
     time: Time
+    """s. Allowed: [0, 1e10]."""
     kind: Literal["join", "fail", "set"]
+    """Allowed: `join`, `fail`, `set`."""
     robots: list[int] = Field(default_factory=list)  # join / fail: robot indices
+    """robot ids. Allowed: in [0, n_robots - 1]; required for `join`, `fail`."""
     values: dict[str, float | str] = Field(default_factory=dict)  # set: formation parameters
+    """the formation from then on. Allowed: required for `set`: `shape` (string), `R_star`, `gamma`,
+    `dR_in`, `dR_out`, `dR_avoid`, `kappa`, `epsilon` (numbers).
+    """
 
     @model_validator(mode="before")
     @classmethod
@@ -421,8 +533,11 @@ class FaultsSection(_Section):
     ``attack = ["1000@20"]``. Radio loss and latency are ``[comms]``'s, for both."""
 
     kill: list[str] = Field(default_factory=list, max_length=100)
+    """%, s"""
     partition: list[str] = Field(default_factory=list, max_length=100)
+    """s. Allowed: `ROBOTS@START-END`, robots in [0, n_robots - 1], END > START."""
     attack: list[str] = Field(default_factory=list, max_length=100)
+    """s. Allowed: `COUNT@TIME`, COUNT >= 1."""
 
     @model_validator(mode="after")
     def _texts(self) -> FaultsSection:
@@ -437,8 +552,11 @@ class ObstacleSection(_Section):
     """A round obstacle (``[[obstacles]]``): avoided with S_avoid from its edge."""
 
     position: Point  # m, world frame, at t = 0
+    """m at t = 0. Allowed: coordinates in [-1e9, 1e9]."""
     radius: float = Field(default=0.0, ge=0, le=MAX_LENGTH, allow_inf_nan=False)  # m
+    """m"""
     velocity: Point = (0.0, 0.0)  # m/s: a moving obstacle, at a constant velocity
+    """m/s, constant. Allowed: coordinates in [-1e9, 1e9]."""
     # kappa of (25) for this obstacle; None: the formation's
     kappa: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
 
@@ -457,9 +575,13 @@ class SurfaceSection(_FormationOverrides):
     the first robots, and so on)."""
 
     robots: int = Field(ge=1, le=MAX_ROBOTS)
+    """robots following it"""
     offset: Point = (0.0, 0.0)
+    """m from the centre along the formation's axes. Allowed: coordinates in [-1e9, 1e9]."""
     turn: float = Field(default=0.0, ge=-2 * math.pi, le=2 * math.pi, allow_inf_nan=False)
+    """rad"""
     shape: Literal["ellipse", "circle", "arc", "line"] | None = None
+    """Allowed: `ellipse`, `circle`, `arc`, `line`."""
 
     @field_validator(*PARAMETERS)
     @classmethod
@@ -485,18 +607,31 @@ class SurfaceSection(_FormationOverrides):
 
 
 class ConvoySection(_Section):
+    """``[convoy]`` (Section V-C): the vehicles the swarm escorts, on a road or a recorded GPX
+    drive (exactly one of ``road`` and ``gpx``).
+    """
+
     road: list[Point] | None = None
+    """m. Allowed: >= 2 points."""
     gpx: str | None = None  # a recorded drive as the road (and its timing)
+    """Allowed: a GPX file (a recorded drive)."""
     time_scale: TimeScale = 1.0
+    """multiplies the drive's durations. Allowed: [1e-6, 1e6]."""
     n_vehicles: int = Field(default=Convoy.n_vehicles, ge=1, le=MAX_VEHICLES)
     speed: float = Field(default=Convoy.speed, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s"""
     turn_speed: float = Field(default=Convoy.turn_speed, gt=0, le=MAX_SPEED, allow_inf_nan=False)
+    """m/s within `turn_zone` of a corner"""
     time_gap: float = Field(default=Convoy.time_gap, gt=0, le=MAX_TIME, allow_inf_nan=False)
+    """s behind the predecessor"""
     turn_zone: float = Field(default=Convoy.turn_zone, ge=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m"""
     vehicle_radius: float = Field(
         default=Convoy.vehicle_radius, gt=0, le=MAX_LENGTH, allow_inf_nan=False
     )
+    """m"""
     margin: float = Field(default=12.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m added to both semi-axes. Allowed: (0, 1e9], > `formation.dR_in`."""
 
     @model_validator(mode="after")
     def _road(self) -> ConvoySection:
@@ -508,8 +643,14 @@ class ConvoySection(_Section):
 
 
 class LeaderFollowerSection(_Section):
+    """``[leader_follower]`` (Section VI-B; added with its defaults for ``shape =
+    "leader_follower_line"``): each robot follows its predecessor on a line.
+    """
+
     spacing: float = Field(default=10.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m to the predecessor"""
     dR: float = Field(default=1.0, gt=0, le=MAX_LENGTH, allow_inf_nan=False)
+    """m, band width"""
 
 
 def _first_message(err: ValidationError) -> str:
@@ -518,7 +659,9 @@ def _first_message(err: ValidationError) -> str:
 
 class Scenario(_Section):
     name: str = ""
+    """The scenario's name (the run folder's `metrics.json` records it)."""
     description: str = ""
+    """One line on what it shows (`swarmband list` prints it)."""
     swarm: SwarmSection
     formation: FormationSection
     center: CenterSection = Field(default_factory=CenterSection)
