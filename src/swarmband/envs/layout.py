@@ -1,0 +1,175 @@
+"""What a learning agent sees and is rewarded for: each robot's observation and reward terms
+from one step of the engine, as pure functions of the state and the step's snapshot.
+
+Observation of robot i (float32, ``[obs_dim]`` with ``obs_dim = 10 + 3 K``), all in robot
+i's own formation frame (the frame of the formation it steers to, (3)):
+
+====== ===================================================================================
+index  what
+====== ===================================================================================
+0, 1   its position ``(x, y)`` relative to the formation centre (m)
+2, 3   ``cos``, ``sin`` of its heading relative to the formation heading
+4      its speed (m/s)
+5-9    its formation: R* (m), gamma (B / A), dR_in, dR_out, dR_avoid (m)
+10-    its K nearest sensed neighbours, nearest first, each ``(dx, dy, mask)``: the
+       offset (m) from the robot to where it heard the neighbour, and 1; zeros where it
+       senses fewer than K
+====== ===================================================================================
+
+A robot senses the members it heard from (within the comms timeout) within its sensing
+radius; an inactive robot (not joined yet, or failed) observes itself and no neighbour.
+
+Reward terms of robot i (per step; :class:`Weights` sums them):
+
+- ``band``: 1 where it is in its formation's band ``R_in <= r <= R_out`` (11), else 0;
+- ``gap``: ``min(|d - g| / g, 1)``, d the distance to its nearest sensed neighbour and g the
+  even gap (the perimeter of (29) over the active members); 1 where it senses nobody;
+- ``contact``: 1 where another active robot is closer than the two robots' radii.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.fields import ellipse_perimeter, elliptic_distance, to_formation_frame
+from swarmband.sim.backends import Snapshot
+
+Array = npt.NDArray[np.float64]
+
+#: The neighbours each robot observes by default.
+NEIGHBOURS = 6
+#: Observation entries before the neighbours.
+OWN = 10
+
+
+def obs_dim(neighbours: int) -> int:
+    """The length of one robot's observation with ``neighbours`` neighbours."""
+    return OWN + 3 * neighbours
+
+
+@dataclass(frozen=True, kw_only=True)
+class Weights:
+    """The weights of the reward terms: ``band * band - gap * gap - contact * contact``."""
+
+    band: float = 1.0
+    gap: float = 0.5
+    contact: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("band", "gap", "contact"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+                raise ValueError(f"reward weight {name} = {v!r} is not allowed: must be >= 0")
+
+
+def _rows(x: object, n: int, tail: tuple[int, ...] = ()) -> Array:
+    return np.broadcast_to(np.asarray(x, dtype=np.float64), (n, *tail))
+
+
+@dataclass(frozen=True)
+class Frames:
+    """Each robot's formation, ``[n]`` (centre ``[n, 2]``): where its observation is taken."""
+
+    center: Array
+    heading: Array
+    R_star: Array
+    gamma: Array
+    dR_in: Array
+    dR_out: Array
+    dR_avoid: Array
+
+    @classmethod
+    def of(cls, snap: Snapshot) -> Frames:
+        tg, n = snap.targets, snap.fixes.shape[0]
+        fp = tg.fp
+        return cls(
+            center=_rows(tg.center, n, (2,)), heading=_rows(tg.heading, n),
+            R_star=_rows(fp.R_star, n), gamma=_rows(fp.gamma, n), dR_in=_rows(fp.dR_in, n),
+            dR_out=_rows(fp.dR_out, n), dR_avoid=_rows(fp.dR_avoid, n),
+        )  # fmt: skip
+
+
+def sensed(snap: Snapshot, sensing_radius: float) -> tuple[Array, npt.NDArray[np.bool_]]:
+    """``(offsets [n, n, 2], seen [n, n])``: where robot i heard robot j, relative to its
+    own fix, and whether it senses j (heard within the timeout, within ``sensing_radius``,
+    not itself; nothing for an inactive robot)."""
+    n = snap.fixes.shape[0]
+    heard = snap.heard
+    q = heard.positions if not heard.shared else np.broadcast_to(heard.positions, (n, n, 2))
+    fresh = heard.fresh if not heard.shared else np.broadcast_to(heard.fresh, (n, n))
+    off = q - snap.fixes[:, None, :]
+    d = np.hypot(off[..., 0], off[..., 1])
+    seen = fresh & (d <= sensing_radius) & ~np.eye(n, dtype=bool) & snap.active[:, None]
+    return off, seen
+
+
+def observations(
+    state: Array, snap: Snapshot, *, neighbours: int, sensing_radius: float
+) -> npt.NDArray[np.float32]:
+    """Every robot's observation, ``[n, obs_dim(neighbours)]`` float32 (module docstring),
+    from the state ``[n, 4]`` ``(x, y, heading, speed)`` and the step's snapshot."""
+    n = state.shape[0]
+    fr = Frames.of(snap)
+    out = np.zeros((n, obs_dim(neighbours)), dtype=np.float64)
+    out[:, 0:2] = to_formation_frame(state[:, :2], fr.center, fr.heading)
+    rel = state[:, 2] - fr.heading
+    out[:, 2], out[:, 3], out[:, 4] = np.cos(rel), np.sin(rel), state[:, 3]
+    out[:, 5:10] = np.stack([fr.R_star, fr.gamma, fr.dR_in, fr.dR_out, fr.dR_avoid], axis=1)
+    if neighbours:
+        off, seen = sensed(snap, sensing_radius)
+        d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf)
+        order = np.argsort(d, axis=1, kind="stable")[:, :neighbours]
+        rows = np.arange(n)[:, None]
+        near = off[rows, order]  # [n, K, 2] world frame
+        c, s = np.cos(fr.heading)[:, None], np.sin(fr.heading)[:, None]
+        local = np.stack([c * near[..., 0] + s * near[..., 1],
+                          -s * near[..., 0] + c * near[..., 1]], axis=-1)  # fmt: skip
+        mask = np.isfinite(d[rows, order])
+        block = np.zeros((n, neighbours, 3))  # fewer robots than K: the rest stay zeros
+        m = order.shape[1]
+        block[:, :m, :2] = np.where(mask[..., None], local, 0.0)
+        block[:, :m, 2] = mask
+        out[:, OWN:] = block.reshape(n, 3 * neighbours)
+    return out.astype(np.float32)
+
+
+def reward_terms(
+    state: Array, snap: Snapshot, *, sensing_radius: float, vehicle_radius: Array
+) -> dict[str, Array]:
+    """Each robot's reward terms ``{"band", "gap", "contact"}``, ``[n]`` each (module
+    docstring); 0 for an inactive robot."""
+    n = state.shape[0]
+    fr = Frames.of(snap)
+    active = snap.active
+    pf = to_formation_frame(state[:, :2], fr.center, fr.heading)
+    r = elliptic_distance(pf, fr.gamma)
+    band = ((r >= fr.R_star - fr.dR_in) & (r <= fr.R_star + fr.dR_out)).astype(np.float64)
+    off, seen = sensed(snap, sensing_radius)
+    d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf).min(axis=1, initial=np.inf)
+    members = max(int(active.sum()), 1)
+    P = np.array([ellipse_perimeter(a, g * a) for a, g in zip(fr.R_star, fr.gamma, strict=True)])
+    g = P / members
+    gap = np.where(np.isfinite(d), np.minimum(np.abs(d - g) / g, 1.0), 1.0)
+    p = state[:, :2]
+    true = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    radii = np.broadcast_to(vehicle_radius, (n,))
+    close = (true < radii[:, None] + radii[None, :]) & active[None, :] & ~np.eye(n, dtype=bool)
+    contact = close.any(axis=1).astype(np.float64)
+    zero = np.zeros(n)
+    return {
+        "band": np.where(active, band, zero),
+        "gap": np.where(active, gap, zero),
+        "contact": np.where(active, contact, zero),
+    }
+
+
+def rewards(terms: dict[str, Array], weights: Weights) -> Array:
+    """``[n]`` the weighted sum of :func:`reward_terms`."""
+    out: Array = (
+        weights.band * terms["band"] - weights.gap * terms["gap"]
+        - weights.contact * terms["contact"]
+    )  # fmt: skip
+    return out
