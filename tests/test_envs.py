@@ -189,7 +189,7 @@ def test_bad_actions_are_errors() -> None:
         env.step({"robot_0": np.array([np.nan, 0.0])})
     with pytest.raises(ValueError, match="robot_99"):
         env.step({"robot_99": np.zeros(2)})
-    with pytest.raises(ValueError, match="reward weight band"):
+    with pytest.raises(ValueError, match="band"):
         Weights(band=-1.0)
 
 

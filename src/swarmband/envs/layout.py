@@ -30,9 +30,11 @@ Reward terms of robot i (per step; :class:`Weights` sums them):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field
 
 from swarmband.fields import ellipse_perimeter, elliptic_distance, to_formation_frame
 from swarmband.sim.backends import Snapshot
@@ -50,19 +52,18 @@ def obs_dim(neighbours: int) -> int:
     return OWN + 3 * neighbours
 
 
-@dataclass(frozen=True, kw_only=True)
-class Weights:
-    """The weights of the reward terms: ``band * band - gap * gap - contact * contact``."""
+Weight = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
-    band: float = 1.0
-    gap: float = 0.5
-    contact: float = 5.0
 
-    def __post_init__(self) -> None:
-        for name in ("band", "gap", "contact"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"reward weight {name} = {v!r} is not allowed: must be >= 0")
+class Weights(BaseModel):
+    """The weights of the reward terms: ``band * band - gap * gap - contact * contact``
+    (each a finite number >= 0; a ``ValueError`` otherwise)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    band: Weight = 1.0
+    gap: Weight = 0.5
+    contact: Weight = 5.0
 
 
 def _rows(x: object, n: int, tail: tuple[int, ...] = ()) -> Array:

@@ -222,15 +222,7 @@ class FormationParallelEnv(ParallelEnv):  # type: ignore[misc]
         self._run = None
 
 
-def parallel_env(
-    scenario: str,
-    *,
-    overrides: Overrides = None,
-    max_steps: int | None = None,
-    render_mode: str | None = None,
-    neighbours: int = NEIGHBOURS,
-    weights: Weights | None = None,
-) -> FormationParallelEnv:
+def parallel_env(scenario: str, **options: Any) -> FormationParallelEnv:
     """A PettingZoo ``ParallelEnv`` over a scenario (a built-in name or a TOML file).
 
     Agents ``robot_0`` ... ``robot_<N-1>``; each observes what it knows itself
@@ -242,11 +234,14 @@ def parallel_env(
     truncated after ``max_steps`` steps (default and at most: the scenario's duration).
     ``infos[agent]["position"]`` is its world position after the step.
 
+    Args:
+        scenario: a built-in name or a TOML file.
+        options: the keywords of :class:`FormationParallelEnv`: ``overrides`` (as
+            :func:`swarmband.simulate`), ``max_steps``, ``render_mode`` (None or
+            ``"rgb_array"``), ``neighbours`` (K, default 6), ``weights``.
+
     Raises:
         InvalidInput (a ValueError): a bad scenario or override (as
             :func:`swarmband.simulate`), render mode, ``max_steps`` or ``neighbours``.
     """
-    return FormationParallelEnv(
-        scenario, overrides=overrides, max_steps=max_steps, render_mode=render_mode,
-        neighbours=neighbours, weights=weights,
-    )  # fmt: skip
+    return FormationParallelEnv(scenario, **options)

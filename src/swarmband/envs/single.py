@@ -9,9 +9,8 @@ import gymnasium
 import numpy as np
 import numpy.typing as npt
 
-from swarmband.envs.layout import NEIGHBOURS, Weights, obs_dim
+from swarmband.envs.layout import obs_dim
 from swarmband.envs.parallel import OBS_BOUND, FormationParallelEnv
-from swarmband.workflow import Overrides
 
 ENV_ID = "swarmband/Formation-v0"
 
@@ -25,20 +24,11 @@ class FormationEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (Gymnasium's)
 
-    def __init__(
-        self,
-        scenario: str = "tuned-circle",
-        *,
-        overrides: Overrides = None,
-        max_steps: int | None = None,
-        render_mode: str | None = None,
-        neighbours: int = NEIGHBOURS,
-        weights: Weights | None = None,
-    ) -> None:
-        self.swarm = FormationParallelEnv(
-            scenario, overrides=overrides, max_steps=max_steps, render_mode=render_mode,
-            neighbours=neighbours, weights=weights,
-        )  # fmt: skip
+    def __init__(self, scenario: str = "tuned-circle", **options: Any) -> None:
+        """``options``: the keywords of :func:`~swarmband.envs.parallel_env`."""
+        self.swarm = FormationParallelEnv(scenario, **options)
+        render_mode = self.swarm.render_mode
+        neighbours = self.swarm.neighbours
         self.render_mode = render_mode
         n = len(self.swarm.possible_agents)
         top = self.swarm.max_speed
