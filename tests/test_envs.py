@@ -207,3 +207,15 @@ def test_a_reset_without_a_seed_is_a_new_start_and_a_seed_repeats_one() -> None:
     np.testing.assert_array_equal((start(None), start(None))[0], again[0])  # as after 7
     run = sb.simulate("tuned-circle", seed=7, overrides={"sim.duration": 0.05})
     np.testing.assert_array_equal(first, run.trajectory.pos[0])
+
+
+def test_a_robot_observes_its_own_gps_fix_not_the_truth() -> None:
+    env = parallel_env("tuned-circle", overrides={"comms.gps_sigma": 0.5})
+    obs, _ = env.reset(seed=0)
+    run = env.run
+    c = np.asarray(run.snap.targets.record_center)
+    for agent, o in obs.items():
+        i = int(agent.split("_")[1])
+        seen = np.hypot(*o[0:2])
+        assert seen == pytest.approx(np.hypot(*(run.snap.fixes[i] - c)), rel=1e-5)
+        assert seen != pytest.approx(np.hypot(*(run.state[i, :2] - c)), rel=1e-5)

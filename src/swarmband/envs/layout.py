@@ -7,7 +7,7 @@ i's own formation frame (the frame of the formation it steers to, (3)):
 ====== ===================================================================================
 index  what
 ====== ===================================================================================
-0, 1   its position ``(x, y)`` relative to the formation centre (m)
+0, 1   its position ``(x, y)`` (its own GPS fix) relative to the formation centre (m)
 2, 3   ``cos``, ``sin`` of its heading relative to the formation heading
 4      its speed (m/s)
 5-9    its formation: R* (m), gamma (B / A), dR_in, dR_out, dR_avoid (m)
@@ -115,7 +115,7 @@ def observations(
     n = state.shape[0]
     fr = Frames.of(snap)
     out = np.zeros((n, obs_dim(neighbours)), dtype=np.float64)
-    out[:, 0:2] = to_formation_frame(state[:, :2], fr.center, fr.heading)
+    out[:, 0:2] = to_formation_frame(snap.fixes, fr.center, fr.heading)  # its own GPS fix
     rel = state[:, 2] - fr.heading
     out[:, 2], out[:, 3], out[:, 4] = np.cos(rel), np.sin(rel), state[:, 3]
     out[:, 5:10] = np.stack([fr.R_star, fr.gamma, fr.dR_in, fr.dR_out, fr.dR_avoid], axis=1)
