@@ -10,7 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from swarmband.envs.layout import Frames
-from swarmband.fields import from_formation_frame
+from swarmband.plot._common import ellipse_xy
 from swarmband.sim.backends import Snapshot
 
 
@@ -24,11 +24,9 @@ def frame(
     ax = fig.add_axes((0.08, 0.08, 0.88, 0.86))
     fr = Frames.of(snap)
     f = snap.targets.record
-    ang = np.linspace(0.0, 2.0 * np.pi, 181)
-    c, h = np.asarray(snap.targets.record_center), float(snap.targets.record_heading)
+    (xc, yc), h = snap.targets.record_center, float(snap.targets.record_heading)
     for R, style in ((f.R_star, "-"), (f.R_star - f.dR_in, "--"), (f.R_star + f.dR_out, "--")):
-        pts = np.stack([R * np.cos(ang), f.gamma * R * np.sin(ang)], axis=1)
-        w = from_formation_frame(pts, c, h)
+        w = ellipse_xy(xc, yc, h, R, f.gamma * R, n=181)
         ax.plot(w[:, 0], w[:, 1], style, color="tab:blue", lw=1.0)
     p, a = state[:, :2], snap.active
     ax.scatter(p[a, 0], p[a, 1], s=18, c="tab:red", edgecolors="k", linewidths=0.4)

@@ -36,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
-from swarmband.fields import ellipse_perimeter, elliptic_distance, to_formation_frame
+from swarmband.fields import avoid_bound, elliptic_distance, to_formation_frame
 from swarmband.sim.backends import Snapshot
 
 Array = npt.NDArray[np.float64]
@@ -124,10 +124,8 @@ def observations(
         d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf)
         order = np.argsort(d, axis=1, kind="stable")[:, :neighbours]
         rows = np.arange(n)[:, None]
-        near = off[rows, order]  # [n, K, 2] world frame
-        c, s = np.cos(fr.heading)[:, None], np.sin(fr.heading)[:, None]
-        local = np.stack([c * near[..., 0] + s * near[..., 1],
-                          -s * near[..., 0] + c * near[..., 1]], axis=-1)  # fmt: skip
+        # the offsets [n, K, 2] turned into each robot's formation frame
+        local = to_formation_frame(off[rows, order], (0.0, 0.0), fr.heading[:, None])
         mask = np.isfinite(d[rows, order])
         block = np.zeros((n, neighbours, 3))  # fewer robots than K: the rest stay zeros
         m = order.shape[1]
@@ -151,8 +149,7 @@ def reward_terms(
     off, seen = sensed(snap, sensing_radius)
     d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf).min(axis=1, initial=np.inf)
     members = max(int(active.sum()), 1)
-    P = np.array([ellipse_perimeter(a, g * a) for a, g in zip(fr.R_star, fr.gamma, strict=True)])
-    g = P / members
+    g = np.array([avoid_bound(a, b, members) for a, b in zip(fr.R_star, fr.gamma, strict=True)])
     gap = np.where(np.isfinite(d), np.minimum(np.abs(d - g) / g, 1.0), 1.0)
     p = state[:, :2]
     true = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))

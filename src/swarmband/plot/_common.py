@@ -16,6 +16,7 @@ import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from swarmband.fields import from_formation_frame
 from swarmband.formations.formation import band_edges
 from swarmband.sim.trajectory import Trajectory, surface_columns
 
@@ -78,9 +79,7 @@ def decimate(n_steps: int, max_n: int) -> npt.NDArray[np.intp]:
 def ellipse_xy(xc: float, yc: float, phi: float, a: float, b: float, n: int = 241) -> FloatArray:
     """``[n, 2]`` world points of the ellipse with semi-axes a (along heading phi) and b."""
     s = np.linspace(0.0, 2.0 * math.pi, n)
-    x, y = a * np.cos(s), b * np.sin(s)
-    c, si = math.cos(phi), math.sin(phi)
-    return np.stack([xc + c * x - si * y, yc + si * x + c * y], axis=-1)
+    return from_formation_frame(np.stack([a * np.cos(s), b * np.sin(s)], axis=-1), (xc, yc), phi)
 
 
 class StepFormation(NamedTuple):
