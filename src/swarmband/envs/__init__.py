@@ -5,6 +5,8 @@ Gymnasium).
   residual velocity added to the scenario's own controller (zero actions: the scenario's run);
 - ``gymnasium.make("swarmband/Formation-v0", scenario=...)``: one swarm as a single agent
   (:class:`~swarmband.envs.single.FormationEnv`);
+- :func:`vector_env`: a Gymnasium ``VectorEnv`` of many swarms stepped together on the compiled
+  batched kernels (the even mode and its contact guard included);
 - :mod:`swarmband.envs.layout`: the observation and the reward terms, documented.
 
 docs/learning.md shows the layout and a training loop.
@@ -24,6 +26,7 @@ except ImportError as err:  # pragma: no cover - the extra is missing
 from swarmband.envs.layout import NEIGHBOURS, Weights, obs_dim
 from swarmband.envs.parallel import FormationParallelEnv, parallel_env
 from swarmband.envs.single import ENV_ID, FormationEnv, register
+from swarmband.envs.vector import FormationVectorEnv, vector_env
 
 register()
 
@@ -32,7 +35,9 @@ __all__ = [
     "NEIGHBOURS",
     "FormationEnv",
     "FormationParallelEnv",
+    "FormationVectorEnv",
     "Weights",
     "obs_dim",
     "parallel_env",
+    "vector_env",
 ]

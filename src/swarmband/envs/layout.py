@@ -29,6 +29,7 @@ Reward terms of robot i (per step; :class:`Weights` sums them):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -36,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
-from swarmband.fields import avoid_bound, elliptic_distance, to_formation_frame
+from swarmband.fields import elliptic_distance, to_formation_frame
 from swarmband.sim.backends import Snapshot
 
 Array = npt.NDArray[np.float64]
@@ -112,26 +113,41 @@ def observations(
 ) -> npt.NDArray[np.float32]:
     """Every robot's observation, ``[n, obs_dim(neighbours)]`` float32 (module docstring),
     from the state ``[n, 4]`` ``(x, y, heading, speed)`` and the step's snapshot."""
-    n = state.shape[0]
     fr = Frames.of(snap)
-    out = np.zeros((n, obs_dim(neighbours)), dtype=np.float64)
-    out[:, 0:2] = to_formation_frame(snap.fixes, fr.center, fr.heading)  # its own GPS fix
-    rel = state[:, 2] - fr.heading
-    out[:, 2], out[:, 3], out[:, 4] = np.cos(rel), np.sin(rel), state[:, 3]
-    out[:, 5:10] = np.stack([fr.R_star, fr.gamma, fr.dR_in, fr.dR_out, fr.dR_avoid], axis=1)
-    if neighbours:
-        off, seen = sensed(snap, sensing_radius)
+    shape = np.stack([fr.R_star, fr.gamma, fr.dR_in, fr.dR_out, fr.dR_avoid], axis=-1)
+    off, seen = sensed(snap, sensing_radius) if neighbours else (None, None)
+    return observe(snap.fixes, state[:, 2], state[:, 3], fr.center, fr.heading, shape, off,
+                   seen, neighbours)  # fmt: skip
+
+
+def observe(
+    fix: Array, heading: Array, speed: Array, center: Array, frame_heading: Array, shape: Array,
+    off: Array | None, seen: npt.NDArray[np.bool_] | None, neighbours: int,
+) -> npt.NDArray[np.float32]:
+    """The observations of :func:`observations` from their parts, for any leading shape
+    ``[...]`` (one swarm, or B of them): each robot's fix ``[..., n, 2]``, heading and speed
+    ``[..., n]``, its formation's centre ``[..., n, 2]``, heading ``[..., n]`` and shape
+    ``[..., n, 5]`` (R*, gamma, dR_in, dR_out, dR_avoid), and whom it senses where (``off``
+    ``[..., n, n, 2]``, ``seen`` ``[..., n, n]``; None with ``neighbours = 0``).
+    Returns ``[..., n, obs_dim]`` float32."""
+    lead = fix.shape[:-1]
+    out = np.zeros((*lead, obs_dim(neighbours)), dtype=np.float64)
+    out[..., 0:2] = to_formation_frame(fix, center, frame_heading)  # its own GPS fix
+    rel = heading - frame_heading
+    out[..., 2], out[..., 3], out[..., 4] = np.cos(rel), np.sin(rel), speed
+    out[..., 5:10] = shape
+    if neighbours and off is not None and seen is not None:
         d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf)
-        order = np.argsort(d, axis=1, kind="stable")[:, :neighbours]
-        rows = np.arange(n)[:, None]
-        # the offsets [n, K, 2] turned into each robot's formation frame
-        local = to_formation_frame(off[rows, order], (0.0, 0.0), fr.heading[:, None])
-        mask = np.isfinite(d[rows, order])
-        block = np.zeros((n, neighbours, 3))  # fewer robots than K: the rest stay zeros
-        m = order.shape[1]
-        block[:, :m, :2] = np.where(mask[..., None], local, 0.0)
-        block[:, :m, 2] = mask
-        out[:, OWN:] = block.reshape(n, 3 * neighbours)
+        order = np.argsort(d, axis=-1, kind="stable")[..., :neighbours]
+        near = np.take_along_axis(off, order[..., None], axis=-2)
+        # the offsets [..., n, K, 2] turned into each robot's formation frame
+        local = to_formation_frame(near, (0.0, 0.0), frame_heading[..., None])
+        mask = np.isfinite(np.take_along_axis(d, order, axis=-1))
+        block = np.zeros((*lead, neighbours, 3))  # fewer robots than K: the rest stay zeros
+        m = order.shape[-1]
+        block[..., :m, :2] = np.where(mask[..., None], local, 0.0)
+        block[..., :m, 2] = mask
+        out[..., OWN:] = block.reshape(*lead, 3 * neighbours)
     return out.astype(np.float32)
 
 
@@ -140,27 +156,45 @@ def reward_terms(
 ) -> dict[str, Array]:
     """Each robot's reward terms ``{"band", "gap", "contact"}``, ``[n]`` each (module
     docstring); 0 for an inactive robot."""
-    n = state.shape[0]
     fr = Frames.of(snap)
-    active = snap.active
-    pf = to_formation_frame(state[:, :2], fr.center, fr.heading)
-    r = elliptic_distance(pf, fr.gamma)
-    band = ((r >= fr.R_star - fr.dR_in) & (r <= fr.R_star + fr.dR_out)).astype(np.float64)
     off, seen = sensed(snap, sensing_radius)
-    d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf).min(axis=1, initial=np.inf)
-    members = max(int(active.sum()), 1)
-    g = np.array([avoid_bound(a, b, members) for a, b in zip(fr.R_star, fr.gamma, strict=True)])
-    gap = np.where(np.isfinite(d), np.minimum(np.abs(d - g) / g, 1.0), 1.0)
-    p = state[:, :2]
-    true = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    return score(state[:, :2], fr.center, fr.heading,
+                 np.stack([fr.R_star, fr.gamma, fr.dR_in, fr.dR_out], axis=-1), off, seen,
+                 np.asarray(vehicle_radius, dtype=np.float64), snap.active)  # fmt: skip
+
+
+def score(
+    p: Array, center: Array, frame_heading: Array, shape: Array, off: Array,
+    seen: npt.NDArray[np.bool_], vehicle_radius: Array, active: npt.NDArray[np.bool_],
+) -> dict[str, Array]:
+    """The reward terms of :func:`reward_terms` from their parts, for any leading shape
+    ``[...]``: positions ``[..., n, 2]``, each robot's formation centre ``[..., n, 2]``,
+    heading ``[..., n]`` and shape ``[..., n, 4]`` (R*, gamma, dR_in, dR_out), whom it senses
+    where (``off`` ``[..., n, n, 2]``, ``seen`` ``[..., n, n]``), the radii (scalar or
+    ``[n]``) and ``active`` ``[..., n]``. Returns ``[..., n]`` each."""
+    n = p.shape[-2]
+    R, g, dR_in, dR_out = (shape[..., k] for k in range(4))
+    pf = to_formation_frame(p, center, frame_heading)
+    r = elliptic_distance(pf, g)
+    band = ((r >= R - dR_in) & (r <= R + dR_out)).astype(np.float64)
+    d = np.where(seen, np.hypot(off[..., 0], off[..., 1]), np.inf).min(axis=-1, initial=np.inf)
+    members = np.maximum(active.sum(axis=-1, keepdims=True), 1)
+    b = g * R
+    dd = R - b  # the gap of (29): the perimeter of ellipse_perimeter over the members
+    gap_target = math.pi * np.sqrt(2.0 * (R * R + b * b) - dd * dd / 2.0) / members
+    gap = np.where(np.isfinite(d), np.minimum(np.abs(d - gap_target) / gap_target, 1.0), 1.0)
+    diff = p[..., :, None, :] - p[..., None, :, :]
+    true = np.hypot(diff[..., 0], diff[..., 1])
     radii = np.broadcast_to(vehicle_radius, (n,))
-    close = (true < radii[:, None] + radii[None, :]) & active[None, :] & ~np.eye(n, dtype=bool)
-    contact = close.any(axis=1).astype(np.float64)
-    zero = np.zeros(n)
+    close = (
+        (true < radii[:, None] + radii[None, :]) & active[..., None, :]
+        & ~np.eye(n, dtype=bool)
+    )  # fmt: skip
+    contact = close.any(axis=-1).astype(np.float64)
     return {
-        "band": np.where(active, band, zero),
-        "gap": np.where(active, gap, zero),
-        "contact": np.where(active, contact, zero),
+        "band": np.where(active, band, 0.0),
+        "gap": np.where(active, gap, 0.0),
+        "contact": np.where(active, contact, 0.0),
     }
 
 

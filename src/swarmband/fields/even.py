@@ -36,12 +36,11 @@ from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.fields.frame import (
     elliptic_distance,
     outward_normal,
-    tangent,
     to_formation_frame,
     to_world_frame,
 )
-from swarmband.fields.limiting import n_perp, sgn, weight
-from swarmband.fields.ops import maximum, select
+from swarmband.fields.limiting import band_weight, perp_weight, side_sign
+from swarmband.fields.ops import absolute, clip, const, hypot, maximum, select
 from swarmband.fields.params import FieldParams
 from swarmband.fields.perimeter import ellipse_arc_length, ellipse_perimeters
 
@@ -286,26 +285,24 @@ def even_field(
     pf = to_formation_frame(p, center, heading)
     r = elliptic_distance(pf, fp.gamma)
     nrm = outward_normal(pf, fp.gamma)
-    w = weight(r, fp.alpha_in, fp.alpha_out, fp.R_star, fp.dR_in, fp.dR_out)
-    beta = 1.0 - np.abs(w)
     R = np.asarray(fp.R_star, dtype=np.float64)
-    h = np.where(r < R, np.asarray(fp.dR_in, dtype=np.float64), fp.dR_out)
-    far = 1.0 + (np.asarray(wt.approach, dtype=np.float64) - 1.0) * (1.0 - beta)
-    radial = w * far - wt.centring * beta * np.clip((r - R) / h, -1.0, 1.0)
-    lone_flow = (
+    t = EvenTerms(
+        alpha_in=fp.alpha_in, r_in=R - fp.dR_in, alpha_out=fp.alpha_out, r_out=R + fp.dR_out,
+        R_star=R, dR_in=np.asarray(fp.dR_in, dtype=np.float64), dR_out=fp.dR_out,
+        alpha_perp_in=fp.alpha_perp_in, alpha_perp_out=fp.alpha_perp_out, gain=wt.gain,
+        centring=wt.centring, circulation=np.asarray(wt.circulation, dtype=np.float64),
+        reverse=wt.reverse, approach=np.asarray(wt.approach, dtype=np.float64),
+    )  # fmt: skip
+    spin = (
         np.asarray(lone, dtype=np.float64)
         * np.asarray(wt.perp, dtype=np.float64)
         * np.asarray(wt.flow, dtype=np.float64)
-        * sgn(pf[..., 1], fp.alpha_perp_out)
-        * n_perp(r, fp.R_star, fp.alpha_perp_in, fp.alpha_perp_out)
     )
-    along = (
-        np.clip(wt.gain * np.asarray(delta, dtype=np.float64), -wt.reverse, 1.0)
-        + np.asarray(wt.circulation, dtype=np.float64)
-        + lone_flow
-    )
-    pull = _pull_direction(pf, nrm, beta)
-    v = to_world_frame(radial[..., None] * pull + along[..., None] * tangent(nrm), heading)
+    d = np.asarray(delta, dtype=np.float64)
+    with np.errstate(over="ignore"):  # far from the band N_perp's exponent is -inf: 0
+        vx, vy, beta = even_vector(r, pf[..., 0], pf[..., 1], nrm[..., 0], nrm[..., 1], d,
+                                   spin, t)  # fmt: skip
+    v = to_world_frame(np.stack([vx, vy], axis=-1), heading)
     rho = np.asarray(repulsion, dtype=np.float64)
     n_world = to_world_frame(nrm, heading)
     rho_n = np.sum(rho * n_world, axis=-1)
@@ -313,16 +310,57 @@ def even_field(
     return out
 
 
-def _pull_direction(pf: FloatArray, nrm: FloatArray, beta: FloatArray) -> FloatArray:
-    """``[n, 2]`` m of :func:`even_field`, formation frame: the normal in the band, leaning
-    towards the ray from the centre outside it.
+class EvenTerms(NamedTuple):
+    """The constants of :func:`even_vector` (scalars or ``[n]``): the band's (R_in = r_in,
+    R_out = r_out, its slopes and half-widths, the N_perp slopes) and the weights'
+    (:class:`EvenWeights`)."""
 
-    The ray keeps the robot's elliptic angle (its arc coordinate) on its way in: the normal
-    alone gathers robots that start in the middle of a long ellipse onto its flat sides, far
-    from its ends.
+    alpha_in: Any
+    r_in: Any
+    alpha_out: Any
+    r_out: Any
+    R_star: Any
+    dR_in: Any
+    dR_out: Any
+    alpha_perp_in: Any
+    alpha_perp_out: Any
+    gain: Any
+    centring: Any
+    circulation: Any
+    reverse: Any
+    approach: Any
+
+
+def even_vector(
+    r: Any, x: Any, y: Any, nx: Any, ny: Any, delta: Any, spin: Any, t: Any
+) -> tuple[Any, Any, Any]:
+    """The even field without its repulsion, formation frame (a term; see
+    :func:`even_field` for the equation): ``(v_x, v_y, beta)``.
+
+    ``r`` the elliptic distance, ``(x, y)`` the position and ``(nx, ny)`` the unit outward
+    normal in the formation frame, ``delta`` the spacing correction (m), ``spin`` the lone
+    robot's ``lone perp flow`` (0 for a robot that senses somebody), ``t`` the
+    :class:`EvenTerms`; shapes ``[...]`` or numbers.
     """
-    ray = pf / np.maximum(np.hypot(pf[..., 0], pf[..., 1]), 1e-12)[..., None]
-    lean = RAY_SHARE * (1.0 - beta)
-    mix = (1.0 - lean)[..., None] * nrm + lean[..., None] * ray
-    out: FloatArray = mix / np.maximum(np.hypot(mix[..., 0], mix[..., 1]), 1e-12)[..., None]
-    return out
+    one = const(1.0, r)
+    w = band_weight(r, t.alpha_in, t.r_in, t.alpha_out, t.r_out)
+    beta = one - absolute(w)
+    h = select(r < t.R_star, t.dR_in, t.dR_out)
+    far = one + (t.approach - one) * (one - beta)
+    radial = w * far - t.centring * beta * clip((r - t.R_star) / h, -one, one)
+    lone_flow = (
+        spin * side_sign(y, t.alpha_perp_out) * perp_weight(r, t.R_star, t.alpha_perp_in,
+                                                          t.alpha_perp_out)
+    )  # fmt: skip
+    along = clip(t.gain * delta, -t.reverse, one) + t.circulation + lone_flow
+    # m, the pull: the normal in the band, leaning towards the ray from the centre outside
+    # it (the ray keeps the robot's arc coordinate on its way in; the normal alone gathers
+    # robots from the middle of a long ellipse onto its flat sides).
+    tiny = const(1e-12, r)
+    ray = maximum(hypot(x, y), tiny)
+    lean = RAY_SHARE * (one - beta)
+    mx = (one - lean) * nx + lean * (x / ray)
+    my = (one - lean) * ny + lean * (y / ray)
+    size = maximum(hypot(mx, my), tiny)
+    # the tangent is (-ny, nx)
+    return radial * (mx / size) + along * -ny, radial * (my / size) + along * nx, beta

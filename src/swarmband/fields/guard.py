@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.fields._types import ArrayLike, FloatArray
+from swarmband.fields.ops import const, maximum, minimum, sqrt
 
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
@@ -40,8 +41,27 @@ PASSES = 4
 AHEAD = 0.26
 
 
+def closing_speed(d: Any, clearance: Any, rate: Any, brake: Any) -> Any:
+    """``a(d)`` of the module docstring, a term (``swarmband.fields.ops``; shapes ``[K]`` or
+    numbers): ``min(rate (d - c), sqrt(2 brake max(d - c, 0)))``, m/s.
+
+    A braking limit above :data:`BRAKE_CAP` (``inf``: the speed is the command) counts as
+    that cap: the square root is then far above any ``rate (d - c)``, and ``inf * 0`` never
+    arises where the robot stands at the clearance.
+    """
+    gap = d - clearance
+    zero = const(0.0, gap)
+    stop = sqrt(const(2.0, gap) * minimum(brake, const(BRAKE_CAP, gap)) * maximum(gap, zero))
+    return minimum(rate * gap, stop)
+
+
+#: The largest braking limit :func:`closing_speed` distinguishes (m/s^2).
+BRAKE_CAP = 1e300
+
+
 def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayLike) -> FloatArray:
-    """``a(d)``, the largest closing speed on a neighbour at distance ``d`` (m/s, ``[K]``).
+    """``a(d)``, the largest closing speed on a neighbour at distance ``d`` (m/s, ``[K]``):
+    :func:`closing_speed` over arrays.
 
     Args:
         d: ``[K]`` distances (m).
@@ -49,11 +69,11 @@ def closing_limit(d: ArrayLike, clearance: ArrayLike, rate: float, brake: ArrayL
         rate: the barrier's decay rate (1/s, > 0).
         brake: scalar or ``[K]`` braking limits (m/s^2; ``inf``: the speed is the command).
     """
-    gap = np.asarray(d, dtype=np.float64) - np.asarray(clearance, dtype=np.float64)
-    with np.errstate(invalid="ignore"):  # inf * 0 where a car stands at the clearance
-        stop = np.sqrt(2.0 * np.asarray(brake, dtype=np.float64) * np.maximum(gap, 0.0))
-    out: FloatArray = np.minimum(rate * gap, np.where(np.isnan(stop), 0.0, stop))
-    return out
+    out = closing_speed(
+        np.asarray(d, dtype=np.float64), np.asarray(clearance, dtype=np.float64), rate,
+        np.asarray(brake, dtype=np.float64),
+    )  # fmt: skip
+    return np.asarray(out, dtype=np.float64)
 
 
 @dataclass(frozen=True)

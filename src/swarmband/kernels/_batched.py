@@ -33,6 +33,7 @@ from swarmband.kernels._dense import (
     sense_params,
     small_d2,
 )
+from swarmband.kernels._even import EvenWork, even_command
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_HOLONOMIC
@@ -173,3 +174,50 @@ def batched_step(state: State, pk: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
 
 
 batched_step, batched_step_serial = twins(batched_step)
+
+
+@block
+def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr,
+              model: int, even: bool, m: int, closed: bool, dt: Any, out: State) -> None:
+    """Task ``task`` of one step of B swarms driven as learning environments: the paper's
+    field (28)/(30) or, with ``even``, the even mode's command (``swarmband.kernels._even``:
+    its packed terms ``ev`` ``[N_EVEN, B]``, m neighbours per side, closed ellipses or
+    arcs), plus each robot's residual ``res`` ``[2, n, B]`` (field units), then the vehicle
+    models (:func:`_batched_task`'s other arguments). float64."""
+    n = state.x.shape[0]
+    b0 = task * SWARMS_PER_TASK
+    mm = min(state.x.shape[1], b0 + SWARMS_PER_TASK) - b0
+    ub0: Any = np.uint64(b0)
+    ux = np.zeros((n, mm), dtype=state.x.dtype)
+    uy = np.zeros((n, mm), dtype=state.x.dtype)
+    if not even:
+        _formation_terms(ub0, state, pk, ux, uy)
+    rare = _pair_sums(ub0, state, pk, ux, uy)
+    for q in range(mm):
+        if rare[q] != 0:
+            _rare_pairs(ub0 + np.uint64(q), q, state, pk, ux, uy)
+    if even:
+        K = max(n * (n - 1), 1)
+        w = EvenWork(np.empty(n), np.empty((n, 2)), np.empty(K, np.int64),
+                     np.empty(K, np.int64), np.empty(K), np.empty(K, np.bool_),
+                     np.empty(n + 1, np.int64), np.empty(n), np.zeros(n), np.zeros(n),
+                     np.empty(n), np.empty(n, np.bool_), np.empty((n, 2)), np.empty((n, 2)),
+                     np.empty((K, 2)), np.empty(K), np.zeros((K, 4)))  # fmt: skip
+        for q in range(mm):
+            even_command(ub0 + np.uint64(q), q, state, pk, ev, m, closed, ux, uy, w)
+    for i in range(n):
+        for q in range(mm):
+            b = ub0 + np.uint64(q)
+            ux[i, q] += res[0, i, b]
+            uy[i, q] += res[1, i, b]
+    _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
+
+
+def env_step(state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr, model: int,
+             even: bool, m: int, closed: bool, dt: Any, out: State) -> None:
+    """One step of B environments' swarms (:func:`_env_task`, the same arguments)."""
+    for task in prange((state.x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
+        _env_task(np.int64(task), state, pk, ev, veh, ff, res, model, even, m, closed, dt, out)
+
+
+env_step, env_step_serial = twins(env_step)

@@ -222,12 +222,12 @@ def fatan2(y: Any, x: Any) -> Any:
     return -r if y < zero else r
 
 
-PRIMITIVES.update(
-    {
-        "arctan2": fatan2,
-        "clip": _clip,
-        "magnitude": _magnitude,
-        "sincos": _sincos,
-        "remainder": _remainder,
-    }
-)
+_VEHICLE_PRIMITIVES = {
+    "arctan2": fatan2,
+    "clip": _clip,
+    "magnitude": _magnitude,
+    "sincos": _sincos,
+    "remainder": _remainder,
+}
+PRIMITIVES.update(_VEHICLE_PRIMITIVES)
+EXACT.update(_VEHICLE_PRIMITIVES)

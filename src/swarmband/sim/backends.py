@@ -596,6 +596,36 @@ class CompiledStep:
         return state
 
 
+def static_reason(spec: Any, who: str) -> str | None:
+    """Why ``who`` (kernels that keep every robot as it started, one formation for all,
+    the targets a function of time alone) cannot run ``spec``; None: they can. The even
+    mode is the caller's to judge."""
+    from swarmband.kernels import fast_path_supported
+
+    reason = _compiled_reason(spec)
+    if reason is not None:
+        return reason
+    ms = spec.swarm.membership
+    needs = (
+        (not np.any(ms.join_time > 0), "robots that join after the start"),
+        (not np.any(np.isfinite(ms.fail_time)), "robots that fail"),
+        (spec.comms.gps_sigma == 0.0, "GPS noise (comms.gps_sigma > 0)"),
+        (spec.comms.perfect_links, "lossy or latent links"),
+        (spec.convoy is None, "a [convoy]"),
+        (spec.obstacles is None, "[obstacles]"),
+        (spec.leader_follower is None, "a [leader_follower] line"),
+        (fast_path_supported(spec.swarm.fleet), "a fleet other than one holonomic or "
+         "unicycle model"),
+        (spec.surfaces is None, "[[surfaces]]"),
+        # Section V-A's test reads every robot's position each step, which stays inside
+        (spec.plan.perp_until != DISPERSED, f"formation.perp_until = '{DISPERSED}'"),
+    )  # fmt: skip
+    for ok, what in needs:
+        if not ok:
+            return f"{who} keep every robot as it started: not with {what}"
+    return None
+
+
 class ResidentStep:
     """The compiled swarm kept inside the kernels between steps (no copies in and out); the
     formation is repacked only when it changes (the plan's formation, or N_perp)."""
@@ -615,31 +645,13 @@ class ResidentStep:
         positions, perfect links, no convoy, no obstacles, one surface, no leader-follower
         line, no even mode, N_perp not switched by the robots' dispersion, and the fleet one
         holonomic or unicycle model."""
-        from swarmband.kernels import fast_path_supported
-
-        reason = _compiled_reason(spec)
-        if reason is not None:
-            return reason
-        ms = spec.swarm.membership
-        needs = (
-            (not np.any(ms.join_time > 0), "robots that join after the start"),
-            (not np.any(np.isfinite(ms.fail_time)), "robots that fail"),
-            (spec.comms.gps_sigma == 0.0, "GPS noise (comms.gps_sigma > 0)"),
-            (spec.comms.perfect_links, "lossy or latent links"),
-            (spec.convoy is None, "a [convoy]"),
-            (spec.obstacles is None, "[obstacles]"),
-            (spec.leader_follower is None, "a [leader_follower] line"),
-            (fast_path_supported(spec.swarm.fleet), "a fleet other than one holonomic or "
-             "unicycle model"),
-            (spec.plan.even is None, "formation.spacing = 'even'"),
-            (spec.surfaces is None, "[[surfaces]]"),
-            # Section V-A's test reads every robot's position each step, which stays inside
-            (spec.plan.perp_until != DISPERSED, f"formation.perp_until = '{DISPERSED}'"),
-        )  # fmt: skip
-        for ok, what in needs:
-            if not ok:
-                return f"the resident kernels keep every robot as it started: not with {what}"
-        return None
+        reason = static_reason(spec, "the resident kernels")
+        if reason is None and spec.plan.even is not None:
+            return (
+                "the resident kernels keep every robot as it started: not with "
+                "formation.spacing = 'even'"
+            )
+        return reason
 
     def step(self, state: Array, snap: Snapshot) -> Array:
         from swarmband.kernels import FastSwarm

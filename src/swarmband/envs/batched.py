@@ -1,0 +1,194 @@
+"""B swarms of one scenario stepped together on the compiled batched kernels, each with a
+residual velocity per robot: what :func:`~swarmband.envs.vector_env` runs.
+
+Where every robot stays active, positions are exact and heard at once and every robot steers
+to one formation (:func:`swarmband.sim.backends.static_reason`), what a robot steers to is a
+function of time alone: one template :class:`~swarmband.sim.Engine` lays out each step's
+targets once (its membership, communication and targets phases, recorded per step as it
+goes), and every swarm at that step reads them. The command and vehicle phases of all the
+swarms are one kernel call (``swarmband.kernels._batched.env_step``): the paper's field
+(28)/(30), or the even mode with its contact guard (``swarmband.kernels._even``), for one
+holonomic or unicycle fleet. With zero residuals swarm b follows the NumPy reference's run
+of its own seed (tests/test_envs_vector.py: to 1e-9 m).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from swarmband.errors import InvalidInput
+from swarmband.fields.perimeter import ellipse_perimeters
+from swarmband.sim import Engine, RunSpec
+from swarmband.sim.backends import static_reason
+from swarmband.sim.spacing import CRAWL, Guard
+
+Array = npt.NDArray[np.float64]
+
+
+def batched_reason(spec: RunSpec) -> str | None:
+    """Why the batched kernels cannot run ``spec`` (None: they can)."""
+    reason = static_reason(spec, "the batched kernels")
+    if reason is not None:
+        return reason
+    if spec.center_broadcast:
+        return "the batched kernels steer to the path's centre: not with center.broadcast"
+    sw = spec.swarm
+    uniform = {
+        "gain": sw.fleet.gain, "max_speed": sw.fleet.max_speed,
+        "vehicle_radius": sw.vehicle_radius,
+    }  # fmt: skip
+    for key, value in uniform.items():
+        v = np.asarray(value, dtype=np.float64)
+        if v.size > 1 and np.ptp(v) != 0.0:
+            return f"the batched kernels take one swarm.{key} for every robot"
+    return None
+
+
+class _Step:
+    """One step's targets, packed: ``pk [N_PARAMS]``, ``ev [N_EVEN]``, ``ff [2]``, and the
+    formation's ``shape`` ``[5]`` (R*, gamma, dR_in, dR_out, dR_avoid)."""
+
+    __slots__ = ("ev", "ff", "pk", "shape")
+
+    def __init__(self, pk: Array, ev: Array, ff: Array, shape: Array) -> None:
+        self.pk, self.ev, self.ff, self.shape = pk, ev, ff, shape
+
+
+class BatchedSteps:
+    """B swarms of ``spec`` (each from its own start), on the compiled batched kernels.
+
+    Args:
+        spec: the run (its seed lays out the template; every swarm's start is set by
+            :meth:`start`).
+        num_envs: B, >= 1.
+
+    Raises:
+        InvalidInput: a run the batched kernels cannot take (:func:`batched_reason`).
+    """
+
+    def __init__(self, spec: RunSpec, num_envs: int) -> None:
+        from swarmband.kernels import _batched, _pack
+        from swarmband.kernels._even import N_EVEN
+
+        reason = batched_reason(spec)
+        if reason is not None:
+            raise InvalidInput(reason)
+        self.spec, self.B, self.n = spec, int(num_envs), spec.swarm.n
+        fleet = spec.swarm.fleet
+        self.model, veh = _pack.pack_vehicle(fleet.params(fleet.kinds[0]), np.float64)
+        self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
+        self.gain = float(np.asarray(fleet.gain, dtype=np.float64).reshape(-1)[0])
+        even = spec.plan.even
+        self.even = even
+        self.closed = even is None or even.arc_fraction is None
+        self.guard = None if even is None else Guard.of(even, fleet, spec.swarm.vehicle_radius)
+        self.template = Engine(spec, backend="numpy")
+        self.steps: list[_Step] = []
+        shape = (self.n, self.B)
+        self.cols = [np.zeros(shape) for _ in range(4)]
+        self.spare = [np.zeros(shape) for _ in range(4)]
+        self.k = np.zeros(self.B, dtype=np.int64)
+        self._n_even = N_EVEN
+        self._table: tuple[Array, ...] | None = None  # the steps' terms stacked
+        self._kernel = _batched.env_step if self.B * self.n >= 2048 else _batched.env_step_serial
+
+    # -- the targets, laid out once per step ------------------------------------------
+
+    def _lay_out(self, k: int) -> None:
+        """The template's targets up to step k."""
+        from swarmband.kernels._pack import pack_field_params
+
+        spec, sw = self.spec, self.spec.swarm
+        while len(self.steps) <= k:
+            snap = self.template.snapshot(len(self.steps))
+            self.template.record(snap)  # the formation's logs, as the run keeps them
+            tg = snap.targets
+            fp = tg.fp
+            pk = pack_field_params(fp, tg.center, tg.heading, sensing_radius=sw.sensing_radius,
+                                   perp=snap.perp, flow=spec.plan.flow, line=tg.line)  # fmt: skip
+            ev = np.zeros(self._n_even) if self.even is None else self._even_terms(snap)
+            ff = np.asarray(tg.center_velocity, dtype=np.float64) / self.gain
+            shape = np.array([fp.R_star, fp.gamma, fp.dR_in, fp.dR_out, fp.dR_avoid], dtype=float)
+            self.steps.append(_Step(pk, ev, ff if spec.feedforward else np.zeros(2), shape))
+
+    def _even_terms(self, snap: Any) -> Array:
+        from swarmband.kernels._even import pack_even
+
+        tg, even, guard = snap.targets, self.even, self.guard
+        assert even is not None and guard is not None
+        fp = tg.fp
+        R, g = float(fp.R_star), float(fp.gamma)
+        reach = tg.spacing_range if tg.spacing_reach is None else tg.spacing_reach
+        top = float(np.max(guard.top_speed))
+        cols = {
+            "gamma": g, "dR_in": fp.dR_in, "dR_out": fp.dR_out,
+            "P": float(ellipse_perimeters(R, g * R)), "cap": float(np.max(reach)),
+            "wall": float(np.max(tg.wall)), "range": tg.spacing_range,
+            "spin": snap.perp * self.spec.plan.flow, "gain": even.gain,
+            "centring": even.centring, "circulation": even.circulation,
+            "reverse": even.reverse, "approach": max(1.0, top / float(guard.gain[0])),
+            "clearance": guard.clearance, "contact": guard.contact, "touch": guard.touch,
+            "rate": guard.rate, "crawl": CRAWL, "vgain": float(guard.gain[0]),
+            "brake": float(guard.brake[0]), "steered": float(guard.steered[0]),
+            "turn": float(guard.turn_radius[0]), "back": float(guard.reverse[0]),
+        }  # fmt: skip
+        return pack_even(cols, 1)[:, 0]
+
+    # -- the swarms ---------------------------------------------------------------------
+
+    def start(self, b: int, state: Array) -> None:
+        """Swarm b from step 0 at ``state`` ``[n, 4]``."""
+        for c in range(4):
+            self.cols[c][:, b] = state[:, c]
+        self.k[b] = 0
+
+    @property
+    def state(self) -> Array:
+        """``[B, n, 4]``."""
+        return np.stack([c.T for c in self.cols], axis=-1)
+
+    def packed(self) -> tuple[Array, Array, Array]:
+        """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B])`` of every swarm's current step."""
+        top = int(self.k.max())
+        if self._table is None or self._table[0].shape[0] <= top:
+            self._lay_out(top)
+            self._table = tuple(np.stack([getattr(s, f) for s in self.steps])
+                                for f in ("pk", "ev", "ff", "shape"))  # fmt: skip
+        pk, ev, ff, _ = (np.ascontiguousarray(t[self.k].T) for t in self._table)
+        return pk, ev, ff
+
+    def shapes(self) -> Array:
+        """``[B, 5]`` every swarm's formation shape this step (R*, gamma, dR_in, dR_out,
+        dR_avoid)."""
+        self.packed()
+        assert self._table is not None
+        return self._table[3][self.k]
+
+    def step(self, residual: Array | None = None) -> None:
+        """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
+        command (None: zero)."""
+        from swarmband.kernels._records import State
+
+        pk, ev, ff = self.packed()
+        res = np.zeros((2, self.n, self.B))
+        if residual is not None:
+            res[:] = np.transpose(np.asarray(residual, dtype=np.float64), (2, 1, 0)) / self.gain
+        m = 1 if self.even is None else self.even.neighbours
+        c, o = self.cols, self.spare
+        self._kernel(State(*c), pk, ev, self.veh, ff, res, self.model, self.even is not None, m,
+                     self.closed, float(self.spec.dt), State(*o))  # fmt: skip
+        self.cols, self.spare = o, c
+        self.k += 1
+
+
+def check_envs(num_envs: Any) -> int:
+    """``num_envs`` as an int >= 1 (an :class:`InvalidInput` otherwise)."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+        raise InvalidInput(f"num_envs = {num_envs!r} is not allowed: an integer >= 1")
+    if not math.isfinite(float(num_envs)):
+        raise InvalidInput(f"num_envs = {num_envs!r} is not allowed: an integer >= 1")
+    return int(num_envs)
