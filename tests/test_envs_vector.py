@@ -207,3 +207,33 @@ def test_bad_vector_actions_are_errors() -> None:
     bad[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="finite"):
         env.step(bad)
+
+
+@pytest.mark.parametrize(("name", "neighbours"), [("even-circle", 6), ("tuned-ellipse", 0),
+                                                  ("even-arc", 12)])
+def test_the_compiled_observations_and_rewards_are_the_layouts(name: str, neighbours: int) -> None:
+    env = vector_env(name, num_envs=4, overrides=SMALL if name == "even-circle" else None,
+                     neighbours=neighbours)  # fmt: skip
+    obs, _ = env.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        ref_obs, ref_terms = env.reference_view()
+        assert np.allclose(obs, ref_obs, rtol=1e-6, atol=1e-5)
+        act = rng.uniform(-env.max_speed, env.max_speed, env.action_space.shape)
+        obs, _, _, _, info = env.step(act)
+    _, ref_terms = env.reference_view()
+    w = env.weights
+    robot = w.band * ref_terms["band"] - w.gap * ref_terms["gap"] - w.contact * ref_terms["contact"]
+    assert np.allclose(info["robot_rewards"], robot, atol=1e-12)
+
+
+def test_gymnasium_make_vec_gives_the_compiled_vector_env() -> None:
+    import gymnasium
+
+    from swarmband.envs import ENV_ID, FormationVectorEnv
+
+    env = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point",
+                             scenario="even-circle", overrides=SMALL)  # fmt: skip
+    assert isinstance(env.unwrapped, FormationVectorEnv) and env.num_envs == 3
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (3, 12, env.unwrapped.single_observation_space.shape[1])

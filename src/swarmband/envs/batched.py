@@ -185,6 +185,26 @@ class BatchedSteps:
         self.k += 1
 
 
+    def observe(self, neighbours: int) -> tuple[npt.NDArray[np.float32], Array]:
+        """``(obs [B, n, obs_dim] float32, terms [3, B, n])``: every robot's observation and
+        reward terms (band, gap, contact) at the swarms' current steps, compiled
+        (:func:`swarmband.envs.layout.observe` and :func:`~swarmband.envs.layout.score`)."""
+        from swarmband.envs.layout import obs_dim
+        from swarmband.kernels import _observe
+        from swarmband.kernels._records import State
+
+        pk, _, _ = self.packed()
+        assert self._table is not None
+        shape = np.ascontiguousarray(self._table[3][self.k].T)
+        obs = np.empty((self.B, self.n, obs_dim(neighbours)), dtype=np.float32)
+        terms = np.empty((3, self.B, self.n))
+        radius = np.asarray(self.spec.swarm.vehicle_radius, dtype=np.float64).reshape(-1)
+        kern = _observe.env_observe if self.B * self.n >= 2048 else _observe.env_observe_serial
+        kern(State(*self.cols), pk, shape, int(neighbours), float(self.spec.swarm.sensing_radius),
+             2.0 * float(radius[0]), obs, terms)  # fmt: skip
+        return obs, terms
+
+
 def check_envs(num_envs: Any) -> int:
     """``num_envs`` as an int >= 1 (an :class:`InvalidInput` otherwise)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:

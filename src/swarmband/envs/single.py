@@ -77,6 +77,11 @@ class FormationEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
 
 def register() -> None:
-    """Register :data:`ENV_ID` with Gymnasium (once)."""
+    """Register :data:`ENV_ID` with Gymnasium (once): ``gymnasium.make`` gives one swarm,
+    ``gymnasium.make_vec(ENV_ID, num_envs=B, vectorization_mode="vector_entry_point",
+    scenario=...)`` the compiled :class:`~swarmband.envs.vector.FormationVectorEnv`."""
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="swarmband.envs.single:FormationEnv")
+        gymnasium.register(
+            id=ENV_ID, entry_point="swarmband.envs.single:FormationEnv",
+            vector_entry_point="swarmband.envs.vector:FormationVectorEnv",
+        )  # fmt: skip

@@ -12,7 +12,7 @@ swarm (its action ignored, reward 0) with a seed drawn from the environment's ge
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -37,9 +37,9 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
 
     def __init__(
         self,
-        scenario: str,
+        scenario: str = "tuned-circle",
         *,
-        num_envs: int,
+        num_envs: int = 1,
         overrides: Overrides = None,
         max_steps: int | None = None,
         neighbours: int = NEIGHBOURS,
@@ -67,7 +67,6 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
         self._seeds = [np.random.default_rng(spec.seed + b) for b in range(B)]
         self._done = np.zeros(B, dtype=bool)
         self._radius = np.asarray(spec.swarm.vehicle_radius, dtype=np.float64)
-        self._active = np.ones((B, self.n), dtype=bool)
 
     # -- the episodes -----------------------------------------------------------------
 
@@ -99,7 +98,7 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
         for b, s in enumerate(seeds):
             self._start(b, s)
         self._done[:] = False
-        return self._observations(), {}
+        return self.run.observe(self.neighbours)[0], {}
 
     def step(self, actions: Any) -> tuple[Any, ...]:
         """One step of every swarm with the residual velocities ``actions`` ``[num_envs, N,
@@ -115,27 +114,24 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
         again = np.flatnonzero(self._done)
         for b in again:
             self._start(int(b), int(self._seeds[b].integers(2**31)))
-        seen = self._seen()
-        terms = score(seen.state[..., :2], seen.center, seen.heading, seen.shape[..., :4],
-                      seen.off, seen.seen, self._radius, self._active)  # fmt: skip
-        robot = (
-            self.weights.band * terms["band"] - self.weights.gap * terms["gap"]
-            - self.weights.contact * terms["contact"]
-        )  # fmt: skip
+        obs, terms = self.run.observe(self.neighbours)
+        w = self.weights
+        robot = w.band * terms[0] - w.gap * terms[1] - w.contact * terms[2]
         robot[again] = 0.0
         trunc = self.run.k >= self.max_steps
         trunc[again] = False
         self._done = trunc.copy()
         rewards = robot.mean(axis=1)
         infos = {"robot_rewards": robot, "t": self.run.k * self.run.spec.dt,
-                 "position": seen.state[:, :, :2]}  # fmt: skip
-        obs = self._observations(seen)
+                 "position": np.stack([self.run.cols[0].T, self.run.cols[1].T], axis=-1)}
         return obs, rewards, np.zeros(self.num_envs, dtype=bool), trunc, infos
 
-    # -- what the swarms see and score --------------------------------------------------
+    # -- the reference's view ---------------------------------------------------------
 
-    def _seen(self) -> _Seen:
-        """What this step's observations and rewards are taken from."""
+    def reference_view(self) -> tuple[npt.NDArray[np.float32], dict[str, Array]]:
+        """The observations ``[B, n, obs_dim]`` and reward terms ``[B, n]`` of the current
+        step by the NumPy layout (:func:`~swarmband.envs.layout.observe`,
+        :func:`~swarmband.envs.layout.score`): what :meth:`step` returns compiled."""
         state = self.run.state
         B, n = self.num_envs, self.n
         pk, _, _ = self.run.packed()
@@ -146,27 +142,11 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
         off = p[:, None, :, :] - p[:, :, None, :]  # [B, i, j, 2]: where i senses j
         d = np.hypot(off[..., 0], off[..., 1])
         seen = (d <= self.run.spec.swarm.sensing_radius) & ~np.eye(n, dtype=bool)
-        return _Seen(state, center, heading, shape, off, seen)
-
-    def _observations(self, seen: _Seen | None = None) -> npt.NDArray[np.float32]:
-        s = self._seen() if seen is None else seen
-        st = s.state
-        obs = observe(st[..., :2], st[..., 2], st[..., 3], s.center, s.heading, s.shape, s.off,
-                      s.seen, self.neighbours)  # fmt: skip
-        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
-
-
-class _Seen(NamedTuple):
-    """One step of the swarms as the observations and rewards read it: the state
-    ``[B, n, 4]``, each robot's formation centre ``[B, n, 2]``, heading ``[B, n]`` and shape
-    ``[B, n, 5]``, and whom it senses where (``off [B, n, n, 2]``, ``seen [B, n, n]``)."""
-
-    state: Array
-    center: Array
-    heading: Array
-    shape: Array
-    off: Array
-    seen: npt.NDArray[np.bool_]
+        obs = observe(p, state[..., 2], state[..., 3], center, heading, shape, off, seen,
+                      self.neighbours)  # fmt: skip
+        terms = score(p, center, heading, shape[..., :4], off, seen, self._radius,
+                      np.ones((B, n), dtype=bool))  # fmt: skip
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND), terms
 
 
 def vector_env(scenario: str, *, num_envs: int, **options: Any) -> FormationVectorEnv:

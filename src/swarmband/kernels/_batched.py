@@ -201,8 +201,10 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
         w = EvenWork(np.empty(n), np.empty((n, 2)), np.empty(K, np.int64),
                      np.empty(K, np.int64), np.empty(K), np.empty(K, np.bool_),
                      np.empty(n + 1, np.int64), np.empty(n), np.zeros(n), np.zeros(n),
-                     np.empty(n), np.empty(n, np.bool_), np.empty((n, 2)), np.empty((n, 2)),
-                     np.empty((K, 2)), np.empty(K), np.zeros((K, 4)))  # fmt: skip
+                     np.empty(n), np.empty(n, np.bool_), np.empty(K), np.empty((n, m)),
+                     np.empty((n, m)), np.empty(n, np.int64), np.empty(n, np.int64),
+                     np.empty((n, 2)), np.empty((n, 2)), np.empty((K, 2)), np.empty(K),
+                     np.zeros((K, 4)))  # fmt: skip
         for q in range(mm):
             even_command(ub0 + np.uint64(q), q, state, pk, ev, m, closed, ux, uy, w)
     for i in range(n):

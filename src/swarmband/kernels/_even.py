@@ -11,7 +11,10 @@ band, and the contact guard (:func:`~swarmband.fields.guard.contact_guard` worke
 every pair: its prefilter only skips pairs that cannot bind) with the lifted
 :func:`~swarmband.fields.guard.closing_speed`.
 
-The packed even terms ``ev`` are ``[N_EVEN, B]`` (:func:`pack_even`).
+The packed even terms ``ev`` are ``[N_EVEN, B]`` (:func:`pack_even`). The pair search and
+the guard are calls (:func:`~._jit.block`), not inlined: inlined into a caller with loops
+of its own they crashed a test harness under Numba 0.68 (the same code ran clean in pure
+Python with every index checked).
 """
 
 from __future__ import annotations
@@ -26,9 +29,9 @@ from swarmband.fields.even import EvenTerms, even_vector
 from swarmband.fields.guard import AHEAD, FLOOR, PASSES, closing_speed
 from swarmband.kernels._core import formation_params
 from swarmband.kernels._elliptic import arc_length
-from swarmband.kernels._jit import block, inline
+from swarmband.kernels._jit import block
 from swarmband.kernels._lift import lift
-from swarmband.kernels.spacing import _correction
+from swarmband.kernels.spacing import correction_rows
 
 Arr = Any
 
@@ -59,30 +62,43 @@ def pack_even(columns: dict[str, npt.ArrayLike], B: int) -> npt.NDArray[np.float
     return out
 
 
-@inline
+@block
 def _pairs(b: Any, x: Arr, y: Arr, S: Arr, P: float, rng: float, closed: bool, pi: Arr,
-           pj: Arr, pd: Arr, tie: Arr, start: Arr) -> int:
+           pj: Arr, pd: Arr, tie: Arr, dist: Arr, start: Arr) -> int:
     """The sensing pairs of swarm b within ``rng`` (robot i then j ascending, as the
-    reference's mask): ``pi, pj``, the arc offsets ``pd`` and ``tie`` (j > i); ``start``
-    ``[n + 1]`` where each robot's pairs begin. Returns their count."""
+    reference's mask, ``hypot <= rng``): ``pi, pj``, the arc offsets ``pd``, ``tie``
+    (j > i) and the distances ``dist``; ``start`` ``[n + 1]`` where each robot's pairs begin.
+    Returns their count."""
     n = S.shape[0]
     k = 0
+    # Squared distances decide, except within a few ulp of the range, where hypot does
+    lo2 = (rng * (1.0 - 1e-12)) ** 2
+    hi2 = (rng * (1.0 + 1e-12)) ** 2
     for i in range(n):
         start[i] = k
         for j in range(n):
-            if j != i and math.hypot(x[i, b] - x[j, b], y[i, b] - y[j, b]) <= rng:
+            dx = x[i, b] - x[j, b]
+            dy = y[i, b] - y[j, b]
+            d2 = dx * dx + dy * dy
+            near = d2 <= lo2 or (d2 <= hi2 and math.hypot(dx, dy) <= rng)
+            if j != i and near:
                 d = S[j] - S[i]
+                if closed:  # np.mod(d + P / 2, P) - P / 2, for |d| < P
+                    d = d + 0.5 * P
+                    d = d - P if d >= P else (d + P if d < 0.0 else d)
+                    d = d - 0.5 * P
                 pi[k], pj[k] = i, j
-                pd[k] = (d + 0.5 * P) % P - 0.5 * P if closed else d
+                pd[k] = d
                 tie[k] = j > i
+                dist[k] = math.sqrt(d2)
                 k += 1
     start[n] = k
     return k
 
 
-@inline
-def _guard(b: Any, x: Arr, y: Arr, th: Arr, ev: Arr, pj: Arr, start: Arr, V: Arr, G: Arr,
-           U: Arr, A: Arr, E: Arr) -> None:
+@block
+def _guard(b: Any, x: Arr, y: Arr, th: Arr, ev: Arr, pj: Arr, dist: Arr, start: Arr, V: Arr,
+           G: Arr, U: Arr, A: Arr, E: Arr) -> None:
     """The contact guard of swarm b's robots on ``G`` ``[n, 2]`` (from the unguarded field
     ``V``), over the pairs of :func:`_pairs`; ``U [K, 2]``, ``A [K]``, ``E [K, 4]`` are work
     space (unit vectors, closing limits, ``(ahead, d_turn, d, threat)``)."""
@@ -91,20 +107,27 @@ def _guard(b: Any, x: Arr, y: Arr, th: Arr, ev: Arr, pj: Arr, start: Arr, V: Arr
     steered, R, back_speed = ev[E_STEERED, b] > 0.0, ev[E_TURN, b], ev[E_BACK, b]
     for i in range(G.shape[0]):
         ex, ey = math.cos(th[i, b]), math.sin(th[i, b])
-        # The pairs at a distance (a neighbour at the very position gives no direction).
+        # The pairs at a distance (a neighbour at the very position gives no direction),
+        # except those that cannot bind: farther than the clearance, and, turning, still
+        # farther than it, with a closing limit above the fastest the robot's command can
+        # be (the passes only shorten it; an escape or a backing-up sets it to crawl).
+        fast = max(g * math.hypot(V[i, 0], V[i, 1]), crawl)
         k0 = start[i]
         k1 = k0
         for k in range(start[i], start[i + 1]):
-            ox = x[pj[k], b] - x[i, b]
-            oy = y[pj[k], b] - y[i, b]
-            d = math.hypot(ox, oy)
+            d = dist[k]
+            gap = d - R - max(clear, contact)  # the turned distance is > d - R
+            if gap > 0.0 and _closing_speed(d - R, max(clear, contact), rate, brake) > fast:
+                continue
             if d > 0.0:
+                ox = x[pj[k], b] - x[i, b]
+                oy = y[pj[k], b] - y[i, b]
                 ux, uy = ox / d, oy / d
                 U[k1, 0], U[k1, 1] = ux, uy
                 if steered:
                     ahead = ex * ux + ey * uy
-                    bb = math.sqrt(max(1.0 - ahead * ahead, 0.0)) if ahead > 0.0 else 1.0
-                    turn = math.sqrt(d * d + 2.0 * d * bb * R + R * R) - R
+                    across = math.sqrt(max(1.0 - ahead * ahead, 0.0)) if ahead > 0.0 else 1.0
+                    turn = math.sqrt(d * d + 2.0 * d * across * R + R * R) - R
                     A[k1] = _closing_speed(turn, contact, rate, brake)
                     E[k1, 0], E[k1, 1] = ahead, turn
                 else:
@@ -185,6 +208,11 @@ class EvenWork(NamedTuple):
     wb: Arr  # [n]
     delta: Arr  # [n]
     lone: Arr  # [n]
+    dist: Arr  # [K] the pairs' distances
+    rowA: Arr  # [n, m] the correction's rows ahead
+    rowB: Arr  # [n, m] and behind
+    na: Arr  # [n] their counts
+    nb: Arr  # [n]
     V: Arr  # [n, 2] the unguarded field
     G: Arr  # [n, 2] the guarded one
     U: Arr  # [K, 2]
@@ -211,15 +239,16 @@ def even_command(b: Any, q: int, s: Any, pk: Arr, ev: Arr, m: int, closed: bool,
         w.F[i, 0], w.F[i, 1] = fx, fy
         arc = arc_length(math.atan2(fy / g, fx) % (2.0 * math.pi), R, g * R)
         w.S[i] = arc - P if arc > 0.5 * P else arc
-    K = _pairs(b, x, y, w.S, P, ev[E_RANGE, b], closed, w.pi, w.pj, w.pd, w.tie, w.start)
+    K = _pairs(b, x, y, w.S, P, ev[E_RANGE, b], closed, w.pi, w.pj, w.pd, w.tie, w.dist,
+               w.start)  # fmt: skip
     wall = ev[E_WALL, b]
     for i in range(n):
         w.cap[i] = min(ev[E_CAP, b], 0.5 * P)
         if not closed:
             w.wa[i] = wall - w.S[i]
             w.wb[i] = wall + w.S[i]
-    _correction(n, w.pi[:K], w.pd[:K], w.tie[:K], m, w.cap, w.wa, w.wb, not closed, w.delta,
-                w.lone)  # fmt: skip
+    correction_rows(n, w.pi[:K], w.pd[:K], w.tie[:K], m, w.cap, w.wa, w.wb, not closed, w.rowA,
+                    w.rowB, w.na, w.nb, w.delta, w.lone)  # fmt: skip
     terms = EvenTerms(fp.alpha_in, fp.r_in, fp.alpha_out, fp.r_out, R, ev[E_DR_IN, b],
                       ev[E_DR_OUT, b], fp.alpha_perp_in, fp.alpha_perp_out, ev[E_GAIN, b],
                       ev[E_CENTRING, b], ev[E_CIRCULATION, b], ev[E_REVERSE, b],
@@ -245,6 +274,6 @@ def even_command(b: Any, q: int, s: Any, pk: Arr, ev: Arr, m: int, closed: bool,
         w.V[i, 0] = wx + rx - beta * rho_n * mx
         w.V[i, 1] = wy + ry - beta * rho_n * my
         w.G[i, 0], w.G[i, 1] = w.V[i, 0], w.V[i, 1]
-    _guard(b, x, y, th, ev, w.pj, w.start, w.V, w.G, w.U, w.A, w.E)
+    _guard(b, x, y, th, ev, w.pj, w.dist, w.start, w.V, w.G, w.U, w.A, w.E)
     for i in range(n):
         ux[i, q], uy[i, q] = w.G[i, 0], w.G[i, 1]

@@ -1,7 +1,8 @@
 """The even-spacing correction compiled: :func:`swarmband.fields.even.spacing_correction`.
 
 One serial pass over the sensing pairs keeps, per robot, the m nearest arc offsets ahead
-and behind in two small sorted rows (insertion), with the walls' images of an arc; the
+and behind in two small sorted rows (a branch-free min/max insertion), with the walls'
+images of an arc; the
 NumPy reference sorts all pairs instead. Both sum the same terms in the same order, and
 both take Delta from the window's sum by the same terms (``window_middle``, ``beyond_walls``).
 """
@@ -26,47 +27,54 @@ _beyond_walls = lift(beyond_walls)
 
 
 @inline
-def _insert(row: Arr, count: Arr, r: int, m: int, x: float) -> None:
-    """Put ``x`` into robot r's ascending row of at most m values."""
-    k = count[r]
-    if k == m and x >= row[r, m - 1]:
-        return
-    if k < m:
-        count[r] = k + 1
-        k += 1
-    j = k - 1
-    while j > 0 and row[r, j - 1] > x:
-        row[r, j] = row[r, j - 1]
-        j -= 1
-    row[r, j] = x
+def _insert(row: Arr, r: int, m: int, x: float) -> None:
+    """Put ``x`` into robot r's ascending row of m values (``inf``: an empty slot; the
+    largest falls out), branch-free: a min/max bubble, whatever the data (the sides of a
+    robot's neighbours are a coin toss to the branch predictor)."""
+    for q in range(m):
+        lo = min(row[r, q], x)
+        x = max(row[r, q], x)
+        row[r, q] = lo
 
 
-@kernel
-def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb: Arr,
-                walls: bool, delta: Arr, lone: Arr) -> None:  # fmt: skip
-    A = np.zeros((n, m))  # (zeros: the terms read row[r, 0] of an empty row, and discard it)
-    B = np.zeros((n, m))
-    na = np.zeros(n, dtype=np.int64)
-    nb = np.zeros(n, dtype=np.int64)
+@inline
+def correction_rows(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb: Arr,
+                    walls: bool, A: Arr, B: Arr, na: Arr, nb: Arr, delta: Arr,
+                    lone: Arr) -> None:  # fmt: skip
+    """``delta, lone`` ``[n]`` of the pairs ``i, d, tie`` ``[K]``, with the rows ``A, B``
+    ``[n, m]`` and counts ``na, nb`` ``[n]`` as work space (overwritten)."""
+    inf = np.inf
+    for r in range(n):
+        na[r] = 0
+        nb[r] = 0
+        for q in range(m):  # (an empty row's first slot, inf, is read by the terms and
+            A[r, q] = inf  # discarded: they select, never multiply, it)
+            B[r, q] = inf
     for k in range(i.shape[0]):
         r, x = i[k], d[k]
-        if x > 0.0 or (x == 0.0 and tie[k]):
-            _insert(A, na, r, m, x)
-        else:
-            _insert(B, nb, r, m, -x)
+        ahead = x > 0.0 or (x == 0.0 and tie[k])
+        na[r] += ahead
+        nb[r] += not ahead
+        _insert(A, r, m, x if ahead else inf)
+        _insert(B, r, m, inf if ahead else -x)
         if walls:
             ia = 2.0 * wa[r] - x
             ib = 2.0 * wb[r] + x
-            if ia > 0.0:
-                _insert(A, na, r, m, ia)
-            if ib > 0.0:
-                _insert(B, nb, r, m, ib)
+            na[r] += ia > 0.0
+            nb[r] += ib > 0.0
+            _insert(A, r, m, ia if ia > 0.0 else inf)
+            _insert(B, r, m, ib if ib > 0.0 else inf)
     if walls:
         for r in range(n):
             if 2.0 * wa[r] > 0.0:
-                _insert(A, na, r, m, 2.0 * wa[r])
+                na[r] += 1
+                _insert(A, r, m, 2.0 * wa[r])
             if 2.0 * wb[r] > 0.0:
-                _insert(B, nb, r, m, 2.0 * wb[r])
+                nb[r] += 1
+                _insert(B, r, m, 2.0 * wb[r])
+    for r in range(n):
+        na[r] = min(na[r], m)
+        nb[r] = min(nb[r], m)
     for r in range(n):
         w = min(na[r], nb[r])
         acc = 0.0
@@ -79,6 +87,14 @@ def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb:
             alone = alone and wa[r] >= 0.0 and wb[r] >= 0.0
         delta[r] = out
         lone[r] = alone
+
+
+@kernel
+def _correction(n: int, i: Arr, d: Arr, tie: Arr, m: int, cap: Arr, wa: Arr, wb: Arr,
+                walls: bool, delta: Arr, lone: Arr) -> None:  # fmt: skip
+    correction_rows(n, i, d, tie, m, cap, wa, wb, walls, np.zeros((n, m)), np.zeros((n, m)),
+                    np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), delta,
+                    lone)  # fmt: skip
 
 
 def spacing_correction(
