@@ -131,6 +131,28 @@ def _vehicle_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, model
                     x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, vehicle_params_of(veh, b), dt)
 
 
+@inline
+def _span(task: Any, state: State) -> tuple[Any, int]:
+    """``(ub0, m)``: the first swarm of task ``task`` and how many it has. Swarm b = ub0 + q
+    as an unsigned index: b0 + q in int64, with task an argument that LLVM cannot prove >= 0,
+    kept Numba's negative-index select on every access, and the loops over q gathered
+    instead of loading consecutive swarms."""
+    b0 = task * SWARMS_PER_TASK
+    return np.uint64(b0), min(state.x.shape[1], b0 + SWARMS_PER_TASK) - b0
+
+
+@inline
+def _field_and_repulsion(ub0: Any, state: State, pk: Arr, ux: Arr, uy: Arr, field: bool) -> None:
+    """Adds to ``ux, uy`` ``[n, m]`` the formation terms of (28)/(30) (with ``field``) and
+    the repulsion of every pair of swarms ``ub0 + q``."""
+    if field:
+        _formation_terms(ub0, state, pk, ux, uy)
+    rare = _pair_sums(ub0, state, pk, ux, uy)
+    for q in range(ux.shape[1]):
+        if rare[q] != 0:
+            _rare_pairs(ub0 + np.uint64(q), q, state, pk, ux, uy)
+
+
 @block
 def _batched_task(task: Any, state: State, pk: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
                   out: State) -> None:
@@ -148,19 +170,10 @@ def _batched_task(task: Any, state: State, pk: Arr, veh: Arr, ff: Arr, model: in
         out: ``[n, B]`` the new state.
     """
     n = state.x.shape[0]
-    b0 = task * SWARMS_PER_TASK
-    m = min(state.x.shape[1], b0 + SWARMS_PER_TASK) - b0
-    # Swarm b = ub0 + q as an unsigned index: b0 + q in int64, with task an argument that
-    # LLVM cannot prove >= 0, kept Numba's negative-index select on every access, and the
-    # loops over q gathered instead of loading consecutive swarms.
-    ub0: Any = np.uint64(b0)
+    ub0, m = _span(task, state)
     ux = np.empty((n, m), dtype=state.x.dtype)
     uy = np.empty((n, m), dtype=state.x.dtype)
-    _formation_terms(ub0, state, pk, ux, uy)
-    rare = _pair_sums(ub0, state, pk, ux, uy)
-    for q in range(m):
-        if rare[q] != 0:
-            _rare_pairs(ub0 + np.uint64(q), q, state, pk, ux, uy)
+    _field_and_repulsion(ub0, state, pk, ux, uy, True)
     _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
 
 
@@ -185,17 +198,10 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
     arcs), plus each robot's residual ``res`` ``[2, n, B]`` (field units), then the vehicle
     models (:func:`_batched_task`'s other arguments). float64."""
     n = state.x.shape[0]
-    b0 = task * SWARMS_PER_TASK
-    mm = min(state.x.shape[1], b0 + SWARMS_PER_TASK) - b0
-    ub0: Any = np.uint64(b0)
+    ub0, mm = _span(task, state)
     ux = np.zeros((n, mm), dtype=state.x.dtype)
     uy = np.zeros((n, mm), dtype=state.x.dtype)
-    if not even:
-        _formation_terms(ub0, state, pk, ux, uy)
-    rare = _pair_sums(ub0, state, pk, ux, uy)
-    for q in range(mm):
-        if rare[q] != 0:
-            _rare_pairs(ub0 + np.uint64(q), q, state, pk, ux, uy)
+    _field_and_repulsion(ub0, state, pk, ux, uy, not even)
     if even:
         K = max(n * (n - 1), 1)
         w = EvenWork(np.empty(n), np.empty((n, 2)), np.empty(K, np.int64),
