@@ -28,6 +28,9 @@ from swarmband.sim.spacing import CRAWL, Guard
 
 Array = npt.NDArray[np.float64]
 
+#: Robots in all from which the even mode's batched step runs on the thread pool.
+EVEN_PARALLEL_MIN = 2048
+
 
 def batched_reason(spec: RunSpec) -> str | None:
     """Why the batched kernels cannot run ``spec`` (None: they can)."""
@@ -73,6 +76,7 @@ class BatchedSteps:
     def __init__(self, spec: RunSpec, num_envs: int) -> None:
         from swarmband.kernels import _batched, _pack
         from swarmband.kernels._even import N_EVEN
+        from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 
         reason = batched_reason(spec)
         if reason is not None:
@@ -94,7 +98,13 @@ class BatchedSteps:
         self.k = np.zeros(self.B, dtype=np.int64)
         self._n_even = N_EVEN
         self._table: tuple[Array, ...] | None = None  # the steps' terms stacked
-        self._kernel = _batched.env_step if self.B * self.n >= 2048 else _batched.env_step_serial
+        # The even mode costs some 20 times the paper's field a robot (its window, its
+        # guard): the thread pool pays from fewer robots.
+        least = PARALLEL_MIN if even is None else EVEN_PARALLEL_MIN
+        self.parallel = self.B * self.n >= least
+        if self.parallel:
+            prepare_threads()
+        self._kernel = _batched.env_step if self.parallel else _batched.env_step_serial
 
     # -- the targets, laid out once per step ------------------------------------------
 
@@ -108,6 +118,11 @@ class BatchedSteps:
             self.template.record(snap)  # the formation's logs, as the run keeps them
             tg = snap.targets
             fp = tg.fp
+            if not tg.uniform or np.ndim(fp.R_star) != 0 or np.shape(tg.center) != (2,):
+                raise InvalidInput(
+                    f"t = {snap.t:g} s: the robots steer to formations of their own, which the "
+                    "batched kernels do not take (parallel_env runs it)"
+                )
             pk = pack_field_params(fp, tg.center, tg.heading, sensing_radius=sw.sensing_radius,
                                    perp=snap.perp, flow=spec.plan.flow, line=tg.line)  # fmt: skip
             ev = np.zeros(self._n_even) if self.even is None else self._even_terms(snap)
@@ -199,7 +214,7 @@ class BatchedSteps:
         obs = np.empty((self.B, self.n, obs_dim(neighbours)), dtype=np.float32)
         terms = np.empty((3, self.B, self.n))
         radius = np.asarray(self.spec.swarm.vehicle_radius, dtype=np.float64).reshape(-1)
-        kern = _observe.env_observe if self.B * self.n >= 2048 else _observe.env_observe_serial
+        kern = _observe.env_observe if self.parallel else _observe.env_observe_serial
         kern(State(*self.cols), pk, shape, int(neighbours), float(self.spec.swarm.sensing_radius),
              2.0 * float(radius[0]), obs, terms)  # fmt: skip
         return obs, terms
