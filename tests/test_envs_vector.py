@@ -61,12 +61,20 @@ def test_the_batched_kernels_follow_the_reference(
     assert _worst_gap(name, overrides, [3, 4, 5], steps) <= 1e-9
 
 
+@pytest.mark.parametrize("reverse", [0.0, 0.5])
+def test_ackermann_cars_on_the_batched_kernels_follow_the_reference(reverse: float) -> None:
+    ov = {**SMALL, "swarm.vehicle": "ackermann", "swarm.params.max_reverse": reverse}
+    assert batched_reason(prepare("even-circle", ov).spec) is None
+    assert _worst_gap("even-circle", ov, [1, 2], 400) <= 1e-9
+    assert _worst_gap("tuned-circle", {"swarm.vehicle": "ackermann"}, [1], 200) <= 1e-9
+
+
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     n=st.integers(2, 12),
     R=st.floats(6.0, 30.0),
     gamma=st.floats(0.3, 1.0),
-    vehicle=st.sampled_from(["holonomic", "unicycle"]),
+    vehicle=st.sampled_from(["holonomic", "unicycle", "ackermann"]),
     arc=st.sampled_from([None, 0.5]),
     seed=st.integers(0, 1000),
 )

@@ -38,6 +38,7 @@ import numpy as np
 from swarmband.dynamics._common import (
     NON_NEGATIVE,
     POSITIVE,
+    STOP_SPEED,
     THETA,
     Interval,
     ModelParams,
@@ -45,17 +46,16 @@ from swarmband.dynamics._common import (
     V,
     check_dt,
     col,
-    heading_error,
     heading_rates,
-    wrap_angle,
 )
+from swarmband.fields import vehicle
 from swarmband.fields._types import ArrayLike, FloatArray
 
 __all__ = ["REVERSE_CONE", "AckermannParams", "command", "derivative", "step"]
 
 #: rad: a creeping command within this angle of straight behind a car that has a reverse gear
-#: is driven backwards.
-REVERSE_CONE = float(np.pi / 6)
+#: is driven backwards (:data:`swarmband.fields.vehicle.REVERSE_CONE`).
+REVERSE_CONE = vehicle.REVERSE_CONE
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,27 +132,22 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: AckermannParams) -> 
         and steering angle in ``[-max_steer, max_steer]`` rad (positive turns left).
     """
     s, u = params.inputs(state, u_desired)
-    v = s[:, V]
-    v_min = col(params.v_min)
-    v_des, err = heading_error(s, u, params.gain, params.max_speed)
-    v_target = np.maximum(v_des * np.maximum(np.cos(err), 0.0), np.minimum(v_min, v_des))
-    rev = col(params.max_reverse)
-    back = (rev > 0.0) & (np.abs(err) > np.pi - REVERSE_CONE) & (v_des <= v_min)
-    backwards = back | (v < 0.0)  # the way the car moves (or is about to): the yaw's sign
-    if np.any(backwards):
-        v_target = np.where(back, -np.minimum(v_des, rev), v_target)
-        err = np.where(back, wrap_angle(err - np.pi), err)
+    a, delta = vehicle.car_command(s[:, THETA], s[:, V], u[:, 0], u[:, 1], _limits(params))
     cmd = np.empty((s.shape[0], 2), dtype=np.float64)
-    cmd[:, 0] = col(params.k_speed) * (v_target - v)
-    cmd[:, 1] = np.arctan(
-        col(params.wheelbase) * col(params.k_heading) * err / np.maximum(np.abs(v), v_min)
-    )
-    if np.any(backwards):
-        cmd[:, 1] = np.where(backwards, -cmd[:, 1], cmd[:, 1])
-    a, delta = _clip_command(cmd, params)
     cmd[:, 0] = a
     cmd[:, 1] = delta
     return cmd
+
+
+def _limits(params: AckermannParams) -> vehicle.CarLimits:
+    """The parameters as the terms of ``swarmband.fields.vehicle`` read them."""
+    return vehicle.CarLimits(
+        gain=col(params.gain), max_speed=col(params.max_speed), stop_speed=STOP_SPEED,
+        wheelbase=col(params.wheelbase), max_steer=col(params.max_steer),
+        max_accel=col(params.max_accel), k_heading=col(params.k_heading),
+        k_speed=col(params.k_speed), v_min=col(params.v_min),
+        max_reverse=col(params.max_reverse),
+    )  # fmt: skip
 
 
 def derivative(
@@ -212,16 +207,6 @@ def step(
     """
     d = check_dt(dt)
     s, u = params.inputs(state, u_desired)
-    a, delta = _clip_command(command(s, u, params), params)
-    v_max, v_rev = col(params.max_speed), -col(params.max_reverse)
-    v = np.clip(s[:, V], v_rev, v_max)
-    curvature = np.tan(delta) / col(params.wheelbase)
-    ds = d * np.clip(v + 0.5 * d * a, v_rev, v_max)
-    dtheta = ds * curvature
-    theta_mid = s[:, THETA] + 0.5 * dtheta
-    new = s.copy()
-    new[:, 0] += ds * np.cos(theta_mid)
-    new[:, 1] += ds * np.sin(theta_mid)
-    new[:, THETA] = wrap_angle(s[:, THETA] + dtheta)
-    new[:, V] = np.clip(v + d * a, v_rev, v_max)
-    return new
+    x, y, th, v = vehicle.car_move(s[:, 0], s[:, 1], s[:, THETA], s[:, V], u[:, 0], u[:, 1],
+                                   _limits(params), d)  # fmt: skip
+    return np.stack([x, y, th, v], axis=1)

@@ -34,7 +34,7 @@ EVEN_PARALLEL_MIN = 2048
 
 def batched_reason(spec: RunSpec) -> str | None:
     """Why the batched kernels cannot run ``spec`` (None: they can)."""
-    reason = static_reason(spec, "the batched kernels")
+    reason = static_reason(spec, "the batched kernels", cars=True)
     if reason is not None:
         return reason
     if spec.center_broadcast:
@@ -83,7 +83,7 @@ class BatchedSteps:
             raise InvalidInput(reason)
         self.spec, self.B, self.n = spec, int(num_envs), spec.swarm.n
         fleet = spec.swarm.fleet
-        self.model, veh = _pack.pack_vehicle(fleet.params(fleet.kinds[0]), np.float64)
+        self.model, veh = _pack.pack_vehicle(fleet.params(fleet.kinds[0]), np.float64, cars=True)
         self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
         self.gain = float(np.asarray(fleet.gain, dtype=np.float64).reshape(-1)[0])
         even = spec.plan.even

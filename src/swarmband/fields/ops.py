@@ -70,6 +70,8 @@ def to_float64(x: Any) -> Any:
 
 # The vehicle terms' primitives (swarmband.fields.vehicle).
 arctan2 = np.arctan2
+arctan = np.arctan
+tan = np.tan
 clip = np.clip
 magnitude = np.hypot
 """The length of ``(x, y)``: NumPy's ``hypot``; the kernels' ``sqrt(x^2 + y^2)`` (vectorisable:

@@ -10,7 +10,8 @@ live here, below both, because the kernels may not import ``swarmband.dynamics``
 - :func:`desired_speed_heading`: the speed and heading a field vector asks for;
 - :func:`ramp`: a speed moved towards its target at a bounded acceleration;
 - :func:`holonomic_move`: one step of the holonomic robot (the paper's Section V);
-- :func:`heading_control` and :func:`unicycle_move`: the unicycle's command and step.
+- :func:`heading_control` and :func:`unicycle_move`: the unicycle's command and step;
+- :func:`car_command` and :func:`car_move`: the Ackermann UGV's (the paper's Section VI).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import math
 from typing import Any, NamedTuple
 
 from swarmband.fields.ops import (
+    absolute,
+    arctan,
     arctan2,
     clip,
     const,
@@ -28,6 +31,7 @@ from swarmband.fields.ops import (
     remainder,
     select,
     sincos,
+    tan,
 )
 
 #: The float64 tiny: a floor for a norm that is divided by (0 where the kernels run float32,
@@ -146,3 +150,62 @@ def unicycle_move(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, vp: Any,
     step = dt * v_mid
     return (px + step * c_mid, py + step * s_mid, wrap(th + dt * omega),
             ramp(v, v_c, vp.max_accel * dt))
+
+
+#: rad: a creeping command within this angle of straight behind a car that has a reverse gear
+#: is driven backwards.
+REVERSE_CONE = math.pi / 6
+
+
+class CarLimits(NamedTuple):
+    """An Ackermann UGV's parameters as :func:`car_command` and :func:`car_move` read them
+    (floats or ``[n]`` arrays each; ``swarmband.dynamics.AckermannParams`` explains them)."""
+
+    gain: Any
+    max_speed: Any
+    stop_speed: Any
+    wheelbase: Any
+    max_steer: Any
+    max_accel: Any
+    k_heading: Any
+    k_speed: Any
+    v_min: Any
+    max_reverse: Any
+
+
+def car_command(th: Any, v: Any, ux: Any, uy: Any, cp: Any) -> tuple[Any, Any]:
+    """The car's command ``(a, delta)`` for the field vector ``(ux, uy)`` (the steering law of
+    ``swarmband.dynamics.ackermann``): acceleration clipped to ``+-max_accel``, steering angle
+    to ``+-max_steer``; ``cp`` a :class:`CarLimits`. Shapes of ``th``."""
+    zero = const(0.0, v)
+    pi = const(math.pi, v)
+    v_des, th_des = desired_speed_heading(ux, uy, th, cp.gain, cp.max_speed, cp.stop_speed)
+    err = wrap(th_des - th)
+    v_target = maximum(v_des * maximum(sincos(err)[1], zero), minimum(cp.v_min, v_des))
+    back = (
+        (cp.max_reverse > zero) & (absolute(err) > const(math.pi - REVERSE_CONE, v))
+        & (v_des <= cp.v_min)
+    )  # fmt: skip
+    backwards = back | (v < zero)  # the way the car moves (or is about to): the yaw's sign
+    v_target = select(back, -minimum(v_des, cp.max_reverse), v_target)
+    err = select(back, wrap(err - pi), err)
+    a = cp.k_speed * (v_target - v)
+    delta = arctan(cp.wheelbase * cp.k_heading * err / maximum(absolute(v), cp.v_min))
+    delta = select(backwards, -delta, delta)
+    return clip(a, -cp.max_accel, cp.max_accel), clip(delta, -cp.max_steer, cp.max_steer)
+
+
+def car_move(px: Any, py: Any, th: Any, v: Any, ux: Any, uy: Any, cp: Any,
+             dt: Any) -> tuple[Any, Any, Any, Any]:
+    """One step of the car with the command of :func:`car_command` held: ``(x, y, theta, v)``
+    after ``dt`` (explicit midpoint, ``swarmband.dynamics.ackermann.step``)."""
+    a, delta = car_command(th, v, ux, uy, cp)
+    v_rev = -cp.max_reverse
+    vv = clip(v, v_rev, cp.max_speed)
+    curvature = tan(delta) / cp.wheelbase
+    half = const(0.5, px)
+    ds = dt * clip(vv + half * dt * a, v_rev, cp.max_speed)
+    dtheta = ds * curvature
+    s_mid, c_mid = sincos(th + half * dtheta)
+    return (px + ds * c_mid, py + ds * s_mid, wrap(th + dtheta),
+            clip(vv + dt * a, v_rev, cp.max_speed))

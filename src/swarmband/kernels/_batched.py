@@ -18,6 +18,8 @@ from numba import prange
 
 from swarmband.kernels._core import (
     avoid_params,
+    car,
+    car_params_of,
     formation_params,
     formation_velocity,
     holonomic,
@@ -36,7 +38,7 @@ from swarmband.kernels._dense import (
 from swarmband.kernels._even import EvenWork, even_command
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
-from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_HOLONOMIC
+from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_ACKERMANN, MODEL_HOLONOMIC
 from swarmband.kernels._records import State
 
 Arr = Any
@@ -189,6 +191,23 @@ def batched_step(state: State, pk: Arr, veh: Arr, ff: Arr, model: int, dt: Any,
 batched_step, batched_step_serial = twins(batched_step)
 
 
+@inline
+def _car_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, dt: Any,
+              out: State) -> None:
+    """``out`` = the Ackermann cars of swarms ``ub0 + q`` moved by the field vectors plus the
+    feedforward (as :func:`_vehicle_step`)."""
+    x, y, th, v = s
+    ox, oy, oth, ov = out
+    for i in range(ux.shape[0]):
+        for q in range(ux.shape[1]):
+            b = ub0 + np.uint64(q)
+            zero = c(0.0, ff[0, b])
+            fx = steering(ux[i, q], zero, zero, ff[0, b])  # (28)
+            fy = steering(uy[i, q], zero, zero, ff[1, b])
+            ox[i, b], oy[i, b], oth[i, b], ov[i, b] = car(
+                x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, car_params_of(veh, b), dt)
+
+
 @block
 def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr,
               model: int, even: bool, m: int, closed: bool, dt: Any, out: State) -> None:
@@ -218,7 +237,10 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
             b = ub0 + np.uint64(q)
             ux[i, q] += res[0, i, b]
             uy[i, q] += res[1, i, b]
-    _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
+    if model == MODEL_ACKERMANN:
+        _car_step(ub0, state, ux, uy, veh, ff, dt, out)
+    else:
+        _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
 
 
 def env_step(state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr, model: int,

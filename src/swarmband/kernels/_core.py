@@ -59,10 +59,15 @@ from swarmband.kernels._pack import (
     SIN,
     V_GAIN,
     V_K_HEADING,
+    V_K_SPEED,
     V_MAX_ACCEL,
+    V_MAX_REVERSE,
     V_MAX_SPEED,
+    V_MAX_STEER,
     V_MAX_TURN,
     V_STOP,
+    V_V_MIN,
+    V_WHEELBASE,
 )
 
 Arr = Any  # a Numba array inside the kernels
@@ -233,3 +238,16 @@ def holonomic(px: Any, py: Any, th: Any, ux: Any, uy: Any, vp: Any,
 unicycle = lift(_vehicle.unicycle_move)
 """``dynamics.unicycle.step`` for one robot, ``(px, py, th, v, ux, uy, vp, dt)`` with ``vp``
 from :func:`vehicle_params` (:func:`swarmband.fields.vehicle.unicycle_move`)."""
+
+car = lift(_vehicle.car_move)
+"""``dynamics.ackermann.step`` for one car, ``(px, py, th, v, ux, uy, cp, dt)`` with ``cp``
+from :func:`car_params_of` (:func:`swarmband.fields.vehicle.car_move`)."""
+
+
+@inline
+def car_params_of(veh: Arr, b: Any) -> Any:
+    """The :class:`~swarmband.fields.vehicle.CarLimits` of column b of packed vehicles."""
+    return _vehicle.CarLimits(veh[V_GAIN, b], veh[V_MAX_SPEED, b], veh[V_STOP, b],
+                              veh[V_WHEELBASE, b], veh[V_MAX_STEER, b], veh[V_MAX_ACCEL, b],
+                              veh[V_K_HEADING, b], veh[V_K_SPEED, b], veh[V_V_MIN, b],
+                              veh[V_MAX_REVERSE, b])  # fmt: skip

@@ -224,6 +224,8 @@ def fatan2(y: Any, x: Any) -> Any:
 
 _VEHICLE_PRIMITIVES = {
     "arctan2": fatan2,
+    "arctan": math.atan,
+    "tan": math.tan,
     "clip": _clip,
     "magnitude": _magnitude,
     "sincos": _sincos,

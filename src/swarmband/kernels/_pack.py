@@ -61,12 +61,15 @@ HEADING = 21
 FORM_W = 22  # weight of the formation terms: 1, or 0 for the repulsion alone
 N_PARAMS = 23
 
-# Vehicle parameters: holonomic uses the first two and the stop speed.
+# Vehicle parameters: holonomic uses the first two and the stop speed; the Ackermann UGV
+# (the batched environments' kernel only) the last five too.
 V_GAIN, V_MAX_SPEED, V_MAX_TURN, V_K_HEADING, V_MAX_ACCEL, V_STOP = 0, 1, 2, 3, 4, 5
-N_VEHICLE = 6
+V_WHEELBASE, V_MAX_STEER, V_K_SPEED, V_V_MIN, V_MAX_REVERSE = 6, 7, 8, 9, 10
+N_VEHICLE = 11
 
-MODEL_HOLONOMIC, MODEL_UNICYCLE = 0, 1
+MODEL_HOLONOMIC, MODEL_UNICYCLE, MODEL_ACKERMANN = 0, 1, 2
 MODELS = {"holonomic": MODEL_HOLONOMIC, "unicycle": MODEL_UNICYCLE}  # by a params' ``KIND``
+CAR_MODELS = {**MODELS, "ackermann": MODEL_ACKERMANN}
 
 # The squared distance of two robots is exact to a few ulp; within this relative band around
 # the sensing radius the kernels decide ``hypot(dx, dy) <= radius`` exactly, as the reference.
@@ -235,23 +238,26 @@ def set_pose(packed: npt.NDArray[Any], center: ArrayLike, heading: ArrayLike | N
 
 
 def pack_vehicle(
-    params: VehicleLike | None = None, dtype: Any = np.float64
+    params: VehicleLike | None = None, dtype: Any = np.float64, cars: bool = False
 ) -> tuple[int, npt.NDArray[Any]]:
     """``(model code, [N_VEHICLE] array)`` of a holonomic or unicycle parameter set (None:
-    a holonomic robot with gain 1, max_speed 2).
+    a holonomic robot with gain 1, max_speed 2); with ``cars``, an Ackermann one too.
 
     Per-robot (array-valued) parameters are not supported by the fast kernels.
 
     Raises:
         ValueError: another model, or per-robot values.
     """
+    models = CAR_MODELS if cars else MODELS
     kind = "holonomic" if params is None else str(getattr(params, "KIND", ""))
-    if kind not in MODELS:
+    if kind not in models:
         raise InvalidInput(
-            f"the fast kernels support holonomic and unicycle robots, not {params!r}"
+            f"the fast kernels support {', '.join(models)} robots, not {params!r}"
         )
-    out = np.array([1.0, 2.0, 2.0, 2.0, math.inf, 1e-6], dtype=np.float64)
-    names = ("gain", "max_speed", "max_turn_rate", "k_heading", "max_accel", "STOP_SPEED")
+    out = np.array([1.0, 2.0, 2.0, 2.0, math.inf, 1e-6, 1.0, 0.5, 1.0, 0.5, 0.0],
+                   dtype=np.float64)  # fmt: skip
+    names = ("gain", "max_speed", "max_turn_rate", "k_heading", "max_accel", "STOP_SPEED",
+             "wheelbase", "max_steer", "k_speed", "v_min", "max_reverse")  # fmt: skip
     for k, name in enumerate(names):
         if params is not None and hasattr(params, name):
             value = getattr(params, name)
@@ -261,4 +267,4 @@ def pack_vehicle(
                     "take one value for the whole swarm"
                 )
             out[k] = float(value)
-    return MODELS[kind], out.astype(_as_dtype(dtype))
+    return models[kind], out.astype(_as_dtype(dtype))

@@ -596,11 +596,24 @@ class CompiledStep:
         return state
 
 
-def static_reason(spec: Any, who: str) -> str | None:
+def static_reason(spec: Any, who: str, cars: bool = False) -> str | None:
     """Why ``who`` (kernels that keep every robot as it started, one formation for all,
     the targets a function of time alone) cannot run ``spec``; None: they can. The even
-    mode is the caller's to judge."""
+    mode is the caller's to judge; ``cars``: the kernels take a fleet of Ackermann cars
+    too."""
     from swarmband.kernels import fast_path_supported
+    from swarmband.kernels._pack import pack_vehicle
+
+    fleet = spec.swarm.fleet
+    if cars and len(fleet.kinds) == 1:
+        try:
+            pack_vehicle(fleet.params(fleet.kinds[0]), cars=True)
+            one_model = True
+        except ValueError:
+            one_model = False
+    else:
+        one_model = fast_path_supported(fleet)
+    models = "holonomic, unicycle or Ackermann" if cars else "holonomic or unicycle"
 
     reason = _compiled_reason(spec)
     if reason is not None:
@@ -614,8 +627,7 @@ def static_reason(spec: Any, who: str) -> str | None:
         (spec.convoy is None, "a [convoy]"),
         (spec.obstacles is None, "[obstacles]"),
         (spec.leader_follower is None, "a [leader_follower] line"),
-        (fast_path_supported(spec.swarm.fleet), "a fleet other than one holonomic or "
-         "unicycle model"),
+        (one_model, f"a fleet other than one {models} model (one value per parameter)"),
         (spec.surfaces is None, "[[surfaces]]"),
         # Section V-A's test reads every robot's position each step, which stays inside
         (spec.plan.perp_until != DISPERSED, f"formation.perp_until = '{DISPERSED}'"),
