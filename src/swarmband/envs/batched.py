@@ -8,8 +8,8 @@ targets once (its membership, communication and targets phases, recorded per ste
 goes), and every swarm at that step reads them. The command and vehicle phases of all the
 swarms are one kernel call (``swarmband.kernels._batched.env_step``): the paper's field
 (28)/(30), or the even mode with its contact guard (``swarmband.kernels._even``), for one
-holonomic or unicycle fleet. With zero residuals swarm b follows the NumPy reference's run
-of its own seed (tests/test_envs_vector.py: to 1e-9 m).
+holonomic, unicycle or Ackermann fleet. With zero residuals swarm b follows the NumPy
+reference's run of its own seed (tests/test_envs_vector.py: to 1e-9 m).
 """
 
 from __future__ import annotations

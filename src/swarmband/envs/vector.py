@@ -164,7 +164,7 @@ def vector_env(scenario: str, *, num_envs: int, **options: Any) -> FormationVect
         InvalidInput (a ValueError): a bad scenario, override or option, or a run the batched
             kernels cannot take (robots that join or fail, lossy links, GPS noise, a convoy,
             obstacles, several surfaces, a leader-follower line, (25)'s printed reading, a
-            fleet other than one holonomic or unicycle model): the message says which, and
-            :func:`~swarmband.envs.parallel_env` runs it.
+            fleet other than one holonomic, unicycle or Ackermann model): the message says
+            which, and :func:`~swarmband.envs.parallel_env` runs it.
     """
     return FormationVectorEnv(scenario, num_envs=num_envs, **options)
