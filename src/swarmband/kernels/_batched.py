@@ -201,11 +201,11 @@ def _car_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, dt: Any,
     for i in range(ux.shape[0]):
         for q in range(ux.shape[1]):
             b = ub0 + np.uint64(q)
-            zero = c(0.0, ff[0, b])
-            fx = steering(ux[i, q], zero, zero, ff[0, b])  # (28)
-            fy = steering(uy[i, q], zero, zero, ff[1, b])
-            ox[i, b], oy[i, b], oth[i, b], ov[i, b] = car(
-                x[i, b], y[i, b], th[i, b], v[i, b], fx, fy, car_params_of(veh, b), dt)
+            cp = car_params_of(veh, b)
+            # (28) with the feedforward: steering(u, 0, 0, ff), whose zeros add nothing
+            fx, fy = ux[i, q] + ff[0, b], uy[i, q] + ff[1, b]
+            ox[i, b], oy[i, b], oth[i, b], ov[i, b] = car(x[i, b], y[i, b], th[i, b], v[i, b],
+                                                          fx, fy, cp, dt)  # fmt: skip
 
 
 @block
