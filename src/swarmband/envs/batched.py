@@ -170,7 +170,10 @@ class BatchedSteps:
         """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B])`` of every swarm's current step."""
         top = int(self.k.max())
         if self._table is None or self._table[0].shape[0] <= top:
-            self._lay_out(top)
+            # Laid out ahead, doubling (the targets are a function of time alone): the
+            # table is stacked again O(log steps) times, not once a step.
+            ahead = max(top, 2 * len(self.steps), 64)
+            self._lay_out(min(ahead, max(self.spec.steps, top)))
             self._table = tuple(np.stack([getattr(s, f) for s in self.steps])
                                 for f in ("pk", "ev", "ff", "shape"))  # fmt: skip
         pk, ev, ff, _ = (np.ascontiguousarray(t[self.k].T) for t in self._table)
