@@ -21,7 +21,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from swarmband.envs.batched import BatchedSteps, check_envs
-from swarmband.envs.layout import NEIGHBOURS, Weights, obs_dim, observe, score
+from swarmband.envs.layout import NEIGHBOURS, Weights, obs_dim, observe, rewards, score
 from swarmband.envs.parallel import OBS_BOUND
 from swarmband.errors import InvalidInput
 from swarmband.kernels._pack import CX, CY, HEADING
@@ -115,16 +115,14 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
         for b in again:
             self._start(int(b), int(self._seeds[b].integers(2**31)))
         obs, terms = self.run.observe(self.neighbours)
-        w = self.weights
-        robot = w.band * terms[0] - w.gap * terms[1] - w.contact * terms[2]
+        robot = rewards(dict(zip(("band", "gap", "contact"), terms, strict=True)), self.weights)
         robot[again] = 0.0
         trunc = self.run.k >= self.max_steps
         trunc[again] = False
         self._done = trunc.copy()
-        rewards = robot.mean(axis=1)
         infos = {"robot_rewards": robot, "t": self.run.k * self.run.spec.dt,
                  "position": np.stack([self.run.cols[0].T, self.run.cols[1].T], axis=-1)}
-        return obs, rewards, np.zeros(self.num_envs, dtype=bool), trunc, infos
+        return obs, robot.mean(axis=1), np.zeros(self.num_envs, dtype=bool), trunc, infos
 
     # -- the reference's view ---------------------------------------------------------
 

@@ -9,6 +9,7 @@ robot at its very position, pushed by the tie-break of E23 (:func:`coincident_te
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 from typing import Any
 
@@ -32,6 +33,7 @@ from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, kernel, twins
 from swarmband.kernels._pack import (
     A_AVOID,
+    BAND64,
     CUT2_HI,
     CUT2_LO,
     DR_AVOID,
@@ -63,6 +65,22 @@ def is_rare(d2: Any, lo: Any, hi: Any, small: Any) -> Any:
     :func:`exact_pair`), or a zero one (the robot itself, or a robot at its very position:
     :func:`coincident_term`)."""
     return ((d2 > lo) & (d2 <= hi)) | (d2 <= small)
+
+
+@inline
+def radius_band(r: float) -> tuple[float, float]:
+    """``(lo, hi)`` for :func:`within`: the squared distances below which a pair is within
+    ``r`` and above which it is not (float64; as ``_pack``'s ``CUT2_LO``, ``CUT2_HI``)."""
+    r2 = r * r
+    return r2 * (1.0 - BAND64), r2 * (1.0 + BAND64)
+
+
+@inline
+def within(dx: float, dy: float, d2: float, lo: float, hi: float, r: float) -> bool:
+    """Whether an offset ``(dx, dy)`` (squared length ``d2``) is within ``r`` as
+    :func:`swarmband.control.sense` decides it (``hypot <= r``): by ``d2`` except inside
+    :func:`radius_band`'s band, where ``hypot`` does."""
+    return d2 <= lo or (d2 <= hi and math.hypot(dx, dy) <= r)
 
 
 SenseTerms = namedtuple("SenseTerms", "cut2_lo cut2_hi radius kappa alpha dR_avoid")

@@ -28,6 +28,7 @@ import numpy.typing as npt
 from swarmband.fields.even import EvenTerms, even_vector
 from swarmband.fields.guard import AHEAD, FLOOR, PASSES, closing_speed
 from swarmband.kernels._core import formation_params
+from swarmband.kernels._dense import radius_band, within
 from swarmband.kernels._elliptic import arc_length
 from swarmband.kernels._jit import block
 from swarmband.kernels._lift import lift
@@ -71,17 +72,14 @@ def _pairs(b: Any, x: Arr, y: Arr, S: Arr, P: float, rng: float, closed: bool, p
     Returns their count."""
     n = S.shape[0]
     k = 0
-    # Squared distances decide, except within a few ulp of the range, where hypot does
-    lo2 = (rng * (1.0 - 1e-12)) ** 2
-    hi2 = (rng * (1.0 + 1e-12)) ** 2
+    lo2, hi2 = radius_band(rng)
     for i in range(n):
         start[i] = k
         for j in range(n):
             dx = x[i, b] - x[j, b]
             dy = y[i, b] - y[j, b]
             d2 = dx * dx + dy * dy
-            near = d2 <= lo2 or (d2 <= hi2 and math.hypot(dx, dy) <= rng)
-            if j != i and near:
+            if j != i and within(dx, dy, d2, lo2, hi2, rng):
                 d = S[j] - S[i]
                 if closed:  # np.mod(d + P / 2, P) - P / 2, for |d| < P
                     d = d + 0.5 * P

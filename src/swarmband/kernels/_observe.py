@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numba import prange
 
+from swarmband.kernels._dense import radius_band, within
 from swarmband.kernels._jit import block, twins
 from swarmband.kernels._pack import COS, CX, CY, HEADING, SIN
 from swarmband.kernels._records import State
@@ -36,8 +37,8 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
     x, y, th, v = s
     n = x.shape[0]
     B = x.shape[1]
-    sense_lo, sense_hi = (radius * (1.0 - 1e-12)) ** 2, (radius * (1.0 + 1e-12)) ** 2
-    touch_lo, touch_hi = (touch * (1.0 - 1e-12)) ** 2, (touch * (1.0 + 1e-12)) ** 2
+    sense_lo, sense_hi = radius_band(radius)
+    touch_lo, touch_hi = radius_band(touch)
     near_d = np.empty(max(K, 1))
     near_j = np.empty(max(K, 1), dtype=np.int64)
     for b in range(task * SWARMS_PER_TASK, min(B, (task + 1) * SWARMS_PER_TASK)):
@@ -56,7 +57,7 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
                 o[5 + k] = shape[k, b]
             # the K nearest sensed neighbours (insertion by squared distance, ties by id),
             # the nearest, and contacts; squared distances decide except within a few ulp of
-            # the radius (or of touching), where hypot does, as the reference
+            # the radius (or of touching), where hypot does, as the reference (_dense.within)
             m = 0
             nearest2 = math.inf
             contact = 0.0
@@ -66,8 +67,8 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
                 ox, oy = x[j, b] - x[i, b], y[j, b] - y[i, b]
                 d2 = ox * ox + oy * oy
                 if d2 < touch_lo or (d2 < touch_hi and math.hypot(ox, oy) < touch):
-                    contact = 1.0
-                if not (d2 <= sense_lo or (d2 <= sense_hi and math.hypot(ox, oy) <= radius)):
+                    contact = 1.0  # (closer than touching: strictly)
+                if not within(ox, oy, d2, sense_lo, sense_hi, radius):
                     continue
                 nearest2 = min(nearest2, d2)
                 if K == 0 or (m == K and d2 >= near_d[K - 1]):

@@ -73,7 +73,8 @@ CAR_MODELS = {**MODELS, "ackermann": MODEL_ACKERMANN}
 
 # The squared distance of two robots is exact to a few ulp; within this relative band around
 # the sensing radius the kernels decide ``hypot(dx, dy) <= radius`` exactly, as the reference.
-_BAND = {np.dtype(np.float64): 16 * 2.0**-53, np.dtype(np.float32): 16 * 2.0**-24}
+BAND64 = 16 * 2.0**-53
+_BAND = {np.dtype(np.float64): BAND64, np.dtype(np.float32): 16 * 2.0**-24}
 
 
 def _as_dtype(dtype: Any) -> np.dtype[Any]:

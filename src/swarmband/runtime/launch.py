@@ -25,6 +25,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import random
 import signal
 import socket
 import tempfile
@@ -153,10 +154,35 @@ def _attacker_process(
         session.close()
 
 
+#: Where a listening port is drawn from when the kernel's ephemeral range is unknown.
+EPHEMERAL = (32768, 60999)
+
+
+def _ephemeral_range() -> tuple[int, int]:
+    """The ports the kernel hands to outgoing connections (Linux: ip_local_port_range)."""
+    try:
+        lo, hi = Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[:2]
+        return int(lo), int(hi)
+    except (OSError, ValueError):
+        return EPHEMERAL
+
+
 def _free_port() -> int:
     """A loopback port free now (an agent listens there; the simulated clock's agents connect
-    to each other by it)."""
-    with socket.socket() as s:
+    to each other by it), drawn at random below the kernel's ephemeral range: a port from
+    that range may be handed to some outgoing connection (of the agents' own dozens, on a
+    busy machine) before the agent listens on it, and the agent would have no session."""
+    lo, _ = _ephemeral_range()
+    draw = random.SystemRandom()  # (not the run's seeded generator: two runs at once differ)
+    for _ in range(64):
+        port = draw.randrange(10_000, max(lo, 10_001))
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    with socket.socket() as s:  # every draw taken: any free port
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 
