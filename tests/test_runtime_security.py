@@ -11,8 +11,6 @@ import importlib.util
 import json
 import math
 import os
-import random
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,6 +27,7 @@ from cryptography.hazmat.primitives.kdf.hkdf import HKDF
 
 from swarmband.runtime.agent import Agent, AgentConfig
 from swarmband.runtime.auth import ZENOH_USER, SwarmKey
+from swarmband.runtime.launch import _free_port
 from swarmband.runtime.messages import RobotState, alive_key, encode, state_key
 from swarmband.runtime.recorder import SwarmRecorder
 from swarmband.workflow import prepare
@@ -39,20 +38,6 @@ needs_zenoh = pytest.mark.skipif(
     reason="the process runtime needs eclipse-zenoh (pip install 'swarmband[runtime]')",
 )
 KEY = SwarmKey(b"s" * 32)
-
-
-def _free_port() -> int:
-    """A loopback port below Linux's ephemeral range (where every listener on port 0 lands),
-    free when asked."""
-    for _ in range(50):
-        port = random.randint(20000, 32000)
-        with socket.socket() as s:
-            try:
-                s.bind(("127.0.0.1", port))
-            except OSError:
-                continue
-        return port
-    raise AssertionError("no free loopback port")
 
 
 def _until(cond: Callable[[], bool], within: float, what: str) -> None:
@@ -90,16 +75,22 @@ def test_the_dictionary_file_is_private_and_gone_once_the_session_is_open(
 
 
 @needs_zenoh
-def test_open_session_leaves_no_dictionary_behind() -> None:
+def test_open_session_leaves_no_dictionary_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from swarmband.runtime.session import open_session
+
+    # A temporary folder of this test's own: another test worker's sessions open (and
+    # remove) their dictionaries in the shared one at the same time.
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
 
     def ours() -> set[str]:
         return {p.name for p in Path(tempfile.gettempdir()).glob("swarmband-zenoh-*")}
 
-    before = ours()
     s = open_session(["tcp/127.0.0.1:0"], [], key=KEY, swarm="swarm")
     try:
-        assert ours() <= before
+        assert Path(tempfile.gettempdir()) == tmp_path
+        assert ours() == set()
     finally:
         s.close()
 
