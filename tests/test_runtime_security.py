@@ -190,8 +190,9 @@ def test_authenticated_peers_still_reach_each_other_by_gossip() -> None:
         opened += [a, b]
         zid_a, zid_b = str(a.info.zid()), str(b.info.zid())
         # Each connected to the hub only; gossip gives them each other (each listens too).
-        # (a bound, not a speed: Zenoh's gossip took over 20 s with three busy loops beside)
-        _until(lambda: zid_b in _zids(a) and zid_a in _zids(b), 60.0, "gossip between peers")
+        # (a bound, not a speed: Zenoh's gossip took over 20 s with three busy loops beside,
+        # and once over 60 s with the whole suite on two workers beside them)
+        _until(lambda: zid_b in _zids(a) and zid_a in _zids(b), 300.0, "gossip between peers")
         got: list[bytes] = []
         sub = b.declare_subscriber("swarmband/v1/swarm/**", lambda s: got.append(b"x"))
         hub.close()
@@ -201,7 +202,7 @@ def test_authenticated_peers_still_reach_each_other_by_gossip() -> None:
             a.put("swarmband/v1/swarm/probe", b"x")
             return bool(got)
 
-        _until(probe, 60.0, "a message between the peers once the hub has left")
+        _until(probe, 300.0, "a message between the peers once the hub has left")
         sub.undeclare()
 
 

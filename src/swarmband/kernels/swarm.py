@@ -23,6 +23,7 @@ from swarmband.fields.neighbours import DENSE_LIMIT
 from swarmband.fields.params import FieldParams
 from swarmband.kernels import _dense
 from swarmband.kernels._pack import (
+    CAR_MODELS,
     MODELS,
     N_PARAMS,
     V_GAIN,
@@ -340,24 +341,26 @@ def field(
                      flow=flow, dtype=dtype, search=search).velocities()
 
 
-def _fleet_vehicle(vehicle: FleetLike | Vehicle | None) -> Vehicle | None:
+def _fleet_vehicle(vehicle: FleetLike | Vehicle | None, cars: bool = False) -> Vehicle | None:
     if vehicle is None or not hasattr(vehicle, "kinds"):
         return vehicle  # a params object (or None: holonomic)
     fleet = cast(FleetLike, vehicle)
     kinds = tuple(fleet.kinds)
-    if len(kinds) != 1 or kinds[0] not in MODELS:
+    models = CAR_MODELS if cars else MODELS
+    if len(kinds) != 1 or kinds[0] not in models:
         raise InvalidInput(
-            f"the fast path needs a fleet of one model, holonomic or unicycle; got {kinds}"
+            f"the fast path needs a fleet of one model, {' or '.join(models)}; got {kinds}"
         )
     p: Vehicle = fleet.params(kinds[0])
     return p
 
 
-def fast_path_supported(vehicle: FleetLike | Vehicle | None) -> bool:
-    """Whether the fused kernels can take this fleet: one model (holonomic or unicycle)
-    and one value per parameter for the whole fleet."""
+def fast_path_supported(vehicle: FleetLike | Vehicle | None, cars: bool = False) -> bool:
+    """Whether the fused kernels can take this fleet: one model (holonomic or unicycle; with
+    ``cars``, the batched environments' kernel, Ackermann too) and one value per parameter
+    for the whole fleet."""
     try:
-        pack_vehicle(_fleet_vehicle(vehicle))
+        pack_vehicle(_fleet_vehicle(vehicle, cars), cars=cars)
     except ValueError:
         return False
     return True

@@ -602,19 +602,9 @@ def static_reason(spec: Any, who: str, cars: bool = False) -> str | None:
     mode is the caller's to judge; ``cars``: the kernels take a fleet of Ackermann cars
     too."""
     from swarmband.kernels import fast_path_supported
-    from swarmband.kernels._pack import pack_vehicle
 
-    fleet = spec.swarm.fleet
-    if cars and len(fleet.kinds) == 1:
-        try:
-            pack_vehicle(fleet.params(fleet.kinds[0]), cars=True)
-            one_model = True
-        except ValueError:
-            one_model = False
-    else:
-        one_model = fast_path_supported(fleet)
+    one_model = fast_path_supported(spec.swarm.fleet, cars=cars)
     models = "holonomic, unicycle or Ackermann" if cars else "holonomic or unicycle"
-
     reason = _compiled_reason(spec)
     if reason is not None:
         return reason
