@@ -14,7 +14,6 @@ reference's run of its own seed (tests/test_envs_vector.py: to 1e-9 m).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -226,7 +225,5 @@ class BatchedSteps:
 def check_envs(num_envs: Any) -> int:
     """``num_envs`` as an int >= 1 (an :class:`InvalidInput` otherwise)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-        raise InvalidInput(f"num_envs = {num_envs!r} is not allowed: an integer >= 1")
-    if not math.isfinite(float(num_envs)):
         raise InvalidInput(f"num_envs = {num_envs!r} is not allowed: an integer >= 1")
     return int(num_envs)
