@@ -11,8 +11,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
-import subprocess
 import sys
 import time
 import tomllib
@@ -29,6 +27,7 @@ from typer.testing import CliRunner
 
 import swarmband
 from cli_output import one_line
+from interrupt import interrupt_when
 from swarmband.cli import app
 from swarmband.metrics import METRIC_NAMES
 from swarmband.scenarios import builtin_text
@@ -363,26 +362,8 @@ def test_ctrl_c_ends_the_command_keeps_the_finished_runs_and_leaves_no_process(
     cmd = [sys.executable, "-m", "swarmband", "sweep", "paper-circle", "--out", str(out),
            "--grid", "swarm.n_robots=5,6", "--seeds", "0-3", "--set", "sim.duration=30",
            "--workers", "2"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)  # fmt: skip
-    seen: set[int] = set()
-    try:
-        deadline = time.monotonic() + 180
-        while not any((out / "parts").glob("*.json")):
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no run finished in time"
-            try:
-                seen |= {c.pid for c in psutil.Process(proc.pid).children(recursive=True)}
-            except psutil.Error:
-                pass
-            time.sleep(0.05)
-        os.killpg(proc.pid, signal.SIGINT)
-        _, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
-    assert proc.returncode == 130, stderr
+    code, stderr, seen = interrupt_when(cmd, lambda: any((out / "parts").glob("*.json")), env)
+    assert code == 130, stderr
     line = one_line(stderr, "swarmband: interrupted: ")
     n_in = len(list((out / "parts").glob("*.json")))
     assert f"{n_in} of 8 runs are in" in line and 1 <= n_in < 8, (n_in, stderr)

@@ -1,4 +1,4 @@
-"""Layer 9: the ``swarmband`` command line (Typer and Rich).
+"""Layer 10: the ``swarmband`` command line (Typer and Rich).
 
 :func:`main` is the console script's entry point (and ``python -m swarmband``'s). It takes
 charge of SIGINT and SIGTERM before anything heavy is imported (:mod:`swarmband.cli.signals`),

@@ -20,7 +20,7 @@ import typer
 from typer.core import TyperGroup
 
 import swarmband
-from swarmband.cli import errors, export, field, list_cmd, params, plot, run, swarm, sweep
+from swarmband.cli import errors, export, field, list_cmd, params, plot, run, swarm, sweep, tune
 
 #: The commands, each a ``register(app)`` function of its own module.
 COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
@@ -31,6 +31,7 @@ COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
     export.register,
     field.register,
     sweep.register,
+    tune.register,
     swarm.register,
 )
 

@@ -394,7 +394,7 @@ class SweepPlan:
                     time.sleep(POLL)
                     continue
                 for fut in batch:
-                    record = _record(fut)
+                    record = future_record(fut)
                     if record is None:  # cancelled (a scheduler lost it): left missing
                         continue
                     r = futures[fut]
@@ -460,7 +460,7 @@ def _nan(v: Any) -> float:
     return float("nan") if v is None else float(v)
 
 
-def _record(fut: Future) -> dict[str, Any] | None:
+def future_record(fut: Future) -> dict[str, Any] | None:
     """A finished future's record; a task that raised (its worker died, say) as an error."""
     if fut.status == "finished":
         record: dict[str, Any] = fut.result()

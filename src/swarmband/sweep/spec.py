@@ -472,8 +472,8 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
     return list(seen)
 
 
-def _split_values(raw: str) -> Iterator[str]:
-    """Split ``1,2,[3,4],"a,b"`` at the commas outside brackets and quotes."""
+def split_outside(raw: str, sep: str = ",") -> Iterator[str]:
+    """Split ``1,2,[3,4],"a,b"`` at the ``sep`` characters outside brackets and quotes."""
     depth, quote, start = 0, "", 0
     for i, ch in enumerate(raw):
         if quote:
@@ -485,7 +485,7 @@ def _split_values(raw: str) -> Iterator[str]:
             depth += 1
         elif ch in "]}":
             depth -= 1
-        elif ch == "," and depth == 0:
+        elif ch == sep and depth == 0:
             yield raw[start:i]
             start = i + 1
     yield raw[start:]
@@ -503,14 +503,21 @@ def parse_grid_item(item: str) -> tuple[str, list[Any]]:
     key, raw = item.split("=", 1)
     key = key.strip()
     values = []
-    for text in _split_values(raw):
+    for text in split_outside(raw):
         if not text.strip():
             raise SweepError(f"--grid {item}: an empty value; expected KEY=V1,V2,...")
-        values.append(_parse_value(key, text, f"--grid {item}"))
+        values.append(parse_value(key, text, f"--grid {item}"))
     return key, values
 
 
-def _parse_value(key: str, text: str, where: str) -> Any:
+def parse_value(key: str, text: str, where: str) -> Any:
+    """One value of ``key`` written as on the command line, read as TOML (``5``, ``0.5``,
+    ``true``, ``[1, 2]``, a bare string).
+
+    Raises:
+        SweepError: a key that is not ``section.key``, or no value TOML can hold; the
+            message begins with ``where``.
+    """
     try:
         _, value = parse_override(f"{key}={text}")
     except InvalidInput as e:
@@ -523,7 +530,7 @@ def parse_set_item(item: str) -> tuple[str, Any]:
     if "=" not in item:
         raise SweepError(f"--set {item}: expected section.key=value")
     key, raw = item.split("=", 1)
-    return key.strip(), _parse_value(key.strip(), raw, f"--set {item}")
+    return key.strip(), parse_value(key.strip(), raw, f"--set {item}")
 
 
 def make_spec(

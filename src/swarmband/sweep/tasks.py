@@ -32,10 +32,13 @@ def one_line(exc: BaseException) -> str:
     return text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + "..."
 
 
-def prepare_resolved(scenario: str, seed: int, source: str = "scenario") -> Prepared:
+def prepare_resolved(
+    scenario: str, seed: int, source: str = "scenario", overrides: dict[str, Any] | None = None
+) -> Prepared:
     """One run of a resolved scenario (:func:`swarmband.scenarios.resolved_toml`'s TOML: every
     key given, file names absolute), loaded and built as :func:`swarmband.workflow.prepare`
-    does, with ``source`` (the sweep's scenario) as its name and in its errors.
+    does, with ``source`` (the sweep's scenario) as its name and in its errors, and
+    ``overrides`` (``{"section.key": value}``) applied as ``--set`` applies them.
 
     Raises:
         ScenarioError: the text is not a valid scenario, or the run cannot be built.
@@ -48,7 +51,7 @@ def prepare_resolved(scenario: str, seed: int, source: str = "scenario") -> Prep
         path = Path(tmp) / "scenario.toml"
         path.write_text(scenario, encoding="utf-8")
         try:
-            plan = prepare(str(path), seed=seed)
+            plan = prepare(str(path), overrides, seed=seed)
         except ScenarioError as e:
             named = source if e.source == str(path) else e.source
             raise ScenarioError(named, e.key, e.message, e.at) from None
