@@ -121,11 +121,12 @@ _Goal = Annotated[
         "runs.parquet). The summary says per cell which goals hold.",
     ),
 ]
-_Scheduler = Annotated[
+#: ``--scheduler`` and ``--workers``, as the commands on Dask (``sweep``, ``tune``) take them.
+SchedulerOption = Annotated[
     str | None,
     typer.Option("--scheduler", help="Run on an existing Dask scheduler (e.g. tcp://host:8786)."),
 ]
-_Workers = Annotated[
+WorkersOption = Annotated[
     int | None,
     typer.Option("--workers", min=1, help="Processes of the local cluster (default: cores)."),
 ]
@@ -148,8 +149,8 @@ _Quiet = Annotated[
 
 def sweep(
     scenario: Scenario, out: _Out, grid: _Grid = None, seeds: _Seeds = "0-9",
-    overrides: _Overrides = None, goal: _Goal = None, scheduler: _Scheduler = None,
-    workers: _Workers = None, keep_runs: _KeepRuns = False, figures: _Figures = True,
+    overrides: _Overrides = None, goal: _Goal = None, scheduler: SchedulerOption = None,
+    workers: WorkersOption = None, keep_runs: _KeepRuns = False, figures: _Figures = True,
     retry_failed: _RetryFailed = False, quiet: _Quiet = False,
 ) -> None:  # fmt: skip
     """Run a scenario over a grid of parameter values and seeds on Dask."""
@@ -157,11 +158,7 @@ def sweep(
 
     from swarmband.sweep import plan_sweep
 
-    if not out.strip():
-        raise InputError("must not be empty: name the sweep's folder", source="--out")
-    if workers is not None and scheduler is not None:
-        raise InputError("applies to the local cluster only; not with --scheduler",
-                         source="--workers")  # fmt: skip
+    check_out_and_cluster(out, "sweep", workers, scheduler)
     plan = plan_sweep(
         scenario, out, list(grid or []), seeds, list(overrides or []),
         goals=list(goal) if goal else None,  # none given: a resumed sweep keeps its goals
@@ -177,6 +174,19 @@ def sweep(
     }  # fmt: skip
     df = _run(plan, err.is_terminal and not quiet, err, options)
     _end(df, Path(out), len(plan.spec.runs()), quiet)
+
+
+def check_out_and_cluster(out: str, what: str, workers: int | None, scheduler: str | None) -> None:
+    """``--out`` names a folder, and ``--workers`` comes without ``--scheduler``.
+
+    Raises:
+        InputError: either is not so (one line, exit 2).
+    """
+    if not out.strip():
+        raise InputError(f"must not be empty: name the {what}'s folder", source="--out")
+    if workers is not None and scheduler is not None:
+        raise InputError("applies to the local cluster only; not with --scheduler",
+                         source="--workers")  # fmt: skip
 
 
 def _end(df: Any, path: Path, total: int, quiet: bool) -> None:

@@ -27,6 +27,7 @@ import typer
 from swarmband.cli import signals
 from swarmband.cli.errors import PROG, InputError
 from swarmband.cli.run import Scenario
+from swarmband.cli.sweep import SchedulerOption, WorkersOption, check_out_and_cluster
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -82,14 +83,6 @@ _Trials = Annotated[
     typer.Option("--trials", min=1, help="Trials the study should have (earlier calls' count)."),
 ]
 _Seeds = Annotated[str, typer.Option("--seeds", help="The seeds of each trial: 0-4, 0,3,7 or 5.")]
-_Workers = Annotated[
-    int | None,
-    typer.Option("--workers", min=1, help="Processes of the local cluster (default: cores)."),
-]
-_Scheduler = Annotated[
-    str | None,
-    typer.Option("--scheduler", help="Run on an existing Dask scheduler (e.g. tcp://host:8786)."),
-]
 _Sampler = Annotated[
     str,
     typer.Option("--sampler", help="tpe (told the goals), cmaes or random (Optuna's samplers)."),
@@ -135,7 +128,7 @@ def _run(
 def tune(
     scenario: Scenario, out: _Out, param: _Param = None, minimize: _Minimize = None,
     maximize: _Maximize = None, goal: _Goal = None, trials: _Trials = 50, seeds: _Seeds = "0-4",
-    workers: _Workers = None, scheduler: _Scheduler = None, sampler: _Sampler = "tpe",
+    workers: WorkersOption = None, scheduler: SchedulerOption = None, sampler: _Sampler = "tpe",
     seed: _Seed = 0, overrides: _Overrides = None, figures: _Figures = True, quiet: _Quiet = False,
 ) -> None:  # fmt: skip
     """Find the values of a scenario's keys that make its runs best (Optuna on Dask)."""
@@ -143,11 +136,7 @@ def tune(
 
     from swarmband.tune import plan_tune
 
-    if not out.strip():
-        raise InputError("must not be empty: name the study's folder", source="--out")
-    if workers is not None and scheduler is not None:
-        raise InputError("applies to the local cluster only; not with --scheduler",
-                         source="--workers")  # fmt: skip
+    check_out_and_cluster(out, "study", workers, scheduler)
     if not param:
         raise InputError("no parameter to tune: give one or more KEY=LOW:HIGH", source="--param")
     plan = plan_tune(

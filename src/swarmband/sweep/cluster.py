@@ -15,11 +15,24 @@ import importlib
 import logging
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypedDict
 
 from swarmband.sweep.spec import SweepError
+
+
+class ClusterOptions(TypedDict, total=False):
+    """The options sweeps and studies share: where the runs go, ``workers`` (the processes
+    of a local cluster, this machine's cores by default) or ``scheduler`` (the address of an
+    existing Dask scheduler; not both), ``figures`` (draw ``DIR/figures/``, default True),
+    and ``stop``, polled while runs are out (True cancels what is left)."""
+
+    workers: int | None
+    scheduler: str | None
+    figures: bool
+    stop: Callable[[], bool] | None
+
 
 #: Seconds to wait for an existing scheduler to answer.
 CONNECT_TIMEOUT = 30.0

@@ -25,14 +25,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypedDict, Unpack
+from typing import TYPE_CHECKING, Any, Unpack
 
 from swarmband.errors import InvalidInput
 from swarmband.io import disk
 from swarmband.scenarios import ScenarioError
 from swarmband.sweep import goals as goals_report
 from swarmband.sweep import report, store
-from swarmband.sweep.cluster import distributed, open_client
+from swarmband.sweep.cluster import ClusterOptions, distributed, open_client
 from swarmband.sweep.spec import (
     SWEEP_FILE,
     GoalsArg,
@@ -221,14 +221,14 @@ def _read_once(spec: SweepSpec) -> None:
         )
 
 
-class SweepOptions(TypedDict, total=False):
+class SweepOptions(ClusterOptions, total=False):
     """How a sweep runs: the keywords of :func:`run_sweep` and :meth:`SweepPlan.run`.
 
     Keys:
-        workers: processes of the local cluster (this machine's cores by default).
-        scheduler: the address of an existing Dask scheduler to run on instead; with
-            ``keep_runs``, ``out`` must be at the same path on its workers (the scenario
-            is sent to them resolved, its GPS tracks read at their absolute paths).
+        workers, scheduler: the cluster (:class:`~swarmband.sweep.cluster.ClusterOptions`);
+            with a scheduler and ``keep_runs``, ``out`` must be at the same path on its
+            workers (the scenario is sent to them resolved, its GPS tracks read at their
+            absolute paths).
         keep_runs: also write each run's folder, ``out/runs/<cell>-seed<k>/`` (data and
             metrics; ``swarmband plot`` draws its figures); default False.
         figures: draw ``out/figures/`` when every run is in; default True.
@@ -239,13 +239,9 @@ class SweepOptions(TypedDict, total=False):
             disk, and the next call runs the rest).
     """
 
-    workers: int | None
-    scheduler: str | None
     keep_runs: bool
-    figures: bool
     retry_failed: bool
     progress: Callable[[SweepProgress], None] | None
-    stop: Callable[[], bool] | None
 
 
 @dataclass

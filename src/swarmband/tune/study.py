@@ -38,7 +38,7 @@ import numpy as np
 
 from swarmband.errors import InvalidInput
 from swarmband.scenarios import ScenarioError
-from swarmband.sweep.cluster import distributed, open_client
+from swarmband.sweep.cluster import ClusterOptions, distributed, open_client
 from swarmband.sweep.runner import check_writable, future_record
 from swarmband.sweep.spec import GoalsArg, OverridesArg, SeedsArg
 from swarmband.sweep.tasks import one_line, prepare_resolved, run_one
@@ -144,22 +144,17 @@ class TuneProgress(TypedDict):
     best: float | None
 
 
-class TuneOptions(TypedDict, total=False):
+class TuneOptions(ClusterOptions, total=False):
     """How a study runs (the keywords of :func:`run_tune` and :meth:`TunePlan.run`).
 
     Keys:
-        workers: processes of the local cluster (this machine's cores by default).
-        scheduler: the address of an existing Dask scheduler to run on instead.
+        workers, scheduler: the cluster (:class:`~swarmband.sweep.cluster.ClusterOptions`).
         figures: draw ``DIR/figures/``; default True.
         progress: called with a :class:`TuneProgress` after each batch.
         stop: polled while a batch runs; True cancels it (the next call runs it again).
     """
 
-    workers: int | None
-    scheduler: str | None
-    figures: bool
     progress: Callable[[TuneProgress], None] | None
-    stop: Callable[[], bool] | None
 
 
 @dataclass
@@ -512,8 +507,8 @@ def _check_folder(out: Path, spec: TuneSpec) -> bool:
         raise TuneError(f"--out {str(out)!r}: must name a folder for the study")
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise TuneError(f"--out {out}: exists and is not a folder; choose another --out")
-    if not out.is_dir() or not any(out.iterdir()):
-        return False
+    if not out.is_dir() or not any(p.name != _LOCK for p in out.iterdir()):
+        return False  # (a call stopped before it wrote tune.toml leaves only its lock)
     f = out / TUNE_FILE
     if not f.is_file():
         raise TuneError(f"--out {out}: exists and is not a study folder (it has no "
