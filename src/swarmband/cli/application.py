@@ -20,7 +20,19 @@ import typer
 from typer.core import TyperGroup
 
 import swarmband
-from swarmband.cli import errors, export, field, list_cmd, params, plot, run, swarm, sweep, tune
+from swarmband.cli import (
+    errors,
+    export,
+    field,
+    list_cmd,
+    params,
+    plot,
+    ros2,
+    run,
+    swarm,
+    sweep,
+    tune,
+)
 
 #: The commands, each a ``register(app)`` function of its own module.
 COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
@@ -33,6 +45,7 @@ COMMANDS: tuple[Callable[[typer.Typer], None], ...] = (
     sweep.register,
     tune.register,
     swarm.register,
+    ros2.register,
 )
 
 

@@ -138,7 +138,6 @@ def swarm(
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
     centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
     _need_runtime()
-    from swarmband.io.mcap import write_mcap
     from swarmband.runtime.controller import supported
     from swarmband.runtime.launch import SwarmOptions
     from swarmband.workflow import prepare
@@ -151,13 +150,23 @@ def swarm(
     faults = _faults(n, kill, loss, latency, partition, attack)
     options = SwarmOptions(time_scale=time_scale, faults=faults, rate=rate, clock=clock)
     signals.check()
+    banner = (
+        f"{PROG}: {n} agents of {plan.loaded.scenario.name}, {plan.spec.duration:g} s "
+        + ("on the simulated clock" if clock == "sim" else f"at x{time_scale:g}")
+    )
+    run_and_write(plan, options, out_path, banner, figures=figures, force=force)
+
+
+def run_and_write(
+    plan: Any, options: Any, out_path: Path, banner: str, *, figures: bool, force: bool
+) -> Any:
+    """Run a prepared scenario as processes (``options``: a ``SwarmOptions``) and write its
+    run folder, ``runtime.json`` and ``run.mcap`` (staged beside ``out_path``, moved there
+    whole); say what it achieved and end as ``swarmband swarm`` does. Returns the run."""
+    from swarmband.io.mcap import write_mcap
+
     with staged(plan, out_path, force=force) as stage:
-        typer.echo(
-            f"{PROG}: {n} agents of {plan.loaded.scenario.name}, "
-            f"{plan.spec.duration:g} s "
-            + ("on the simulated clock" if clock == "sim" else f"at x{time_scale:g}"),
-            err=True,
-        )
+        typer.echo(banner, err=True)
         done = _run_with_progress(plan, options)
         with writing(out_path, no_space="nothing of the run was kept; free some space"):
             (stage.path / RUNTIME_FILE).write_text(
@@ -169,6 +178,7 @@ def swarm(
                 out_path, figures=figures, stage=stage, interruptible=signals.raising
             )
     _report(done, out_path)
+    return done
 
 
 def _check_ranges(

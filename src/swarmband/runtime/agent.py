@@ -143,6 +143,7 @@ class AgentStats:
     heard_all_at: float | None = None
     open_error: str | None = None  # why its Zenoh session could not be opened
     close_error: str | None = None  # what failed while its token and session were closed
+    halt_error: str | None = None  # what failed when its vehicle was told to stop
 
 
 class Membership:
@@ -344,6 +345,7 @@ class Agent:
         cfg, spec = self.cfg, self.spec
         if self.stop.is_set():  # stopped before it began: no session to open and close
             self.stats.ended = "stopped"
+            self._halt()
             return self._finish()
         if cfg.deadline is not None:
             deadline = cfg.deadline
@@ -382,13 +384,25 @@ class Agent:
                 # stops everyone just after it): a token withdrawn at the end is no failure.
                 self.stop.wait(min(2.0, max(deadline - time.time(), 0.0)))
         finally:
-            # The stats first: closing can time out when hundreds of sessions close at once,
-            # and the launcher kills an agent still there GRACE seconds after SIGTERM.
+            # The vehicle first: a real one stops whatever else fails. Then the stats:
+            # closing can time out when hundreds of sessions close at once, and the
+            # launcher kills an agent still there GRACE seconds after SIGTERM.
             try:
+                self._halt()
                 self._finish()
             finally:
                 self._close(session, token)
         return self.stats
+
+    def _halt(self) -> None:
+        """Tell a vehicle that can stop (an adapter's optional ``halt()``) that the agent
+        ends; an error there goes into the stats (``halt_error``), never up."""
+        halt = getattr(self.vehicle, "halt", None)
+        if callable(halt):
+            try:
+                halt()
+            except Exception as e:  # the agent ends either way: recorded, not raised
+                self.stats.halt_error = f"{type(e).__name__}: {' '.join(str(e).split())}"
 
     def _close(self, session: Any, token: Any) -> None:
         """Withdraw the liveliness token and close the session; what fails (Zenoh's close

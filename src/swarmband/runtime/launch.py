@@ -40,6 +40,7 @@ import numpy as np
 
 from swarmband.errors import InvalidInput
 from swarmband.runtime.accounting import Started, account
+from swarmband.runtime.adapter import load_adapter
 from swarmband.runtime.agent import AgentConfig, run_agent
 from swarmband.runtime.attacker import Attacker
 from swarmband.runtime.auth import SwarmKey
@@ -81,6 +82,12 @@ class SwarmOptions:
         clock: "wall" (every process steps on the wall clock, at ``time_scale``) or "sim"
             (the launcher steps the swarm, :mod:`.clock`: no deadline is missed, the run
             takes what the machine needs, ``time_scale`` is unused).
+        adapter: the vehicle every agent drives, ``MODULE:NAME`` as ``swarmband agent
+            --adapter`` takes it, made in the agent's process for its robot; None: the
+            scenario's vehicles, simulated.
+        on_exit: called (in the launcher, from its loop on the wall clock) with a robot and
+            its process's exit code the first time its agent is seen ended before the run
+            is over (a real vehicle's stop, for an agent that could not send its own).
     """
 
     time_scale: float = 1.0
@@ -89,6 +96,8 @@ class SwarmOptions:
     port: int | None = None
     rate: float | None = None
     clock: str = "wall"
+    adapter: str | None = None
+    on_exit: Callable[[int, int | None], None] | None = None
 
     def __post_init__(self) -> None:
         check_clock(self.clock)
@@ -108,7 +117,8 @@ class SwarmRun:
 
 
 def _agent_process(
-    spec: RunSpec, cfg: AgentConfig, key_file: str, launcher: int, go: tuple[Any, Any] | None
+    spec: RunSpec, cfg: AgentConfig, key_file: str, launcher: int, go: tuple[Any, Any] | None,
+    adapter: str | None = None,
 ) -> None:
     die_with(launcher)
     key = SwarmKey.from_file(key_file)
@@ -125,7 +135,8 @@ def _agent_process(
         return float(go[1].value)
 
     try:
-        run_agent(spec, cfg, key, await_epoch=epoch)
+        vehicle = None if adapter is None else load_adapter(adapter, spec, cfg.robot)
+        run_agent(spec, cfg, key, vehicle, await_epoch=epoch)
     except InvalidInput:  # no session: its stats say why (open_error), runtime.json tells
         raise SystemExit(2) from None
 
@@ -271,7 +282,8 @@ class Launcher:
         )  # fmt: skip
         go = None if opt.clock == "sim" else self._go
         p = ctx.Process(
-            target=_agent_process, args=(spec, cfg, key_file, self.pid, go), name=f"agent-{i}"
+            target=_agent_process, args=(spec, cfg, key_file, self.pid, go, opt.adapter),
+            name=f"agent-{i}",
         )
         p.start()
         self.procs[i] = p
@@ -515,7 +527,20 @@ class Launcher:
                 a = attacks.pop(0)
                 wait = max(self._wall(a.time) - time.time(), 0.0)
                 self._start_attacker(ctx, a, key_file, endpoint, attackers, wait)
+            self._tell_exits()
             time.sleep(0.05)
+
+    _told: set[int]  # the robots whose ended agent ``on_exit`` was told of
+
+    def _tell_exits(self) -> None:
+        """``on_exit`` for each agent newly seen ended."""
+        if self.opt.on_exit is None:
+            return
+        told = self.__dict__.setdefault("_told", set())
+        for i, p in list(self.procs.items()):
+            if i not in told and not p.is_alive():
+                told.add(i)
+                self.opt.on_exit(i, p.exitcode)
 
     def _fail(self, what: str, err: BaseException) -> None:
         if self.failure is not None:
