@@ -12,10 +12,12 @@ import psutil
 
 
 def interrupt_when(
-    cmd: list[str], ready: Callable[[], bool], env: dict[str, str], timeout: float = 180.0
+    cmd: list[str], ready: Callable[[], bool], env: dict[str, str], timeout: float = 180.0,
+    sig: int = signal.SIGINT,
 ) -> tuple[int, str, set[int]]:
     """Start ``cmd`` in a session of its own, wait (at most ``timeout`` seconds) until
-    ``ready()``, then send SIGINT to its whole process group, as Ctrl-C at a terminal does.
+    ``ready()``, then send ``sig`` to its whole process group (SIGINT: as Ctrl-C at a
+    terminal does).
 
     Returns:
         (its exit code, its stderr, the processes seen under it while it ran).
@@ -33,7 +35,7 @@ def interrupt_when(
             except psutil.Error:
                 pass
             time.sleep(0.05)
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, sig)
         _, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:

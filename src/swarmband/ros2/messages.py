@@ -90,8 +90,18 @@ class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
     twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
 
 
+#: The seconds a ``builtin_interfaces/Time`` holds (an int32: up to January 2038).
+MAX_STAMP = 2**31 - 1
+
+
 def stamp(t: float) -> Time:
-    """A ``builtin_interfaces/Time`` of ``t`` seconds (Unix time)."""
+    """A ``builtin_interfaces/Time`` of ``t`` seconds (Unix time).
+
+    Raises:
+        ValueError: ``t`` outside [0, :data:`MAX_STAMP`] seconds, or not finite.
+    """
+    if not 0.0 <= t < MAX_STAMP:
+        raise ValueError(f"t = {t!r} s is not allowed: a ROS 2 time is 0 to {MAX_STAMP} s")
     sec = math.floor(t)
     return Time(sec, min(round((t - sec) * 1e9), 999_999_999))
 
