@@ -575,6 +575,11 @@ class Agent:
             self.stats.steps += 1
             k += 1
             self._t = k * period
+            if k >= last:  # its last step done: the stats now, before the blocking puts of
+                # the end (an agent caught in one when the launcher's SIGKILL comes after its
+                # SIGTERM still leaves its counters)
+                self.stats.ended = "duration"
+                self._finish()
             if due[k] and membership.active(self._t)[me]:
                 self._broadcast(pub, self._t, step=k)
         if k >= last and not self.stop.is_set():
