@@ -181,7 +181,7 @@ def ros2(
         "SWARMBAND_ROS2_ODOM_TIMEOUT": repr(odom_timeout),
     })  # fmt: skip
     stopper = _Stopper(ns, ids)
-    options = SwarmOptions(adapter=ADAPTER, on_exit=lambda i, code: stopper.stop(i))
+    options = SwarmOptions(adapter=ADAPTER, on_exit=lambda i, code: stopper.stop(i), mesh=True)
     where = f"{ns}/robot<i>, domain {dds.domain_id()}"
     banner = (f"{PROG}: {len(ids)} robots of {plan.loaded.scenario.name} on ROS 2 ({where}), "
               f"{plan.spec.duration:g} s")  # fmt: skip

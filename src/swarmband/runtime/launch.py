@@ -88,6 +88,10 @@ class SwarmOptions:
         on_exit: called (in the launcher, from its loop on the wall clock) with a robot and
             its process's exit code the first time its agent is seen ended before the run
             is over (a real vehicle's stop, for an agent that could not send its own).
+        mesh: on the wall clock too, every agent listens on a port of its own and connects
+            to every agent running, as on the simulated clock, instead of relying on
+            Zenoh's gossip for the links between agents (which, on a machine loaded with
+            other processes, left some pairs of agents never hearing each other).
     """
 
     time_scale: float = 1.0
@@ -98,6 +102,7 @@ class SwarmOptions:
     clock: str = "wall"
     adapter: str | None = None
     on_exit: Callable[[int, int | None], None] | None = None
+    mesh: bool = False
 
     def __post_init__(self) -> None:
         check_clock(self.clock)
@@ -265,7 +270,7 @@ class Launcher:
         spec, opt = self.spec, self.opt
         listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
         links: tuple[str, ...] = (connect,)
-        if opt.clock == "sim":
+        if opt.clock == "sim" or opt.mesh:
             # Every agent connects to each one running (Zenoh retries these; a gossiped link
             # may never come up on a loaded machine, and peers do not forward for each other).
             links = (connect, *(self._ends[j] for j, p in sorted(self.procs.items())
