@@ -212,6 +212,8 @@ def test_an_independent_dds_fleet_is_driven_into_formation_and_stopped_at_the_en
     assert res.returncode == 0, res.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["band_fraction_final"] >= 5 / 6 and m["collisions"] == 0, m
+    runtime = json.loads((out / "runtime.json").read_text())  # every agent heard every other
+    assert all(a["heard_all_at"] is not None for a in runtime["agents"].values()), runtime
     from swarmband.io import read_run
 
     traj = read_run(out)  # the poses as heard: where the fleet's robots were, not the scenario's
@@ -219,6 +221,8 @@ def test_an_independent_dds_fleet_is_driven_into_formation_and_stopped_at_the_en
     end = np.array(heard["end"])
     r = np.hypot(end[:, 0], end[:, 1])
     assert np.count_nonzero((r >= 10.0) & (r <= 14.0)) >= 5, r  # on the band of R* = 12 m
+    gaps = np.hypot(*(end[:, None, :] - end[None, :, :]).transpose(2, 0, 1))
+    assert gaps[np.triu_indices(6, 1)].min() > 2.0, gaps  # apart: each one repels the others
     for i, h in enumerate(heard["robots"]):
         assert h["commands"] > 100, (i, h)
         assert h["last"] == [0.0, 0.0, 0.0], (i, h)  # stopped at the end
