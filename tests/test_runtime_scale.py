@@ -231,6 +231,17 @@ def test_account_of_a_run_that_kept_up() -> None:
     assert acc["deadline_miss_fraction"] < MISS_LIMIT
 
 
+def test_an_agent_that_never_heard_every_robot_degrades_a_run_on_perfect_links() -> None:
+    started = [Started(i, 0, 0.0, 10.0) for i in range(3)]
+    stats = {i: {"steps": 101, "deadlines_missed": 0, "heard_all_at": 0.0} for i in range(3)}
+    stats[1]["heard_all_at"] = None  # robot 1 never heard one of the others
+    acc = account(started, stats, 0.1, all_hear=True)
+    assert acc["degraded"] == (
+        "1 agents never heard every other robot (robots 1): a link between agents never came up"
+    )
+    assert "degraded" not in account(started, stats, 0.1)  # joins, failures, loss: it may not
+
+
 class _Proc:
     def __init__(self, exitcode: int | None) -> None:
         self.exitcode = exitcode

@@ -11,8 +11,10 @@ that began late, ended early, could not open its session or never reported misse
 it did not do. Agents the launcher killed are apart (``killed``): their steps up to the kill
 are not known, and missing those after it is the fault injected.
 
-A run is degraded when more than :data:`MISS_LIMIT` of the steps due were missed or an agent
-is unaccounted (it neither reported nor was killed by the launcher, or it never had a session):
+A run is degraded when more than :data:`MISS_LIMIT` of the steps due were missed, an agent
+is unaccounted (it neither reported nor was killed by the launcher, or it never had a
+session), or, in a run where every robot was there from the start to the end on perfect
+links, an agent never heard every other robot (a link between agents never came up):
 metrics.json's ``status`` says ``"degraded"`` and the command line warns.
 """
 
@@ -55,8 +57,9 @@ def steps_due(start: float, end: float, period: float) -> int:
 
 
 def account(
-    started: list[Started], stats: dict[int, dict[str, Any]], period: float | None
-) -> dict[str, Any]:
+    started: list[Started], stats: dict[int, dict[str, Any]], period: float | None,
+    all_hear: bool = False,
+) -> dict[str, Any]:  # fmt: skip
     """The agents' part of ``runtime.json``.
 
     Args:
@@ -64,6 +67,8 @@ def account(
         stats: the counters of those that reported, by robot.
         period: the control period (scenario s) the steps were due at; None: the agents'
             own counts are taken (the simulated clock, where no step is due on a wall clock).
+        all_hear: every agent should have heard every other robot (every robot there from
+            the start to the end, perfect links, and time for a broadcast or two).
 
     Returns:
         ``processes``, ``agents_reported``, ``agents_unaccounted`` (ids), ``control_steps``,
@@ -75,6 +80,7 @@ def account(
     steps = own = missed = 0
     unaccounted: list[int] = []
     no_session: list[int] = []
+    deaf: list[int] = []
     for s in sorted(started, key=lambda s: s.robot):
         st = stats.get(s.robot)
         if st is None:
@@ -91,6 +97,8 @@ def account(
         missed += max(due - done, late)
         if st.get("open_error"):
             no_session.append(s.robot)
+        elif all_hear and st.get("heard_all_at", 0.0) is None:
+            deaf.append(s.robot)
     fraction = missed / max(steps + missed, 1)
     why = []
     if fraction > MISS_LIMIT:
@@ -103,6 +111,9 @@ def account(
         why.append(f"{len(unaccounted)} of {len(started)} agents never reported ({lost})")
     if no_session:
         why.append(f"{len(no_session)} agents had no Zenoh session ({_ids(no_session)})")
+    if deaf:
+        why.append(f"{len(deaf)} agents never heard every other robot ({_ids(deaf)}): a link "
+                   "between agents never came up")  # fmt: skip
     return {
         "processes": len(started),
         "agents_reported": len(stats.keys() & {s.robot for s in started}),

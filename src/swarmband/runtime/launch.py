@@ -590,7 +590,13 @@ class Launcher:
             for i, p in self.procs.items()
         ]
         period = 1.0 / self.opt.rate if self.opt.rate is not None else spec.dt
-        acc = account(started, stats, None if self.opt.clock == "sim" else period)
+        m = spec.swarm.membership
+        clean = (  # every robot there throughout, on perfect links, for a broadcast or two
+            bool(np.all(m.join_time <= 0)) and not np.any(np.isfinite(m.fail_time))
+            and not self.killed and not self.opt.faults.partitions and self.loss == 0.0
+            and end >= 2.0 * max(spec.comms.period, spec.dt) + 1.0
+        )  # fmt: skip
+        acc = account(started, stats, None if self.opt.clock == "sim" else period, clean)
         agents = acc["agents"]
         meta = spec.run_meta()
         log = sorted(
