@@ -237,7 +237,9 @@ def test_a_robot_without_odom_is_named_before_anything_starts(tmp_path: Path) ->
     finally:
         _end_fleet(fleet, stats)
     assert res.returncode == 2, res.stderr
-    line = one_line(res.stderr)
+    waiting, error = res.stderr.strip().splitlines()  # what it waits for, then why it stopped
+    assert waiting.startswith(f"swarmband: waiting up to 3 s for the odom of 3 robots ({ns}/")
+    line = one_line(error)
     assert f"no odom from robot 2 within 3 s ({ns}/robot2/odom)" in line, line
     assert not (tmp_path / "run").exists()
 

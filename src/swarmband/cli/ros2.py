@@ -128,6 +128,9 @@ def _await_odom(ns: str, ids: list[int], wait: float) -> None:
 
     dp = dds.participant()
     topics = {k: dds.robot_topic(ns, k, "odom") for k in ids}
+    typer.echo(f"{PROG}: waiting up to {wait:g} s for the odom of {len(ids)} robots "
+               f"({dds.robot_topic(ns, ids[0], 'odom')}, ..., domain {dds.domain_id()})",
+               err=True)  # fmt: skip
     readers = {k: DataReader(dp, Topic(dp, dds.dds_topic(t), Odometry), qos=dds.odometry_qos())
                for k, t in topics.items()}  # fmt: skip
     missing = set(ids)
