@@ -99,6 +99,7 @@ class Odom(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--namespace", default="")
+    ap.add_argument("--name", default="robot{i}")
     ap.add_argument("--robots", type=int, default=6)
     ap.add_argument("--stats", required=True)
     ap.add_argument("--mute", default="")
@@ -121,9 +122,10 @@ def main() -> None:
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID") or 0))
     rel = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(10))
     ns = a.namespace
-    readers = [DataReader(dp, Topic(dp, f"rt{ns}/robot{i}/cmd_vel", TwistMsg), qos=rel)
+    robot = [a.name.format(i=i) for i in range(a.robots)]
+    readers = [DataReader(dp, Topic(dp, f"rt{ns}/{robot[i]}/cmd_vel", TwistMsg), qos=rel)
                for i in range(a.robots)]
-    writers = [DataWriter(dp, Topic(dp, f"rt{ns}/robot{i}/odom", Odom), qos=rel)
+    writers = [DataWriter(dp, Topic(dp, f"rt{ns}/{robot[i]}/odom", Odom), qos=rel)
                for i in range(a.robots)]
     cmd = [(0.0, 0.0)] * a.robots
     heard = [{"commands": 0, "zeros": 0, "last": None, "last_nonzero_t": None,

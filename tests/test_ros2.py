@@ -124,6 +124,11 @@ def test_a_ros_namespace_and_domain_are_checked() -> None:
     for bad in ("9a", "a//b", "a-b"):
         with pytest.raises(InvalidInput, match="--namespace"):
             dds.namespace(bad)
+    assert dds.names("fleet", "cf{i}").topic(3, "cmd_vel") == "/fleet/cf3/cmd_vel"
+    assert dds.names("", "team_a/r{i}").topic(0, "odom") == "/team_a/r0/odom"
+    for bad in ("robot", "r{i}{i}", "r{j}", "9{i}", "r-{i}"):
+        with pytest.raises(InvalidInput, match="--robot-name"):
+            dds.names("", bad)
     assert dds.domain_id({}) == 0 and dds.domain_id({"ROS_DOMAIN_ID": "42"}) == 42
     for bad in ("x", "233", "-1"):
         with pytest.raises(InvalidInput, match="ROS_DOMAIN_ID"):
@@ -230,9 +235,10 @@ def test_an_independent_dds_fleet_is_driven_into_formation_and_stopped_at_the_en
 
 def test_a_robot_without_odom_is_named_before_anything_starts(tmp_path: Path) -> None:
     env, ns, stats = _env(tmp_path), f"/t{os.getpid()}b", tmp_path / "fleet.json"
-    fleet = _fleet(env, ns, 2, stats)
+    fleet = _fleet(env, ns, 2, stats, "--name", "cf{i}")  # cf0 and cf1, not cf2
     try:
-        res = subprocess.run(_ros2(env, ns, tmp_path / "run", "--robots", "0-2", "--wait", "3"),
+        res = subprocess.run(_ros2(env, ns, tmp_path / "run", "--robots", "0-2", "--wait", "3",
+                                   "--robot-name", "cf{i}"),
                              env=env, text=True, capture_output=True, timeout=120)  # fmt: skip
     finally:
         _end_fleet(fleet, stats)
@@ -240,7 +246,7 @@ def test_a_robot_without_odom_is_named_before_anything_starts(tmp_path: Path) ->
     waiting, error = res.stderr.strip().splitlines()  # what it waits for, then why it stopped
     assert waiting.startswith(f"swarmband: waiting up to 3 s for the odom of 3 robots ({ns}/")
     line = one_line(error)
-    assert f"no odom from robot 2 within 3 s ({ns}/robot2/odom)" in line, line
+    assert f"no odom from robot 2 within 3 s ({ns}/cf2/odom)" in line, line
     assert not (tmp_path / "run").exists()
 
 

@@ -25,6 +25,7 @@ from swarmband.cli.folder import run_folder
 from swarmband.cli.run import Scenario
 
 if TYPE_CHECKING:
+    from swarmband.ros2.dds import Names
     from swarmband.workflow import Prepared
 
 #: The vehicle adapter every agent of ``swarmband ros2`` drives.
@@ -33,6 +34,11 @@ ADAPTER = "swarmband.ros2.adapter:Ros2Vehicle"
 _Namespace = Annotated[
     str, typer.Option("--namespace", metavar="NS", help="The robots' ROS 2 namespace: "
                       "/NS/robot<i>/odom and /NS/robot<i>/cmd_vel (default: none).")
+]  # fmt: skip
+_RobotName = Annotated[
+    str,
+    typer.Option("--robot-name", metavar="NAME", help="How robot i is named under the namespace, "
+                 "with {i} for its number: robot{i} (/NS/robot3/odom) or cf{i}."),
 ]  # fmt: skip
 _Robots = Annotated[
     str | None,
@@ -92,7 +98,7 @@ def _prepare(scenario: str, robots: str | None, seed: int | None,
 class _Stopper:
     """Zero Twists from this process: for a robot whose agent died, and for all at the end."""
 
-    def __init__(self, ns: str, ids: list[int]) -> None:
+    def __init__(self, where: Names, ids: list[int]) -> None:
         from cyclonedds.pub import DataWriter
         from cyclonedds.topic import Topic
 
@@ -101,7 +107,7 @@ class _Stopper:
 
         self.ids = ids
         self._dp = dds.participant()
-        topics = [dds.dds_topic(dds.robot_topic(ns, k, "cmd_vel")) for k in ids]
+        topics = [dds.dds_topic(where.topic(k, "cmd_vel")) for k in ids]
         self._w = [DataWriter(self._dp, Topic(self._dp, t, Twist), qos=dds.command_qos())
                    for t in topics]  # fmt: skip
         self.sent: dict[int, int] = {}
@@ -118,7 +124,7 @@ class _Stopper:
             self.stop(i)
 
 
-def _await_odom(ns: str, ids: list[int], wait: float) -> None:
+def _await_odom(where: Names, ids: list[int], wait: float) -> None:
     """Every robot's odom within ``wait`` seconds, or one line naming those without."""
     from cyclonedds.sub import DataReader
     from cyclonedds.topic import Topic
@@ -127,10 +133,9 @@ def _await_odom(ns: str, ids: list[int], wait: float) -> None:
     from swarmband.ros2.messages import Odometry
 
     dp = dds.participant()
-    topics = {k: dds.robot_topic(ns, k, "odom") for k in ids}
+    topics = {k: where.topic(k, "odom") for k in ids}
     typer.echo(f"{PROG}: waiting up to {wait:g} s for the odom of {len(ids)} robots "
-               f"({dds.robot_topic(ns, ids[0], 'odom')}, ..., domain {dds.domain_id()})",
-               err=True)  # fmt: skip
+               f"({topics[ids[0]]}, ..., domain {dds.domain_id()})", err=True)  # fmt: skip
     readers = {k: DataReader(dp, Topic(dp, dds.dds_topic(t), Odometry), qos=dds.odometry_qos())
                for k, t in topics.items()}  # fmt: skip
     missing = set(ids)
@@ -154,8 +159,8 @@ def ros2(
     scenario: Scenario,
     out: Annotated[str, typer.Option("--out", "-o", help="The run folder to write: new, or "
                                      "empty (see --force).")],
-    namespace: _Namespace = "", robots: _Robots = None, seed: _Seed = None,
-    overrides: _Overrides = None,
+    namespace: _Namespace = "", robot_name: _RobotName = "robot{i}", robots: _Robots = None,
+    seed: _Seed = None, overrides: _Overrides = None,
     odom_timeout: Annotated[float, typer.Option(
         "--odom-timeout", min=0.05, max=60.0, help="Seconds without odom after which a robot "
         "is sent zero (until its odom comes back).")] = 1.0,
@@ -174,19 +179,20 @@ def ros2(
     from swarmband.ros2 import dds
     from swarmband.runtime.launch import SwarmOptions
 
-    ns = dds.namespace(namespace)
+    where = dds.names(namespace, robot_name)
     dds.domain_id()  # a bad ROS_DOMAIN_ID before anything starts
     out_path = run_folder(out, force=force)
     plan, ids = _prepare(scenario, robots, seed, overrides)
-    _await_odom(ns, ids, wait)
+    _await_odom(where, ids, wait)
     os.environ.update({  # what each agent's Ros2Vehicle reads (its process inherits them)
-        "SWARMBAND_ROS2_NAMESPACE": ns, "SWARMBAND_ROS2_IDS": ",".join(map(str, ids)),
+        "SWARMBAND_ROS2_NAMESPACE": where.namespace, "SWARMBAND_ROS2_ROBOT_NAME": where.robot,
+        "SWARMBAND_ROS2_IDS": ",".join(map(str, ids)),
         "SWARMBAND_ROS2_ODOM_TIMEOUT": repr(odom_timeout),
     })  # fmt: skip
-    stopper = _Stopper(ns, ids)
+    stopper = _Stopper(where, ids)
     options = SwarmOptions(adapter=ADAPTER, on_exit=lambda i, code: stopper.stop(i), mesh=True)
-    where = f"{ns}/robot<i>, domain {dds.domain_id()}"
-    banner = (f"{PROG}: {len(ids)} robots of {plan.loaded.scenario.name} on ROS 2 ({where}), "
+    shown = f"{where.namespace}/{where.robot.replace('{i}', '<i>')}, domain {dds.domain_id()}"
+    banner = (f"{PROG}: {len(ids)} robots of {plan.loaded.scenario.name} on ROS 2 ({shown}), "
               f"{plan.spec.duration:g} s")  # fmt: skip
     try:
         run_and_write(plan, options, out_path, banner, figures=figures, force=force)
@@ -195,8 +201,8 @@ def ros2(
 
 
 def ros2_sim(
-    scenario: Scenario, namespace: _Namespace = "", robots: _Robots = None, seed: _Seed = None,
-    overrides: _Overrides = None,
+    scenario: Scenario, namespace: _Namespace = "", robot_name: _RobotName = "robot{i}",
+    robots: _Robots = None, seed: _Seed = None, overrides: _Overrides = None,
     duration: Annotated[float | None, typer.Option(
         "--duration", min=0.1, help="Seconds to run (default: until Ctrl-C or SIGTERM).")] = None,
     stats: Annotated[Path | None, typer.Option(
@@ -210,11 +216,11 @@ def ros2_sim(
     from swarmband.ros2 import dds
     from swarmband.ros2.fleet import StandInFleet
 
-    ns = dds.namespace(namespace)
+    where = dds.names(namespace, robot_name)
     plan, ids = _prepare(scenario, robots, seed, overrides)
-    fleet = StandInFleet(plan.spec, ns, ids)
+    fleet = StandInFleet(plan.spec, where, ids)
     typer.echo(f"{PROG}: {len(ids)} stand-in robots of {plan.loaded.scenario.name} on "
-               f"{dds.robot_topic(ns, ids[0], 'odom')} ... (domain {dds.domain_id()}); "
+               f"{where.topic(ids[0], 'odom')} ... (domain {dds.domain_id()}); "
                "Ctrl-C ends", err=True)  # fmt: skip
     st = fleet.run(_stop, duration if duration is not None else float("inf"))
     summary = {"robots": ids, "steps": st.steps, "commands": st.commands,

@@ -14,9 +14,10 @@ killed outright cannot send one: ``swarmband ros2`` sends it for it.
 
 Made by the runtime's agent as ``Ros2Vehicle(spec=..., robot=...)`` (``swarmband agent
 --adapter swarmband.ros2.adapter:Ros2Vehicle``), configured by the environment that
-``swarmband ros2`` sets: ``SWARMBAND_ROS2_NAMESPACE``, ``SWARMBAND_ROS2_IDS`` (the ROS
-robot number of each scenario robot, ``0,1,2``), ``SWARMBAND_ROS2_ODOM_TIMEOUT`` (s), and
-ROS 2's own ``ROS_DOMAIN_ID`` and ``CYCLONEDDS_URI``.
+``swarmband ros2`` sets: ``SWARMBAND_ROS2_NAMESPACE``, ``SWARMBAND_ROS2_ROBOT_NAME`` (how
+robot k is named, ``robot{i}``), ``SWARMBAND_ROS2_IDS`` (the ROS robot number of each
+scenario robot, ``0,1,2``), ``SWARMBAND_ROS2_ODOM_TIMEOUT`` (s), and ROS 2's own
+``ROS_DOMAIN_ID`` and ``CYCLONEDDS_URI``.
 """
 
 from __future__ import annotations
@@ -62,7 +63,9 @@ class Ros2Vehicle:
     Args:
         spec: the run (its fleet gives the robot's model and limits).
         robot: the robot's index in the scenario.
-        namespace: the ROS 2 namespace; None: ``SWARMBAND_ROS2_NAMESPACE`` (default root).
+        namespace: where the robots' topics are (:class:`~swarmband.ros2.dds.Names`); None:
+            ``SWARMBAND_ROS2_NAMESPACE`` and ``SWARMBAND_ROS2_ROBOT_NAME`` (default
+            ``/robot{i}``).
         ros_id: its ROS robot number, ``robot<k>``; None: from ``SWARMBAND_ROS2_IDS``.
         odom_timeout: seconds; None: ``SWARMBAND_ROS2_ODOM_TIMEOUT`` or :data:`ODOM_TIMEOUT`.
         domain: the DDS domain; None: ``ROS_DOMAIN_ID``.
@@ -73,7 +76,7 @@ class Ros2Vehicle:
     """
 
     def __init__(
-        self, spec: RunSpec, robot: int, *, namespace: str | None = None,
+        self, spec: RunSpec, robot: int, *, namespace: dds.Names | None = None,
         ros_id: int | None = None, odom_timeout: float | None = None,
         domain: int | None = None, first_odom: float = FIRST_ODOM,
     ) -> None:  # fmt: skip
@@ -84,16 +87,18 @@ class Ros2Vehicle:
         from swarmband.ros2.messages import Odometry, Twist
 
         env = os.environ
-        ns = dds.namespace(env.get("SWARMBAND_ROS2_NAMESPACE", "") if namespace is None
-                           else namespace)  # fmt: skip
+        where = namespace if namespace is not None else dds.names(
+            env.get("SWARMBAND_ROS2_NAMESPACE", ""),
+            env.get("SWARMBAND_ROS2_ROBOT_NAME") or dds.ROBOT_NAME,
+        )
         fleet = spec.swarm.fleet
         self.model, self.params = fleet.models[robot], fleet.robot_params(robot)
         self.ros_id = ros_ids(fleet.n)[robot] if ros_id is None else ros_id
         timeout = env.get("SWARMBAND_ROS2_ODOM_TIMEOUT")
         self.odom_timeout = (float(timeout) if timeout else ODOM_TIMEOUT) if odom_timeout is None \
             else float(odom_timeout)  # fmt: skip
-        self.odom_topic = dds.robot_topic(ns, self.ros_id, "odom")
-        self.cmd_topic = dds.robot_topic(ns, self.ros_id, "cmd_vel")
+        self.odom_topic = where.topic(self.ros_id, "odom")
+        self.cmd_topic = where.topic(self.ros_id, "cmd_vel")
         self._dp = dds.participant(domain)
         self._reader = DataReader(self._dp, Topic(self._dp, dds.dds_topic(self.odom_topic),
                                                   Odometry), qos=dds.odometry_qos())  # fmt: skip

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+from dataclasses import dataclass
 from typing import Any
 
 from swarmband.errors import InvalidInput
@@ -59,9 +60,48 @@ def namespace(ns: str) -> str:
     return "/" + "/".join(parts)
 
 
+#: How robot k is named under the namespace by default: ``robot3``.
+ROBOT_NAME = "robot{i}"
+
+
+@dataclass(frozen=True)
+class Names:
+    """Where the robots' topics are: ``/<namespace>/<robot>/<topic>``, with ``{i}`` of
+    ``robot`` the ROS robot number (``robot{i}``: ``/fleet/robot3/odom``; ``cf{i}``:
+    ``/cf3/odom``)."""
+
+    namespace: str = ""
+    robot: str = ROBOT_NAME
+
+    def topic(self, k: int, name: str) -> str:
+        """The ROS 2 name of robot ``k``'s topic ``name``."""
+        return f"{self.namespace}/{self.robot.format(i=k)}/{name}"
+
+
+def names(ns: str = "", robot: str = ROBOT_NAME) -> Names:
+    """Checked :class:`Names`: a namespace (:func:`namespace`) and a robot name with ``{i}``
+    once (``robot{i}``, ``cf{i}``, ``team_a/r{i}``).
+
+    Raises:
+        InvalidInput: either is not so, naming ``--namespace`` or ``--robot-name``.
+    """
+    rest = robot.replace("{i}", "", 1)
+    if robot.count("{i}") != 1 or "{" in rest or "}" in rest:
+        raise InvalidInput(f"--robot-name {robot!r} is not allowed: a ROS 2 name with {{i}} "
+                           "once for the robot's number, e.g. robot{i} or cf{i}")  # fmt: skip
+    try:
+        namespace(robot.replace("{i}", "0"))
+    except InvalidInput:
+        raise InvalidInput(f"--robot-name {robot!r} is not allowed: ROS 2 names of letters, "
+                           "digits and underscores, separated by '/', with {i} once "
+                           "(e.g. robot{i} or cf{i})") from None  # fmt: skip
+    return Names(namespace(ns), robot.strip("/"))
+
+
 def robot_topic(ns: str, robot: int, name: str) -> str:
-    """The ROS 2 name of robot ``robot``'s topic ``name``: ``/ns/robot3/odom``."""
-    return f"{ns}/robot{robot}/{name}"
+    """The ROS 2 name of robot ``robot``'s topic ``name`` by the default naming:
+    ``/ns/robot3/odom``."""
+    return Names(ns).topic(robot, name)
 
 
 def dds_topic(ros_name: str) -> str:

@@ -43,14 +43,14 @@ class StandInFleet:
 
     Args:
         spec: the run: its fleet, start poses and ``dt`` (the step; odom is sent every step).
-        namespace: the ROS 2 namespace (normalised, :func:`swarmband.ros2.dds.namespace`).
+        names: where the robots' topics are (:func:`swarmband.ros2.dds.names`).
         ids: the ROS robot number of each scenario robot (``robot<k>``).
         domain: the DDS domain; None: ``ROS_DOMAIN_ID``.
         command_timeout: seconds.
     """
 
     def __init__(
-        self, spec: RunSpec, namespace: str, ids: list[int], domain: int | None = None,
+        self, spec: RunSpec, names: dds.Names, ids: list[int], domain: int | None = None,
         command_timeout: float = COMMAND_TIMEOUT,
     ) -> None:  # fmt: skip
         from cyclonedds.core import Policy, Qos
@@ -72,8 +72,8 @@ class StandInFleet:
         cmd_qos = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(1))
         self._readers, self._writers = [], []
         for k in ids:
-            cmd = dds.dds_topic(dds.robot_topic(namespace, k, "cmd_vel"))
-            odom = dds.dds_topic(dds.robot_topic(namespace, k, "odom"))
+            cmd = dds.dds_topic(names.topic(k, "cmd_vel"))
+            odom = dds.dds_topic(names.topic(k, "odom"))
             self._readers.append(DataReader(self._dp, Topic(self._dp, cmd, Twist), qos=cmd_qos))
             self._writers.append(DataWriter(self._dp, Topic(self._dp, odom, Odometry),
                                             qos=odom_qos))  # fmt: skip
