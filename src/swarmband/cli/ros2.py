@@ -60,9 +60,9 @@ def _stop() -> bool:
 def _need_ros2() -> None:
     import importlib.util
 
-    from swarmband.cli.swarm import _need_runtime
+    from swarmband.cli.swarm import need_runtime
 
-    _need_runtime()
+    need_runtime()
     if importlib.util.find_spec("cyclonedds") is None:
         raise InputError("needs the ros2 extra (cyclonedds not installed): "
                          "pip install 'swarmband[ros2]'")  # fmt: skip
@@ -74,10 +74,9 @@ def _robot_ids(robots: str | None) -> list[int] | None:
     if robots is None:
         return None
     try:
-        return parse_seeds(robots)
+        return parse_seeds(robots, flag="--robots", noun="robot")
     except SweepError as e:
-        raise InputError(str(e).replace("--seeds", "--robots").replace("seed", "robot")
-                         .removeprefix("--robots: "), source="--robots") from None  # fmt: skip
+        raise InputError(str(e).removeprefix("--robots: "), source="--robots") from None
 
 
 def _prepare(scenario: str, robots: str | None, seed: int | None,

@@ -34,7 +34,7 @@ def _stop() -> bool:
     return signals.received() is not None
 
 
-def _need_runtime() -> None:
+def need_runtime() -> None:
     """A clear line, not an ImportError, where the runtime extra is not installed."""
     import importlib.util
 
@@ -137,7 +137,7 @@ def swarm(
 ) -> None:  # fmt: skip
     """Run a scenario as processes: one agent per robot on Zenoh (loopback, peer mode), a
     centre publisher and a recorder; writes the run folder plus run.mcap and runtime.json."""
-    _need_runtime()
+    need_runtime()
     from swarmband.runtime.controller import supported
     from swarmband.runtime.launch import SwarmOptions
     from swarmband.workflow import prepare
@@ -330,7 +330,7 @@ def agent(
     real one through --adapter (swarmband.runtime.adapter; see docs/runtime.md). The swarm
     key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers holding it
     can connect (Zenoh's user-password authentication, derived from the key)."""
-    _need_runtime()
+    need_runtime()
     from swarmband.runtime.adapter import load_adapter
     from swarmband.runtime.agent import AgentConfig, run_agent
     from swarmband.runtime.auth import SwarmKey
@@ -365,7 +365,7 @@ def center(
     scenario's end (Section VI-A): the centre publisher of a swarm whose agents run elsewhere.
     The swarm key comes from SWARMBAND_SWARM_KEY_FILE or SWARMBAND_SWARM_KEY; only peers
     holding it can connect."""
-    _need_runtime()
+    need_runtime()
     from swarmband.runtime.auth import SwarmKey
     from swarmband.runtime.center import CenterPublisher
     from swarmband.runtime.limits import check_time_scale

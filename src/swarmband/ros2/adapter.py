@@ -123,7 +123,8 @@ class Ros2Vehicle:
         return self._last
 
     def _state(self) -> Array:
-        o = self._latest()
+        """``[4]`` the latest odom's ``(x, y, yaw, speed)`` (as last taken)."""
+        o = self._last
         p, tw = o.pose.pose, o.twist.twist
         from swarmband.ros2.messages import yaw_of
 
@@ -131,11 +132,13 @@ class Ros2Vehicle:
         return np.array([p.position.x, p.position.y, yaw_of(p.orientation), speed])
 
     def pose(self) -> Pose:
+        self._latest()
         x, y, yaw, v = (float(a) for a in self._state())
         return Pose(x, y, yaw, v)
 
     def fresh(self) -> bool:
-        """Whether the latest odom is within :attr:`odom_timeout` seconds."""
+        """Whether the latest odom is within :attr:`odom_timeout` seconds (what has arrived
+        taken first)."""
         self._latest()
         return time.monotonic() - self._heard <= self.odom_timeout
 

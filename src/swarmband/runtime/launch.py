@@ -248,6 +248,7 @@ class Launcher:
         self.failure: str | None = None
         self.error: BaseException | None = None
         self._ends = {}
+        self._told: set[int] = set()  # the robots whose ended agent on_exit was told of
 
     def _wall(self, t: float) -> float:
         return self.epoch + t / self.opt.time_scale
@@ -535,16 +536,13 @@ class Launcher:
             self._tell_exits()
             time.sleep(0.05)
 
-    _told: set[int]  # the robots whose ended agent ``on_exit`` was told of
-
     def _tell_exits(self) -> None:
         """``on_exit`` for each agent newly seen ended."""
         if self.opt.on_exit is None:
             return
-        told = self.__dict__.setdefault("_told", set())
         for i, p in list(self.procs.items()):
-            if i not in told and not p.is_alive():
-                told.add(i)
+            if i not in self._told and not p.is_alive():
+                self._told.add(i)
                 self.opt.on_exit(i, p.exitcode)
 
     def _fail(self, what: str, err: BaseException) -> None:

@@ -90,6 +90,35 @@ class Notice:
     cells: list[str] = field(default_factory=list)
 
 
+def recorded_text(
+    out: Path, marker: str, what: str, error: type[InvalidInput] = SweepError,
+    ignored: frozenset[str] = frozenset(),
+) -> str | None:  # fmt: skip
+    """The text of ``out/marker`` (``sweep.toml``, ``tune.toml``): what a folder begun
+    earlier holds; None for a new folder or an empty one (``ignored`` names do not count).
+
+    Raises:
+        ``error``: ``out`` names no folder, is a file, is a folder of something else, or its
+            marker cannot be read; one line naming ``--out`` and ``what`` it is for.
+    """
+    if str(out) in ("", "."):
+        raise error(f"--out {str(out)!r}: must name a folder for the {what}")
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise error(f"--out {out}: exists and is not a folder; choose another --out")
+    if not out.is_dir():
+        return None
+    f = out / marker
+    if not f.is_file():
+        if any(p.name not in ignored for p in out.iterdir()):
+            raise error(f"--out {out}: exists and is not a {what} folder (it has no {marker}); "
+                        "choose another --out")  # fmt: skip
+        return None
+    try:
+        return f.read_text(encoding="utf-8")
+    except OSError as e:
+        raise error(f"--out {out}: cannot read its {marker} ({e})") from None
+
+
 def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
     """The sweep begun earlier in ``out`` (None for a new or empty folder).
 
@@ -97,23 +126,12 @@ def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
         SweepError: ``out`` is a file, a folder of something else, or holds another sweep
             (other goals do not make another sweep: they change no run).
     """
-    if str(out) in ("", "."):
-        raise SweepError(f"--out {str(out)!r}: must name a folder for the sweep")
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise SweepError(f"--out {out}: exists and is not a folder; choose another --out")
-    if not out.is_dir():
-        return None
-    f = out / SWEEP_FILE
-    if not f.is_file():
-        if any(out.iterdir()):
-            raise SweepError(
-                f"--out {out}: exists and is not a sweep folder (it has no {SWEEP_FILE}); "
-                "choose another --out"
-            )
+    text = recorded_text(out, SWEEP_FILE, "sweep")
+    if text is None:
         return None
     try:
-        old = SweepSpec.from_toml(f.read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError, TypeError) as e:
+        old = SweepSpec.from_toml(text)
+    except (ValueError, KeyError, TypeError) as e:
         raise SweepError(f"--out {out}: cannot read its {SWEEP_FILE} ({e})") from None
     _refuse_other(out, old, spec)
     return old
@@ -141,11 +159,12 @@ def _refuse_other(out: Path, old: SweepSpec, spec: SweepSpec) -> None:
         )
 
 
-def _grid_error(err: InvalidInput, item: str) -> ScenarioError:
-    """A scenario error caused by grid values, naming them as ``--grid``."""
+def blamed(err: InvalidInput, where: str) -> ScenarioError:
+    """A scenario error caused by values a command line gave, naming them as it did
+    (``--grid KEY=VALUE``, ``--param KEY=LOW:HIGH``)."""
     if isinstance(err, ScenarioError):
-        return ScenarioError(f"--grid {item}", err.key, err.message, err.at)
-    return ScenarioError(f"--grid {item}", "", " ".join(str(err).split()))
+        return ScenarioError(where, err.key, err.message, err.at)
+    return ScenarioError(where, "", " ".join(str(err).split()))
 
 
 def validate(spec: SweepSpec) -> list[Notice]:
@@ -194,7 +213,7 @@ def resolve(spec: SweepSpec) -> tuple[list[Notice], dict[str, str]]:
             try:
                 prepare(spec.scenario, {**spec.overrides, key: v}, seed)
             except InvalidInput as e:
-                raise _grid_error(e, f"{key}={value_text(v)}") from None
+                raise blamed(e, f"--grid {key}={value_text(v)}") from None
     cells = spec.cells()
     scenarios: dict[str, str] = {}
     if not spec.grid:
@@ -205,7 +224,7 @@ def resolve(spec: SweepSpec) -> tuple[list[Notice], dict[str, str]]:
             plan = prepare(spec.scenario, spec.run_overrides(cell), seed)
         except InvalidInput as e:
             together = " ".join(f"{k}={value_text(v)}" for k, v in cell.values.items())
-            raise _grid_error(e, together) from None
+            raise blamed(e, f"--grid {together}") from None
         note(plan.warnings, cell.label)
         scenarios[cell.name] = resolved(plan)
     return list(told.values()), scenarios

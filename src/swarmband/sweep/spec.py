@@ -421,20 +421,23 @@ def seeds_text(seeds: Sequence[int]) -> str:
     return ",".join(parts)
 
 
-def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
+def parse_seeds(
+    text: str | int | Sequence[int], *, flag: str = "--seeds", noun: str = "seed"
+) -> list[int]:
     """``"0-99"``, ``"0,3,7"``, ``"5"`` (or a mix, ``"0-9,20"``), an int or a list of ints
-    -> the seeds, in order.
+    -> the seeds, in order. ``flag`` and ``noun`` name them in the errors (``--robots``,
+    ``robot`` for a list of robot ids).
 
     Raises:
         SweepError: not that form, a negative seed, an empty range, a seed given twice
             (``0,0`` or ``0-5,3``), or more than :data:`MAX_SEEDS` seeds.
     """
     if isinstance(text, bool):
-        raise SweepError(f"--seeds: {text!r} is not allowed: give seeds like 0-99, 0,3,7 or 5")
+        raise SweepError(f"{flag}: {text!r} is not allowed: give {noun}s like 0-99, 0,3,7 or 5")
     items: list[int] = []
     if isinstance(text, int):
         if text < 0:
-            raise SweepError(f"seeds: {text!r} is not allowed: must be a non-negative integer")
+            raise SweepError(f"{noun}s: {text!r} is not allowed: must be a non-negative integer")
         items = [text]
     elif isinstance(text, str):
         for part in text.split(","):
@@ -443,32 +446,32 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
             if m:
                 a, b = int(m.group(1)), int(m.group(2))
                 if b < a:
-                    raise SweepError(f"--seeds: {part!r} is an empty range: write A-B with A <= B")
+                    raise SweepError(f"{flag}: {part!r} is an empty range: write A-B with A <= B")
                 if b - a + 1 > MAX_SEEDS:
-                    raise SweepError(f"--seeds: {part!r} is more than {MAX_SEEDS:,} seeds")
+                    raise SweepError(f"{flag}: {part!r} is more than {MAX_SEEDS:,} {noun}s")
                 items.extend(range(a, b + 1))
             elif re.fullmatch(r"\d+", part):
                 items.append(int(part))
             else:
                 raise SweepError(
-                    f"--seeds: {text!r} is not allowed: give seeds like 0-99, 0,3,7 or 5 "
+                    f"{flag}: {text!r} is not allowed: give {noun}s like 0-99, 0,3,7 or 5 "
                     "(non-negative integers)"
                 )
     else:
         for s in text:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-                raise SweepError(f"seeds: {s!r} is not allowed: must be a non-negative integer")
+                raise SweepError(f"{noun}s: {s!r} is not allowed: must be a non-negative integer")
             items.append(int(s))
     if not items:
-        raise SweepError("--seeds: no seeds given")
+        raise SweepError(f"{flag}: no {noun}s given")
     seen: dict[int, None] = {}
     for s in items:  # each seed is one run per cell: a repeat would silently be dropped
         if s in seen:
             given = f" in {text!r}" if isinstance(text, str) else ""
-            raise SweepError(f"--seeds: seed {s} is given twice{given}; give each seed once")
+            raise SweepError(f"{flag}: {noun} {s} is given twice{given}; give each {noun} once")
         seen[s] = None
         if len(seen) > MAX_SEEDS:
-            raise SweepError(f"--seeds: more than {MAX_SEEDS:,} seeds are not allowed")
+            raise SweepError(f"{flag}: more than {MAX_SEEDS:,} {noun}s are not allowed")
     return list(seen)
 
 

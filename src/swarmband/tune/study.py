@@ -37,9 +37,8 @@ from typing import TYPE_CHECKING, Any, TypedDict, Unpack
 import numpy as np
 
 from swarmband.errors import InvalidInput
-from swarmband.scenarios import ScenarioError
 from swarmband.sweep.cluster import ClusterOptions, distributed, open_client
-from swarmband.sweep.runner import check_writable, future_record
+from swarmband.sweep.runner import blamed, check_writable, future_record, recorded_text
 from swarmband.sweep.spec import GoalsArg, OverridesArg, SeedsArg
 from swarmband.sweep.tasks import one_line, prepare_resolved, run_one
 from swarmband.tune import report
@@ -430,13 +429,6 @@ def _lost() -> dict[str, Any]:
             "elapsed_s": None}  # fmt: skip
 
 
-def _param_error(err: InvalidInput, text: str) -> ScenarioError:
-    """A scenario error caused by a parameter's value, naming it as ``--param``."""
-    if isinstance(err, ScenarioError):
-        return ScenarioError(f"--param {text}", err.key, err.message, err.at)
-    return ScenarioError(f"--param {text}", "", " ".join(str(err).split()))
-
-
 def _number_kind(annotation: Any) -> str | None:
     """``"float"`` where a schema field's type admits a float, ``"int"`` where it admits an
     integer only, else None (its unions, ``Annotated`` and ``list[...]`` looked through)."""
@@ -503,19 +495,13 @@ def _check_folder(out: Path, spec: TuneSpec) -> bool:
     Raises:
         TuneError: ``out`` is a file, a folder of something else, or holds another study.
     """
-    if str(out) in ("", "."):
-        raise TuneError(f"--out {str(out)!r}: must name a folder for the study")
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise TuneError(f"--out {out}: exists and is not a folder; choose another --out")
-    if not out.is_dir() or not any(p.name != _LOCK for p in out.iterdir()):
-        return False  # (a call stopped before it wrote tune.toml leaves only its lock)
-    f = out / TUNE_FILE
-    if not f.is_file():
-        raise TuneError(f"--out {out}: exists and is not a study folder (it has no "
-                        f"{TUNE_FILE}); choose another --out")  # fmt: skip
+    # (a call stopped before it wrote tune.toml leaves only its lock: an empty folder)
+    text = recorded_text(out, TUNE_FILE, "study", TuneError, frozenset({_LOCK}))
+    if text is None:
+        return False
     try:
-        old = TuneSpec.from_toml(f.read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError, TypeError) as e:
+        old = TuneSpec.from_toml(text)
+    except (ValueError, KeyError, TypeError) as e:
         raise TuneError(f"--out {out}: cannot read its {TUNE_FILE} ({e})") from None
     diffs = old.differences(spec)
     if diffs:
@@ -558,7 +544,7 @@ def plan_tune(
             try:
                 prepare_resolved(base, spec.seeds[0], source, {p.key: v})
             except InvalidInput as e:
-                raise _param_error(e, p.text) from None
+                raise blamed(e, f"--param {p.text}") from None
     out = Path(out)
     resuming = _check_folder(out, spec)
     told = [(w.key, w.message) for w in first.warnings]
