@@ -60,8 +60,8 @@ _Param = Annotated[
     list[str] | None,
     typer.Option(
         "--param",
-        help="A scenario key and where to search it: KEY=LOW:HIGH (integers when both are), "
-        "KEY=LOW:HIGH:log, or KEY=a,b,c (repeatable).",
+        help="A scenario key and where to search it: KEY=LOW:HIGH (a number of the key's "
+        "type), KEY=LOW:HIGH:log, or KEY=a,b,c (repeatable).",
     ),
 ]
 _Minimize = Annotated[
