@@ -147,7 +147,8 @@ def test_a_run_exports_as_a_rosbag2_that_rosbags_reads(tmp_path: Path) -> None:
     res = runner.invoke(app, ["run", "tuned-circle", "--out", str(run), "--set",
                               "sim.duration=2", "--no-figures"])  # fmt: skip
     assert res.exit_code == 0, res.output
-    res = runner.invoke(app, ["export", str(run), "--rosbag2", "--namespace", "fleet"])
+    res = runner.invoke(app, ["export", str(run), "--rosbag2", "--namespace", "fleet",
+                              "--robot-name", "cf{i}"])  # fmt: skip
     assert res.exit_code == 0, res.output
     bag = run / "rosbag2"
     traj = read_run(run)
@@ -157,9 +158,9 @@ def test_a_run_exports_as_a_rosbag2_that_rosbags_reads(tmp_path: Path) -> None:
         for conn, stamp_ns, raw in r.messages():
             msg = ts.deserialize_cdr(raw, conn.msgtype)
             seen.setdefault(conn.topic, []).append((stamp_ns, msg))
-    assert set(seen) == {f"/fleet/robot{i}/odom" for i in range(10)} | {"/fleet/formation/center"}
+    assert set(seen) == {f"/fleet/cf{i}/odom" for i in range(10)} | {"/fleet/formation/center"}
     for i in range(10):
-        got = seen[f"/fleet/robot{i}/odom"]
+        got = seen[f"/fleet/cf{i}/odom"]
         assert len(got) == traj.n_steps
         xy = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in got])
         assert np.array_equal(xy, traj.pos[:, i])

@@ -39,6 +39,10 @@ def export_command(
     namespace: Annotated[
         str, typer.Option("--namespace", metavar="NS", help="--rosbag2: the topics' namespace.")
     ] = "",
+    robot_name: Annotated[
+        str, typer.Option("--robot-name", metavar="NAME",
+                          help="--rosbag2: robot i's name, {i} for its number (robot{i}).")
+    ] = "robot{i}",
     out: Annotated[
         Path | None,
         typer.Option(
@@ -56,7 +60,7 @@ def export_command(
         what = "no format given" if not mcap_format else "two formats given"
         raise InvalidInput(f"export: {what}; give one of: {', '.join(FORMATS)}")
     if rosbag2:
-        _rosbag2(folder, out, namespace, force)
+        _rosbag2(folder, out, namespace, robot_name, force)
         return
     from swarmband.io import read_run, record
     from swarmband.io.mcap import write_mcap  # foxglove only for the command that writes it
@@ -80,12 +84,13 @@ def export_command(
     typer.echo(str(target))
 
 
-def _rosbag2(folder: Path, out: Path | None, namespace: str, force: bool) -> None:
+def _rosbag2(folder: Path, out: Path | None, namespace: str, robot_name: str,
+             force: bool) -> None:  # fmt: skip
     """``--rosbag2``: the bag written aside, then moved to ``out`` whole."""
     from swarmband.io import read_run, record
-    from swarmband.ros2.dds import namespace as ros_namespace
+    from swarmband.ros2.dds import names
 
-    ns = ros_namespace(namespace)
+    where = names(namespace, robot_name)
     traj = read_run(folder)
     target = out if out is not None else folder / ROSBAG_DIR
     if target.exists() and not target.is_dir():
@@ -105,7 +110,7 @@ def _rosbag2(folder: Path, out: Path | None, namespace: str, force: bool) -> Non
         prefix=".rosbag2-", dir=target.parent
     ) as tmp:
         staged = Path(tmp) / "bag"
-        write_rosbag2(staged, traj, ns)
+        write_rosbag2(staged, traj, where)
         if target.exists():
             shutil.rmtree(target)
         staged.rename(target)

@@ -2,7 +2,8 @@
 ROS 2 messages, written with rosbags (no ROS installation), which ``ros2 bag play`` and
 Foxglove open.
 
-Topics: ``/<ns>/robot<i>/odom`` (``nav_msgs/msg/Odometry``: each active robot's pose in the
+Topics: ``/<ns>/robot<i>/odom`` (robot i's name as ``--robot-name`` gives it;
+``nav_msgs/msg/Odometry``: each active robot's pose in the
 ``odom`` frame, its speed forward in the body frame, at every recorded step) and
 ``/<ns>/formation/center`` (``geometry_msgs/msg/PoseStamped``: the formation's centre and
 its orientation phi). Stamps are the run's scenario time (0 at its start), or the wall
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from swarmband.errors import InvalidInput
+from swarmband.ros2.dds import Names
 
 if TYPE_CHECKING:
     from swarmband.sim import Trajectory
@@ -37,14 +39,16 @@ def _types() -> Any:
     return get_typestore(getattr(Stores, STORE))
 
 
-def write_rosbag2(path: Path, traj: Trajectory, namespace: str = "") -> dict[str, int]:
-    """Write ``traj`` as a rosbag2 folder at ``path`` (which must not exist).
+def write_rosbag2(path: Path, traj: Trajectory, names: Names | None = None) -> dict[str, int]:
+    """Write ``traj`` as a rosbag2 folder at ``path`` (which must not exist), the robots'
+    topics named by ``names`` (default ``/robot{i}/odom``).
 
     Returns:
         The messages written per topic.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    where = names if names is not None else Names()
     ts = _types()
     T = ts.types
     odom_t, pose_t = "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped"
@@ -72,11 +76,12 @@ def write_rosbag2(path: Path, traj: Trajectory, namespace: str = "") -> dict[str
     zero = np.zeros(36)
     vec = T["geometry_msgs/msg/Vector3"]
     with Writer(path, version=VERSION, storage_plugin=StoragePlugin.MCAP) as w:
-        conns = [w.add_connection(f"{namespace}/robot{i}/odom", odom_t, typestore=ts)
+        conns = [w.add_connection(where.topic(i, "odom"), odom_t, typestore=ts)
                  for i in range(traj.n_robots)]  # fmt: skip
         centre = None
         if "xc" in traj.formation and "yc" in traj.formation:
-            centre = w.add_connection(f"{namespace}/formation/center", pose_t, typestore=ts)
+            topic = f"{where.namespace}/formation/center"
+            centre = w.add_connection(topic, pose_t, typestore=ts)
         for k, t in enumerate(traj.t):
             t = float(t)
             ns_time = round((epoch + t) * 1e9)
