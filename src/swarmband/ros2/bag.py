@@ -1,6 +1,7 @@
 """``swarmband export RUN --rosbag2``: a run folder as a rosbag2 (MCAP storage) of standard
-ROS 2 messages, written with rosbags (no ROS installation), which ``ros2 bag play`` and
-Foxglove open.
+ROS 2 messages, which ``ros2 bag play`` and Foxglove open: rosbags' writer (no ROS
+installation) with its message definitions, the messages built and serialised by
+:mod:`swarmband.ros2.messages` (the bytes a ROS 2 node sends).
 
 Topics: ``/<ns>/robot<i>/odom`` (robot i's name as ``--robot-name`` gives it;
 ``nav_msgs/msg/Odometry``: each active robot's pose in the
@@ -12,7 +13,6 @@ clock of its start where the run folder records one (``meta.epoch``).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -48,33 +48,13 @@ def write_rosbag2(path: Path, traj: Trajectory, names: Names | None = None) -> d
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    from swarmband.ros2.messages import odometry, pose_stamped
+
     where = names if names is not None else Names()
-    ts = _types()
-    T = ts.types
+    ts = _types()  # the message definitions the bag records; the bytes are messages.py's
     odom_t, pose_t = "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped"
     epoch = float(traj.meta.get("epoch", 0.0) or 0.0)
     counts: dict[str, int] = {}
-
-    def stamp(t: float) -> Any:
-        s = epoch + t
-        sec = math.floor(s)
-        return T["builtin_interfaces/msg/Time"](sec=sec, nanosec=min(round((s - sec) * 1e9),
-                                                                     999_999_999))  # fmt: skip
-
-    def header(t: float) -> Any:
-        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id="odom")
-
-    def pose(x: float, y: float, yaw: float) -> Any:
-        return T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2),
-                                                          w=math.cos(yaw / 2)),
-        )  # fmt: skip
-
-    import numpy as np
-
-    zero = np.zeros(36)
-    vec = T["geometry_msgs/msg/Vector3"]
     with Writer(path, version=VERSION, storage_plugin=StoragePlugin.MCAP) as w:
         conns = [w.add_connection(where.topic(i, "odom"), odom_t, typestore=ts)
                  for i in range(traj.n_robots)]  # fmt: skip
@@ -83,29 +63,19 @@ def write_rosbag2(path: Path, traj: Trajectory, names: Names | None = None) -> d
             topic = f"{where.namespace}/formation/center"
             centre = w.add_connection(topic, pose_t, typestore=ts)
         for k, t in enumerate(traj.t):
-            t = float(t)
-            ns_time = round((epoch + t) * 1e9)
+            s = epoch + float(t)
+            ns_time = round(s * 1e9)
             for i, c in enumerate(conns):
                 if not traj.active[k, i]:
                     continue
                 x, y = (float(v) for v in traj.pos[k, i])
-                msg = T[odom_t](
-                    header=header(t), child_frame_id="base_link",
-                    pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                        pose=pose(x, y, float(traj.heading[k, i])), covariance=zero),
-                    twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                        twist=T["geometry_msgs/msg/Twist"](
-                            linear=vec(x=float(traj.speed[k, i]), y=0.0, z=0.0),
-                            angular=vec(x=0.0, y=0.0, z=0.0)),
-                        covariance=zero),
-                )  # fmt: skip
-                w.write(c, ns_time, ts.serialize_cdr(msg, odom_t))
+                msg = odometry(s, x, y, float(traj.heading[k, i]), float(traj.speed[k, i]))
+                w.write(c, ns_time, msg.serialize())
                 counts[c.topic] = counts.get(c.topic, 0) + 1
             if centre is not None:
                 f = traj.formation
                 phi = float(f["phi"][k]) if "phi" in f else 0.0
-                msg = T[pose_t](header=header(t), pose=pose(float(f["xc"][k]), float(f["yc"][k]),
-                                                           phi))  # fmt: skip
-                w.write(centre, ns_time, ts.serialize_cdr(msg, pose_t))
+                here = pose_stamped(s, float(f["xc"][k]), float(f["yc"][k]), phi)
+                w.write(centre, ns_time, here.serialize())
                 counts[centre.topic] = counts.get(centre.topic, 0) + 1
     return counts

@@ -61,6 +61,12 @@ class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
 
 
 @dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
 class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
     pose: Pose = field(default_factory=Pose)
     covariance: array[float64, 36] = field(  # type: ignore[type-arg,valid-type,assignment]
@@ -139,6 +145,12 @@ def odometry(
         PoseWithCovariance(Pose(Point(float(x), float(y), 0.0), yaw_quaternion(yaw))),
         TwistWithCovariance(twist(forward, left, turn)),
     )  # fmt: skip
+
+
+def pose_stamped(t: float, x: float, y: float, yaw: float, frame: str = ODOM_FRAME) -> PoseStamped:
+    """A planar ``PoseStamped``: the pose (m, rad) in ``frame`` at ``t`` (Unix s)."""
+    position = Point(float(x), float(y), 0.0)
+    return PoseStamped(Header(stamp(t), frame), Pose(position, yaw_quaternion(yaw)))
 
 
 #: The zero command: what a robot is sent to stop.
