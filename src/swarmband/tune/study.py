@@ -183,8 +183,7 @@ class TuneResult:
 def finished(trial: Any) -> bool:
     """A trial that counts towards ``--trials``: complete, or failed with its error (not
     one interrupted, which runs again)."""
-    state = trial.state.name
-    return state == "COMPLETE" or (state == "FAIL" and "error" in trial.user_attrs)
+    return report.state_of(trial) in ("complete", "failed")
 
 
 def best_trial(study: Any, objective: Objective) -> Any | None:
