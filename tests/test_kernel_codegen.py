@@ -23,6 +23,7 @@ from swarmband.dynamics import UnicycleParams
 from swarmband.formations import Formation
 from swarmband.kernels import BatchedSwarms, FastSwarm, _batched, _cells, pack_formations
 from swarmband.kernels._jit import FASTMATH
+from swarmband.kernels._pack import MODEL_UNICYCLE
 
 pytestmark = pytest.mark.skipif(
     "+avx2" not in llvm.get_host_cpu_features().flatten(),
@@ -59,7 +60,8 @@ def test_the_cell_block_loads_its_robots_as_vectors(dtype: type) -> None:
     fs = FastSwarm(s, F, vehicle=UnicycleParams(), sensing_radius=4.0, dtype=dtype,
                    search="cells", parallel=False)
     fs.step(0.05)
-    assert _gathers(_cells.cells_step_serial, _cells._cells_block, dtype) == []
+    step, block = _cells.STEPS[MODEL_UNICYCLE][1], _cells.BLOCKS[MODEL_UNICYCLE]
+    assert _gathers(step, block, dtype) == []
 
 
 def test_the_batched_task_loads_its_swarms_as_vectors() -> None:

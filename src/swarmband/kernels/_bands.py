@@ -332,7 +332,7 @@ def _quads_impl(s0: Any, m: Any, x: Any, y: Any, bands: Any, k: Any, pt: Any, id
     return four
 
 
-@inline
+@block  # (a function of its own, which every step kernel of the cell list calls)
 def block_repulsion(s0: int, m: int, x: Arr, y: Arr, bands: Bands, k: int, pt: PairTest,
                     ids: Arr, tie: Arr, ux: Arr, uy: Arr) -> None:
     """The repulsion on the robots ``s0 .. s0 + m`` over their band ranges, added to

@@ -271,7 +271,7 @@ class FastSwarm:
         g = cl.grid
         assert g is not None
         cl.build_bands(c.x, c.y)
-        cl.kernels.cells_step(c, self.ids, self.tie, cl.bands(), g.keys(), self.pk, self.veh,
+        cl.kernels.cells_step[model](c, self.ids, self.tie, cl.bands(), g.keys(), self.pk, self.veh,
                               drive, o, cl.bbox)
         if model < 0:
             self._field = (o.x.copy(), o.y.copy())
