@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Unpack
+from typing import TYPE_CHECKING, Any, TypeVar, Unpack
 
 from swarmband.errors import InvalidInput
 from swarmband.io import disk
@@ -55,6 +55,8 @@ if TYPE_CHECKING:
 # Dask's client and futures (typed as Any: see swarmband.sweep.cluster.distributed).
 Client = Any
 Future = Any
+
+T = TypeVar("T")
 
 #: Seconds between looks at ``stop()`` while no result arrives.
 POLL = 0.1
@@ -90,16 +92,17 @@ class Notice:
     cells: list[str] = field(default_factory=list)
 
 
-def recorded_text(
-    out: Path, marker: str, what: str, error: type[InvalidInput] = SweepError,
-    ignored: frozenset[str] = frozenset(),
-) -> str | None:  # fmt: skip
-    """The text of ``out/marker`` (``sweep.toml``, ``tune.toml``): what a folder begun
-    earlier holds; None for a new folder or an empty one (``ignored`` names do not count).
+def recorded_spec(
+    out: Path, marker: str, what: str, parse: Callable[[str], T],
+    error: type[InvalidInput] = SweepError, ignored: frozenset[str] = frozenset(),
+) -> T | None:  # fmt: skip
+    """What a folder begun earlier holds: ``parse`` of the text of ``out/marker``
+    (``sweep.toml``, ``tune.toml``); None for a new folder or an empty one (``ignored`` names
+    do not count).
 
     Raises:
         ``error``: ``out`` names no folder, is a file, is a folder of something else, or its
-            marker cannot be read; one line naming ``--out`` and ``what`` it is for.
+            marker cannot be read or parsed; one line naming ``--out`` and ``what`` it is for.
     """
     if str(out) in ("", "."):
         raise error(f"--out {str(out)!r}: must name a folder for the {what}")
@@ -114,8 +117,8 @@ def recorded_text(
                         "choose another --out")  # fmt: skip
         return None
     try:
-        return f.read_text(encoding="utf-8")
-    except OSError as e:
+        return parse(f.read_text(encoding="utf-8"))
+    except (OSError, ValueError, KeyError, TypeError) as e:
         raise error(f"--out {out}: cannot read its {marker} ({e})") from None
 
 
@@ -126,13 +129,9 @@ def _check_folder(out: Path, spec: SweepSpec) -> SweepSpec | None:
         SweepError: ``out`` is a file, a folder of something else, or holds another sweep
             (other goals do not make another sweep: they change no run).
     """
-    text = recorded_text(out, SWEEP_FILE, "sweep")
-    if text is None:
+    old = recorded_spec(out, SWEEP_FILE, "sweep", SweepSpec.from_toml)
+    if old is None:
         return None
-    try:
-        old = SweepSpec.from_toml(text)
-    except (ValueError, KeyError, TypeError) as e:
-        raise SweepError(f"--out {out}: cannot read its {SWEEP_FILE} ({e})") from None
     _refuse_other(out, old, spec)
     return old
 

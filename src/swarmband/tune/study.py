@@ -38,7 +38,7 @@ import numpy as np
 
 from swarmband.errors import InvalidInput
 from swarmband.sweep.cluster import ClusterOptions, distributed, open_client
-from swarmband.sweep.runner import blamed, check_writable, future_record, recorded_text
+from swarmband.sweep.runner import blamed, check_writable, future_record, recorded_spec
 from swarmband.sweep.spec import GoalsArg, OverridesArg, SeedsArg
 from swarmband.sweep.tasks import one_line, prepare_resolved, run_one
 from swarmband.tune import report
@@ -495,13 +495,10 @@ def _check_folder(out: Path, spec: TuneSpec) -> bool:
         TuneError: ``out`` is a file, a folder of something else, or holds another study.
     """
     # (a call stopped before it wrote tune.toml leaves only its lock: an empty folder)
-    text = recorded_text(out, TUNE_FILE, "study", TuneError, frozenset({_LOCK}))
-    if text is None:
+    old = recorded_spec(out, TUNE_FILE, "study", TuneSpec.from_toml, TuneError,
+                        frozenset({_LOCK}))
+    if old is None:
         return False
-    try:
-        old = TuneSpec.from_toml(text)
-    except (ValueError, KeyError, TypeError) as e:
-        raise TuneError(f"--out {out}: cannot read its {TUNE_FILE} ({e})") from None
     diffs = old.differences(spec)
     if diffs:
         raise TuneError(f"--out {out}: holds another study: {'; '.join(diffs)}; choose another "
