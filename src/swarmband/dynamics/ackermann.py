@@ -37,8 +37,6 @@ import numpy as np
 
 from swarmband.dynamics._common import (
     NON_NEGATIVE,
-    POSITIVE,
-    STOP_SPEED,
     THETA,
     Interval,
     ModelParams,
@@ -81,15 +79,9 @@ class AckermannParams(ModelParams):
     """
 
     KIND: ClassVar[str] = "ackermann"
+    # (every other parameter: > 0, finite; ModelParams' default)
     LIMITS: ClassVar[dict[str, Interval]] = {
-        "wheelbase": POSITIVE,
         "max_steer": Interval(0.0, float(np.pi / 2)),
-        "max_speed": POSITIVE,
-        "max_accel": POSITIVE,
-        "gain": POSITIVE,
-        "k_heading": POSITIVE,
-        "k_speed": POSITIVE,
-        "v_min": POSITIVE,
         "max_reverse": NON_NEGATIVE,
     }
 
@@ -122,10 +114,8 @@ def _clip_command(cmd: FloatArray, params: AckermannParams) -> tuple[FloatArray,
 def command(state: ArrayLike, u_desired: ArrayLike, params: AckermannParams) -> FloatArray:
     """The ``(a, delta)`` command for a desired velocity (see the module docstring).
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)``.
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        params: the vehicles' parameters.
+    Takes the arguments of every model's ``command`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame.
 
     Returns:
         ``[n, 2]`` columns ``(a, delta)``: acceleration in ``[-max_accel, max_accel]`` m/s^2
@@ -142,7 +132,7 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: AckermannParams) -> 
 def _limits(params: AckermannParams) -> vehicle.CarLimits:
     """The parameters as the terms of ``swarmband.fields.vehicle`` read them."""
     return vehicle.CarLimits(
-        gain=col(params.gain), max_speed=col(params.max_speed), stop_speed=STOP_SPEED,
+        gain=col(params.gain), max_speed=col(params.max_speed), stop_speed=params.STOP_SPEED,
         wheelbase=col(params.wheelbase), max_steer=col(params.max_steer),
         max_accel=col(params.max_accel), k_heading=col(params.k_heading),
         k_speed=col(params.k_speed), v_min=col(params.v_min),
@@ -158,14 +148,8 @@ def derivative(
     The command is clipped to the limits, the speed read as ``clip(v, -max_reverse,
     max_speed)``, and the acceleration is 0 where it would push the speed out of that range.
 
-    Args:
-        t: seconds (unused: the model is time-invariant).
-        state: ``[n, 4]``.
-        command: ``[n, 2]`` ``(a, delta)``.
-        params: the vehicles' parameters.
-
-    Returns:
-        ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
+    Arguments as every model's ``derivative`` (:mod:`swarmband.dynamics`), the command
+    ``(a, delta)``; returns ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
     """
     s, cmd = params.command_inputs(state, command, "a, delta")
     a, delta = _clip_command(cmd, params)
@@ -195,11 +179,9 @@ def step(
     consecutive positions lie on a circle smaller than ``min_turn_radius``: the discrete path
     honours the steering lock exactly.
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)``.
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        dt: seconds, > 0.
-        params: the vehicles' parameters.
+    Takes the arguments of every model's ``step`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame,
+    ``dt`` seconds > 0.
 
     Returns:
         ``[n, 4]`` new states (a new array), heading wrapped into ``[-pi, pi)``, speed in

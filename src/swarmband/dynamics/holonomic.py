@@ -57,10 +57,8 @@ def _saturate(velocity: FloatArray, max_speed: ParamValue) -> FloatArray:
 def command(state: ArrayLike, u_desired: ArrayLike, params: HolonomicParams) -> FloatArray:
     """The velocity command for a desired velocity: ``gain * u``, saturated at ``max_speed``.
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)`` (only the shape is used).
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        params: the robots' parameters.
+    Takes the arguments of every model's ``command`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame.
 
     Returns:
         ``[n, 2]`` world-frame velocities ``(v_x, v_y)`` with ``|v| <= max_speed``, parallel
@@ -79,14 +77,8 @@ def derivative(
     whatever it is sent). Heading and speed are algebraic outputs of the command, not
     integrated states, so their derivatives are 0; :func:`step` sets them.
 
-    Args:
-        t: time in seconds (unused: the model is time-invariant).
-        state: ``[n, 4]``.
-        command: ``[n, 2]`` velocities.
-        params: the robots' parameters.
-
-    Returns:
-        ``[n, 4]``.
+    Arguments as every model's ``derivative`` (:mod:`swarmband.dynamics`), the command
+    ``(v_x, v_y)`` velocities; returns ``[n, 4]``.
     """
     s, cmd = params.command_inputs(state, command, "v_x, v_y")
     out = np.zeros_like(s)
@@ -103,11 +95,9 @@ def step(
     the direction of the velocity, or the old heading where ``|velocity| < STOP_SPEED``; the
     new speed is ``|velocity|`` (:func:`swarmband.fields.vehicle.holonomic_move`).
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)``.
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        dt: seconds, > 0.
-        params: the robots' parameters.
+    Takes the arguments of every model's ``step`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame,
+    ``dt`` seconds > 0.
 
     Returns:
         ``[n, 4]`` new states (a new array; the input is not modified).

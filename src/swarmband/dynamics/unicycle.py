@@ -22,9 +22,7 @@ from typing import ClassVar
 import numpy as np
 
 from swarmband.dynamics._common import (
-    POSITIVE,
     POSITIVE_OR_INF,
-    STOP_SPEED,
     THETA,
     Interval,
     ModelParams,
@@ -56,11 +54,8 @@ class UnicycleParams(ModelParams):
     """
 
     KIND: ClassVar[str] = "unicycle"
+    # (every other parameter: > 0, finite; ModelParams' default)
     LIMITS: ClassVar[dict[str, Interval]] = {
-        "gain": POSITIVE,
-        "max_speed": POSITIVE,
-        "max_turn_rate": POSITIVE,
-        "k_heading": POSITIVE,
         "max_accel": POSITIVE_OR_INF,
     }
 
@@ -74,7 +69,7 @@ class UnicycleParams(ModelParams):
     def limits(self) -> VehicleLimits:
         """The parameters as the vehicle terms read them (``[n]`` arrays or floats)."""
         return VehicleLimits(col(self.gain), col(self.max_speed), col(self.max_turn_rate),
-                             col(self.k_heading), col(self.max_accel), STOP_SPEED)
+                             col(self.k_heading), col(self.max_accel), self.STOP_SPEED)
 
 
 def _clip_command(cmd: FloatArray, params: UnicycleParams) -> tuple[FloatArray, FloatArray]:
@@ -89,10 +84,8 @@ def command(state: ArrayLike, u_desired: ArrayLike, params: UnicycleParams) -> F
     """The ``(v_c, omega)`` command for a desired velocity (see the module docstring and
     :func:`swarmband.fields.vehicle.heading_control`).
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)``.
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        params: the robots' parameters.
+    Takes the arguments of every model's ``command`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame.
 
     Returns:
         ``[n, 2]`` columns ``(v_c, omega)``: speed in ``[0, max_speed]`` m/s and turn rate in
@@ -116,14 +109,8 @@ def derivative(
     ``max_accel = inf`` the speed is algebraic (``v = v_c``): the robot moves at ``v_c`` and
     ``dv/dt`` is reported as 0 (:func:`step` sets ``v = v_c``).
 
-    Args:
-        t: seconds (unused: the model is time-invariant).
-        state: ``[n, 4]``.
-        command: ``[n, 2]`` ``(v_c, omega)``.
-        params: the robots' parameters.
-
-    Returns:
-        ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
+    Arguments as every model's ``derivative`` (:mod:`swarmband.dynamics`), the command
+    ``(v_c, omega)``; returns ``[n, 4]`` ``(dx, dy, dtheta, dv)``.
     """
     s, cmd = params.command_inputs(state, command, "v, omega")
     v_c, omega = _clip_command(cmd, params)
@@ -145,11 +132,9 @@ def step(
     second order (Euler cuts every corner by the full turn of a step); the speed ramp is
     piecewise linear in time and is integrated exactly (no overshoot of ``v_c``).
 
-    Args:
-        state: ``[n, 4]`` states ``(x, y, theta, v)``.
-        u_desired: ``[n, 2]`` field vectors, world frame.
-        dt: seconds, > 0.
-        params: the robots' parameters.
+    Takes the arguments of every model's ``step`` (:mod:`swarmband.dynamics`): ``state``
+    ``[n, 4]`` (x, y, theta, v), ``u_desired`` ``[n, 2]`` field vectors in the world frame,
+    ``dt`` seconds > 0.
 
     Returns:
         ``[n, 4]`` new states (a new array), heading wrapped into ``[-pi, pi)``.
