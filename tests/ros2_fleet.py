@@ -142,11 +142,7 @@ def main() -> None:
             json.dump(out, f)
         os.replace(tmp, a.stats)
 
-    while not stop and time.monotonic() - t0 < a.duration:
-        t = time.monotonic() - t0
-        if muted_t is None and mute_robot >= 0 and heard[mute_robot]["commands"] >= mute_after:
-            muted_t = t
-        mute_at = math.inf if muted_t is None else muted_t
+    def hear(t: float, mute_at: float) -> None:
         for i, r in enumerate(readers):
             for s in r.take(N=32):
                 info = getattr(s, "sample_info", None)
@@ -167,6 +163,13 @@ def main() -> None:
                     if i == mute_robot and t >= mute_at:
                         h["nonzero_after_mute"].append(t)
                 cmd[i] = (s.linear.x, s.linear.y)
+
+    while not stop and time.monotonic() - t0 < a.duration:
+        t = time.monotonic() - t0
+        if muted_t is None and mute_robot >= 0 and heard[mute_robot]["commands"] >= mute_after:
+            muted_t = t
+        mute_at = math.inf if muted_t is None else muted_t
+        hear(t, mute_at)
         wall = time.time()
         for i, w in enumerate(writers):
             pos[i][0] += cmd[i][0] * dt  # heading +x: the body frame is the world's
@@ -181,7 +184,11 @@ def main() -> None:
             write(t)
             written = t
         time.sleep(max(t0 + t + dt - time.monotonic(), 0.0))
-    write(time.monotonic() - t0)
+    # what came in since the last pass (the last stops of a run that just ended), read
+    # before the stats are written: a robot goes on listening to the end
+    t = time.monotonic() - t0
+    hear(t, math.inf if muted_t is None else muted_t)
+    write(t)
 
 
 if __name__ == "__main__":

@@ -119,8 +119,12 @@ class _Stopper:
         self.sent[self.ids[i]] = self.sent.get(self.ids[i], 0) + repeats
 
     def stop_all(self) -> None:
+        from swarmband.ros2 import dds
+
         for i in range(len(self.ids)):
             self.stop(i)
+        for w in self._w:  # (before this process and its participant end)
+            dds.acknowledged(w)
 
 
 def _await_odom(where: Names, ids: list[int], wait: float) -> None:

@@ -160,3 +160,4 @@ class Ros2Vehicle:
         for _ in range(HALT_REPEATS):
             self._writer.write(STOP)
             time.sleep(0.02)
+        dds.acknowledged(self._writer)

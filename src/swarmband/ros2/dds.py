@@ -118,6 +118,19 @@ def command_qos() -> Any:
                Policy.Durability.Volatile, Policy.History.KeepLast(10))  # fmt: skip
 
 
+#: Seconds a stop waits for the robots' reliable readers to acknowledge it before the process
+#: goes on (and ends): written and gone at once, a stop could die with its participant.
+STOP_ACK_S = 0.5
+
+
+def acknowledged(writer: Any, seconds: float = STOP_ACK_S) -> bool:
+    """Whether every reliable reader matched to ``writer`` acknowledged all it wrote within
+    ``seconds``."""
+    from cyclonedds.util import duration
+
+    return bool(writer.wait_for_acks(duration(seconds=seconds)))
+
+
 def odometry_qos() -> Any:
     """How ``odom`` is read: best effort, keep-last 1 (the latest pose only)."""
     from cyclonedds.core import Policy, Qos
