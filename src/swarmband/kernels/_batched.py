@@ -28,13 +28,7 @@ from swarmband.kernels._core import (
     unicycle,
     vehicle_params_of,
 )
-from swarmband.kernels._dense import (
-    coincident_term,
-    exact_term,
-    is_rare,
-    sense_params,
-    small_d2,
-)
+from swarmband.kernels._dense import is_rare, rare_term, sense_params, small_d2
 from swarmband.kernels._even import EvenWork, even_command
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
@@ -99,10 +93,7 @@ def _rare_pairs(b: Any, q: int, s: State, pk: Arr, ux: Arr, uy: Arr) -> None:
             dy = y[i, b] - y[j, b]
             d2 = dx * dx + dy * dy
             if is_rare(d2, sp.cut2_lo, sp.cut2_hi, small):
-                if (dx == zero) & (dy == zero):  # coincident: the tie-break of E23
-                    ex, ey = coincident_term(i, j, sp)
-                else:
-                    ex, ey = exact_term(x[i, b], y[i, b], x[j, b], y[j, b], sp)
+                ex, ey = rare_term(x[i, b], y[i, b], x[j, b], y[j, b], i, j, sp)
                 ux[i, q] += c(ex, zero)
                 uy[i, q] += c(ey, zero)
                 ux[j, q] -= c(ex, zero)

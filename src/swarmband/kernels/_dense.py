@@ -120,6 +120,17 @@ def coincident_term(me: Any, other: Any, sp: Any) -> tuple[float, float]:
 
 
 @inline
+def rare_term(xi: Any, yi: Any, xj: Any, yj: Any, me: Any, other: Any,
+              sp: Any) -> tuple[float, float]:
+    """The exact push on robot ``me`` at ``(xi, yi)`` from robot ``other`` at ``(xj, yj)``,
+    a pair that :func:`is_rare` flags: the tie-break of E23 (:func:`coincident_term`) where
+    the two are at one point, else :func:`exact_term`; float64."""
+    if (xi == xj) & (yi == yj):
+        return coincident_term(me, other, sp)
+    return exact_term(xi, yi, xj, yj, sp)
+
+
+@inline
 def dense_repulsion(xi: Any, yi: Any, xs: Arr, ys: Arr, sp: Any, me: Any,
                     ids: Arr, listed: int) -> tuple[Any, Any]:
     """``sum_j S_avoid(r_ij) unit(p_i - p_j)`` over the sensed ``(xs[j], ys[j])``.
