@@ -30,7 +30,7 @@ import sys
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, NoReturn
 
 import typer
 from pydantic import ValidationError
@@ -199,6 +199,16 @@ def report(exc: BaseException) -> int:
         file=sys.stderr,
     )
     return EXIT_INTERNAL
+
+
+def end_interrupted(kept: str | None = None) -> NoReturn:
+    """End a command that a signal stopped, with the signal's exit code (130, 143): one line
+    on stderr, ``interrupted: <kept>`` (what it kept, and where), or none where the command's
+    own output says what it did (``kept`` None)."""
+    if kept is not None:
+        typer.echo(f"{PROG}: interrupted: {kept}", err=True)
+    signals.mark_reported()
+    raise typer.Exit(signals.exit_code())
 
 
 def _interrupted_code(rv: Any) -> Any:

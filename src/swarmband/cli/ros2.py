@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.errors import PROG, InputError, end_interrupted
 from swarmband.cli.folder import run_folder
 from swarmband.cli.run import Scenario
 
@@ -51,10 +51,6 @@ _Overrides = Annotated[
     list[str] | None,
     typer.Option("--set", metavar="KEY=VALUE", help="Override a scenario key (repeatable)."),
 ]
-
-
-def _stop() -> bool:
-    return signals.received() is not None
 
 
 def _need_ros2() -> None:
@@ -143,7 +139,7 @@ def _await_odom(where: Names, ids: list[int], wait: float) -> None:
                for k, t in topics.items()}  # fmt: skip
     missing = set(ids)
     end = time.monotonic() + wait
-    while missing and time.monotonic() < end and not _stop():
+    while missing and time.monotonic() < end and not signals.stopped():
         for k in list(missing):
             if readers[k].take(N=8):
                 missing.discard(k)
@@ -225,15 +221,14 @@ def ros2_sim(
     typer.echo(f"{PROG}: {len(ids)} stand-in robots of {plan.loaded.scenario.name} on "
                f"{where.topic(ids[0], 'odom')} ... (domain {dds.domain_id()}); "
                "Ctrl-C ends", err=True)  # fmt: skip
-    st = fleet.run(_stop, duration if duration is not None else float("inf"))
+    st = fleet.run(signals.stopped, duration if duration is not None else float("inf"))
     summary = {"robots": ids, "steps": st.steps, "commands": st.commands,
                "stopped_steps": st.stopped}  # fmt: skip
     if stats is not None:
         stats.write_text(json.dumps(summary) + "\n", encoding="utf-8")
     typer.echo(json.dumps(summary))
-    if _stop():
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if signals.stopped():
+        end_interrupted()
 
 
 def register(app: typer.Typer) -> None:

@@ -21,17 +21,13 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.errors import PROG, InputError, end_interrupted
 from swarmband.cli.folder import run_folder, staged
 
 if TYPE_CHECKING:
     from rich.console import Console
 
     from swarmband.workflow import Prepared, RunResult
-
-
-def _stop() -> bool:
-    return signals.received() is not None
 
 
 #: Seconds the first compiled step may take before the command says it is compiling.
@@ -115,7 +111,7 @@ def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResul
     notice = _CompileNotice(plan)
     try:
         if not show_progress:
-            return plan.run(lambda done, total: notice.done(), stop=_stop)
+            return plan.run(lambda done, total: notice.done(), stop=signals.stopped)
         columns = (
             TextColumn("[bold]simulating"),
             BarColumn(),
@@ -135,7 +131,7 @@ def _simulate(plan: Prepared, show_progress: bool, console: Console) -> RunResul
                     last[0] = now
                     bar.update(task, completed=done, total=total, t=done * spec.dt)
 
-            return plan.run(tick, stop=_stop)
+            return plan.run(tick, stop=signals.stopped)
     finally:
         notice.done()
 
@@ -200,13 +196,8 @@ def run(
     else:
         drawn = [out_path / FIGURES / p.name for p in result.figure_paths(out_path)]
         _summary(result, out_path, drawn)
-    if result.interrupted or _stop():
-        typer.echo(
-            f"{PROG}: interrupted: {out_path} holds the {_steps(result.trajectory.n_steps)}",
-            err=True,
-        )
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if result.interrupted or signals.stopped():
+        end_interrupted(f"{out_path} holds the {_steps(result.trajectory.n_steps)}")
 
 
 def _check_plan(plan: Prepared, figures: bool) -> None:

@@ -76,6 +76,11 @@ def reported() -> bool:
     return bool(_state["reported"])
 
 
+def stopped() -> bool:
+    """Whether a signal has been received (the command should stop at its next safe point)."""
+    return received() is not None
+
+
 def exit_code() -> int:
     """The exit code for the signal received (130 when none was, as for Ctrl-C)."""
     r = received()

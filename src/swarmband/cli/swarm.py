@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import DEBUG_ENV, EXIT_INTERNAL, PROG, InputError
+from swarmband.cli.errors import DEBUG_ENV, EXIT_INTERNAL, PROG, InputError, end_interrupted
 from swarmband.cli.folder import run_folder, staged
 from swarmband.cli.writing import writing
 
@@ -28,10 +28,6 @@ if TYPE_CHECKING:
 
 MCAP_FILE = "run.mcap"
 RUNTIME_FILE = "runtime.json"
-
-
-def _stop() -> bool:
-    return signals.received() is not None
 
 
 def need_runtime() -> None:
@@ -238,10 +234,8 @@ def _report(done: Any, out_path: Path) -> None:
         )
         signals.mark_reported()
         raise typer.Exit(EXIT_INTERNAL)
-    if done.result.interrupted or _stop():
-        typer.echo(f"{PROG}: interrupted: {out_path} holds what was recorded", err=True)
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if done.result.interrupted or signals.stopped():
+        end_interrupted(f"{out_path} holds what was recorded")
 
 
 def _run_with_progress(plan: Any, options: Any) -> Any:
@@ -253,7 +247,7 @@ def _run_with_progress(plan: Any, options: Any) -> Any:
 
     err = Console(stderr=True)
     if not err.is_terminal:
-        return run_swarm(plan, options, stop=_stop)
+        return run_swarm(plan, options, stop=signals.stopped)
     columns = (
         TextColumn("[bold]running"),
         BarColumn(),
@@ -267,7 +261,7 @@ def _run_with_progress(plan: Any, options: Any) -> Any:
         def tick(t: float, total: float) -> None:
             bar.update(task, completed=t, t=t)
 
-        return run_swarm(plan, options, stop=_stop, progress=tick)
+        return run_swarm(plan, options, stop=signals.stopped, progress=tick)
 
 
 # The options `agent` and `center` share: how a process reaches the swarm, and its clock.
@@ -383,15 +377,14 @@ def center(
         pub = CenterPublisher(session, plan.spec, swarm_name, key, t0, time_scale)
         pub.start()
         end = t0 + plan.spec.duration / time_scale + 1.0
-        while time.time() < end and pub.running() and not _stop():
+        while time.time() < end and pub.running() and not signals.stopped():
             time.sleep(0.05)
         pub.close()
     finally:
         session.close()
     typer.echo(json.dumps({"center": "published", "messages": pub.sent}))
-    if _stop():
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if signals.stopped():
+        end_interrupted()
 
 
 def register(app: typer.Typer) -> None:

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.errors import PROG, InputError, end_interrupted
 from swarmband.cli.run import Scenario
 
 if TYPE_CHECKING:
@@ -54,13 +54,9 @@ HELP = (
 )
 
 
-def _stop() -> bool:
-    return signals.received() is not None
-
-
 def _run(plan: SweepPlan, show_progress: bool, console: Console, options: SweepOptions) -> Any:
     """Run the plan (stopped by a signal), with a progress bar on stderr when it is a terminal."""
-    options["stop"] = _stop
+    options["stop"] = signals.stopped
     if not show_progress:
         return plan.run(**options)
     from rich.progress import (
@@ -198,14 +194,9 @@ def _end(df: Any, path: Path, total: int, quiet: bool) -> None:
     else:
         _report(path, len(df), total, attrs, failed)
         _report_goals(attrs)
-    if attrs.get("interrupted") or _stop():
-        typer.echo(
-            f"{PROG}: interrupted: {len(df)} of {total} runs are in {path}; the same command "
-            "runs the rest",
-            err=True,
-        )
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if attrs.get("interrupted") or signals.stopped():
+        end_interrupted(f"{len(df)} of {total} runs are in {path}; the same command runs the "
+                        "rest")
     code = _outcome(total - len(df), failed, attrs)
     if code:
         raise typer.Exit(code)

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from swarmband.cli import signals
-from swarmband.cli.errors import PROG, InputError
+from swarmband.cli.errors import PROG, InputError, end_interrupted
 from swarmband.cli.run import Scenario
 from swarmband.cli.sweep import SchedulerOption, WorkersOption, check_out_and_cluster
 
@@ -96,15 +96,11 @@ _Figures = Annotated[bool, typer.Option("--figures/--no-figures", help="Draw DIR
 _Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Print only the study folder's path.")]
 
 
-def _stop() -> bool:
-    return signals.received() is not None
-
-
 def _run(
     plan: TunePlan, show_progress: bool, console: Console, options: TuneOptions
 ) -> TuneResult:
     """Run the plan (stopped by a signal), with a progress bar on stderr on a terminal."""
-    options["stop"] = _stop
+    options["stop"] = signals.stopped
     if not show_progress:
         return plan.run(**options)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -165,11 +161,9 @@ def _end(result: TuneResult, plan: TunePlan, quiet: bool) -> None:
         typer.echo(str(out))
     else:
         _report(result, plan, done, states)
-    if result.interrupted or _stop():
-        typer.echo(f"{PROG}: interrupted: {done} of {plan.trials} trials are in {out}; the "
-                   "same command runs the rest", err=True)  # fmt: skip
-        signals.mark_reported()
-        raise typer.Exit(signals.exit_code())
+    if result.interrupted or signals.stopped():
+        end_interrupted(f"{done} of {plan.trials} trials are in {out}; the same command runs "
+                        "the rest")
     if result.best is not None:
         return
     if not states.get("complete", 0):
