@@ -188,7 +188,7 @@ class BatchedSteps:
     def step(self, residual: Array | None = None) -> None:
         """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
         command (None: zero)."""
-        from swarmband.kernels._records import State
+        from swarmband.kernels._records import EnvMode, State
 
         pk, ev, ff = self.packed()
         res = np.zeros((2, self.n, self.B))
@@ -196,8 +196,8 @@ class BatchedSteps:
             res[:] = np.transpose(np.asarray(residual, dtype=np.float64), (2, 1, 0)) / self.gain
         m = 1 if self.even is None else self.even.neighbours
         c, o = self.cols, self.spare
-        self._kernel(State(*c), pk, ev, self.veh, ff, res, self.model, self.even is not None, m,
-                     self.closed, float(self.spec.dt), State(*o))  # fmt: skip
+        mode = EnvMode(self.model, self.even is not None, m, self.closed, float(self.spec.dt))
+        self._kernel(State(*c), pk, ev, self.veh, ff, res, mode, State(*o))
         self.cols, self.spare = o, c
         self.k += 1
 

@@ -33,7 +33,7 @@ from swarmband.kernels._even import EvenWork, even_command
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_ACKERMANN, MODEL_HOLONOMIC
-from swarmband.kernels._records import State
+from swarmband.kernels._records import EnvMode, State
 
 Arr = Any
 
@@ -201,12 +201,14 @@ def _car_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, dt: Any,
 
 @block
 def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr,
-              model: int, even: bool, m: int, closed: bool, dt: Any, out: State) -> None:
+              mode: EnvMode, out: State) -> None:
     """Task ``task`` of one step of B swarms driven as learning environments: the paper's
-    field (28)/(30) or, with ``even``, the even mode's command (``swarmband.kernels._even``:
-    its packed terms ``ev`` ``[N_EVEN, B]``, m neighbours per side, closed ellipses or
-    arcs), plus each robot's residual ``res`` ``[2, n, B]`` (field units), then the vehicle
-    models (:func:`_batched_task`'s other arguments). float64."""
+    field (28)/(30) or, with ``mode.even``, the even mode's command
+    (``swarmband.kernels._even``: its packed terms ``ev`` ``[N_EVEN, B]``, ``mode.m``
+    neighbours per side, closed ellipses or arcs), plus each robot's residual ``res``
+    ``[2, n, B]`` (field units), then the vehicle models (:func:`_batched_task`'s other
+    arguments). float64."""
+    model, even, m, closed, dt = mode
     n = state.x.shape[0]
     ub0, mm = _span(task, state)
     ux = np.zeros((n, mm), dtype=state.x.dtype)
@@ -234,11 +236,11 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
         _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
 
 
-def env_step(state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr, model: int,
-             even: bool, m: int, closed: bool, dt: Any, out: State) -> None:
+def env_step(state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr, mode: EnvMode,
+             out: State) -> None:
     """One step of B environments' swarms (:func:`_env_task`, the same arguments)."""
     for task in prange((state.x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
-        _env_task(np.int64(task), state, pk, ev, veh, ff, res, model, even, m, closed, dt, out)
+        _env_task(np.int64(task), state, pk, ev, veh, ff, res, mode, out)
 
 
 env_step, env_step_serial = twins(env_step)

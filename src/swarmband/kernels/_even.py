@@ -64,12 +64,14 @@ def pack_even(columns: dict[str, npt.ArrayLike], B: int) -> npt.NDArray[np.float
 
 
 @block
-def _pairs(b: Any, x: Arr, y: Arr, S: Arr, P: float, rng: float, closed: bool, pi: Arr,
-           pj: Arr, pd: Arr, tie: Arr, dist: Arr, start: Arr) -> int:
+def _pairs(b: Any, x: Arr, y: Arr, P: float, rng: float, closed: bool, w: EvenWork) -> int:
     """The sensing pairs of swarm b within ``rng`` (robot i then j ascending, as the
-    reference's mask, ``hypot <= rng``): ``pi, pj``, the arc offsets ``pd``, ``tie``
-    (j > i) and the distances ``dist``; ``start`` ``[n + 1]`` where each robot's pairs begin.
-    Returns their count."""
+    reference's mask, ``hypot <= rng``), from the arc coordinates ``w.S``, into ``w``:
+    ``pi, pj``, the arc offsets ``pd``, ``tie`` (j > i) and the distances ``dist``;
+    ``start`` ``[n + 1]`` where each robot's pairs begin. Returns their count."""
+    # (the arrays out of the tuple once: read from it inside the loops, each read took a
+    # reference count)
+    S, pi, pj, pd, tie, dist, start = w.S, w.pi, w.pj, w.pd, w.tie, w.dist, w.start
     n = S.shape[0]
     k = 0
     lo2, hi2 = radius_band(rng)
@@ -95,11 +97,11 @@ def _pairs(b: Any, x: Arr, y: Arr, S: Arr, P: float, rng: float, closed: bool, p
 
 
 @block
-def _guard(b: Any, x: Arr, y: Arr, th: Arr, ev: Arr, pj: Arr, dist: Arr, start: Arr, V: Arr,
-           G: Arr, U: Arr, A: Arr, E: Arr) -> None:
-    """The contact guard of swarm b's robots on ``G`` ``[n, 2]`` (from the unguarded field
-    ``V``), over the pairs of :func:`_pairs`; ``U [K, 2]``, ``A [K]``, ``E [K, 4]`` are work
-    space (unit vectors, closing limits, ``(ahead, d_turn, d, threat)``)."""
+def _guard(b: Any, x: Arr, y: Arr, th: Arr, ev: Arr, w: EvenWork) -> None:
+    """The contact guard of swarm b's robots on ``w.G`` ``[n, 2]`` (from the unguarded field
+    ``w.V``), over the pairs of :func:`_pairs`; ``w.U [K, 2]``, ``w.A [K]``, ``w.E [K, 4]``
+    are work space (unit vectors, closing limits, ``(ahead, d_turn, d, threat)``)."""
+    pj, dist, start, V, G, U, A, E = w.pj, w.dist, w.start, w.V, w.G, w.U, w.A, w.E
     clear, contact, touch = ev[E_CLEARANCE, b], ev[E_CONTACT, b], ev[E_TOUCH, b]
     rate, crawl, g, brake = ev[E_RATE, b], ev[E_CRAWL, b], ev[E_VGAIN, b], ev[E_BRAKE, b]
     steered, R, back_speed = ev[E_STEERED, b] > 0.0, ev[E_TURN, b], ev[E_BACK, b]
@@ -237,8 +239,7 @@ def even_command(b: Any, q: int, s: Any, pk: Arr, ev: Arr, m: int, closed: bool,
         w.F[i, 0], w.F[i, 1] = fx, fy
         arc = arc_length(math.atan2(fy / g, fx) % (2.0 * math.pi), R, g * R)
         w.S[i] = arc - P if arc > 0.5 * P else arc
-    K = _pairs(b, x, y, w.S, P, ev[E_RANGE, b], closed, w.pi, w.pj, w.pd, w.tie, w.dist,
-               w.start)  # fmt: skip
+    K = _pairs(b, x, y, P, ev[E_RANGE, b], closed, w)
     wall = ev[E_WALL, b]
     for i in range(n):
         w.cap[i] = min(ev[E_CAP, b], 0.5 * P)
@@ -272,6 +273,6 @@ def even_command(b: Any, q: int, s: Any, pk: Arr, ev: Arr, m: int, closed: bool,
         w.V[i, 0] = wx + rx - beta * rho_n * mx
         w.V[i, 1] = wy + ry - beta * rho_n * my
         w.G[i, 0], w.G[i, 1] = w.V[i, 0], w.V[i, 1]
-    _guard(b, x, y, th, ev, w.pj, w.dist, w.start, w.V, w.G, w.U, w.A, w.E)
+    _guard(b, x, y, th, ev, w)
     for i in range(n):
         ux[i, q], uy[i, q] = w.G[i, 0], w.G[i, 1]

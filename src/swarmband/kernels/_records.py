@@ -54,3 +54,16 @@ class Drive(NamedTuple):
     dt: Any
     ffx: Any
     ffy: Any
+
+
+class EnvMode(NamedTuple):
+    """How the learning environments' step drives its swarms (``_batched.env_step``): the
+    vehicle ``model`` (0 holonomic, 1 unicycle, 2 Ackermann), ``even`` (the even mode's
+    command, else the paper's field), ``m`` neighbours a side and ``closed`` ellipses (else
+    arcs) for the even mode, ``dt`` seconds."""
+
+    model: int
+    even: bool
+    m: int
+    closed: bool
+    dt: float
