@@ -129,9 +129,9 @@ def _new_keys(out: State, s0: int, m: int, g: GridKeys,
 
 
 def _cells_block_for(model: int) -> Any:
-    """The block of one step for vehicle ``model`` (-1: the field vectors only), compiled as
-    a function of its own: ``model`` is a constant of the compiled code, so only its own
-    vehicle phase is compiled."""
+    """The block of one step of a swarm of vehicle ``model``, compiled as a function of its
+    own: ``model`` is a constant of the compiled code, so only its own vehicle phase is
+    compiled (``drive.model`` -1 still asks for the field vectors only)."""
 
     def cells_block(blk: Any, state: State, ids: Arr, tie: Arr, bands: Bands,
                     grid: GridKeys, pk: Arr, veh: Arr, drive: Drive, out: State,
@@ -162,7 +162,7 @@ def _cells_block_for(model: int) -> Any:
         _formation_terms(state, s0, m, formation_params(pk, 0), ux, uy)
         block_repulsion(s0, m, state.x, state.y, bands, grid.k, pair_test(pk, state.x[s0]),
                         ids, tie, ux, uy)
-        if model < 0:
+        if drive.model < 0:
             _field_out(s0, m, ux, uy, drive, out)
             bbox[blk, 0] = np.inf
             bbox[blk, 1] = -np.inf
@@ -182,14 +182,13 @@ def _cells_block_for(model: int) -> Any:
     return block(cells_block)
 
 
-BLOCKS = {model: _cells_block_for(model) for model in (-1, MODEL_HOLONOMIC, MODEL_UNICYCLE)}
-"""The compiled block of each vehicle model (-1: field vectors only), which the step kernels
-of that model call, thread-pool and serial alike: Numba's parallel passes over the whole
-block inlined into the thread-pool loop took minutes to compile."""
+BLOCKS = {model: _cells_block_for(model) for model in (MODEL_HOLONOMIC, MODEL_UNICYCLE)}
+"""The compiled block of each vehicle model, which the step kernels of that model call,
+thread-pool and serial alike: Numba's parallel passes over the whole block inlined into the
+thread-pool loop took minutes to compile."""
 # (by name in the step kernels: a compiled function held in a closure would go into the key
 # of their disk cache, which holds the closure's values)
-_FIELD_BLOCK, _HOLONOMIC_BLOCK, _UNICYCLE_BLOCK = (BLOCKS[-1], BLOCKS[MODEL_HOLONOMIC],
-                                                    BLOCKS[MODEL_UNICYCLE])
+_HOLONOMIC_BLOCK, _UNICYCLE_BLOCK = BLOCKS[MODEL_HOLONOMIC], BLOCKS[MODEL_UNICYCLE]
 
 
 def _cells_step_for(model: int) -> tuple[Any, Any]:
@@ -202,9 +201,7 @@ def _cells_step_for(model: int) -> tuple[Any, Any]:
             # (blk as int64: prange's index is unsigned, and the block compiled for a
             # second integer type took as long again)
             b = np.int64(blk)
-            if model < 0:
-                _FIELD_BLOCK(b, state, ids, tie, bands, grid, pk, veh, drive, out, bbox)
-            elif model == MODEL_HOLONOMIC:
+            if model == MODEL_HOLONOMIC:
                 _HOLONOMIC_BLOCK(b, state, ids, tie, bands, grid, pk, veh, drive, out, bbox)
             else:
                 _UNICYCLE_BLOCK(b, state, ids, tie, bands, grid, pk, veh, drive, out, bbox)
@@ -225,7 +222,8 @@ class Kernels:
         self.scatter_bands = k.scatter_bands if parallel else k.scatter_bands_serial
         self.scatter_state = k.scatter_state if parallel else k.scatter_state_serial
         self.cells_step = {model: STEPS[model][0 if parallel else 1] for model in BLOCKS}
-        """The step kernel of each vehicle model (-1: field vectors only)."""
+        """The step kernel of each vehicle model (its ``drive.model`` -1: the field vectors
+        only)."""
 
 
 STEPS = {model: _cells_step_for(model) for model in BLOCKS}

@@ -271,8 +271,8 @@ class FastSwarm:
         g = cl.grid
         assert g is not None
         cl.build_bands(c.x, c.y)
-        cl.kernels.cells_step[model](c, self.ids, self.tie, cl.bands(), g.keys(), self.pk, self.veh,
-                              drive, o, cl.bbox)
+        step = cl.kernels.cells_step[self.model]  # (drive.model -1: the field vectors only)
+        step(c, self.ids, self.tie, cl.bands(), g.keys(), self.pk, self.veh, drive, o, cl.bbox)
         if model < 0:
             self._field = (o.x.copy(), o.y.copy())
             return
