@@ -21,7 +21,7 @@ from typing import Any
 import numba
 import numpy as np
 from numba import types
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic, lower_builtin, overload, type_callable
 
 _EXACT = {"contract"}
 
@@ -33,20 +33,21 @@ def c(value: float, like: Any) -> Any:
     return type(like)(value)
 
 
-@overload(c, inline="always")
-def _c_impl(value: Any, like: Any) -> Any:
-    # (the implementations' parameters must match this function's, annotations included)
-    if isinstance(like, types.Float) and like.bitwidth == 32:
+@type_callable(c)
+def _type_c(context: Any) -> Any:
+    def typer(value: Any, like: Any) -> Any:
+        if isinstance(like, types.Float) and like.bitwidth == 32:
+            return types.float32
+        return types.float64
 
-        def as32(value: Any, like: Any) -> Any:
-            return np.float32(value)
+    return typer
 
-        return as32
 
-    def as64(value: Any, like: Any) -> Any:
-        return np.float64(value)
-
-    return as64
+@lower_builtin(c, types.Number, types.Number)
+def _lower_c(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+    # A cast lowered in place, like a built-in (an ``inline="always"`` overload copied its IR
+    # at every one of the kernels' thousands of constants, a good part of their compile time).
+    return context.cast(builder, args[0], sig.args[0], sig.return_type)
 
 
 # --- bit casts for 2**k ------------------------------------------------------------------

@@ -74,18 +74,13 @@ def tanh(x: Any) -> Any:
     return th if x >= c(0.0, x) else -th
 
 
-@inline
-def _const(value: float, like: Any) -> Any:
-    return c(value, like)
-
-
 # The kernels' forms of the primitives of swarmband.fields.ops, by name.
 PRIMITIVES: dict[str, Any] = {
     "exp": fexp,
     "sigmoid": sigmoid,
     "sigmoid_ratio": sigmoid_ratio,
     "select": blend,
-    "const": _const,
+    "const": c,
     "sqrt": math.sqrt,
     "hypot": math.hypot,
     "tanh": tanh,
