@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from llvmlite import binding as llvm
 
-from swarmband.dynamics import UnicycleParams
+from swarmband.dynamics import HolonomicParams, UnicycleParams
 from swarmband.formations import Formation
 from swarmband.kernels import BatchedSwarms, FastSwarm, _batched, _cells, pack_formations
 from swarmband.kernels._jit import FASTMATH
-from swarmband.kernels._pack import MODEL_UNICYCLE
+from swarmband.kernels._pack import MODEL_HOLONOMIC, MODEL_UNICYCLE
 
 pytestmark = pytest.mark.skipif(
     "+avx2" not in llvm.get_host_cpu_features().flatten(),
@@ -53,15 +53,17 @@ def _gathers(kernel: Any, body: Any, dtype: type) -> list[str]:
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_the_cell_block_loads_its_robots_as_vectors(dtype: type) -> None:
+@pytest.mark.parametrize("model", [MODEL_HOLONOMIC, MODEL_UNICYCLE])
+def test_the_cell_block_loads_its_robots_as_vectors(dtype: type, model: int) -> None:
     rng = np.random.default_rng(0)
     s = np.zeros((600, 4))
     s[:, :2] = rng.uniform(-40.0, 40.0, (600, 2))
-    fs = FastSwarm(s, F, vehicle=UnicycleParams(), sensing_radius=4.0, dtype=dtype,
-                   search="cells", parallel=False)
+    vehicle = UnicycleParams() if model == MODEL_UNICYCLE else HolonomicParams()
+    fs = FastSwarm(s, F, vehicle=vehicle, sensing_radius=4.0, dtype=dtype, search="cells",
+                   parallel=False)
     fs.step(0.05)
-    step, block = _cells.STEPS[MODEL_UNICYCLE][1], _cells.BLOCKS[MODEL_UNICYCLE]
-    assert _gathers(step, block, dtype) == []
+    # (the block's code includes the phases it calls: each its own compiled function)
+    assert _gathers(_cells.STEPS[model][1], _cells.BLOCKS[model], dtype) == []
 
 
 def test_the_batched_task_loads_its_swarms_as_vectors() -> None:
