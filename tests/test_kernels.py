@@ -15,9 +15,11 @@ import pytest
 
 from swarmband.control import robot_velocity, swarm_velocity
 from swarmband.dynamics import (
+    AckermannParams,
     Fleet,
     HolonomicParams,
     UnicycleParams,
+    ackermann,
     holonomic,
     unicycle,
     wrap_angle,
@@ -284,6 +286,27 @@ def test_batched_swarms_of_several_tasks_equal_separate_runs(parallel: bool) -> 
                        search="dense")
         fs.run(4, 0.05)
         same_state(bs.state[b], fs.state, tol=1e-12)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_batched_ackermann_cars_step_as_the_numpy_model_under_their_field(parallel: bool) -> None:
+    """Ackermann cars in BatchedSwarms (the kernel that has cars, float64): each swarm's step
+    is ``dynamics.ackermann.step`` under the field vectors ``velocities()`` gives, and every
+    swarm of several tasks does so (SWARMS_PER_TASK = 128)."""
+    rng = np.random.default_rng(21)
+    B, n = 200, 5
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    cars = AckermannParams(max_reverse=0.5, gain=2.0)
+    bs = BatchedSwarms(state, pk, vehicle=cars, parallel=parallel)
+    for _ in range(3):
+        before, u = bs.state, bs.velocities()
+        bs.step(0.05)
+        for b in range(B):
+            same_state(bs.state[b], ackermann.step(before[b], u[b], 0.05, cars), tol=1e-12)
+    with pytest.raises(ValueError, match="float64"):
+        BatchedSwarms(state, pk, vehicle=cars, dtype=np.float32)
 
 
 def test_batched_moving_centres_and_function_form() -> None:

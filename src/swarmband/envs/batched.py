@@ -6,9 +6,9 @@ to one formation (:func:`swarmband.sim.backends.static_reason`), what a robot st
 function of time alone: one template :class:`~swarmband.sim.Engine` lays out each step's
 targets once (its membership, communication and targets phases, recorded per step as it
 goes), and every swarm at that step reads them. The command and vehicle phases of all the
-swarms are one kernel call (``swarmband.kernels._batched.env_step``): the paper's field
-(28)/(30), or the even mode with its contact guard (``swarmband.kernels._even``), for one
-holonomic, unicycle or Ackermann fleet. With zero residuals swarm b follows the NumPy
+swarms are one kernel call (:meth:`swarmband.kernels.BatchedSwarms.advance`): the paper's
+field (28)/(30), or the even mode with its contact guard (``swarmband.kernels._even``), for
+one holonomic, unicycle or Ackermann fleet. With zero residuals swarm b follows the NumPy
 reference's run of its own seed (tests/test_envs_vector.py: to 1e-9 m).
 """
 
@@ -73,17 +73,16 @@ class BatchedSteps:
     """
 
     def __init__(self, spec: RunSpec, num_envs: int) -> None:
-        from swarmband.kernels import _batched, _pack
+        from swarmband.kernels import BatchedSwarms
         from swarmband.kernels._even import N_EVEN
-        from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
+        from swarmband.kernels._pack import N_PARAMS
+        from swarmband.kernels._threads import PARALLEL_MIN
 
         reason = batched_reason(spec)
         if reason is not None:
             raise InvalidInput(reason)
         self.spec, self.B, self.n = spec, int(num_envs), spec.swarm.n
         fleet = spec.swarm.fleet
-        self.model, veh = _pack.pack_vehicle(fleet.params(fleet.kinds[0]), np.float64, cars=True)
-        self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
         self.gain = float(np.asarray(fleet.gain, dtype=np.float64).reshape(-1)[0])
         even = spec.plan.even
         self.even = even
@@ -91,9 +90,6 @@ class BatchedSteps:
         self.guard = None if even is None else Guard.of(even, fleet, spec.swarm.vehicle_radius)
         self.template = Engine(spec, backend="numpy")
         self.steps: list[_Step] = []
-        shape = (self.n, self.B)
-        self.cols = [np.zeros(shape) for _ in range(4)]
-        self.spare = [np.zeros(shape) for _ in range(4)]
         self.k = np.zeros(self.B, dtype=np.int64)
         self._n_even = N_EVEN
         self._table: tuple[Array, ...] | None = None  # the steps' terms stacked
@@ -101,9 +97,11 @@ class BatchedSteps:
         # guard): the thread pool pays from fewer robots.
         least = PARALLEL_MIN if even is None else EVEN_PARALLEL_MIN
         self.parallel = self.B * self.n >= least
-        if self.parallel:
-            prepare_threads()
-        self._kernel = _batched.env_step if self.parallel else _batched.env_step_serial
+        # the swarms' state and their command and vehicle phases (each step's formations,
+        # feedforward and even terms come from the template)
+        self.swarms = BatchedSwarms(np.zeros((self.B, self.n, 4)), np.zeros(N_PARAMS),
+                                    vehicle=fleet.params(fleet.kinds[0]),
+                                    parallel=self.parallel)  # fmt: skip
 
     # -- the targets, laid out once per step ------------------------------------------
 
@@ -161,9 +159,14 @@ class BatchedSteps:
         self.k[b] = 0
 
     @property
+    def cols(self) -> list[Array]:
+        """The state columns ``(x, y, theta, v)``, ``[n, B]`` each."""
+        return self.swarms.cols
+
+    @property
     def state(self) -> Array:
         """``[B, n, 4]``."""
-        return np.stack([c.T for c in self.cols], axis=-1)
+        return self.swarms.state
 
     def packed(self) -> tuple[Array, Array, Array]:
         """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B])`` of every swarm's current step."""
@@ -188,17 +191,16 @@ class BatchedSteps:
     def step(self, residual: Array | None = None) -> None:
         """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
         command (None: zero)."""
-        from swarmband.kernels._records import EnvMode, State
+        from swarmband.kernels._records import EnvMode
 
         pk, ev, ff = self.packed()
         res = np.zeros((2, self.n, self.B))
         if residual is not None:
             res[:] = np.transpose(np.asarray(residual, dtype=np.float64), (2, 1, 0)) / self.gain
         m = 1 if self.even is None else self.even.neighbours
-        c, o = self.cols, self.spare
-        mode = EnvMode(self.model, self.even is not None, m, self.closed, float(self.spec.dt))
-        self._kernel(State(*c), pk, ev, self.veh, ff, res, mode, State(*o))
-        self.cols, self.spare = o, c
+        sw = self.swarms
+        mode = EnvMode(sw.model, self.even is not None, m, self.closed, float(self.spec.dt))
+        sw.advance(pk, ff, mode, ev=ev, residual=res)
         self.k += 1
 
 

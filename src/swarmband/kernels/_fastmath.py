@@ -46,7 +46,7 @@ def _type_c(context: Any) -> Any:
 @lower_builtin(c, types.Number, types.Number)  # type: ignore[untyped-decorator,no-untyped-call]
 def _lower_c(context: Any, builder: Any, sig: Any, args: Any) -> Any:
     # A cast lowered in place, like a built-in (an ``inline="always"`` overload copied its IR
-    # at every one of the kernels' thousands of constants, a good part of their compile time).
+    # at every one of the kernels' hundreds of constants, a good part of their compile time).
     return context.cast(builder, args[0], sig.args[0], sig.return_type)
 
 

@@ -5,6 +5,11 @@ each with its own formation parameters, centre, heading and sensing radius (the 
 packed ``[N_PARAMS, B]`` array from :func:`~swarmband.kernels.pack_formations` or
 :func:`~swarmband.kernels.pack_field_params`), all pairs within each swarm, parallel over swarms.
 Swarm b evolves exactly as a :class:`~swarmband.kernels.FastSwarm` of its own would.
+
+:meth:`BatchedSwarms.step` runs the paper's field (28)/(30); :meth:`BatchedSwarms.advance`
+runs a step with everything given per swarm (formations, feedforward, the even mode's packed
+terms, a residual per robot): the command and vehicle phases of the simulator's batched path
+(``swarmband.envs.batched.BatchedSteps``, whose template engine lays out the other phases).
 """
 
 from __future__ import annotations
@@ -18,8 +23,16 @@ import numpy.typing as npt
 from swarmband.errors import InvalidInput
 from swarmband.fields._types import ArrayLike, FloatArray
 from swarmband.kernels import _batched
-from swarmband.kernels._pack import N_PARAMS, N_VEHICLE, V_GAIN, pack_vehicle, set_pose
-from swarmband.kernels._records import State
+from swarmband.kernels._even import N_EVEN
+from swarmband.kernels._pack import (
+    MODEL_ACKERMANN,
+    N_PARAMS,
+    N_VEHICLE,
+    V_GAIN,
+    pack_vehicle,
+    set_pose,
+)
+from swarmband.kernels._records import EnvMode, State
 from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 from swarmband.kernels.swarm import MODEL_FIELD, Vehicle
 
@@ -30,9 +43,10 @@ class BatchedSwarms:
     Args:
         state: ``[B, n, 4]`` states ``(x, y, theta, v)``, or ``[B, n, 2]`` positions.
         packed: ``[N_PARAMS, B]`` the swarms' formations (one column each).
-        vehicle: one :class:`~swarmband.dynamics.HolonomicParams` or
-            :class:`~swarmband.dynamics.UnicycleParams` for every swarm.
-        dtype: ``np.float64`` or ``np.float32``.
+        vehicle: one :class:`~swarmband.dynamics.HolonomicParams`,
+            :class:`~swarmband.dynamics.UnicycleParams` or
+            :class:`~swarmband.dynamics.AckermannParams` for every swarm.
+        dtype: ``np.float64`` or ``np.float32`` (Ackermann cars: float64).
         parallel: parallel over swarms on Numba's thread pool; None: from ``PARALLEL_MIN``
             robots in all.
     """
@@ -57,7 +71,10 @@ class BatchedSwarms:
         if pk.shape != (N_PARAMS, self.B):
             raise InvalidInput(f"packed must have shape [{N_PARAMS}, B = {self.B}], got {pk.shape}")
         self.pk = np.ascontiguousarray(pk, dtype=self.dtype)
-        self.model, veh = pack_vehicle(vehicle, self.dtype)
+        self.model, veh = pack_vehicle(vehicle, self.dtype, cars=True)
+        if self.model == MODEL_ACKERMANN and self.dtype != np.float64:
+            raise InvalidInput(f"dtype = {self.dtype.name} is not allowed with Ackermann cars: "
+                               "their batched step is float64")  # fmt: skip
         self.veh = np.ascontiguousarray(np.repeat(veh[:, None], self.B, axis=1))
         self.gain = float(veh[V_GAIN])
         self.cols = [np.ascontiguousarray(s[:, :, k].T, dtype=self.dtype) for k in range(2)]
@@ -71,6 +88,7 @@ class BatchedSwarms:
         if self.parallel:
             prepare_threads()
         self._kernel = _batched.batched_step if self.parallel else _batched.batched_step_serial
+        self._env_kernel = _batched.env_step if self.parallel else _batched.env_step_serial
         assert self.veh.shape == (N_VEHICLE, self.B)
 
     def set_pose(self, center: ArrayLike, heading: ArrayLike | None = None) -> None:
@@ -111,9 +129,44 @@ class BatchedSwarms:
         elif heading is not None:
             self.set_pose(self.pk[:2].T.astype(np.float64), heading)
         self._set_ff(center_velocity)
+        if self.model == MODEL_ACKERMANN:  # (the paper's field, on the kernel that has cars)
+            self.advance(self.pk, self.ff, EnvMode(self.model, False, 1, True, float(dt)))
+            return
         c, o = self.cols, self.spare
         self._kernel(State(*c), self.pk, self.veh, self.ff, self.model, self.dtype.type(dt),
                      State(*o))
+        self.cols, self.spare = o, c
+
+    def advance(
+        self,
+        pk: npt.NDArray[np.float64],
+        ff: npt.NDArray[np.float64],
+        mode: EnvMode,
+        *,
+        ev: npt.NDArray[np.float64] | None = None,
+        residual: npt.NDArray[np.float64] | None = None,
+    ) -> None:
+        """One step of every swarm with all its terms given (float64): the paper's field
+        (28)/(30) or, with ``mode.even``, the even mode's command with its contact guard
+        (``swarmband.kernels._even``), plus a residual, then the vehicle model.
+
+        Args:
+            pk: ``[N_PARAMS, B]`` this step's packed formations.
+            ff: ``[2, B]`` the feedforward, in field units (``center_velocity / gain``).
+            mode: the vehicle model (this swarm's), the even mode or not, its neighbours a
+                side, closed ellipses or arcs, and dt (s).
+            ev: ``[N_EVEN, B]`` the even mode's packed terms (``_even.pack_even``); None with
+                the paper's field.
+            residual: ``[2, n, B]`` field units added to every robot's command (None: 0).
+        """
+        if self.dtype != np.float64:
+            raise InvalidInput(f"advance() is float64; these swarms are {self.dtype.name}")
+        if mode.even and ev is None:
+            raise InvalidInput("the even mode needs its packed terms ev [N_EVEN, B]")
+        ev = np.zeros((N_EVEN, self.B)) if ev is None else ev
+        res = np.zeros((2, self.n, self.B)) if residual is None else residual
+        c, o = self.cols, self.spare
+        self._env_kernel(State(*c), pk, ev, self.veh, ff, res, mode, State(*o))
         self.cols, self.spare = o, c
 
     def run(self, steps: int, dt: float) -> None:
