@@ -8,9 +8,10 @@ Run from the repository root::
         --batches 1e4 --only swarm,batched,bandwidth,firststep --repeats 3   # the targets
 
 It prints the CPU model (``/proc/cpuinfo``) and a table, saves every number to
-``benchmarks/results.json`` under that CPU model (one entry per model: a run replaces its own
-model's entry and keeps the others) and rewrites the table section of ``docs/performance.md``
-(between the ``bench:begin`` / ``bench:end`` markers) with every model's entry.
+``benchmarks/results.json`` under that CPU model and its family and model numbers (one entry
+per CPU: a run replaces its own CPU's entry and keeps the others) and rewrites the table
+section of ``docs/performance.md`` (between the ``bench:begin`` / ``bench:end`` markers) with
+every CPU's entry.
 
 The one-swarm sizes are measured side by side: at each N the NumPy + cKDTree step and the
 compiled step alternate, repeat after repeat, so a disturbance hits both. ``firststep`` runs a
@@ -820,8 +821,17 @@ def report(entries: dict[str, dict[str, Any]]) -> str:
     return "\n\n".join(parts)
 
 
+def entry_key(machine: dict[str, Any]) -> str:
+    """An entry's key in results.json: the CPU's model name and, where recorded, its family
+    and model numbers ("AMD EPYC (family 26 model 2)"): VMs report one model name, "AMD EPYC",
+    for whole generations, and a run on one would replace another's entry."""
+    model = str(machine.get("cpu_model", machine.get("cpu", "?")))
+    numbers = str(machine.get("cpu_detail") or "").split(",")[0].strip()
+    return f"{model} ({numbers})" if numbers.startswith("family") else model
+
+
 def load_entries(path: Path) -> dict[str, dict[str, Any]]:
-    """results.json as ``{cpu model: entry}``; a file of the old one-entry layout (before
+    """results.json as ``{entry_key: entry}``; a file of the old one-entry layout (before
     the model was recorded: it came from the AMD EPYC machine) becomes that model's entry."""
     if not path.exists():
         return {}
@@ -832,7 +842,7 @@ def load_entries(path: Path) -> dict[str, dict[str, Any]]:
             "note", "(That run recorded no CPU model; it ran on the AMD EPYC development VM.)"
         )
         return {OLD_MODEL: data}
-    return data
+    return {entry_key(entry["machine"]): entry for entry in data.values()}
 
 
 OLD_MODEL = "AMD EPYC"
@@ -1034,7 +1044,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     res["machine"]["load_end"] = _load()
     entries = load_entries(args.out)
-    entries[model] = res
+    entries[entry_key(res["machine"])] = res
     text = report(entries)
     print()
     print(table(res))
