@@ -241,13 +241,20 @@ def batch(rng: np.random.Generator, B: int) -> tuple[list[Formation], np.ndarray
     return forms, rng.uniform(3.0, 30.0, B)
 
 
+def batched_start(rng: np.random.Generator, B: int, n: int,
+                  spread: float) -> tuple[list[Formation], np.ndarray, np.ndarray, np.ndarray]:
+    """B random formations (:func:`batch`), packed, and a random start ``[B, n, 4]`` each."""
+    forms, radius = batch(rng, B)
+    pk = pack_formations(forms, sensing_radius=radius)
+    state = np.stack([random_state(n, rng, spread=spread) for _ in range(B)])
+    return forms, radius, pk, state
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_batched_equals_separate_runs(dtype: type) -> None:
     rng = np.random.default_rng(9)
     B, n = 37, 10
-    forms, radius = batch(rng, B)
-    pk = pack_formations(forms, sensing_radius=radius)
-    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    forms, radius, pk, state = batched_start(rng, B, n, spread=25.0)
     vel = rng.uniform(-1.0, 1.0, (B, 2))
     bs = BatchedSwarms(state, pk, dtype=dtype)
     v = bs.velocities()
@@ -275,9 +282,7 @@ def test_batched_swarms_of_several_tasks_equal_separate_runs(parallel: bool) -> 
     kernels index by an unsigned offset)."""
     rng = np.random.default_rng(14)
     B, n = 300, 4
-    forms, radius = batch(rng, B)
-    pk = pack_formations(forms, sensing_radius=radius)
-    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    forms, radius, pk, state = batched_start(rng, B, n, spread=25.0)
     vehicle = UnicycleParams(max_speed=2.0, max_turn_rate=1.5)
     bs = BatchedSwarms(state, pk, vehicle=vehicle, parallel=parallel)
     bs.run(4, 0.05)
@@ -295,9 +300,7 @@ def test_batched_ackermann_cars_step_as_the_numpy_model_under_their_field(parall
     swarm of several tasks does so (SWARMS_PER_TASK = 128)."""
     rng = np.random.default_rng(21)
     B, n = 200, 5
-    forms, radius = batch(rng, B)
-    pk = pack_formations(forms, sensing_radius=radius)
-    state = np.stack([random_state(n, rng, spread=25.0) for _ in range(B)])
+    _, _, pk, state = batched_start(rng, B, n, spread=25.0)
     cars = AckermannParams(max_reverse=0.5, gain=2.0)
     bs = BatchedSwarms(state, pk, vehicle=cars, parallel=parallel)
     for _ in range(3):
@@ -312,9 +315,7 @@ def test_batched_ackermann_cars_step_as_the_numpy_model_under_their_field(parall
 def test_batched_moving_centres_and_function_form() -> None:
     rng = np.random.default_rng(10)
     B, n = 12, 6
-    forms, radius = batch(rng, B)
-    pk = pack_formations(forms, sensing_radius=radius)
-    state = np.stack([random_state(n, rng, spread=20.0) for _ in range(B)])
+    forms, radius, pk, state = batched_start(rng, B, n, spread=20.0)
     centers = rng.uniform(-5.0, 5.0, (B, 2))
     headings = rng.uniform(-1.0, 1.0, B)
     out = step_batched(state, pk, 0.1, center=centers, heading=headings)
@@ -552,9 +553,7 @@ def test_fast_swarm_ids_give_the_reference_with_those_ids() -> None:
 def test_batched_coincident_robots_match_the_reference() -> None:
     rng = np.random.default_rng(24)
     B, n = 9, 8
-    forms, radius = batch(rng, B)
-    pk = pack_formations(forms, sensing_radius=radius)
-    state = np.stack([random_state(n, rng, spread=20.0) for _ in range(B)])
+    forms, radius, pk, state = batched_start(rng, B, n, spread=20.0)
     state[:, 1, :2] = state[:, 0, :2]
     state[:, 5, :2] = state[:, 0, :2]
     state[:, 7, :2] = state[:, 3, :2]
