@@ -17,6 +17,7 @@ import tomllib
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,18 @@ def _assert_gone(pids: set[int], timeout: float = 30.0) -> None:
         except psutil.Error:
             pass
     assert not alive, f"processes left behind: {sorted(alive)}"
+
+
+@contextmanager
+def local_cluster(workers: int) -> Iterator[str]:
+    """A local Dask cluster of ``workers`` workers, as its scheduler's address; every process
+    it started has ended when the block is left."""
+    before = _descendants()
+    with open_client(workers=workers) as client:
+        client.wait_for_workers(workers, timeout=120)
+        started = _descendants() - before
+        yield str(client.scheduler.address)
+    _assert_gone(started)
 
 
 def _running(pid: int) -> bool:

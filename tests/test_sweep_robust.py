@@ -35,8 +35,7 @@ from swarmband.sweep import SweepError, parse_seeds, plan_sweep, run_sweep
 from swarmband.sweep import cluster as cluster_mod
 from swarmband.sweep import runner as runner_mod
 from swarmband.sweep import store as store_mod
-from swarmband.sweep.cluster import open_client
-from test_sweep import _assert_gone, _descendants
+from test_sweep import _descendants, local_cluster
 
 SHORT: dict[str, Any] = {"sim.duration": 2.0, "sim.dt": 0.1}
 SHORT_SET = ["--set", "sim.duration=2", "--set", "sim.dt=0.1"]
@@ -46,12 +45,8 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def scheduler() -> Iterator[str]:
     """The address of a local cluster of one worker, for the module's sweeps."""
-    before = _descendants()
-    with open_client(workers=1) as client:
-        client.wait_for_workers(1, timeout=120)
-        started = _descendants() - before
-        yield str(client.scheduler.address)
-    _assert_gone(started)
+    with local_cluster(1) as address:
+        yield address
 
 
 def _same(a: Any, b: Any) -> bool:

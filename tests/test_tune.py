@@ -27,13 +27,12 @@ from typer.testing import CliRunner
 from cli_output import one_line
 from interrupt import interrupt_when
 from swarmband.cli import app
-from swarmband.sweep.cluster import open_client
 from swarmband.sweep.spec import parse_goal
 from swarmband.tune import Param, TuneError, judge, parse_param, plan_tune, run_tune
 from swarmband.tune.space import Objective, TuneSpec
 from swarmband.tune.study import UNDEFINED, key_kind, typed_as_key, violation
 from swarmband.workflow import prepare
-from test_sweep import _assert_gone, _descendants
+from test_sweep import _assert_gone, _descendants, local_cluster
 
 SHORT: dict[str, Any] = {"sim.duration": 10.0, "sim.dt": 0.1}
 SHORT_SET = ["--set", "sim.duration=10", "--set", "sim.dt=0.1"]
@@ -44,12 +43,8 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def scheduler() -> Iterator[str]:
     """The address of a local cluster of two workers, for the module's studies."""
-    before = _descendants()
-    with open_client(workers=2) as client:
-        client.wait_for_workers(2, timeout=120)
-        started = _descendants() - before
-        yield str(client.scheduler.address)
-    _assert_gone(started)
+    with local_cluster(2) as address:
+        yield address
 
 
 def _direct(values: dict[str, Any], seeds: list[int]) -> list[dict[str, float]]:
