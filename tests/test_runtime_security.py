@@ -7,6 +7,7 @@ Loopback only; every wait is a condition with a bounded deadline; every session 
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import math
@@ -41,10 +42,17 @@ KEY = SwarmKey(b"s" * 32)
 
 
 def _until(cond: Callable[[], bool], within: float, what: str) -> None:
-    deadline = time.monotonic() + within
+    assert _within(cond, within), what
+
+
+def _within(cond: Callable[[], bool], seconds: float) -> bool:
+    """Whether ``cond()`` holds within ``seconds`` (polled)."""
+    deadline = time.monotonic() + seconds
     while not cond():
-        assert time.monotonic() < deadline, what
+        if time.monotonic() >= deadline:
+            return False
         time.sleep(0.02)
+    return True
 
 
 # -- the Zenoh password the key derives ---------------------------------------------------
@@ -128,6 +136,11 @@ def _zids(session: Any) -> set[str]:
     return {str(z) for z in session.info.peers_zid()}
 
 
+def _linked(a: Any, b: Any) -> bool:
+    """Whether sessions a and b each have the other among their peers."""
+    return str(b.info.zid()) in _zids(a) and str(a.info.zid()) in _zids(b)
+
+
 @needs_zenoh
 def test_an_outsider_without_the_key_reaches_nothing() -> None:
     import zenoh
@@ -185,14 +198,22 @@ def test_authenticated_peers_still_reach_each_other_by_gossip() -> None:
     with _sessions() as opened:
         hub = open_session([endpoint], [], key=KEY, swarm="swarm")
         opened.append(hub)
-        a, b = (open_session(["tcp/127.0.0.1:0"], [endpoint], key=KEY, swarm="swarm")
-                for _ in range(2))  # fmt: skip
-        opened += [a, b]
-        zid_a, zid_b = str(a.info.zid()), str(b.info.zid())
         # Each connected to the hub only; gossip gives them each other (each listens too).
         # (a bound, not a speed: Zenoh's gossip took over 20 s with three busy loops beside,
-        # and once over 60 s with the whole suite on two workers beside them)
-        _until(lambda: zid_b in _zids(a) and zid_a in _zids(b), 300.0, "gossip between peers")
+        # and once over 60 s with the whole suite on two workers beside them; and once, in a
+        # CI run with a busy loop beside it, it never linked the pair in 300 s, so a new pair
+        # gets its own try: three tries of 100 s)
+        for _ in range(3):
+            a, b = (open_session(["tcp/127.0.0.1:0"], [endpoint], key=KEY, swarm="swarm")
+                    for _ in range(2))  # fmt: skip
+            opened += [a, b]
+            if _within(functools.partial(_linked, a, b), 100.0):
+                break
+            for s in (a, b):
+                s.close()
+                opened.remove(s)
+        else:
+            pytest.fail("gossip between peers: no pair of three linked within 100 s")
         got: list[bytes] = []
         sub = b.declare_subscriber("swarmband/v1/swarm/**", lambda s: got.append(b"x"))
         hub.close()
