@@ -194,26 +194,33 @@ def test_an_outsider_without_the_key_reaches_nothing() -> None:
 def test_authenticated_peers_still_reach_each_other_by_gossip() -> None:
     from swarmband.runtime.session import open_session
 
+    # A hub, and two peers connected to it only: gossip gives them each other (each listens
+    # too), and they keep talking once the hub has left. (Bounds, not speeds: Zenoh's gossip
+    # took over 20 s with three busy loops beside, once over 60 s with the whole suite on two
+    # workers beside; and in two CI runs with a busy loop beside, it once never linked a pair
+    # in 300 s and once linked one that then heard nothing in 300 s after the hub left. So a
+    # new hub and pair get their own try: three tries, 300 s in all.)
+    failures = []
+    for _ in range(3):
+        failure = _gossip_try(open_session)
+        if failure is None:
+            return
+        failures.append(failure)
+    pytest.fail("; ".join(failures))
+
+
+def _gossip_try(open_session: Any) -> str | None:
+    """One hub and two peers (see the test above): None where both steps held, else what
+    failed."""
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     with _sessions() as opened:
         hub = open_session([endpoint], [], key=KEY, swarm="swarm")
         opened.append(hub)
-        # Each connected to the hub only; gossip gives them each other (each listens too).
-        # (a bound, not a speed: Zenoh's gossip took over 20 s with three busy loops beside,
-        # and once over 60 s with the whole suite on two workers beside them; and once, in a
-        # CI run with a busy loop beside it, it never linked the pair in 300 s, so a new pair
-        # gets its own try: three tries of 100 s)
-        for _ in range(3):
-            a, b = (open_session(["tcp/127.0.0.1:0"], [endpoint], key=KEY, swarm="swarm")
-                    for _ in range(2))  # fmt: skip
-            opened += [a, b]
-            if _within(functools.partial(_linked, a, b), 100.0):
-                break
-            for s in (a, b):
-                s.close()
-                opened.remove(s)
-        else:
-            pytest.fail("gossip between peers: no pair of three linked within 100 s")
+        a, b = (open_session(["tcp/127.0.0.1:0"], [endpoint], key=KEY, swarm="swarm")
+                for _ in range(2))  # fmt: skip
+        opened += [a, b]
+        if not _within(functools.partial(_linked, a, b), 60.0):
+            return "gossip did not link the peers within 60 s"
         got: list[bytes] = []
         sub = b.declare_subscriber("swarmband/v1/swarm/**", lambda s: got.append(b"x"))
         hub.close()
@@ -223,8 +230,9 @@ def test_authenticated_peers_still_reach_each_other_by_gossip() -> None:
             a.put("swarmband/v1/swarm/probe", b"x")
             return bool(got)
 
-        _until(probe, 300.0, "a message between the peers once the hub has left")
+        heard = _within(probe, 40.0)
         sub.undeclare()
+        return None if heard else "no message between the peers within 40 s of the hub leaving"
 
 
 @needs_zenoh
