@@ -191,16 +191,13 @@ class BatchedSteps:
     def step(self, residual: Array | None = None) -> None:
         """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
         command (None: zero)."""
-        from swarmband.kernels._records import EnvMode
-
         pk, ev, ff = self.packed()
         res = np.zeros((2, self.n, self.B))
         if residual is not None:
             res[:] = np.transpose(np.asarray(residual, dtype=np.float64), (2, 1, 0)) / self.gain
         m = 1 if self.even is None else self.even.neighbours
-        sw = self.swarms
-        mode = EnvMode(sw.model, self.even is not None, m, self.closed, float(self.spec.dt))
-        sw.advance(pk, ff, mode, ev=ev, residual=res)
+        self.swarms.advance(pk, ff, float(self.spec.dt), even=self.even is not None,
+                            neighbours=m, closed=self.closed, ev=ev, residual=res)
         self.k += 1
 
 

@@ -130,7 +130,7 @@ class BatchedSwarms:
             self.set_pose(self.pk[:2].T.astype(np.float64), heading)
         self._set_ff(center_velocity)
         if self.model == MODEL_ACKERMANN:  # (the paper's field, on the kernel that has cars)
-            self.advance(self.pk, self.ff, EnvMode(self.model, False, 1, True, float(dt)))
+            self.advance(self.pk, self.ff, dt)
             return
         c, o = self.cols, self.spare
         self._kernel(State(*c), self.pk, self.veh, self.ff, self.model, self.dtype.type(dt),
@@ -141,31 +141,36 @@ class BatchedSwarms:
         self,
         pk: npt.NDArray[np.float64],
         ff: npt.NDArray[np.float64],
-        mode: EnvMode,
+        dt: float,
         *,
+        even: bool = False,
+        neighbours: int = 1,
+        closed: bool = True,
         ev: npt.NDArray[np.float64] | None = None,
         residual: npt.NDArray[np.float64] | None = None,
     ) -> None:
         """One step of every swarm with all its terms given (float64): the paper's field
-        (28)/(30) or, with ``mode.even``, the even mode's command with its contact guard
+        (28)/(30) or, with ``even``, the even mode's command with its contact guard
         (``swarmband.kernels._even``), plus a residual, then the vehicle model.
 
         Args:
             pk: ``[N_PARAMS, B]`` this step's packed formations.
             ff: ``[2, B]`` the feedforward, in field units (``center_velocity / gain``).
-            mode: the vehicle model (this swarm's), the even mode or not, its neighbours a
-                side, closed ellipses or arcs, and dt (s).
+            dt: seconds.
+            even: the even mode (else the paper's field), with ``neighbours`` a side, on
+                ``closed`` ellipses (else arcs).
             ev: ``[N_EVEN, B]`` the even mode's packed terms (``_even.pack_even``); None with
                 the paper's field.
             residual: ``[2, n, B]`` field units added to every robot's command (None: 0).
         """
         if self.dtype != np.float64:
             raise InvalidInput(f"advance() is float64; these swarms are {self.dtype.name}")
-        if mode.even and ev is None:
+        if even and ev is None:
             raise InvalidInput("the even mode needs its packed terms ev [N_EVEN, B]")
         ev = np.zeros((N_EVEN, self.B)) if ev is None else ev
         res = np.zeros((2, self.n, self.B)) if residual is None else residual
         c, o = self.cols, self.spare
+        mode = EnvMode(self.model, bool(even), int(neighbours), bool(closed), float(dt))
         self._env_kernel(State(*c), pk, ev, self.veh, ff, res, mode, State(*o))
         self.cols, self.spare = o, c
 
