@@ -92,7 +92,9 @@ class BatchedSteps:
         self.steps: list[_Step] = []
         self.k = np.zeros(self.B, dtype=np.int64)
         self._n_even = N_EVEN
-        self._table: tuple[Array, ...] | None = None  # the steps' terms stacked
+        self._table: tuple[Array, ...] | None = None  # the steps' terms, [*, steps] each
+        self._cols: tuple[Array, ...] | None = None  # and this step's, [*, B] each
+        self._cols_k = self.k.copy()
         # The even mode costs some 20 times the paper's field a robot (its window, its
         # guard): the thread pool pays from fewer robots.
         least = PARALLEL_MIN if even is None else EVEN_PARALLEL_MIN
@@ -168,25 +170,33 @@ class BatchedSteps:
         """``[B, n, 4]``."""
         return self.swarms.state
 
-    def packed(self) -> tuple[Array, Array, Array]:
-        """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B])`` of every swarm's current step."""
+    def _columns(self) -> tuple[Array, ...]:
+        """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B], shape [5, B])`` of every swarm's
+        current step (kept until a swarm's step changes: a step and the observation after
+        it read the same)."""
+        if self._cols is not None and np.array_equal(self._cols_k, self.k):
+            return self._cols
         top = int(self.k.max())
-        if self._table is None or self._table[0].shape[0] <= top:
+        if self._table is None or self._table[0].shape[1] <= top:
             # Laid out ahead, doubling (the targets are a function of time alone): the
             # table is stacked again O(log steps) times, not once a step.
             ahead = max(top, 2 * len(self.steps), 64)
             self._lay_out(min(ahead, max(self.spec.steps, top)))
-            self._table = tuple(np.stack([getattr(s, f) for s in self.steps])
+            self._table = tuple(np.stack([getattr(s, f) for s in self.steps], axis=1)
                                 for f in ("pk", "ev", "ff", "shape"))  # fmt: skip
-        pk, ev, ff, _ = (np.ascontiguousarray(t[self.k].T) for t in self._table)
+        self._cols = tuple(np.take(t, self.k, axis=1) for t in self._table)
+        self._cols_k = self.k.copy()
+        return self._cols
+
+    def packed(self) -> tuple[Array, Array, Array]:
+        """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B])`` of every swarm's current step."""
+        pk, ev, ff, _ = self._columns()
         return pk, ev, ff
 
     def shapes(self) -> Array:
         """``[B, 5]`` every swarm's formation shape this step (R*, gamma, dR_in, dR_out,
         dR_avoid)."""
-        self.packed()
-        assert self._table is not None
-        return self._table[3][self.k]
+        return self._columns()[3].T
 
     def step(self, residual: Array | None = None) -> None:
         """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
@@ -209,9 +219,7 @@ class BatchedSteps:
         from swarmband.kernels import _observe
         from swarmband.kernels._records import State
 
-        pk, _, _ = self.packed()
-        assert self._table is not None
-        shape = np.ascontiguousarray(self._table[3][self.k].T)
+        pk, _, _, shape = self._columns()
         obs = np.empty((self.B, self.n, obs_dim(neighbours)), dtype=np.float32)
         terms = np.empty((3, self.B, self.n))
         radius = np.asarray(self.spec.swarm.vehicle_radius, dtype=np.float64).reshape(-1)

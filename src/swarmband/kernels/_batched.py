@@ -29,7 +29,7 @@ from swarmband.kernels._core import (
     vehicle_params_of,
 )
 from swarmband.kernels._dense import is_rare, rare_term, sense_params, small_d2
-from swarmband.kernels._even import EvenWork, even_command
+from swarmband.kernels._even import even_lanes, even_lanes_work
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_ACKERMANN, MODEL_HOLONOMIC
@@ -215,16 +215,7 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
     uy = np.zeros((n, mm), dtype=state.x.dtype)
     _field_and_repulsion(ub0, state, pk, ux, uy, not even)
     if even:
-        K = max(n * (n - 1), 1)
-        w = EvenWork(np.empty(n), np.empty((n, 2)), np.empty(K, np.int64),
-                     np.empty(K, np.int64), np.empty(K), np.empty(K, np.bool_),
-                     np.empty(n + 1, np.int64), np.empty(n), np.zeros(n), np.zeros(n),
-                     np.empty(n), np.empty(n, np.bool_), np.empty(K), np.empty((n, m)),
-                     np.empty((n, m)), np.empty(n, np.int64), np.empty(n, np.int64),
-                     np.empty((n, 2)), np.empty((n, 2)), np.empty((K, 2)), np.empty(K),
-                     np.zeros((K, 4)))  # fmt: skip
-        for q in range(mm):
-            even_command(ub0 + np.uint64(q), q, state, pk, ev, m, closed, ux, uy, w)
+        even_lanes(ub0, state, pk, ev, closed, ux, uy, even_lanes_work(n, m, mm))
     for i in range(n):
         for q in range(mm):
             b = ub0 + np.uint64(q)

@@ -101,7 +101,7 @@ EXACT: dict[str, Any] = {
     "sigmoid_ratio": sigmoid_ratio_exact,
 }
 
-_LIFTED: dict[tuple[Any, bool], Any] = {}
+_LIFTED: dict[tuple[Any, bool, bool], Any] = {}
 
 
 def _is_term(obj: Any) -> bool:
@@ -110,24 +110,24 @@ def _is_term(obj: Any) -> bool:
     return isinstance(obj, types.FunctionType)
 
 
-def lift(fn: F, exact: bool = False) -> F:
+def lift(fn: F, exact: bool = False, lanes: bool = False) -> F:
     """``fn`` (a term function) compiled for the kernels with their primitives, inlined.
 
     The function keeps its code, name and defaults; only the global names its code reads
     are rebound: a primitive of ``fields.ops`` to :data:`PRIMITIVES` (:data:`EXACT` with
-    ``exact``), any plain Python function (another term) to its own lifted form. Lifting the
-    same function twice returns the same dispatcher.
+    ``exact``, :data:`LANES` with ``lanes``), any plain Python function (another term) to its
+    own lifted form. Lifting the same function twice returns the same dispatcher.
     """
-    key = (fn, exact)
+    key = (fn, exact, lanes)
     if key in _LIFTED:
         return cast(F, _LIFTED[key])
-    primitives = EXACT if exact else PRIMITIVES
+    primitives = EXACT if exact else (LANES if lanes else PRIMITIVES)
     env = dict(fn.__globals__)
     for name in fn.__code__.co_names:
         if name in primitives:
             env[name] = primitives[name]
         elif _is_term(env.get(name)):
-            env[name] = lift(env[name], exact)
+            env[name] = lift(env[name], exact, lanes)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__ = fn.__qualname__
     clone.__doc__ = fn.__doc__
@@ -228,3 +228,8 @@ _VEHICLE_PRIMITIVES = {
 }
 PRIMITIVES.update(_VEHICLE_PRIMITIVES)
 EXACT.update(_VEHICLE_PRIMITIVES)
+
+# The lane kernels' forms (``_even``: one SIMD lane per swarm): hypot as sqrt(x^2 + y^2),
+# libm's hypot being an opaque call that keeps LLVM from vectorising the loop around it (the
+# vectors these terms take are of order one: nothing to overflow).
+LANES: dict[str, Any] = {**PRIMITIVES, "hypot": _magnitude}
