@@ -82,6 +82,8 @@ class EvenLanes(NamedTuple):
     S: Arr  # [n, mm] arc coordinates
     fx: Arr  # [n, mm] formation-frame positions
     fy: Arr
+    hx: Arr  # [n, mm] the headings' unit vectors
+    hy: Arr
     # robot i's pairs (i, j), [n, mm] each: its offsets to robot j, their lengths, whether j
     # is sensed (1 or 0); the guard's unit vectors, closing limits, e.u, distances when
     # turning away, threats and kept pairs (1 or 0)
@@ -134,22 +136,27 @@ def even_lanes_work(n: int, m: int, mm: int) -> EvenLanes:
     """The work space of :func:`even_lanes`."""
     p = np.zeros((11, n, mm))
     v = np.zeros((25, mm))
-    return EvenLanes(np.zeros((n, mm)), np.zeros((n, mm)), np.zeros((n, mm)), p[0], p[1],
+    return EvenLanes(np.zeros((n, mm)), np.zeros((n, mm)), np.zeros((n, mm)), np.zeros((n, mm)),
+                     np.zeros((n, mm)), p[0], p[1],
                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], np.zeros((m, mm)),
                      np.zeros((m, mm)), v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8],
                      v[9], v[10], v[11], v[12], v[13], v[14], v[15], v[16], v[17], v[18], v[19],
                      v[20], v[21], v[22], v[23], v[24])  # fmt: skip
 
 
-@inline
-def _arc_coordinates(ub0: Any, x: Arr, y: Arr, pk: Arr, ev: Arr, w: EvenLanes) -> None:
-    """Every robot's formation-frame position ``w.fx, w.fy`` and arc coordinate ``w.S``
-    (:func:`~swarmband.fields.even.arc_coordinate`) in swarms ``ub0 + q``."""
-    S, fx, fy = w.S, w.fx, w.fy
+@block
+def _arc_coordinates(ub0: Any, s: Any, pk: Arr, ev: Arr, w: EvenLanes) -> None:
+    """Every robot's formation-frame position ``w.fx, w.fy``, arc coordinate ``w.S``
+    (:func:`~swarmband.fields.even.arc_coordinate`) and heading's unit vector ``w.hx, w.hy``
+    in swarms ``ub0 + q``. (A call of its own, as :func:`_field`: the polynomials of atan2,
+    sin and cos inlined into the other phases made them slower.)"""
+    S, fx, fy, x, y = w.S, w.fx, w.fy, s.x, s.y
     n, mm = S.shape
     for i in range(n):
         for q in range(mm):
             b = ub0 + np.uint64(q)
+            si, co = fsincos(s.th[i, b])
+            w.hx[i, q], w.hy[i, q] = co, si
             fp = formation_params(pk, b)
             dx = x[i, b] - fp.cx
             dy = y[i, b] - fp.cy
@@ -282,18 +289,34 @@ def _window(i: int, ub0: Any, ev: Arr, closed: bool, w: EvenLanes) -> None:
         w.lone[q] = 1.0 if alone else 0.0
 
 
-@inline
-def _field(i: int, ub0: Any, pk: Arr, ev: Arr, ux: Arr, uy: Arr, w: EvenLanes) -> None:
+class FieldRows(NamedTuple):
+    """What :func:`_field` reads and writes of the work space, ``[mm]`` each (the rows of
+    :class:`EvenLanes` of those names)."""
+
+    delta: Arr
+    lone: Arr
+    vx: Arr
+    vy: Arr
+    gx: Arr
+    gy: Arr
+
+
+@block
+def _field(i: int, ub0: Any, pk: Arr, ev: Arr, ux: Arr, uy: Arr, fx: Arr, fy: Arr,
+           w: FieldRows) -> None:
     """Robot i's even field in every swarm (the repulsion ``ux[i], uy[i]`` with its radial
-    part removed in the band): ``w.vx, w.vy``, and the guard's start ``w.gx, w.gy``."""
-    for q in range(w.S.shape[1]):
+    part removed in the band): ``w.vx, w.vy``, and the guard's start ``w.gx, w.gy``. A call
+    of its own, given only the rows it uses: inlined with the other phases, its loop (the
+    sigmoids' exp) ran four times slower; and a call increments the reference count of
+    every array it is given."""
+    for q in range(ux.shape[1]):
         b = ub0 + np.uint64(q)
         fp = formation_params(pk, b)
         g = ev[E_GAMMA, b]
-        fx, fy = w.fx[i, q], w.fy[i, q]
-        r = math.sqrt(fx * fx + (fy / g) * (fy / g))
+        px, py = fx[i, q], fy[i, q]
+        r = math.sqrt(px * px + (py / g) * (py / g))
         # the outward normal unit(x, y / gamma^2), as fields.frame.unit (0 at the centre)
-        ax, ay = fx, fy / (g * g)
+        ax, ay = px, py / (g * g)
         big = max(abs(ax), abs(ay))
         big = big if big > 0.0 else 1.0
         ax, ay = ax / big, ay / big
@@ -305,7 +328,7 @@ def _field(i: int, ub0: Any, pk: Arr, ev: Arr, ux: Arr, uy: Arr, w: EvenLanes) -
                           ev[E_GAIN, b], ev[E_CENTRING, b], ev[E_CIRCULATION, b],
                           ev[E_REVERSE, b], ev[E_APPROACH, b])  # fmt: skip
         spin = ev[E_SPIN, b] if w.lone[q] > 0.0 else 0.0
-        vx, vy, beta = _even_vector(r, fx, fy, nx, ny, w.delta[q], spin, terms)
+        vx, vy, beta = _even_vector(r, px, py, nx, ny, w.delta[q], spin, terms)
         cs, sn = fp.cos, fp.sin
         wx, wy = cs * vx - sn * vy, sn * vx + cs * vy
         mx, my = cs * nx - sn * ny, sn * nx + cs * ny
@@ -329,8 +352,7 @@ def _guard_pairs(i: int, ub0: Any, th: Arr, ev: Arr, w: EvenLanes) -> float:
     n, mm = w.S.shape
     for q in range(mm):
         b = ub0 + np.uint64(q)
-        s, co = fsincos(th[i, b])
-        w.ex[q], w.ey[q] = co, s
+        w.ex[q], w.ey[q] = w.hx[i, q], w.hy[i, q]
         speed = math.sqrt(w.vx[q] * w.vx[q] + w.vy[q] * w.vy[q])
         w.fast[q] = max(ev[E_VGAIN, b] * speed, ev[E_CRAWL, b])
     kept = 0.0
@@ -456,14 +478,15 @@ def even_lanes(ub0: Any, s: Any, pk: Arr, ev: Arr, closed: bool, ux: Arr, uy: Ar
     even-mode commands out (every robot active; the module docstring), with ``w`` of
     :func:`even_lanes_work` (m = its rows' length)."""
     n, mm = ux.shape
-    _arc_coordinates(ub0, s.x, s.y, pk, ev, w)
+    rows = FieldRows(w.delta, w.lone, w.vx, w.vy, w.gx, w.gy)
+    _arc_coordinates(ub0, s, pk, ev, w)
     steered = False
     for q in range(mm):
         steered = steered or ev[E_STEERED, ub0 + np.uint64(q)] > 0.0
     for i in range(n):
         _offsets(i, ub0, s.x, s.y, ev, w)
         _window(i, ub0, ev, closed, w)
-        _field(i, ub0, pk, ev, ux, uy, w)
+        _field(i, ub0, pk, ev, ux, uy, w.fx, w.fy, rows)
         if _guard_pairs(i, ub0, s.th, ev, w) > 0.0:
             _remove_closing(ub0, ev, w)
             if steered:

@@ -50,11 +50,11 @@ def _lower_c(context: Any, builder: Any, sig: Any, args: Any) -> Any:
     return context.cast(builder, args[0], sig.args[0], sig.return_type)
 
 
-# --- bit casts for 2**k ------------------------------------------------------------------
+# --- bit casts (2**k, sort keys) ----------------------------------------------------------------
 
 
 def _bit_cast(to: Any, frm: Any) -> Any:
-    """An intrinsic that reads the bits of a ``frm`` integer as a ``to`` float."""
+    """An intrinsic that reads the bits of a ``frm`` number as a ``to`` number."""
 
     @intrinsic
     def cast(typingctx: Any, x: Any) -> Any:
@@ -69,6 +69,7 @@ def _bit_cast(to: Any, frm: Any) -> Any:
 # (typed for mypy as plain callables: inside kernels an intrinsic takes only its operand)
 _AS_F64: Any = _bit_cast(types.float64, types.int64)
 _AS_F32: Any = _bit_cast(types.float32, types.int32)
+_AS_I64: Any = _bit_cast(types.int64, types.float64)
 
 # --- exp -----------------------------------------------------------------------------------
 

@@ -4,7 +4,9 @@ robot active and heard at once, one formation per swarm (tests/test_envs_vector.
 them equal).
 
 A robot's K nearest sensed neighbours are kept by insertion in ascending squared distance,
-ties in the order of their ids (as the reference's stable sort of the distances).
+ties in the order of their ids (as the reference's stable sort of the distances): the key
+is the squared distance with the id in its last bits, so that distances within a relative
+``2^-52 n`` of each other order by id.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 from numba import prange
 
 from swarmband.kernels._dense import radius_band, within
-from swarmband.kernels._fastmath import fsincos
+from swarmband.kernels._fastmath import _AS_F64, _AS_I64, fsincos
 from swarmband.kernels._jit import block, inline, twins
 from swarmband.kernels._pack import COS, CX, CY, HEADING, SIN
 from swarmband.kernels._records import State
@@ -103,20 +105,35 @@ def _gap(nearest: float, target: float) -> float:
 
 
 class Near(NamedTuple):
-    """A lane pass's work space (:func:`_nearest_lanes`, built by the task: a loop over views
-    of one block taken in its own function was not vectorised, ten times slower): the K
-    nearest ``kd, kj`` ``[K, mm]`` (squared distances, ids as floats), and ``[mm]`` each the
-    carried candidate ``cd, cj``, the nearest squared distance, contact and whether
-    ``hypot`` must decide (1 or 0). (Ids, not offsets, are carried: every array more in the
-    insertion's loop made it slower.)"""
+    """A lane pass's work space (:func:`_nearest_lanes`, built by the task: views taken in the
+    function that loops over them cost a reference count each, and made the loops ten times
+    slower): the K nearest ``kd`` ``[K, mm]`` and the carried candidate ``cd`` ``[mm]`` as
+    sort keys (:func:`_key`), and ``[mm]`` each the nearest squared distance, contact and
+    whether ``hypot`` must decide (1 or 0)."""
 
     kd: Arr
-    kj: Arr
     cd: Arr
-    cj: Arr
     near: Arr
     contact: Arr
     unsure: Arr
+
+
+@inline
+def _id_bits(n: int) -> int:
+    """The mask of the low bits that hold a robot's id in :func:`_key` (n robots)."""
+    low = 1
+    while low < n:
+        low = 2 * low
+    return low - 1
+
+
+@inline
+def _key(d2: float, j: int, low: int) -> float:
+    """A squared distance with robot j's id in its last bits (``low`` their mask): keys
+    order as the squared distances, and equal ones (to those bits: a relative 2^-52 times
+    the mask) by id, as the reference's stable sort; one value to carry through the
+    insertion instead of two."""
+    return _AS_F64((_AS_I64(d2) & ~low) | j)  # type: ignore[no-any-return]
 
 
 @block
@@ -127,8 +144,9 @@ def _nearest_lanes(i: int, ub0: Any, x: Arr, y: Arr, radius: float, touch: float
     ids: a candidate passes only a strictly farther slot; ``inf``: none), its nearest squared
     distance, contact, and ``unsure`` where a distance is within a few ulp of the radius or
     of touching."""
-    kd, kj, cd, cj = w.kd, w.kj, w.cd, w.cj
+    kd, cd = w.kd, w.cd
     n, mm, K = x.shape[0], cd.shape[0], kd.shape[0]
+    low = _id_bits(n)
     sense_lo, sense_hi = radius_band(radius)
     touch_lo, touch_hi = radius_band(touch)
     kd[:] = np.inf
@@ -146,17 +164,13 @@ def _nearest_lanes(i: int, ub0: Any, x: Arr, y: Arr, radius: float, touch: float
             band = ((d2 >= touch_lo) & (d2 < touch_hi)) | ((d2 > sense_lo) & (d2 <= sense_hi))
             w.unsure[q] = max(w.unsure[q], 1.0 if band else 0.0)
             w.contact[q] = max(w.contact[q], 1.0 if d2 < touch_lo else 0.0)
-            cd[q] = d2 if on else np.inf
-            w.near[q] = min(w.near[q], cd[q])
-            cj[q] = j
-        for k in range(K):  # the candidate bubbles up the slots (branch-free)
+            w.near[q] = min(w.near[q], d2 if on else np.inf)
+            cd[q] = _key(d2, j, low) if on else np.inf
+        for k in range(K):  # the candidate bubbles up the slots (a min/max: branch-free)
             for q in range(mm):
-                swap = 1.0 if cd[q] < kd[k, q] else 0.0
-                d2, jj, slot = cd[q], cj[q], kj[k, q]
-                cd[q] = max(d2, kd[k, q])
-                kd[k, q] = min(d2, kd[k, q])
-                kj[k, q] = slot + swap * (jj - slot)  # (ids: exact)
-                cj[q] = jj + slot - kj[k, q]
+                lo = min(cd[q], kd[k, q])
+                cd[q] = max(cd[q], kd[k, q])
+                kd[k, q] = lo
 
 
 @block
@@ -173,9 +187,10 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
     n, B = x.shape
     b0 = task * SWARMS_PER_TASK
     ub0, mm = np.uint64(b0), min(B, b0 + SWARMS_PER_TASK) - b0
-    rows = np.zeros((5, mm))
-    w = Near(np.empty((K, mm)), np.zeros((K, mm)), rows[0], rows[1], rows[2], rows[3], rows[4])
-    kd, kj, near, contact, unsure = w.kd, w.kj, w.near, w.contact, w.unsure
+    rows = np.zeros((4, mm))
+    w = Near(np.empty((K, mm)), rows[0], rows[1], rows[2], rows[3])
+    kd, near, contact, unsure = w.kd, w.near, w.contact, w.unsure
+    low = _id_bits(n)
     D = 10 + 3 * K
     out = np.empty((D + 3, mm))  # robot i of every swarm: its observation, its reward terms
     for i in range(n):
@@ -198,7 +213,7 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
                 b = ub0 + np.uint64(q)
                 cs, sn = pk[COS, b], pk[SIN, b]
                 seen = kd[k, q] < np.inf
-                j = np.int64(kj[k, q]) if seen else i
+                j = _AS_I64(kd[k, q]) & low if seen else i
                 ox, oy = x[j, b] - x[i, b], y[j, b] - y[i, b]
                 out[10 + 3 * k, q] = cs * ox + sn * oy
                 out[11 + 3 * k, q] = -sn * ox + cs * oy
