@@ -69,6 +69,39 @@ def test_ackermann_cars_on_the_batched_kernels_follow_the_reference(reverse: flo
     assert _worst_gap("tuned-circle", {"swarm.vehicle": "ackermann"}, [1], 200) <= 1e-9
 
 
+def _at_the_edge(state: Any, reach: float) -> Any:
+    """``state`` ``[n, 2+]`` with robot 0 at (0, 1e4), far from everyone, and robot 1 exactly
+    ``reach`` east of it: a squared distance within a few ulp of ``reach^2``, which the
+    kernels' vector loops leave to hypot (within: it senses robot 1, and nobody else)."""
+    out = np.array(state, dtype=np.float64)
+    out[0, :2] = (0.0, 1e4)
+    out[1, :2] = (reach, 1e4)
+    return out
+
+
+def test_a_neighbour_at_the_very_listening_range_is_heard_as_the_reference_hears_it() -> None:
+    from swarmband.kernels._even import E_RANGE
+
+    spec = prepare("even-circle", SMALL).spec
+    reach = float(BatchedSteps(spec, 1).packed()[1][E_RANGE, 0])
+    ov = {**SMALL, "init.positions": _at_the_edge(spec.swarm.init_pos, reach).tolist()}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # start overlaps
+        assert _worst_gap("even-circle", ov, [1], 3) <= 1e-9
+
+
+def test_a_neighbour_at_the_very_sensing_radius_is_observed_as_the_reference_does() -> None:
+    env = vector_env("even-circle", num_envs=2, overrides=SMALL)
+    env.reset(seed=4)
+    radius = float(env.run.spec.swarm.sensing_radius)
+    env.run.start(1, _at_the_edge(env.run.state[1], radius))
+    obs, terms = env.run.observe(env.neighbours)
+    ref_obs, ref_terms = env.reference_view()
+    assert ref_obs[1, 0, 12] == 1.0  # robot 0 sees robot 1 (its nearest neighbour's mask)
+    assert np.allclose(obs, ref_obs, rtol=1e-6, atol=1e-5)
+    assert np.allclose(terms[1], ref_terms["gap"])
+
+
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     n=st.integers(2, 12),

@@ -206,14 +206,18 @@ def _offsets(i: int, ub0: Any, x: Arr, y: Arr, ev: Arr, w: EvenLanes) -> None:
 
 
 @inline
-def _insert(row: Arr, x: Arr) -> None:
-    """Put each lane's ``x[q]`` into its ascending column ``row[:, q]`` (``inf``: an empty
-    slot; the largest falls out; ``x`` is consumed), branch-free: a min/max bubble."""
-    for k in range(row.shape[0]):
-        for q in range(row.shape[1]):
-            lo = min(row[k, q], x[q])
-            x[q] = max(row[k, q], x[q])
-            row[k, q] = lo
+def _insert(ra: Arr, xa: Arr, rb: Arr, xb: Arr) -> None:
+    """Put each lane's ``xa[q]`` into its ascending column ``ra[:, q]`` and ``xb[q]`` into
+    ``rb[:, q]`` (``inf``: an empty slot; the largest falls out; ``xa, xb`` are consumed),
+    branch-free: a min/max bubble, both rows in one pass."""
+    for k in range(ra.shape[0]):
+        for q in range(ra.shape[1]):
+            lo = min(ra[k, q], xa[q])
+            xa[q] = max(ra[k, q], xa[q])
+            ra[k, q] = lo
+            lo = min(rb[k, q], xb[q])
+            xb[q] = max(rb[k, q], xb[q])
+            rb[k, q] = lo
 
 
 @inline
@@ -255,11 +259,9 @@ def _window(i: int, ub0: Any, ev: Arr, closed: bool, w: EvenLanes) -> None:
                 nb[q] += 1.0 if on & (ib > 0.0) else 0.0
                 ya[q] = ia if on & (ia > 0.0) else inf
                 yb[q] = ib if on & (ib > 0.0) else inf
-        _insert(ra, xa)
-        _insert(rb, xb)
+        _insert(ra, xa, rb, xb)
         if not closed:
-            _insert(ra, ya)
-            _insert(rb, yb)
+            _insert(ra, ya, rb, yb)
     if not closed:  # the robot's own images
         for q in range(mm):
             b = ub0 + np.uint64(q)
@@ -268,8 +270,7 @@ def _window(i: int, ub0: Any, ev: Arr, closed: bool, w: EvenLanes) -> None:
             nb[q] += 1.0 if 2.0 * wb > 0.0 else 0.0
             xa[q] = 2.0 * wa if 2.0 * wa > 0.0 else inf
             xb[q] = 2.0 * wb if 2.0 * wb > 0.0 else inf
-        _insert(ra, xa)
-        _insert(rb, xb)
+        _insert(ra, xa, rb, xb)
     total[:] = 0.0
     for k in range(m):  # the window's sum, k < min(m, na, nb)
         for q in range(mm):
