@@ -4,8 +4,10 @@
 agent-steps per second (swarms x robots x steps / s):
 
 - ``vector_env("even-circle", num_envs=B)`` with ``swarm.n_robots = N`` (unicycles in the even
-  mode with the contact guard), zero actions: the whole ``step`` (kernel, observations,
-  rewards) and the compiled batched kernel's step alone;
+  mode with the contact guard), zero actions, at the steady state (the steps' targets laid
+  out beforehand: once per step index for all the swarms, in the first episode): the whole
+  ``step`` (kernel, observations, rewards), the compiled batched kernel's step alone and the
+  observations alone;
 - ``parallel_env`` (the NumPy reference, one swarm) on the same scenario;
 - VMAS's ``dispersion`` with B environments of N agents on torch/CPU, random actions (if
   ``vmas`` is installed: ``pip install -e ".[bench]"``).
@@ -60,10 +62,18 @@ def bench_vector(B: int, n: int, repeats: int) -> dict[str, float]:
     env = vector_env("even-circle", num_envs=B, overrides={"swarm.n_robots": n})
     env.reset(seed=0)
     a = np.zeros((B, n, 2))
+    # The steps' targets are laid out once per step index for all the swarms (doubling
+    # ahead: the first episode pays it, every later one reuses it); timed on its own, and
+    # laid out past what the timings step through, so that they measure the steady state.
+    t = time.perf_counter()
+    steps = env.run.lay_out(200)
+    layout = (time.perf_counter() - t) / max(steps, 1)
     whole = per_step(lambda: env.step(a), repeats, 10)
     kernel = per_step(lambda: env.run.step(a), repeats, 10)
+    observe = per_step(lambda: env.run.observe(env.neighbours), repeats, 10)
     return {"env_step_s": whole, "env_agent_steps_per_s": B * n / whole,
-            "kernel_step_s": kernel, "kernel_agent_steps_per_s": B * n / kernel}  # fmt: skip
+            "kernel_step_s": kernel, "kernel_agent_steps_per_s": B * n / kernel,
+            "observe_s": observe, "layout_s_per_step_index": layout}  # fmt: skip
 
 
 def bench_parallel(n: int, repeats: int) -> dict[str, float]:
@@ -117,12 +127,15 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---:|---:|")
     print(row("vector_env step (kernel, observations, rewards)", v["env_agent_steps_per_s"]))
     print(row("batched kernel step alone", v["kernel_agent_steps_per_s"]))
+    print(row("observations and reward terms alone", B * n / v["observe_s"]))
     one = res["parallel_env"]["agent_steps_per_s"]
     print(row("parallel_env (NumPy reference, one swarm)", one))
     if peer:
         print(row(f"VMAS dispersion, {B} envs x {n} agents, torch/CPU", peer))
     else:
         print(f"| VMAS dispersion | {vm} | - |")
+    print(f"\nThe targets' layout, once per step index for all {B} swarms: "
+          f"{1e3 * v['layout_s_per_step_index']:.2f} ms a step index (the first episode's).")
     return 0
 
 

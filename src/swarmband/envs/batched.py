@@ -170,6 +170,16 @@ class BatchedSteps:
         """``[B, n, 4]``."""
         return self.swarms.state
 
+    def lay_out(self, steps: int) -> int:
+        """The targets of the first ``steps`` steps laid out now (capped at the run's
+        steps; a step's are laid out once for every swarm, when a swarm first reaches it):
+        returns how many were laid out."""
+        before = len(self.steps)
+        self._lay_out(min(int(steps), self.spec.steps) - 1)
+        self._table = None
+        self._cols = None
+        return len(self.steps) - before
+
     def _columns(self) -> tuple[Array, ...]:
         """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B], shape [5, B])`` of every swarm's
         current step (kept until a swarm's step changes: a step and the observation after
@@ -178,10 +188,11 @@ class BatchedSteps:
             return self._cols
         top = int(self.k.max())
         if self._table is None or self._table[0].shape[1] <= top:
-            # Laid out ahead, doubling (the targets are a function of time alone): the
-            # table is stacked again O(log steps) times, not once a step.
-            ahead = max(top, 2 * len(self.steps), 64)
-            self._lay_out(min(ahead, max(self.spec.steps, top)))
+            if len(self.steps) <= top:
+                # Laid out ahead, doubling (the targets are a function of time alone): the
+                # table is stacked again O(log steps) times, not once a step.
+                ahead = max(top, 2 * len(self.steps), 64)
+                self._lay_out(min(ahead, max(self.spec.steps, top)))
             self._table = tuple(np.stack([getattr(s, f) for s in self.steps], axis=1)
                                 for f in ("pk", "ev", "ff", "shape"))  # fmt: skip
         self._cols = tuple(np.take(t, self.k, axis=1) for t in self._table)
