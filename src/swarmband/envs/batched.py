@@ -180,13 +180,14 @@ class BatchedSteps:
         self._cols = None
         return len(self.steps) - before
 
-    def _columns(self) -> tuple[Array, ...]:
+    def _columns(self, k: npt.NDArray[np.int64] | None = None) -> tuple[Array, ...]:
         """``(pk [N_PARAMS, B], ev [N_EVEN, B], ff [2, B], shape [5, B])`` of every swarm's
-        current step (kept until a swarm's step changes: a step and the observation after
-        it read the same)."""
-        if self._cols is not None and np.array_equal(self._cols_k, self.k):
+        step ``k`` (None: its current one; kept until asked for other steps: a step and the
+        observation after it read the same)."""
+        k = self.k if k is None else k
+        if self._cols is not None and np.array_equal(self._cols_k, k):
             return self._cols
-        top = int(self.k.max())
+        top = int(k.max())
         if self._table is None or self._table[0].shape[1] <= top:
             if len(self.steps) <= top:
                 # Laid out ahead, doubling (the targets are a function of time alone): the
@@ -195,8 +196,8 @@ class BatchedSteps:
                 self._lay_out(min(ahead, max(self.spec.steps, top)))
             self._table = tuple(np.stack([getattr(s, f) for s in self.steps], axis=1)
                                 for f in ("pk", "ev", "ff", "shape"))  # fmt: skip
-        self._cols = tuple(np.take(t, self.k, axis=1) for t in self._table)
-        self._cols_k = self.k.copy()
+        self._cols = tuple(np.take(t, k, axis=1) for t in self._table)
+        self._cols_k = k.copy()
         return self._cols
 
     def packed(self) -> tuple[Array, Array, Array]:
@@ -212,31 +213,54 @@ class BatchedSteps:
     def step(self, residual: Array | None = None) -> None:
         """One step of every swarm, ``residual`` ``[B, n, 2]`` m/s added to each robot's
         command (None: zero)."""
-        pk, ev, ff = self.packed()
+        self._advance(residual, None)
+
+    def step_observed(
+        self, residual: Array | None, neighbours: int
+    ) -> tuple[npt.NDArray[np.float32], Array]:
+        """:meth:`step`, then :meth:`observe` of the new state, in one pass of the kernels
+        (each task observes the swarms it has just moved)."""
+        from swarmband.kernels._records import Look
+
+        pk, _, _, shape = self._columns(self.k + 1)
+        obs, terms = self._buffers(neighbours)
+        look = Look(True, pk, shape, int(neighbours), *self._radii(), obs, terms)
+        self._advance(residual, look)
+        return obs, terms
+
+    def _advance(self, residual: Array | None, look: Any) -> None:
+        pk, ev, ff, _ = self._columns()
         res = np.zeros((2, self.n, self.B))
         if residual is not None:
             res[:] = np.transpose(np.asarray(residual, dtype=np.float64), (2, 1, 0)) / self.gain
         m = 1 if self.even is None else self.even.neighbours
         self.swarms.advance(pk, ff, float(self.spec.dt), even=self.even is not None,
-                            neighbours=m, closed=self.closed, ev=ev, residual=res)
+                            neighbours=m, closed=self.closed, ev=ev, residual=res,
+                            look=look)  # fmt: skip
         self.k += 1
 
+    def _buffers(self, neighbours: int) -> tuple[npt.NDArray[np.float32], Array]:
+        from swarmband.envs.layout import obs_dim
+
+        obs = np.empty((self.B, self.n, obs_dim(neighbours)), dtype=np.float32)
+        return obs, np.empty((3, self.B, self.n))
+
+    def _radii(self) -> tuple[float, float]:
+        """The sensing radius and the distance at which two robots touch (m)."""
+        radius = np.asarray(self.spec.swarm.vehicle_radius, dtype=np.float64).reshape(-1)
+        return float(self.spec.swarm.sensing_radius), 2.0 * float(radius[0])
 
     def observe(self, neighbours: int) -> tuple[npt.NDArray[np.float32], Array]:
         """``(obs [B, n, obs_dim] float32, terms [3, B, n])``: every robot's observation and
         reward terms (band, gap, contact) at the swarms' current steps, compiled
         (:func:`swarmband.envs.layout.observe` and :func:`~swarmband.envs.layout.score`)."""
-        from swarmband.envs.layout import obs_dim
         from swarmband.kernels import _observe
         from swarmband.kernels._records import State
 
         pk, _, _, shape = self._columns()
-        obs = np.empty((self.B, self.n, obs_dim(neighbours)), dtype=np.float32)
-        terms = np.empty((3, self.B, self.n))
-        radius = np.asarray(self.spec.swarm.vehicle_radius, dtype=np.float64).reshape(-1)
+        obs, terms = self._buffers(neighbours)
         kern = _observe.env_observe if self.parallel else _observe.env_observe_serial
-        kern(State(*self.cols), pk, shape, int(neighbours), float(self.spec.swarm.sensing_radius),
-             2.0 * float(radius[0]), obs, terms)  # fmt: skip
+        kern(State(*self.cols), pk, shape, int(neighbours), *self._radii(), obs, terms)
         return obs, terms
 
 

@@ -110,11 +110,15 @@ class FormationVectorEnv(gymnasium.vector.VectorEnv):
                 f"actions: must be finite m/s of shape ({self.num_envs}, {self.n}, 2), got "
                 f"{a.shape}"
             )
-        self.run.step(np.clip(a, -self.max_speed, self.max_speed))
         again = np.flatnonzero(self._done)
-        for b in again:
-            self._start(int(b), int(self._seeds[b].integers(2**31)))
-        obs, terms = self.run.observe(self.neighbours)
+        act = np.clip(a, -self.max_speed, self.max_speed)
+        if again.size:
+            self.run.step(act)
+            for b in again:
+                self._start(int(b), int(self._seeds[b].integers(2**31)))
+            obs, terms = self.run.observe(self.neighbours)
+        else:  # (observed in the step's own pass of the kernels)
+            obs, terms = self.run.step_observed(act, self.neighbours)
         robot = rewards(dict(zip(("band", "gap", "contact"), terms, strict=True)), self.weights)
         robot[again] = 0.0
         trunc = self.run.k >= self.max_steps

@@ -32,8 +32,9 @@ from swarmband.kernels._dense import is_rare, rare_term, sense_params, small_d2
 from swarmband.kernels._even import even_lanes, even_lanes_work
 from swarmband.kernels._fastmath import c
 from swarmband.kernels._jit import block, inline, twins
+from swarmband.kernels._observe import observe_swarms
 from swarmband.kernels._pack import CUT2_HI, CUT2_LO, MODEL_ACKERMANN, MODEL_HOLONOMIC
-from swarmband.kernels._records import EnvMode, State
+from swarmband.kernels._records import EnvMode, Look, State
 
 Arr = Any
 
@@ -201,13 +202,15 @@ def _car_step(ub0: Any, s: State, ux: Arr, uy: Arr, veh: Arr, ff: Arr, dt: Any,
 
 @block
 def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr,
-              mode: EnvMode, out: State) -> None:
+              mode: EnvMode, look: Look, out: State) -> None:
     """Task ``task`` of one step of B swarms driven as learning environments: the paper's
     field (28)/(30) or, with ``mode.even``, the even mode's command
     (``swarmband.kernels._even``: its packed terms ``ev`` ``[N_EVEN, B]``, ``mode.m``
     neighbours per side, closed ellipses or arcs), plus each robot's residual ``res``
     ``[2, n, B]`` (field units), then the vehicle models (:func:`_batched_task`'s other
-    arguments). float64."""
+    arguments), then, with ``look.on``, the observations of the new state
+    (:class:`~._records.Look`: one pass of the thread pool where two took a launch each).
+    float64."""
     model, even, m, closed, dt = mode
     n = state.x.shape[0]
     ub0, mm = _span(task, state)
@@ -225,13 +228,16 @@ def _env_task(task: Any, state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res:
         _car_step(ub0, state, ux, uy, veh, ff, dt, out)
     else:
         _vehicle_step(ub0, state, ux, uy, veh, ff, model, dt, out)
+    if look.on:
+        observe_swarms(ub0, mm, out, look.pk, look.shape, look.K, look.radius, look.touch,
+                       look.obs, look.terms)  # fmt: skip
 
 
 def env_step(state: State, pk: Arr, ev: Arr, veh: Arr, ff: Arr, res: Arr, mode: EnvMode,
-             out: State) -> None:
+             look: Look, out: State) -> None:
     """One step of B environments' swarms (:func:`_env_task`, the same arguments)."""
     for task in prange((state.x.shape[1] + SWARMS_PER_TASK - 1) // SWARMS_PER_TASK):
-        _env_task(np.int64(task), state, pk, ev, veh, ff, res, mode, out)
+        _env_task(np.int64(task), state, pk, ev, veh, ff, res, mode, look, out)
 
 
 env_step, env_step_serial = twins(env_step)

@@ -174,19 +174,17 @@ def _nearest_lanes(i: int, ub0: Any, x: Arr, y: Arr, radius: float, touch: float
 
 
 @block
-def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: float,
-                  touch: float, obs: Arr, terms: Arr) -> None:
-    """Swarms ``task * SWARMS_PER_TASK`` on: ``obs`` ``[B, n, 10 + 3 K]`` (float32) and the
+def observe_swarms(ub0: Any, mm: int, s: State, pk: Arr, shape: Arr, K: int, radius: float,
+                   touch: float, obs: Arr, terms: Arr) -> None:
+    """Swarms ``ub0`` to ``ub0 + mm - 1``: ``obs`` ``[B, n, 10 + 3 K]`` (float32) and the
     reward terms ``terms`` ``[3, B, n]`` (band, gap, contact) of the state ``s`` (``[n, B]``
     columns), ``pk`` ``[N_PARAMS, B]`` each swarm's formation pose, ``shape`` ``[5, B]``
     (R*, gamma, dR_in, dR_out, dR_avoid), the sensing radius and ``touch`` (two robots'
-    radii: closer is a contact). Robot by robot, the task's swarms are SIMD lanes
+    radii: closer is a contact). Robot by robot, the swarms are SIMD lanes
     (:func:`_nearest_lanes`); a lane with a distance within a few ulp of the radius or of
     touching is done again exactly (:func:`_one_robot`)."""
     x, y, th, v = s
-    n, B = x.shape
-    b0 = task * SWARMS_PER_TASK
-    ub0, mm = np.uint64(b0), min(B, b0 + SWARMS_PER_TASK) - b0
+    n = x.shape[0]
     rows = np.zeros((4, mm))
     w = Near(np.empty((K, mm)), rows[0], rows[1], rows[2], rows[3])
     kd, near, contact, unsure = w.kd, w.near, w.contact, w.unsure
@@ -231,6 +229,15 @@ def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: floa
                 terms[k, b, i] = out[D + k, q]
             if unsure[q] > 0.0:
                 _one_robot(b, i, s, pk, shape, K, radius, touch, obs, terms)
+
+
+@block
+def _observe_task(task: Any, s: State, pk: Arr, shape: Arr, K: int, radius: float,
+                  touch: float, obs: Arr, terms: Arr) -> None:
+    """Swarms ``task * SWARMS_PER_TASK`` on (:func:`observe_swarms`)."""
+    b0 = task * SWARMS_PER_TASK
+    mm = min(s.x.shape[1], b0 + SWARMS_PER_TASK) - b0
+    observe_swarms(np.uint64(b0), mm, s, pk, shape, K, radius, touch, obs, terms)
 
 
 def env_observe(s: State, pk: Arr, shape: Arr, K: int, radius: float, touch: float, obs: Arr,

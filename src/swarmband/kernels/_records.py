@@ -67,3 +67,20 @@ class EnvMode(NamedTuple):
     m: int
     closed: bool
     dt: float
+
+
+class Look(NamedTuple):
+    """What the learning environments' step observes after it moves its swarms
+    (``_observe.observe_swarms``): ``on`` (else nothing), each swarm's formation pose ``pk``
+    ``[N_PARAMS, B]`` and ``shape`` ``[5, B]`` at the step reached, ``K`` neighbours, the
+    sensing ``radius`` and ``touch`` (m), into ``obs`` ``[B, n, 10 + 3 K]`` (float32) and
+    ``terms`` ``[3, B, n]``."""
+
+    on: bool
+    pk: Any
+    shape: Any
+    K: int
+    radius: float
+    touch: float
+    obs: Any
+    terms: Any

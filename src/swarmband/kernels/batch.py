@@ -32,7 +32,7 @@ from swarmband.kernels._pack import (
     pack_vehicle,
     set_pose,
 )
-from swarmband.kernels._records import EnvMode, State
+from swarmband.kernels._records import EnvMode, Look, State
 from swarmband.kernels._threads import PARALLEL_MIN, prepare_threads
 from swarmband.kernels.swarm import MODEL_FIELD, Vehicle
 
@@ -89,6 +89,10 @@ class BatchedSwarms:
             prepare_threads()
         self._kernel = _batched.batched_step if self.parallel else _batched.batched_step_serial
         self._env_kernel = _batched.env_step if self.parallel else _batched.env_step_serial
+        # (nothing observed: arrays of the types a Look holds, so that one compiled kernel
+        # serves both)
+        self._blind = Look(False, np.zeros((1, 1)), np.zeros((1, 1)), 0, 0.0, 0.0,
+                           np.zeros((1, 1, 1), dtype=np.float32), np.zeros((1, 1, 1)))
         assert self.veh.shape == (N_VEHICLE, self.B)
 
     def set_pose(self, center: ArrayLike, heading: ArrayLike | None = None) -> None:
@@ -148,10 +152,12 @@ class BatchedSwarms:
         closed: bool = True,
         ev: npt.NDArray[np.float64] | None = None,
         residual: npt.NDArray[np.float64] | None = None,
+        look: Look | None = None,
     ) -> None:
         """One step of every swarm with all its terms given (float64): the paper's field
         (28)/(30) or, with ``even``, the even mode's command with its contact guard
-        (``swarmband.kernels._even``), plus a residual, then the vehicle model.
+        (``swarmband.kernels._even``), plus a residual, then the vehicle model, then
+        (``look``) the learning environments' observations of the new state.
 
         Args:
             pk: ``[N_PARAMS, B]`` this step's packed formations.
@@ -162,6 +168,7 @@ class BatchedSwarms:
             ev: ``[N_EVEN, B]`` the even mode's packed terms (``_even.pack_even``); None with
                 the paper's field.
             residual: ``[2, n, B]`` field units added to every robot's command (None: 0).
+            look: what to observe after the step (``_records.Look``; None: nothing).
         """
         if self.dtype != np.float64:
             raise InvalidInput(f"advance() is float64; these swarms are {self.dtype.name}")
@@ -171,7 +178,9 @@ class BatchedSwarms:
         res = np.zeros((2, self.n, self.B)) if residual is None else residual
         c, o = self.cols, self.spare
         mode = EnvMode(self.model, bool(even), int(neighbours), bool(closed), float(dt))
-        self._env_kernel(State(*c), pk, ev, self.veh, ff, res, mode, State(*o))
+        if look is None:
+            look = self._blind
+        self._env_kernel(State(*c), pk, ev, self.veh, ff, res, mode, look, State(*o))
         self.cols, self.spare = o, c
 
     def run(self, steps: int, dt: float) -> None:
