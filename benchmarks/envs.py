@@ -12,7 +12,9 @@ agent-steps per second (swarms x robots x steps / s):
 - VMAS's ``dispersion`` with B environments of N agents on torch/CPU, random actions (if
   ``vmas`` is installed: ``pip install -e ".[bench]"``).
 
-It prints a Markdown table with the CPU named and writes ``benchmarks/envs-results.json``.
+It prints a Markdown table with the CPU and Numba's threading layer named and writes
+``benchmarks/envs-results.json``. (``NUMBA_THREADING_LAYER=omp`` measures the OpenMP layer
+instead of the kernels' default ``workqueue``: see docs/learning.md.)
 """
 
 from __future__ import annotations
@@ -113,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     res["vector_env"] = bench_vector(B, n, r)
     res["parallel_env"] = bench_parallel(n, r)
     res["vmas_dispersion"] = bench_vmas(B, n, r)
+    import numba
+
+    res["numba_threading_layer"] = numba.threading_layer()
     (HERE / "envs-results.json").write_text(json.dumps(res, indent=2) + "\n")
     vm = res["vmas_dispersion"]
     peer = vm["agent_steps_per_s"] if isinstance(vm, dict) else None
@@ -122,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         return f"| {name} | {rate:,.0f} | {ratio} |"
 
     v = res["vector_env"]
-    print(f"CPU: {res['cpu']}; {B} swarms x {n} robots (even-circle, unicycles, even mode)\n")
+    print(f"CPU: {res['cpu']}; {B} swarms x {n} robots (even-circle, unicycles, even mode); "
+          f"Numba's {res['numba_threading_layer']} threading layer\n")
     print("| what | agent-steps/s | / VMAS |")
     print("|---|---:|---:|")
     print(row("vector_env step (kernel, observations, rewards)", v["env_agent_steps_per_s"]))
