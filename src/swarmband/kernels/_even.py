@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from swarmband.fields.even import EvenTerms, beyond_walls, even_vector, window_middle
-from swarmband.fields.guard import AHEAD, BRAKE_CAP, FLOOR, PASSES, closing_speed
+from swarmband.fields.guard import AHEAD, FLOOR, PASSES, closing_speed
 from swarmband.kernels._core import formation_params
 from swarmband.kernels._dense import radius_band
 from swarmband.kernels._elliptic import arc_length
@@ -364,10 +364,8 @@ def _guard_pairs(i: int, ub0: Any, th: Arr, ev: Arr, w: EvenLanes) -> float:
                                            ev[E_RATE, b], ev[E_BRAKE, b])  # fmt: skip
             R, fast = ev[E_TURN, b], w.fast[q]
             d = w.d[j, q]
-            # closing_speed(d - R, max(clear, contact)) > fast, compared squared (no root)
-            gap = d - R - max(clear, contact)
-            far = (gap > 0.0) & (rate * gap > fast) & (
-                2.0 * min(brake, BRAKE_CAP) * gap > fast * fast)
+            reach = max(clear, contact)  # (the turned distance is > d - R)
+            far = (d - R - reach > 0.0) & (_closing_speed(d - R, reach, rate, brake) > fast)
             keep = (w.sensed[j, q] > 0.0) & (not far) & (d > 0.0)
             inv = 1.0 / d if d > 0.0 else 0.0  # (a neighbour at the very position: no
             ux, uy = w.ox[j, q] * inv, w.oy[j, q] * inv  # direction, not kept)
