@@ -2,11 +2,19 @@
 
 import os
 
+from hypothesis import settings
+
 # `pytest -n 2` runs two workers on the two cores of CI's machine: a Numba thread pool of two
 # in each would oversubscribe them, and the pool's threads would wait on each other. One
 # thread per worker; the parallel kernels still run (and are compared with the serial ones).
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+# Hypothesis' deadline (200 ms an example) is a timing: with both cores busy beside the suite,
+# a first example that builds a ROS 2 type store took 380 ms. No test may depend on the
+# machine's speed; the examples' counts bound the time instead.
+settings.register_profile("swarmband", deadline=None)
+settings.load_profile("swarmband")
 
 
 def pytest_configure(config: object) -> None:
